@@ -1,0 +1,55 @@
+"""Command-line entry point ``gpp-sim``.
+
+Each sub-command lives in its own module in this package with two functions:
+``add_parser(subparsers)`` and ``execute(args) -> int``. Typed gpp_sim errors are
+turned into one line on stderr and an exit code (2 bad input, 1 failed job).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import InputError, JobFailedError
+
+COMMANDS = ("plan", "bench", "world", "run", "batch", "info")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, as the contract says
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="gpp-sim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.execute(args) or 0)
+    except InputError as exc:
+        print(f"gpp-sim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except JobFailedError as exc:
+        print(f"gpp-sim {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"gpp-sim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

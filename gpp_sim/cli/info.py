@@ -1,0 +1,60 @@
+"""``gpp-sim info``: map size, resolution, origin, occupancy fractions and cost-map statistics."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from ..config import load_params
+from ..costmap import Costmap, CostmapParams
+from ..maps import OccupancyMap
+from ..resources import resolve_map
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("info", help="describe a map and its cost map")
+    p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
+    p.add_argument("--params", help="parameter YAML (Nav2 names) for the cost map")
+    p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(execute=execute)
+
+
+def describe(occ: OccupancyMap, params: CostmapParams) -> dict:
+    cm = Costmap.from_occupancy(occ, params)
+    fr = occ.fractions()
+    return {
+        "map": occ.source,
+        "width": occ.width,
+        "height": occ.height,
+        "resolution": occ.resolution,
+        "origin": list(occ.origin),
+        "size_m": list(occ.frame.size_m),
+        "free": fr["free"],
+        "occupied": fr["occupied"],
+        "unknown": fr["unknown"],
+        "costmap": cm.stats(),
+    }
+
+
+def execute(args) -> int:
+    occ = OccupancyMap.load(resolve_map(args.map), resolution=args.resolution)
+    params = load_params(args.params)
+    if occ.source and occ.source.endswith(".map") and not params:
+        params = {"robot_radius": 0.0, "inflation_radius": 0.0}  # MovingAI: point robot
+    info = describe(occ, CostmapParams.from_mapping(params, source=args.params or "defaults"))
+    if args.json:
+        json.dump(info, sys.stdout, indent=2)
+        print()
+        return 0
+    c = info["costmap"]
+    print(f"map         {info['map']}")
+    print(f"size        {info['width']} x {info['height']} cells, {info['size_m'][0]:.2f} x {info['size_m'][1]:.2f} m")
+    print(f"resolution  {info['resolution']} m/cell")
+    print(f"origin      [{', '.join(f'{v:g}' for v in info['origin'])}]")
+    print(f"cells       free {info['free']:.4f}  occupied {info['occupied']:.4f}  unknown {info['unknown']:.4f}")
+    print(f"cost map    lethal {c['lethal']:.4f}  inscribed {c['inscribed']:.4f}  inflated {c['inflated']:.4f}  "
+          f"free {c['free']:.4f}  no-information {c['no_information']:.4f}")
+    print(f"radii       inscribed {c['inscribed_radius_m']:.3f} m, circumscribed {c['circumscribed_radius_m']:.3f} m "
+          f"(cost {c['circumscribed_cost']})")
+    return 0

@@ -1,0 +1,54 @@
+"""Parameter files: YAML with Nav2 parameter names, flat or nested as in nav2_params.yaml.
+
+Nested mappings (``global_costmap: {ros__parameters: {inflation_layer: {...}}}``)
+are flattened to their leaf keys, so one file can carry cost map, planner and
+controller parameters; each component's ``from_mapping`` takes the keys it knows.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .errors import ConfigError
+
+
+def flatten(values: Mapping[str, Any], *, source: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+
+    def walk(node: Mapping[str, Any]) -> None:
+        for key, value in node.items():
+            if not isinstance(key, str):
+                raise ConfigError(f"{source}: parameter names must be strings, got {key!r}")
+            if isinstance(value, Mapping):
+                walk(value)
+            else:
+                out[key] = value
+
+    walk(values)
+    return out
+
+
+def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
+    """Read a parameter YAML into a flat dict; ``None`` gives an empty dict."""
+    if path is None:
+        return {}
+    p = Path(path)
+    try:
+        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: parameter file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read parameter file ({exc})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{p}: invalid YAML{at}") from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, Mapping):
+        raise ConfigError(f"{p}: a parameter file must be a mapping of name: value")
+    return flatten(doc, source=str(p))

@@ -1,0 +1,193 @@
+"""ROS costmap_2d-compatible global cost map: static layer plus inflation layer.
+
+Values follow costmap_2d: FREE 0, INSCRIBED 253, LETHAL 254, NO_INFORMATION 255.
+A cell at Euclidean distance d (metres, between cell centres) from the nearest
+lethal cell gets 254 at d = 0, 253 for d <= inscribed radius,
+floor(252 * exp(-cost_scaling_factor * (d - inscribed))) for d <= inflation_radius,
+and keeps the larger of that and its static cost. Unknown cells are overwritten
+only by costs >= 253, or by any non-zero cost with ``inflate_unknown``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import ndimage
+
+from .errors import ConfigError
+from .grid import GridFrame
+
+FREE_SPACE = 0
+INSCRIBED = 253
+LETHAL = 254
+NO_INFORMATION = 255
+
+#: ROS footprint of the TurtleBot3 Burger (metres, base_link frame).
+TB3_BURGER_FOOTPRINT = ((-0.105, -0.105), (-0.105, 0.105), (0.041, 0.105), (0.041, -0.105))
+
+
+@dataclass(frozen=True)
+class CostmapParams:
+    """Nav2 global cost map parameters (names as in nav2_params.yaml).
+
+    ``footprint`` (a polygon) takes precedence over ``robot_radius`` for the
+    inscribed and circumscribed radii, as in costmap_2d.
+    """
+
+    robot_radius: float = 0.105
+    footprint: tuple[tuple[float, float], ...] | None = None
+    inflation_radius: float = 0.55
+    cost_scaling_factor: float = 10.0
+    inflate_unknown: bool = False
+    track_unknown_space: bool = True
+    lethal_cost_threshold: int = 100
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
+            raise ConfigError(f"robot_radius must be a finite number >= 0 m, got {self.robot_radius!r}")
+        if not (math.isfinite(self.inflation_radius) and self.inflation_radius >= 0):
+            raise ConfigError(f"inflation_radius must be a finite number >= 0 m, got {self.inflation_radius!r}")
+        if not (math.isfinite(self.cost_scaling_factor) and self.cost_scaling_factor >= 0):
+            raise ConfigError(f"cost_scaling_factor must be finite and >= 0, got {self.cost_scaling_factor!r}")
+        if not 1 <= int(self.lethal_cost_threshold) <= 100:
+            raise ConfigError(f"lethal_cost_threshold must be in 1..100, got {self.lethal_cost_threshold!r}")
+        if self.footprint is not None:
+            pts = tuple((float(p[0]), float(p[1])) for p in self.footprint)
+            if len(pts) < 3:
+                raise ConfigError(f"footprint needs at least 3 points [[x, y], ...], got {self.footprint!r}")
+            object.__setattr__(self, "footprint", pts)
+
+    @property
+    def inscribed_radius(self) -> float:
+        if self.footprint is None:
+            return self.robot_radius
+        pts = np.asarray(self.footprint + (self.footprint[0],))
+        best = math.inf
+        for (x0, y0), (x1, y1) in zip(pts[:-1], pts[1:]):
+            dx, dy = x1 - x0, y1 - y0
+            t = 0.0 if dx == dy == 0 else max(0.0, min(1.0, -(x0 * dx + y0 * dy) / (dx * dx + dy * dy)))
+            best = min(best, math.hypot(x0 + t * dx, y0 + t * dy))
+        return best
+
+    @property
+    def circumscribed_radius(self) -> float:
+        if self.footprint is None:
+            return self.robot_radius
+        return max(math.hypot(x, y) for x, y in self.footprint)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "CostmapParams":
+        """Build from a dict (e.g. YAML), ignoring keys that belong to other components."""
+        names = {f.name for f in fields(cls)}
+        kwargs = {}
+        for key, value in values.items():
+            if key not in names:
+                continue
+            try:
+                if key == "footprint":
+                    kwargs[key] = None if value in (None, "", "[]") else tuple(tuple(map(float, p)) for p in value)
+                elif key in ("inflate_unknown", "track_unknown_space"):
+                    if not isinstance(value, bool):
+                        raise TypeError
+                    kwargs[key] = value
+                elif key == "lethal_cost_threshold":
+                    kwargs[key] = int(value)
+                else:
+                    kwargs[key] = float(value)
+            except (TypeError, ValueError):
+                raise ConfigError(f"{source}: {key} has invalid value {value!r}") from None
+        return cls(**kwargs)
+
+
+def cost_of_distance(d_m, inscribed: float, inflation_radius: float, scaling: float):
+    """costmap_2d's computeCost for distances in metres (scalar or array); 0 beyond the radius."""
+    d = np.asarray(d_m, dtype=np.float64)
+    factor = np.exp(-scaling * (d - inscribed))
+    out = np.floor((INSCRIBED - 1) * factor).astype(np.int64)
+    out = np.where(d <= inscribed + 1e-9, INSCRIBED, out)
+    out = np.where(d == 0, LETHAL, out)
+    out = np.where(d > inflation_radius + 1e-9, 0, out)
+    return out.astype(np.uint8) if out.ndim else int(out)
+
+
+@dataclass(frozen=True, eq=False)
+class Costmap:
+    """A 2-D uint8 cost grid in costmap_2d values, with its frame and parameters."""
+
+    cost: np.ndarray = field(repr=False)
+    frame: GridFrame
+    params: CostmapParams = CostmapParams()
+
+    @property
+    def resolution(self) -> float:
+        return self.frame.resolution
+
+    @property
+    def circumscribed_cost(self) -> int:
+        """Cost at the circumscribed radius: the paper's 128 'circumscribed' category."""
+        p = self.params
+        return int(cost_of_distance(p.circumscribed_radius, p.inscribed_radius,
+                                    max(p.inflation_radius, p.circumscribed_radius), p.cost_scaling_factor))
+
+    @classmethod
+    def from_occupancy(cls, occupancy, params: CostmapParams = CostmapParams(), frame: GridFrame | None = None) -> "Costmap":
+        """Build from an ``OccupancyMap`` or a raw int8 grid (-1 unknown, 0..100)."""
+        data = getattr(occupancy, "data", occupancy)
+        frame = frame or getattr(occupancy, "frame", None) or GridFrame(data.shape[1], data.shape[0], 1.0)
+        return cls(inflate(static_layer(data, params), frame.resolution, params), frame, params)
+
+    def stats(self) -> dict[str, Any]:
+        c = self.cost
+        n = c.size
+        inflated = (c > 0) & (c < INSCRIBED)
+        return {
+            "lethal": float(np.count_nonzero(c == LETHAL) / n),
+            "inscribed": float(np.count_nonzero(c == INSCRIBED) / n),
+            "inflated": float(np.count_nonzero(inflated) / n),
+            "free": float(np.count_nonzero(c == FREE_SPACE) / n),
+            "no_information": float(np.count_nonzero(c == NO_INFORMATION) / n),
+            "circumscribed_cost": self.circumscribed_cost,
+            "inscribed_radius_m": self.params.inscribed_radius,
+            "circumscribed_radius_m": self.params.circumscribed_radius,
+        }
+
+
+def static_layer(data: np.ndarray, params: CostmapParams = CostmapParams()) -> np.ndarray:
+    """costmap_2d StaticLayer::interpretValue for an occupancy grid (-1, 0..100)."""
+    d = np.asarray(data)
+    out = np.zeros(d.shape, dtype=np.uint8)
+    unknown = d < 0
+    out[unknown] = NO_INFORMATION if params.track_unknown_space else FREE_SPACE
+    out[d >= params.lethal_cost_threshold] = LETHAL
+    return out
+
+
+def inflate(static: np.ndarray, resolution: float, params: CostmapParams = CostmapParams()) -> np.ndarray:
+    """Apply the inflation layer to a static cost grid (vectorised, exact Euclidean distances)."""
+    lethal = static == LETHAL
+    out = static.copy()
+    if not lethal.any():
+        return out
+    radius_m = max(params.inflation_radius, params.inscribed_radius)
+    # Squared distances between cell centres are integers: a lookup table on d^2
+    # replaces exp() over the grid.
+    d2_max = int(math.floor((radius_m / resolution) ** 2 * (1 + 1e-12) + 1e-9))
+    table = cost_of_distance(np.sqrt(np.arange(d2_max + 1, dtype=np.float64)) * resolution,
+                             params.inscribed_radius, radius_m, params.cost_scaling_factor)
+    dist = ndimage.distance_transform_edt(~lethal)
+    d2 = np.rint(dist * dist)
+    near = d2 <= d2_max
+    new = np.zeros(static.shape, dtype=np.uint8)
+    new[near] = table[d2[near].astype(np.int64)]
+    unknown = static == NO_INFORMATION
+    if params.inflate_unknown:
+        take_unknown = unknown & (new > FREE_SPACE)
+    else:
+        take_unknown = unknown & (new >= INSCRIBED)
+    known = ~unknown
+    np.maximum(out, new, out=out, where=known)
+    out[take_unknown] = new[take_unknown]
+    return out

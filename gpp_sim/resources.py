@@ -1,0 +1,50 @@
+"""Locate the project's data folders (maps/, models/, worlds/) from any working directory.
+
+A source checkout or editable install finds them beside the package; a regular
+install finds the copies that pyproject.toml places under ``<prefix>/share/gpp_sim``.
+"""
+
+from __future__ import annotations
+
+import sys
+import sysconfig
+from pathlib import Path
+
+from .errors import ConfigError
+
+
+def _data_dir(name: str) -> Path:
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / name,
+                  Path(sys.prefix) / "share" / "gpp_sim" / name,
+                  Path(sysconfig.get_path("data")) / "share" / "gpp_sim" / name]
+    for c in candidates:
+        if c.is_dir():
+            return c
+    raise ConfigError(f"cannot find the gpp_sim '{name}' folder (looked in {', '.join(map(str, candidates))}); "
+                      "reinstall gpp_sim")
+
+
+def maps_dir() -> Path:
+    return _data_dir("maps")
+
+
+def models_dir() -> Path:
+    return _data_dir("models")
+
+
+def worlds_dir() -> Path:
+    return _data_dir("worlds")
+
+
+def robot_model_path() -> Path:
+    return models_dir() / "turtlebot3_burger.xml"
+
+
+def resolve_map(name_or_path: str) -> Path:
+    """A map path as given, or the name of one of the project's own maps (e.g. 'hospital')."""
+    p = Path(name_or_path)
+    if p.exists() or p.suffix:
+        return p
+    own = maps_dir() / f"{name_or_path}.yaml"
+    return own if own.exists() else p

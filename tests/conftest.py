@@ -1,0 +1,22 @@
+"""Shared fixtures: the repository root and the external maps folder (../shared/extmaps)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXTMAPS = (ROOT / ".." / "shared" / "extmaps").resolve()
+
+
+@pytest.fixture(scope="session")
+def extmaps() -> Path:
+    if not EXTMAPS.is_dir():
+        pytest.skip(f"external maps folder {EXTMAPS} is absent (it lives beside the repository as ../shared/extmaps)")
+    return EXTMAPS
+
+
+@pytest.fixture(scope="session")
+def root() -> Path:
+    return ROOT

@@ -1,0 +1,127 @@
+"""Cost map values against a brute-force costmap_2d reference, cell for cell."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gpp_sim.costmap import (INSCRIBED, LETHAL, NO_INFORMATION, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams,
+                             static_layer)
+from gpp_sim.errors import ConfigError
+from gpp_sim.grid import GridFrame
+from gpp_sim.maps import OccupancyMap
+
+
+def brute_force_costmap(data: np.ndarray, res: float, p: CostmapParams) -> np.ndarray:
+    """Reference: for every cell, the exact distance to every lethal cell within reach,
+    then the costmap_2d formula and the unknown-cell rule, written independently."""
+    h, w = data.shape
+    lethal = data >= p.lethal_cost_threshold
+    unknown = data < 0
+    radius = max(p.inflation_radius, p.inscribed_radius)
+    reach = int(math.floor(radius / res + 1e-9))
+    best = np.full((h, w), np.inf)
+    ys, xs = np.nonzero(lethal)
+    for dy in range(-reach, reach + 1):
+        for dx in range(-reach, reach + 1):
+            d = math.hypot(dx, dy)
+            if d * res > radius + 1e-9:
+                continue
+            ty, tx = ys + dy, xs + dx
+            ok = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
+            np.minimum.at(best, (ty[ok], tx[ok]), d)
+    out = np.zeros((h, w), np.int64)
+    out[unknown] = NO_INFORMATION if p.track_unknown_space else 0
+    out[lethal] = LETHAL
+    ins = p.inscribed_radius
+    for r, c in zip(*np.nonzero(np.isfinite(best) & ~lethal)):
+        dm = best[r, c] * res
+        if dm <= ins + 1e-9:
+            cost = INSCRIBED
+        else:
+            cost = int(math.floor(252 * math.exp(-p.cost_scaling_factor * (dm - ins))))
+        if out[r, c] == NO_INFORMATION:
+            if (cost > 0) if p.inflate_unknown else (cost >= INSCRIBED):
+                out[r, c] = cost
+        else:
+            out[r, c] = max(out[r, c], cost)
+    return out.astype(np.uint8)
+
+
+PARAMS = [
+    CostmapParams(),
+    CostmapParams(robot_radius=0.22, inflation_radius=0.4, cost_scaling_factor=3.0),
+    CostmapParams(inflate_unknown=True),
+    CostmapParams(track_unknown_space=False, inflation_radius=0.3),
+    CostmapParams(footprint=TB3_BURGER_FOOTPRINT, inflation_radius=0.5),
+    CostmapParams(robot_radius=0.0, inflation_radius=0.0),
+]
+
+
+@pytest.mark.parametrize("params", PARAMS)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_random_maps_match_brute_force(params, seed):
+    rng = np.random.default_rng(seed)
+    data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 0, 100, -1], np.int8), size=(37, 53))
+    data[rng.random(data.shape) < 0.02] = 100
+    cm = Costmap.from_occupancy(data, params, frame=GridFrame(53, 37, 0.05))
+    np.testing.assert_array_equal(cm.cost, brute_force_costmap(data, 0.05, params))
+
+
+@pytest.mark.parametrize("name", ["aws_hospital/hospital.yaml", "willow_2010/willow-2010-02-18-0.10.yaml",
+                                  "aws_small_house/map.yaml"])
+def test_real_maps_match_brute_force(extmaps, name):
+    occ = OccupancyMap.load(extmaps / "ros" / name)
+    params = CostmapParams()
+    cm = Costmap.from_occupancy(occ, params)
+    ref = brute_force_costmap(occ.data, occ.resolution, params)
+    np.testing.assert_array_equal(cm.cost, ref)
+    assert cm.cost.dtype == np.uint8 and cm.frame == occ.frame
+
+
+def test_known_values_on_a_single_obstacle():
+    data = np.zeros((41, 41), np.int8)
+    data[20, 20] = 100
+    p = CostmapParams(robot_radius=0.105, inflation_radius=0.55, cost_scaling_factor=10.0)
+    c = Costmap.from_occupancy(data, p, frame=GridFrame(41, 41, 0.05)).cost
+    assert c[20, 20] == LETHAL
+    assert c[20, 22] == INSCRIBED                       # 0.10 m <= 0.105
+    assert c[20, 23] == math.floor(252 * math.exp(-10 * (0.15 - 0.105)))  # 160
+    assert c[20, 31] == math.floor(252 * math.exp(-10 * (0.55 - 0.105)))  # 2 at exactly 0.55 m
+    assert c[20, 32] == 0                               # 0.60 m: beyond the radius
+    assert c[20, 23] == 160 and c[20, 31] == 2
+
+
+def test_circumscribed_cost_is_the_cost_at_the_circumscribed_radius():
+    p = CostmapParams(footprint=TB3_BURGER_FOOTPRINT)
+    assert p.inscribed_radius == pytest.approx(0.041)
+    assert p.circumscribed_radius == pytest.approx(math.hypot(0.105, 0.105))
+    cm = Costmap(np.zeros((2, 2), np.uint8), GridFrame(2, 2, 0.05), p)
+    assert cm.circumscribed_cost == math.floor(252 * math.exp(-10 * (math.hypot(0.105, 0.105) - 0.041)))
+    assert Costmap(np.zeros((2, 2), np.uint8), GridFrame(2, 2, 0.05)).circumscribed_cost == INSCRIBED
+
+
+def test_static_layer_values():
+    data = np.array([[-1, 0, 50, 99, 100]], np.int8)
+    assert static_layer(data).tolist() == [[255, 0, 0, 0, 254]]
+    assert static_layer(data, CostmapParams(track_unknown_space=False)).tolist() == [[0, 0, 0, 0, 254]]
+    assert static_layer(data, CostmapParams(lethal_cost_threshold=50)).tolist() == [[255, 0, 254, 254, 254]]
+
+
+@pytest.mark.parametrize("kwargs,field", [({"robot_radius": -1}, "robot_radius"),
+                                          ({"inflation_radius": float("nan")}, "inflation_radius"),
+                                          ({"cost_scaling_factor": -2}, "cost_scaling_factor"),
+                                          ({"footprint": [[0, 0]]}, "footprint")])
+def test_bad_parameters_name_the_field(kwargs, field):
+    with pytest.raises(ConfigError, match=field):
+        CostmapParams(**kwargs)
+
+
+def test_from_mapping_reads_nav2_names_and_rejects_bad_types():
+    p = CostmapParams.from_mapping({"inflation_radius": 0.3, "cost_scaling_factor": "4", "inflate_unknown": True,
+                                    "desired_linear_vel": 0.5})
+    assert (p.inflation_radius, p.cost_scaling_factor, p.inflate_unknown) == (0.3, 4.0, True)
+    with pytest.raises(ConfigError, match="inflate_unknown"):
+        CostmapParams.from_mapping({"inflate_unknown": "yes"}, source="p.yaml")
