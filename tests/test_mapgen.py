@@ -1,0 +1,42 @@
+"""The project's own maps: up to date with the generator, the sizes asked for, passable doors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from gpp_sim.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.mapgen import MAPS
+from gpp_sim.maps import OccupancyMap
+from gpp_sim.resources import maps_dir
+
+
+@pytest.mark.parametrize("spec", MAPS, ids=lambda s: s.name)
+def test_committed_map_equals_generator_output(spec):
+    committed = OccupancyMap.load(maps_dir() / f"{spec.name}.yaml")
+    fresh = spec.build().to_map(spec.name)
+    np.testing.assert_array_equal(committed.data, fresh.data,
+                                  err_msg=f"maps/{spec.name} is stale: run python -m gpp_sim.mapgen maps/")
+    assert committed.frame == fresh.frame
+
+
+@pytest.mark.parametrize("name,size", [("hospital", (55.0, 24.0)), ("corridors_1", (60.0, 17.0)),
+                                       ("corridors_2", (60.0, 17.0)), ("small", (8.0, 6.0))])
+def test_sizes_and_resolution(name, size):
+    occ = OccupancyMap.load(maps_dir() / f"{name}.yaml")
+    assert occ.resolution == 0.05
+    assert occ.frame.size_m == pytest.approx(size)
+
+
+@pytest.mark.parametrize("spec", MAPS, ids=lambda s: s.name)
+def test_free_space_is_one_region_for_an_inflated_burger(spec):
+    """Every room is reachable: cells below INSCRIBED form one 8-connected region,
+    so every door leaves the robot (radius 0.105 m) a way through."""
+    occ = OccupancyMap.load(maps_dir() / f"{spec.name}.yaml")
+    cm = Costmap.from_occupancy(occ, CostmapParams())
+    passable = cm.cost < INSCRIBED
+    labels, n = ndimage.label(passable, structure=np.ones((3, 3)))
+    sizes = np.bincount(labels.ravel())[1:]
+    assert sizes.max() / passable.sum() > 0.999, f"{spec.name}: {n} separate regions"
+    assert occ.fractions()["occupied"] > 0.02
