@@ -32,23 +32,28 @@ def flatten(values: Mapping[str, Any], *, source: str) -> dict[str, Any]:
     return out
 
 
-def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
-    """Read a parameter YAML into a flat dict; ``None`` gives an empty dict."""
-    if path is None:
-        return {}
+def read_yaml(path: str | os.PathLike, *, what: str) -> Any:
+    """Parse a YAML file; every failure is a ConfigError naming the file (and line)."""
     p = Path(path)
     try:
-        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+        return yaml.safe_load(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ConfigError(f"{p}: parameter file not found") from None
+        raise ConfigError(f"{p}: {what} not found") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read parameter file ({exc})") from None
+        raise ConfigError(f"{p}: cannot read {what} ({exc})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{p}: invalid YAML{at}") from None
+
+
+def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
+    """Read a parameter YAML into a flat dict; ``None`` gives an empty dict."""
+    if path is None:
+        return {}
+    doc = read_yaml(path, what="parameter file")
     if doc is None:
         return {}
     if not isinstance(doc, Mapping):
-        raise ConfigError(f"{p}: a parameter file must be a mapping of name: value")
-    return flatten(doc, source=str(p))
+        raise ConfigError(f"{path}: a parameter file must be a mapping of name: value")
+    return flatten(doc, source=str(path))
