@@ -1,0 +1,459 @@
+"""Occupancy map -> MuJoCo world: wall boxes, floor, lights, cameras and the included Burger.
+
+Occupied cells (and unknown ones under ``unknown='wall'``) are merged into a few
+large boxes by a greedy maximal-rectangle cover: every wall cell lies in at
+least one box, boxes may overlap, and a box covers only wall cells plus, up to
+``wall_tolerance`` (default 0.05 m, one cell of a 0.05 m map), the free cells
+bordering them. Wall geoms cost simulation time every step even when nothing
+touches them (DESIGN.md section 4): on the AWS hospital map the exact cover
+needs 3,648 boxes and steps at about 0.2 x the robot-alone rate, the default
+1,024 boxes at about 0.45 x (scripts/bench_world.py). ``wall_tolerance=0``
+gives the exact cover.
+
+World geoms the closed loop can tell apart from the robot: walls are named
+``wall_<k>``, use default class ``"wall"`` and geom group ``WALL_GROUP`` (1); the
+floor is ``"floor"`` in group 0. The robot's geoms are in groups 2 and 3.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+from .errors import ConfigError, MapError
+from .robot import BASE_BODY, MODEL_FILENAME, yaw_to_quat
+
+if TYPE_CHECKING:  # pragma: no cover
+    import mujoco
+
+    from .maps import OccupancyMap
+
+WALL_CLASS = "wall"
+WALL_GROUP = 1
+WALL_PREFIX = "wall_"
+FLOOR_GEOM = "floor"
+OVERVIEW_CAMERA = "overview"
+UNKNOWN_POLICIES = ("wall", "free")
+GENERATOR_VERSION = 1
+
+
+def models_dir() -> Path:
+    """The project's models/ folder (installed copy or checkout)."""
+    from .resources import models_dir as _models_dir
+
+    return _models_dir()
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """How a map becomes a world.
+
+    ``wall_height`` in metres; ``unknown`` is ``'wall'`` (unknown cells become walls,
+    the safe default) or ``'free'``; ``wall_tolerance`` (metres, rounded down to whole
+    cells) lets a box also cover non-wall cells that many 8-neighbour rings from a wall
+    cell, which merges the ragged edges of scanned maps into far fewer boxes (0 gives
+    the exact cover); ``floor_margin`` is floor beyond the map edge;
+    ``image_width``/``image_height`` size the offscreen buffer and frame the overview
+    camera (its aspect ratio); ``overview_fovy`` in degrees.
+    """
+
+    wall_height: float = 0.5
+    unknown: str = "wall"
+    wall_tolerance: float = 0.05
+    floor_margin: float = 2.0
+    image_width: int = 640
+    image_height: int = 480
+    overview_fovy: float = 45.0
+
+    def __post_init__(self) -> None:
+        h = self.wall_height
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
+            raise ConfigError(f"wall_height must be a number > 0 (metres), got {h!r}")
+        if self.unknown not in UNKNOWN_POLICIES:
+            raise ConfigError(f"unknown must be one of {', '.join(UNKNOWN_POLICIES)}, got {self.unknown!r}")
+        t = self.wall_tolerance
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+            raise ConfigError(f"wall_tolerance must be a number >= 0 (metres), got {t!r}")
+        if not (math.isfinite(self.floor_margin) and self.floor_margin >= 0):
+            raise ConfigError(f"floor_margin must be >= 0, got {self.floor_margin!r}")
+        for key in ("image_width", "image_height"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 16:
+                raise ConfigError(f"{key} must be an integer >= 16 pixels, got {v!r}")
+        if not 1.0 <= self.overview_fovy <= 170.0:
+            raise ConfigError(f"overview_fovy must lie in [1, 170] degrees, got {self.overview_fovy!r}")
+
+
+    @classmethod
+    def from_mapping(cls, values, *, source: str = "parameters") -> "WorldParams":
+        """Build from a dict (e.g. a parameter YAML), ignoring keys of other components."""
+        kwargs = {}
+        for f in fields(cls):
+            if f.name not in values:
+                continue
+            v = values[f.name]
+            try:
+                if f.name == "unknown":
+                    kwargs[f.name] = str(v)
+                elif f.name in ("image_width", "image_height"):
+                    if isinstance(v, bool) or float(v) != int(v):
+                        raise ValueError
+                    kwargs[f.name] = int(v)
+                else:
+                    if isinstance(v, bool):
+                        raise TypeError
+                    kwargs[f.name] = float(v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"{source}: {f.name} has invalid value {v!r}") from None
+        return cls(**kwargs)
+
+
+# ---------------------------------------------------------------- wall cells -> boxes
+def wall_mask(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
+    """Cells that become walls: occupied (100), plus unknown under ``unknown='wall'``."""
+    mask = occ.occupied_mask()
+    if params.unknown == "wall":
+        mask = mask | occ.unknown_mask()
+    return np.ascontiguousarray(mask, dtype=np.bool_)
+
+
+def tolerance_cells(resolution: float, params: WorldParams) -> int:
+    """``wall_tolerance`` in whole cells (rounded down)."""
+    return int(math.floor(params.wall_tolerance / resolution + 1e-9))
+
+
+def allowed_mask(wall: np.ndarray, cells: int) -> np.ndarray:
+    """Cells a wall box may cover: wall cells and those within ``cells`` 8-neighbour rings."""
+    if cells <= 0:
+        return wall
+    from scipy import ndimage
+
+    return ndimage.binary_dilation(wall, structure=np.ones((3, 3), dtype=bool), iterations=cells)
+
+
+@njit(cache=True)
+def _full_row(may, r, c0, c1):
+    for k in range(c0, c1):
+        if not may[r, k]:
+            return False
+    return True
+
+@njit(cache=True)
+def _full_col(may, c, r0, r1):
+    for k in range(r0, r1):
+        if not may[k, c]:
+            return False
+    return True
+
+@njit(cache=True)
+def _cover_kernel(must, may):
+    h, w = must.shape
+    covered = np.zeros((h, w), dtype=np.bool_)
+    out = np.empty((h * w // 2 + 1, 4), dtype=np.int32)
+    n = 0
+    for r in range(h):
+        for c in range(w):
+            if not must[r, c] or covered[r, c]:
+                continue
+            best_gain = -1
+            br0 = bc0 = br1 = bc1 = 0
+            for order in range(2):
+                if order == 0:
+                    c0 = c
+                    while c0 > 0 and may[r, c0 - 1]:
+                        c0 -= 1
+                    c1 = c + 1
+                    while c1 < w and may[r, c1]:
+                        c1 += 1
+                    r0 = r
+                    while r0 > 0 and _full_row(may, r0 - 1, c0, c1):
+                        r0 -= 1
+                    r1 = r + 1
+                    while r1 < h and _full_row(may, r1, c0, c1):
+                        r1 += 1
+                else:
+                    r0 = r
+                    while r0 > 0 and may[r0 - 1, c]:
+                        r0 -= 1
+                    r1 = r + 1
+                    while r1 < h and may[r1, c]:
+                        r1 += 1
+                    c0 = c
+                    while c0 > 0 and _full_col(may, c0 - 1, r0, r1):
+                        c0 -= 1
+                    c1 = c + 1
+                    while c1 < w and _full_col(may, c1, r0, r1):
+                        c1 += 1
+                # trim to the bounding box of the must cells inside, count new ones
+                gain = 0
+                tr0 = h; tr1 = -1; tc0 = w; tc1 = -1
+                for i in range(r0, r1):
+                    for k in range(c0, c1):
+                        if must[i, k]:
+                            if i < tr0: tr0 = i
+                            if i > tr1: tr1 = i
+                            if k < tc0: tc0 = k
+                            if k > tc1: tc1 = k
+                            if not covered[i, k]:
+                                gain += 1
+                if gain > best_gain:
+                    best_gain = gain
+                    br0, bc0, br1, bc1 = tr0, tc0, tr1 + 1, tc1 + 1
+            for i in range(br0, br1):
+                for k in range(bc0, bc1):
+                    covered[i, k] = True
+            out[n, 0] = br0; out[n, 1] = bc0; out[n, 2] = br1; out[n, 3] = bc1
+            n += 1
+    return out[:n].copy()
+
+
+def cover_rectangles(must: np.ndarray, may: np.ndarray | None = None) -> np.ndarray:
+    """Rectangles ``[row0, col0, row1, col1)`` (int32, ends exclusive) covering every ``must``
+    cell and lying inside ``may`` (default: ``must``, an exact cover).
+
+    Greedy: for each ``must`` cell not yet covered (rows bottom-up, columns left to
+    right) grow a maximal horizontal-first and a maximal vertical-first rectangle of
+    ``may`` cells through it, trim each to the bounding box of the ``must`` cells it
+    holds, and keep the one covering more new ``must`` cells. Boxes may overlap.
+    """
+    m = np.ascontiguousarray(must, dtype=np.bool_)
+    if m.ndim != 2:
+        raise ValueError("mask must be 2-D")
+    a = m if may is None else np.ascontiguousarray(may, dtype=np.bool_) | m
+    if a.shape != m.shape:
+        raise ValueError("must and may masks differ in shape")
+    if m.size == 0 or not m.any():
+        return np.zeros((0, 4), dtype=np.int32)
+    return _cover_kernel(m, a)
+
+
+def wall_boxes(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
+    """Wall boxes as rows ``[cx, cy, half_x, half_y]`` in metres (map frame)."""
+    wall = wall_mask(occ, params)
+    rects = cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params)))
+    f = occ.frame
+    res = f.resolution
+    x0 = f.origin_x + rects[:, 1] * res
+    x1 = f.origin_x + rects[:, 3] * res
+    y0 = f.origin_y + rects[:, 0] * res
+    y1 = f.origin_y + rects[:, 2] * res
+    return np.column_stack([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (x1 - x0), 0.5 * (y1 - y0)])
+
+
+# ---------------------------------------------------------------- MJCF text
+def _f(v: float) -> str:
+    """Short exact-enough decimal (12 significant digits, no trailing zeros)."""
+    s = f"{float(v):.12g}"
+    return "0" if s == "-0" else s
+
+
+def home_pose(occ: "OccupancyMap", params: WorldParams = WorldParams()) -> tuple[float, float, float]:
+    """(x, y, 0) at the centre of the non-wall cell farthest from any wall cell or the map edge.
+
+    Worlds carry it as keyframe ``"home"`` so a viewer can drop the robot somewhere free.
+    """
+    from scipy import ndimage
+
+    open_ = ~wall_mask(occ, params)
+    padded = np.pad(open_, 1, constant_values=False)
+    dist = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
+    r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    x, y = occ.frame.cell_to_world(int(r), int(c))
+    return float(x), float(y), 0.0
+
+
+def _source_name(occ: "OccupancyMap") -> str:
+    return Path(occ.source).name if occ.source else "an in-memory map"
+
+
+def _check_map(occ: "OccupancyMap", params: WorldParams) -> None:
+    free = occ.free_mask()
+    if params.unknown == "free":
+        free = free | occ.unknown_mask()
+    if not free.any():
+        where = occ.source or "map"
+        raise MapError(f"{where}: the map has no free cell, so a world built from it has no room for the robot")
+
+
+def _overview_camera(occ: "OccupancyMap", params: WorldParams) -> str:
+    f = occ.frame
+    wx, wy = f.size_m
+    cx, cy = f.origin_x + 0.5 * wx, f.origin_y + 0.5 * wy
+    aspect = params.image_width / params.image_height
+    # put the map's long side along the image's long side
+    if (wx >= wy) == (aspect >= 1.0):
+        xyaxes = "1 0 0 0 1 0"
+        img_w, img_h = wx, wy
+    else:
+        xyaxes = "0 1 0 -1 0 0"
+        img_w, img_h = wy, wx
+    t = math.tan(math.radians(params.overview_fovy) / 2.0)
+    half = max(0.5 * img_h, 0.5 * img_w / aspect) * 1.04
+    z = half / t + params.wall_height
+    return (f'<camera name="{OVERVIEW_CAMERA}" pos="{_f(cx)} {_f(cy)} {_f(z)}" xyaxes="{xyaxes}" '
+            f'fovy="{_f(params.overview_fovy)}"/>')
+
+
+def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot_include: str,
+              name: str = "world", source: str | None = None) -> str:
+    """MJCF text of a world for ``occ``; ``robot_include`` is the include path of the robot file."""
+    _check_map(occ, params)
+    boxes = wall_boxes(occ, params)
+    f = occ.frame
+    wx, wy = f.size_m
+    cx, cy = f.origin_x + 0.5 * wx, f.origin_y + 0.5 * wy
+    hz = 0.5 * params.wall_height
+    fx, fy = 0.5 * wx + params.floor_margin, 0.5 * wy + params.floor_margin
+    extent = math.hypot(wx, wy)
+    lines = [
+        f"<!-- Generated by gpp_sim.world (generator {GENERATOR_VERSION}) from {source or _source_name(occ)}:",
+        f"     {f.width} x {f.height} cells at {_f(f.resolution)} m, origin {_f(f.origin_x)} {_f(f.origin_y)};",
+        f"     wall_height {_f(params.wall_height)}, unknown {params.unknown}, wall_tolerance "
+        f"{_f(params.wall_tolerance)} m; {len(boxes)} wall boxes.",
+        "     Regenerate with scripts/make_worlds.py (or gpp-sim world); do not edit by hand. -->",
+        f'<mujoco model="{name}">',
+        f'  <include file="{robot_include}"/>',
+        f'  <statistic center="{_f(cx)} {_f(cy)} 0" extent="{_f(extent)}"/>',
+        "  <visual>",
+        f'    <global offwidth="{params.image_width}" offheight="{params.image_height}"/>',
+        '    <headlight diffuse="0.5 0.5 0.5" ambient="0.3 0.3 0.3" specular="0 0 0"/>',
+        '    <quality shadowsize="0"/>',
+        "  </visual>",
+        "  <default>",
+        f'    <default class="{WALL_CLASS}">',
+        f'      <geom type="box" group="{WALL_GROUP}" material="wall" friction="0.6 0.005 0.0001"/>',
+        "    </default>",
+        "  </default>",
+        "  <asset>",
+        '    <texture name="grid" type="2d" builtin="checker" rgb1="0.85 0.85 0.82" rgb2="0.75 0.75 0.72"'
+        ' width="512" height="512"/>',
+        '    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true"/>',
+        '    <material name="wall" rgba="0.45 0.5 0.6 1"/>',
+        "  </asset>",
+        "  <worldbody>",
+        '    <light name="sun" directional="true" castshadow="false" pos="0 0 10" dir="0.3 0.2 -1"'
+        ' diffuse="0.6 0.6 0.6"/>',
+        f'    <geom name="{FLOOR_GEOM}" type="plane" group="0" material="floor" '
+        f'pos="{_f(cx)} {_f(cy)} 0" size="{_f(fx)} {_f(fy)} 0.05"/>',
+        "    " + _overview_camera(occ, params),
+    ]
+    for k, (bx, by, sx, sy) in enumerate(boxes):
+        lines.append(f'    <geom name="{WALL_PREFIX}{k}" class="{WALL_CLASS}" pos="{_f(bx)} {_f(by)} {_f(hz)}" '
+                     f'size="{_f(sx)} {_f(sy)} {_f(hz)}"/>')
+    hx, hy, hyaw = home_pose(occ, params)
+    q = yaw_to_quat(hyaw)
+    # qpos layout of the included robot: free joint (x y z qw qx qy qz), left and right wheel angles
+    lines += ["  </worldbody>", "  <keyframe>",
+              f'    <key name="home" qpos="{_f(hx)} {_f(hy)} 0 {_f(q[0])} 0 0 {_f(q[3])} 0 0"/>',
+              "  </keyframe>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
+def _include_path(out_dir: Path) -> str:
+    robot = models_dir() / MODEL_FILENAME
+    try:
+        return Path(os.path.relpath(robot, out_dir.resolve())).as_posix()
+    except ValueError:  # different drive on Windows
+        return robot.as_posix()
+
+
+def world_file_text(occ: "OccupancyMap", out: str | os.PathLike, params: WorldParams = WorldParams(), *,
+                    source: str | None = None) -> str:
+    """The exact text :func:`write_world` writes to ``out`` (compare to check a file is up to date)."""
+    out = Path(out)
+    return world_xml(occ, params, robot_include=_include_path(out.parent), name=out.stem, source=source)
+
+
+def write_world(occ: "OccupancyMap", out: str | os.PathLike, params: WorldParams = WorldParams(), *,
+                source: str | None = None) -> Path:
+    """Write the world MJCF to ``out``; the robot is included by a path relative to it."""
+    out = Path(out)
+    text = world_file_text(occ, out, params, source=source)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{out}: cannot write the world file ({exc.strerror or exc})") from None
+    return out
+
+
+def map_yaml_files(folder: str | os.PathLike) -> list[Path]:
+    """The ROS map YAMLs in ``folder`` (YAML files with an ``image`` key; scenario files are skipped)."""
+    import yaml
+
+    out = []
+    for p in sorted(Path(folder).glob("*.yaml")):
+        try:
+            doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError, UnicodeDecodeError):
+            continue
+        if isinstance(doc, dict) and isinstance(doc.get("image"), str):
+            out.append(p)
+    return out
+
+
+# ---------------------------------------------------------------- compiled models
+def _place(spec, start) -> None:
+    if start is None:
+        return
+    x, y, yaw = (float(v) for v in start)
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise ConfigError(f"start pose must be finite numbers, got {start!r}")
+    body = spec.body(BASE_BODY)
+    body.pos = [x, y, 0.0]
+    body.quat = yaw_to_quat(yaw)
+
+
+def build_world_model(occ: "OccupancyMap", params: WorldParams = WorldParams(), *,
+                      start: tuple[float, float, float] | None = None,
+                      name: str = "world") -> "mujoco.MjModel":
+    """Compiled world for ``occ`` with the robot's initial pose (qpos0) at ``start`` (x, y, yaw)."""
+    import mujoco
+
+    xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name)
+    spec = mujoco.MjSpec.from_string(xml)
+    _place(spec, start)
+    return spec.compile()
+
+
+def load_world(path: str | os.PathLike, *, start: tuple[float, float, float] | None = None) -> "mujoco.MjModel":
+    """Compile a world file (e.g. worlds/hospital.xml), optionally moving the robot's qpos0 to ``start``."""
+    import mujoco
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: world file not found (make one with gpp-sim world --map MAP --out {p})")
+    try:
+        spec = mujoco.MjSpec.from_file(str(p))
+        _place(spec, start)
+        return spec.compile()
+    except ValueError as exc:
+        raise ConfigError(f"{p}: not a loadable MuJoCo world ({str(exc).splitlines()[0]})") from None
+
+
+def plane_world_xml(*, size: float = 50.0) -> str:
+    """The robot alone on a floor plane (the baseline of world benchmarks and drive checks)."""
+    robot = (models_dir() / MODEL_FILENAME).as_posix()
+    return (f'<mujoco model="plane"><include file="{robot}"/>'
+            '<worldbody><light name="sun" directional="true" castshadow="false" pos="0 0 10" dir="0 0 -1"/>'
+            f'<geom name="{FLOOR_GEOM}" type="plane" size="{_f(size)} {_f(size)} 0.05"/></worldbody></mujoco>')
+
+
+def build_plane_model(*, start: tuple[float, float, float] | None = None) -> "mujoco.MjModel":
+    import mujoco
+
+    spec = mujoco.MjSpec.from_string(plane_world_xml())
+    _place(spec, start)
+    return spec.compile()
+
+
+def wall_geom_ids(model) -> np.ndarray:
+    """Ids of the wall geoms (static world geoms in the wall group, named ``wall_<k>``)."""
+    ids = np.flatnonzero((model.geom_bodyid == 0) & (model.geom_group == WALL_GROUP))
+    return ids.astype(np.int32)
