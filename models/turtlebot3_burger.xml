@@ -11,7 +11,7 @@
 <mujoco model="turtlebot3_burger">
   <compiler angle="radian" autolimits="true"/>
 
-  <option integrator="implicitfast" timestep="0.002"/>
+  <option integrator="implicitfast" timestep="0.005"/>
 
   <default>
     <default class="turtlebot3_burger">

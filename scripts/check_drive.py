@@ -1,6 +1,6 @@
 """Drive checks of the MuJoCo TurtleBot3 Burger on a flat floor (issue 5 targets).
 
-    .venv/bin/python scripts/check_drive.py [--timestep 0.002] [--json OUT]
+    .venv/bin/python scripts/check_drive.py [--timestep 0.005] [--json OUT]
 
 Prints, for each manoeuvre, the measured figure, the target and PASS/FAIL:
 straight 0.22 m/s (speed within 3 % from 1 s on), spin 2.84 rad/s (yaw rate
@@ -144,7 +144,7 @@ def check_slip(ts):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--timestep", type=float, default=0.002)
+    ap.add_argument("--timestep", type=float, default=0.005)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     results = [check_straight(args.timestep), check_spin(args.timestep), *check_arcs(args.timestep),
