@@ -1,0 +1,440 @@
+"""Closed-loop navigation in MuJoCo: plan, follow with a registered controller, check arrival.
+
+Physics runs at the model's timestep (or ``physics_timestep``); the controller runs
+every ``round(1 / (controller_frequency * timestep))`` physics steps, which must be
+a whole number (checked). Each physics step is checked for contacts between a
+robot geom other than the wheels and caster and any world geom: one such contact
+ends the run as ``collision``. Localisation is the simulated base pose, or wheel
+odometry integrated from the encoders (which drifts with wheel slip as real
+odometry does). A Nav2-style goal checker and progress checker end the run;
+the robot replans from its pose when it strays farther than ``replan_distance``
+from the plan. Everything is driven by simulated time and seeded noise, so the
+same scenario and seed give the same trajectory bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .control import make_controller
+from .costmap import Costmap, CostmapParams
+from .errors import ConfigError, InvalidPoseError, NoPathError
+from .lidar import Lidar, LidarParams
+from .maps import OCCUPIED, OccupancyMap
+from .robot import BURGER, DiffDriveSpec, RobotHandles
+from .world import WorldParams, build_world_model, wall_geom_ids
+
+STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
+LOCALIZATION = ("ground_truth", "odometry")
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Closed-loop settings; names follow Nav2's controller server where it has one."""
+
+    planner: str = "gpp"
+    controller: str = "regulated_pure_pursuit"
+    controller_frequency: float = 20.0
+    physics_timestep: float | None = None      # None: the model's own timestep
+    max_time: float | None = None              # None: 2 x (plan length / desired speed) + 30 s
+    xy_goal_tolerance: float = 0.05
+    yaw_goal_tolerance: float = 0.1
+    required_movement_radius: float = 0.5      # progress checker (SimpleProgressChecker)
+    movement_time_allowance: float = 10.0
+    replan_distance: float = 0.5               # replan when this far from the plan (m)
+    max_replans: int = 20
+    localization: str = "ground_truth"
+    lidar: bool = True
+    lidar_frequency: float = 5.0
+    seed: int = 0
+    settle_time: float = 0.3                   # zero command after arrival, then final errors
+    goal_settle_timeout: float = 2.0           # within tolerance this long counts as arrived
+    contact_guard: float = 0.05                # check contacts every physics step nearer walls than this (m)
+
+    def __post_init__(self) -> None:
+        for name in ("goal_settle_timeout", "contact_guard", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
+                     "movement_time_allowance", "replan_distance", "lidar_frequency"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"{name} must be a number > 0, got {v!r}")
+        for name in ("physics_timestep", "max_time"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                                  or v <= 0):
+                raise ConfigError(f"{name} must be a number > 0 (or null), got {v!r}")
+        if self.localization not in LOCALIZATION:
+            raise ConfigError(f"localization must be one of {', '.join(LOCALIZATION)}, got {self.localization!r}")
+        if not isinstance(self.max_replans, int) or self.max_replans < 0:
+            raise ConfigError(f"max_replans must be an integer >= 0, got {self.max_replans!r}")
+        if not isinstance(self.settle_time, (int, float)) or not 0 <= self.settle_time <= 10:
+            raise ConfigError(f"settle_time must lie in [0, 10] s, got {self.settle_time!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
+        names = {f.name for f in fields(cls)}
+        kwargs = {k: v for k, v in values.items() if k in names}
+        if "controller_frequency" in kwargs and isinstance(kwargs["controller_frequency"], int):
+            kwargs["controller_frequency"] = float(kwargs["controller_frequency"])
+        try:
+            return cls(**kwargs)
+        except (ConfigError, TypeError) as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+
+
+@dataclass
+class RunResult:
+    """Outcome of one closed-loop run (the DESIGN.md ``run`` JSON keys, and more)."""
+
+    status: str
+    collisions: int = 0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    real_time_factor: float = 0.0
+    planning_time_s: float = 0.0
+    path_length_m: float = 0.0
+    travelled_m: float = 0.0
+    final_position_error_m: float = math.nan
+    final_yaw_error_rad: float = math.nan
+    min_clearance_m: float = math.nan
+    replans: int = 0
+    cross_track_error_median_m: float = math.nan
+    cross_track_error_p95_m: float = math.nan
+    physics_steps: int = 0
+    message: str = ""
+    trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)  # t, x, y, yaw
+    plan_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "arrived"
+
+    def to_json(self) -> dict[str, Any]:
+        out = {}
+        for k, v in asdict(self).items():
+            if k in ("trajectory", "plan_poses"):
+                continue
+            if isinstance(v, float) and not math.isfinite(v):
+                v = None
+            out[k] = v
+        return out
+
+
+def _angle_diff(a: float, b: float) -> float:
+    return (a - b + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class SimWorld:
+    """A map made ready for closed-loop runs: cost map, compiled MuJoCo world, robot handles.
+
+    Build once per map and reuse across runs (``run`` resets the state each time).
+    """
+
+    def __init__(self, occ: OccupancyMap, *, costmap_params: CostmapParams = CostmapParams(),
+                 world_params: WorldParams = WorldParams(), physics_timestep: float | None = None):
+        self.occ = occ
+        self.costmap = Costmap.from_occupancy(occ, costmap_params)
+        self.world_params = world_params
+        self.model = build_world_model(occ, world_params, name=Path(occ.source or "world").stem)
+        if physics_timestep is not None:
+            self.model.opt.timestep = float(physics_timestep)
+        self.handles = RobotHandles.from_model(self.model)
+        self.drive = DiffDriveSpec.from_model(self.model)
+        m = self.model
+        ng = m.ngeom
+        self.chassis_mask = np.zeros(ng, dtype=bool)
+        self.chassis_mask[list(self.handles.chassis_geoms)] = True
+        self.world_mask = m.geom_bodyid == 0
+        self.wall_ids = wall_geom_ids(m)
+        # Wall boxes' xy extents for the clearance query (axis-aligned, static).
+        pos, size = m.geom_pos[self.wall_ids], m.geom_size[self.wall_ids]
+        self._wall_lo = pos[:, :2] - size[:, :2]
+        self._wall_hi = pos[:, :2] + size[:, :2]
+        self._chassis = np.array(sorted(self.handles.chassis_geoms), dtype=np.int32)
+        self._chassis_list = self.chassis_mask.tolist()
+        self._world_list = self.world_mask.tolist()
+
+    def chassis_contacts(self, data) -> int:
+        """Number of current contacts between a chassis geom (not wheel or caster) and a world geom."""
+        n = data.ncon
+        if not n:
+            return 0
+        ch, wl = self._chassis_list, self._world_list
+        return sum(1 for a, b in data.contact.geom[:n].tolist() if (ch[a] and wl[b]) or (ch[b] and wl[a]))
+
+    @classmethod
+    def from_map(cls, map_path: str | Path, params: Mapping[str, Any] | None = None,
+                 *, physics_timestep: float | None = None) -> "SimWorld":
+        params = dict(params or {})
+        occ = OccupancyMap.load(map_path)
+        return cls(occ, costmap_params=CostmapParams.from_mapping(params, source="parameters"),
+                   world_params=_world_params(params), physics_timestep=physics_timestep)
+
+    def clearance(self, data, *, reach: float = 0.6) -> float:
+        """Smallest distance (m) between the robot's chassis geoms and any wall; ``reach`` if none is closer."""
+        import mujoco
+
+        x, y = data.xpos[self.handles.base_body, :2]
+        near = np.flatnonzero((self._wall_lo[:, 0] < x + reach) & (self._wall_hi[:, 0] > x - reach)
+                              & (self._wall_lo[:, 1] < y + reach) & (self._wall_hi[:, 1] > y - reach))
+        best = reach
+        for w in self.wall_ids[near]:
+            for g in self._chassis:
+                best = min(best, mujoco.mj_geomDistance(self.model, data, int(g), int(w), reach, None))
+        return float(best)
+
+
+def _world_params(params: Mapping[str, Any]) -> WorldParams:
+    names = {f.name for f in fields(WorldParams)}
+    return WorldParams(**{k: v for k, v in params.items() if k in names})
+
+
+def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
+    """Start/goal in a wall or off the map: InvalidPoseError naming the pose."""
+    x, y = float(pose[0]), float(pose[1])
+    if not all(math.isfinite(float(v)) for v in pose):
+        raise InvalidPoseError(f"{name} pose {tuple(pose)} is not finite")
+    r, c = world.occ.world_to_cell(x, y)
+    if not world.occ.frame.contains(r, c):
+        w, h = world.occ.frame.size_m
+        raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is off the map (x in [{world.occ.frame.origin_x:g}, "
+                               f"{world.occ.frame.origin_x + w:g}], y in [{world.occ.frame.origin_y:g}, "
+                               f"{world.occ.frame.origin_y + h:g}])")
+    if world.occ.data[r, c] == OCCUPIED:
+        raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is inside a wall (cell row {r}, col {c})")
+
+
+class _Odometry:
+    """Dead reckoning from wheel encoder angles (midpoint integration)."""
+
+    def __init__(self, pose, enc, drive: DiffDriveSpec):
+        self.x, self.y, self.yaw = (float(v) for v in pose)
+        self.enc = np.array(enc, dtype=np.float64)
+        self.r, self.b = drive.wheel_radius, drive.wheel_separation
+
+    def update(self, enc) -> tuple[float, float, float]:
+        enc = np.asarray(enc, dtype=np.float64)
+        dl, dr = (enc - self.enc) * self.r
+        self.enc = enc.copy()
+        ds, dth = 0.5 * (dl + dr), (dr - dl) / self.b
+        mid = self.yaw + 0.5 * dth
+        self.x += ds * math.cos(mid)
+        self.y += ds * math.sin(mid)
+        self.yaw = _angle_diff(self.yaw + dth, 0.0)
+        return self.x, self.y, self.yaw
+
+
+def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
+        planner_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
+        logger=None, video=None, on_progress: Callable[[float, float], None] | None = None) -> RunResult:
+    """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened.
+
+    ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``) only read the
+    state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    """
+    import mujoco
+
+    from .planner import PlannerParams, make_planner
+
+    wall0 = time.perf_counter()
+    start = tuple(float(v) for v in start)
+    goal = tuple(float(v) for v in goal)
+    check_pose_on_map(world, start, "start")
+    check_pose_on_map(world, goal, "goal")
+    m = world.model
+    if params.physics_timestep is not None:
+        m.opt.timestep = params.physics_timestep
+    dt_phys = float(m.opt.timestep)
+    ratio = 1.0 / (params.controller_frequency * dt_phys)
+    n_sub = int(round(ratio))
+    if n_sub < 1 or abs(ratio - n_sub) > 1e-6:
+        raise ConfigError(f"control period 1/{params.controller_frequency:g} s is not a whole number of physics "
+                          f"steps of {dt_phys:g} s ({ratio:.4f}); choose controller_frequency so that "
+                          "1 / (frequency x timestep) is an integer")
+    dt_ctrl = n_sub * dt_phys
+    h = world.handles
+    drive = world.drive
+    names = {f.name for f in fields(PlannerParams)}
+    pp = {k: v for k, v in (planner_params or {}).items() if k in names}
+    if world.world_params.unknown == "wall":
+        pp.setdefault("allow_unknown", False)  # unknown cells are walls in this world
+    planner = make_planner(params.planner, **pp)
+    ctrl_params = dict(controller_params or {})
+    ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
+    ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
+    ctrl_params.setdefault("controller_frequency", params.controller_frequency)
+    controller = make_controller(params.controller, ctrl_params)
+
+    data = mujoco.MjData(m)
+    h.set_pose(m, data, *start)
+    lidar = Lidar(m, LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)) if params.lidar else None
+
+    result = RunResult(status="no_plan")
+    try:
+        plan = planner.plan(world.costmap, start=start, goal=goal)
+    except NoPathError as exc:
+        result.message = str(exc)
+        result.wall_time_s = time.perf_counter() - wall0
+        if logger is not None:
+            logger.log_event(0.0, f"no plan: {exc}", level="ERROR")
+        return result
+    poses = np.asarray(plan.poses, dtype=np.float64)
+    result.planning_time_s = float(plan.planning_time_s)
+    result.path_length_m = float(plan.path_length_m)
+    result.plan_poses = poses
+    controller.reset(poses, world.costmap)
+    if logger is not None:
+        logger.log_static(world.occ, world.costmap, drive.footprint)
+        logger.log_event(0.0, f"start ({start[0]:.2f}, {start[1]:.2f}) -> goal ({goal[0]:.2f}, {goal[1]:.2f}), "
+                              f"plan {len(poses)} poses, {result.path_length_m:.2f} m")
+        logger.log_plan(0.0, poses, replan_index=0)
+
+    speed = float(getattr(controller.params, "desired_linear_vel", drive.max_linear_speed))
+    max_time = params.max_time or (2.0 * result.path_length_m / speed + 30.0)
+    enc_pos = h.encoder_pos_adr
+    enc_vel = h.encoder_vel_adr
+    odom = _Odometry(start, [data.sensordata[a] for a in enc_pos], drive) if params.localization == "odometry" else None
+
+    traj: list[tuple[float, float, float, float]] = []
+    cte: list[float] = []
+    collisions = 0
+    min_clear = math.inf
+    travelled = 0.0
+    last_xy = start[:2]
+    ref_xy, ref_t = start[:2], 0.0
+    next_scan = 0.0
+    replans = 0
+    status = None
+    arrived_at = None
+    within_since = None
+    steps = 0
+    trail: list[tuple[float, float]] = [start[:2]]
+
+    while status is None:
+        t = float(data.time)
+        true_pose = h.pose(data)
+        pose = odom.update([data.sensordata[a] for a in enc_pos]) if odom is not None else true_pose
+        left, right = (float(data.sensordata[a]) for a in enc_vel)
+        meas = drive.twist(left, right)
+        traj.append((t, *true_pose))
+        travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
+        last_xy = true_pose[:2]
+        clear = world.clearance(data)
+        min_clear = min(min_clear, clear)
+
+        if arrived_at is not None:
+            cmd = (0.0, 0.0)
+            if t - arrived_at >= params.settle_time - 1e-9:
+                status = "arrived"
+                break
+        else:
+            dxy = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
+            dyaw = abs(_angle_diff(goal[2], pose[2]))
+            within = dxy <= params.xy_goal_tolerance and dyaw <= params.yaw_goal_tolerance
+            within_since = (within_since if within_since is not None else t) if within else None
+            # Within tolerance the controller may still be closing in and stopping;
+            # the run is "arrived" once it has, or after goal_settle_timeout.
+            if within and (controller.goal_reached or t - within_since >= params.goal_settle_timeout):
+                arrived_at = t
+                controller.notify_goal_reached()
+                cmd = (0.0, 0.0)
+                if logger is not None:
+                    logger.log_event(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg")
+            else:
+                cmd = controller.command(pose, meas, t)
+                err = float(controller.cross_track_error)
+                cte.append(err)
+                if err > params.replan_distance and replans < params.max_replans:
+                    replans += 1
+                    try:
+                        plan = planner.plan(world.costmap, start=pose, goal=goal)
+                    except (NoPathError, InvalidPoseError) as exc:
+                        if logger is not None:
+                            logger.log_event(t, f"replan {replans} failed: {exc}", level="WARN")
+                    else:
+                        poses = np.asarray(plan.poses, dtype=np.float64)
+                        controller.reset(poses, world.costmap)
+                        cmd = controller.command(pose, meas, t)
+                        if logger is not None:
+                            logger.log_event(t, f"replan {replans}: {err:.2f} m off the plan", level="WARN")
+                            logger.log_plan(t, poses, replan_index=replans)
+                if math.hypot(pose[0] - ref_xy[0], pose[1] - ref_xy[1]) >= params.required_movement_radius:
+                    ref_xy, ref_t = pose[:2], t
+                elif t - ref_t > params.movement_time_allowance and controller.mode != "rotate_to_goal":
+                    status = "stuck"
+                    result.message = (f"moved less than {params.required_movement_radius} m in "
+                                      f"{params.movement_time_allowance} s at ({pose[0]:.2f}, {pose[1]:.2f})")
+                    break
+            if t >= max_time:
+                status = "timeout"
+                result.message = f"not at the goal after {max_time:.1f} s of simulated time"
+                break
+
+        lw, rw = drive.wheel_speeds(*cmd)
+        data.ctrl[h.wheel_actuators[0]] = lw
+        data.ctrl[h.wheel_actuators[1]] = rw
+
+        if logger is not None:
+            carrot = getattr(controller, "carrot", None)
+            logger.log_state(t, pose=true_pose, cmd=cmd, meas=meas,
+                             cross_track_error=float(controller.cross_track_error), clearance=clear, carrot=carrot)
+        if lidar is not None and t >= next_scan - 1e-9:
+            scan = lidar.scan(data)
+            next_scan += lidar.params.period
+            if logger is not None:
+                logger.log_scan(t, pose=true_pose, angles=scan.angles, ranges=scan.ranges)
+        if video is not None and video.due(t):
+            if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
+                trail.append(true_pose[:2])
+            video.capture(data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail))
+        if on_progress is not None:
+            on_progress(t, float(getattr(controller, "remaining_m", 0.0)))
+
+        # Far from every wall no point of the robot can reach one within a control
+        # period (wheel speed limits bound it to about 3 cm), so the period is
+        # stepped in one call and contacts are checked at its end (tipping onto the
+        # floor persists and is seen there); near walls every step is checked.
+        if clear > params.contact_guard:
+            mujoco.mj_step(m, data, n_sub)
+            steps += n_sub
+            hits = world.chassis_contacts(data)
+        else:
+            hits = 0
+            for _ in range(n_sub):
+                mujoco.mj_step(m, data)
+                steps += 1
+                hits += world.chassis_contacts(data)
+        if hits:
+            collisions += hits
+            status = "collision"
+        if status == "collision":
+            p = h.pose(data)
+            result.message = f"robot body touched the world at ({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s"
+            if logger is not None:
+                logger.log_event(float(data.time), result.message, level="ERROR")
+
+    final = h.pose(data)
+    traj.append((float(data.time), *final))
+    result.status = status
+    result.collisions = collisions
+    result.sim_time_s = float(data.time)
+    result.physics_steps = steps
+    result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
+    result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
+    result.final_yaw_error_rad = abs(_angle_diff(goal[2], final[2]))
+    result.min_clearance_m = float(min_clear)
+    result.replans = replans
+    if cte:
+        result.cross_track_error_median_m = float(np.median(cte))
+        result.cross_track_error_p95_m = float(np.percentile(cte, 95))
+    result.trajectory = np.asarray(traj)
+    result.wall_time_s = time.perf_counter() - wall0
+    result.real_time_factor = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
+    if logger is not None and status != "collision":
+        logger.log_event(result.sim_time_s, f"run ended: {status}", level="INFO" if status == "arrived" else "WARN")
+    return result
