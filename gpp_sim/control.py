@@ -48,6 +48,7 @@ from types import MappingProxyType
 from typing import Any, Mapping, Protocol
 
 import numpy as np
+from numba import njit
 
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION
 from .errors import ConfigError, InvalidPoseError
@@ -218,10 +219,32 @@ class RegulatedPurePursuitParams:
 
 # --------------------------------------------------------------------------- path geometry
 
+@njit(cache=True)
+def _project(xs, ys, s, x, y, seg0, u0, s_max):
+    """Closest point on segments seg0.. of the polyline up to arc length s_max (numba: runs every cycle)."""
+    best_i, best_u, best_d = seg0, u0, np.inf
+    for i in range(seg0, xs.size - 1):
+        if s[i] > s_max:
+            break
+        ax, ay = xs[i], ys[i]
+        dx, dy = xs[i + 1] - ax, ys[i + 1] - ay
+        l2 = dx * dx + dy * dy
+        u = 0.0 if l2 <= 0.0 else ((x - ax) * dx + (y - ay) * dy) / l2
+        lo = u0 if i == seg0 else 0.0
+        hi = 1.0
+        if l2 > 0.0 and s[i] + math.sqrt(l2) > s_max:  # window ends inside this segment
+            hi = max(lo, (s_max - s[i]) / math.sqrt(l2))
+        u = min(max(u, lo), hi)
+        d = math.hypot(ax + u * dx - x, ay + u * dy - y)
+        if d < best_d - 1e-12:
+            best_i, best_u, best_d = i, u, d
+    return best_i, best_u, best_d
+
+
 class _Polyline:
     """Plan positions with cumulative arc length, as plain floats for fast scalar loops."""
 
-    __slots__ = ("xs", "ys", "s", "n", "length", "end_dir")
+    __slots__ = ("xs", "ys", "s", "n", "length", "end_dir", "_xa", "_ya", "_sa")
 
     def __init__(self, xy: np.ndarray, goal_yaw: float) -> None:
         self.xs = [float(v) for v in xy[:, 0]]
@@ -232,6 +255,7 @@ class _Polyline:
             s.append(s[-1] + math.hypot(self.xs[i] - self.xs[i - 1], self.ys[i] - self.ys[i - 1]))
         self.s = s
         self.length = s[-1]
+        self._xa, self._ya, self._sa = (np.asarray(v, dtype=np.float64) for v in (self.xs, self.ys, s))
         # Direction of the last non-degenerate segment (for extrapolation past the end).
         self.end_dir = (math.cos(goal_yaw), math.sin(goal_yaw))
         for i in range(self.n - 1, 0, -1):
@@ -257,27 +281,10 @@ class _Polyline:
 
         Returns (segment, parameter, distance); ties go to the earliest point.
         """
-        xs, ys, s = self.xs, self.ys, self.s
         if self.n == 1:
-            return 0, 0.0, math.hypot(x - xs[0], y - ys[0])
-        s_max = self.arc(seg0, u0) + window
-        best = (seg0, u0, math.inf)
-        for i in range(seg0, self.n - 1):
-            if s[i] > s_max:
-                break
-            ax, ay = xs[i], ys[i]
-            dx, dy = xs[i + 1] - ax, ys[i + 1] - ay
-            l2 = dx * dx + dy * dy
-            u = 0.0 if l2 <= 0.0 else ((x - ax) * dx + (y - ay) * dy) / l2
-            lo = u0 if i == seg0 else 0.0
-            hi = 1.0
-            if l2 > 0.0 and s[i] + math.sqrt(l2) > s_max:  # window ends inside this segment
-                hi = max(lo, (s_max - s[i]) / math.sqrt(l2))
-            u = _clamp(u, lo, hi)
-            d = math.hypot(ax + u * dx - x, ay + u * dy - y)
-            if d < best[2] - 1e-12:
-                best = (i, u, d)
-        return best
+            return 0, 0.0, math.hypot(x - self.xs[0], y - self.ys[0])
+        seg, u, d = _project(self._xa, self._ya, self._sa, x, y, seg0, u0, self.arc(seg0, u0) + window)
+        return int(seg), float(u), float(d)
 
     def carrot(self, x: float, y: float, seg: int, u: float, lookahead: float) -> tuple[float, float, float, bool]:
         """First point after (seg, u) at distance ``lookahead`` from (x, y).

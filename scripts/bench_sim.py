@@ -1,0 +1,63 @@
+"""Closed-loop speed: real-time factor and cost relative to bare mj_step on the same world.
+
+    python scripts/bench_sim.py [--map MAP] [--pairs N] [--seed S]
+
+Bare stepping (the robot driving with constant wheel commands, nothing else) and
+closed-loop runs (planner, controller, lidar at 5 Hz, clearance and contact
+checks; logging and video off) are measured alternately in one process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import mujoco
+
+from gpp_sim.scenarios import random_pairs
+from gpp_sim.sim import SimParams, SimWorld, run
+
+AWS = Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+
+
+def bare_step_rate(world: SimWorld, start, steps: int = 20000) -> float:
+    data = mujoco.MjData(world.model)
+    world.handles.set_pose(world.model, data, *start)
+    data.ctrl[list(world.handles.wheel_actuators)] = (3.0, 3.2)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(world.model, data)
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map", default=str(AWS))
+    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args()
+    world = SimWorld.from_map(args.map)
+    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0)
+    run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches
+    dt = world.model.opt.timestep
+    rtf, ratio, bare = [], [], []
+    for start, goal in pairs:
+        rate = bare_step_rate(world, start)
+        r = run(world, start, goal, params=SimParams(lidar=True))
+        loop_rate = r.physics_steps / r.wall_time_s
+        bare.append(rate)
+        rtf.append(r.real_time_factor)
+        ratio.append(rate / loop_rate)
+        print(f"  {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  wall {r.wall_time_s:5.2f} s  "
+              f"RTF {r.real_time_factor:6.1f}  loop/bare cost {rate / loop_rate:4.2f}")
+    s = lambda xs, f="{:.1f}": f"median {f.format(statistics.median(xs))}  min {f.format(min(xs))}  max {f.format(max(xs))}"
+    print(f"map {args.map}: {world.model.ngeom} geoms, timestep {dt} s, {len(pairs)} runs, lidar 5 Hz, logging off")
+    print(f"bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
+    print(f"closed-loop RTF          {s(rtf)}  (target >= 100)")
+    print(f"closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
+
+
+if __name__ == "__main__":
+    main()
