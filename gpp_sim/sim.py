@@ -109,6 +109,7 @@ class RunResult:
     message: str = ""
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)  # t, x, y, yaw
     plan_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+    cross_track: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # per control step (m)
 
     @property
     def ok(self) -> bool:
@@ -117,7 +118,7 @@ class RunResult:
     def to_json(self) -> dict[str, Any]:
         out = {}
         for k, v in asdict(self).items():
-            if k in ("trajectory", "plan_poses"):
+            if k in ("trajectory", "plan_poses", "cross_track"):
                 continue
             if isinstance(v, float) and not math.isfinite(v):
                 v = None
@@ -365,7 +366,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                             logger.log_plan(t, poses, replan_index=replans)
                 if math.hypot(pose[0] - ref_xy[0], pose[1] - ref_xy[1]) >= params.required_movement_radius:
                     ref_xy, ref_t = pose[:2], t
-                elif t - ref_t > params.movement_time_allowance and controller.mode != "rotate_to_goal":
+                elif t - ref_t > params.movement_time_allowance and dxy > params.required_movement_radius:
+                    # (the slow final approach and rotation near the goal are left to the timeout)
                     status = "stuck"
                     result.message = (f"moved less than {params.required_movement_radius} m in "
                                       f"{params.movement_time_allowance} s at ({pose[0]:.2f}, {pose[1]:.2f})")
@@ -429,6 +431,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.final_yaw_error_rad = abs(_angle_diff(goal[2], final[2]))
     result.min_clearance_m = float(min_clear)
     result.replans = replans
+    result.cross_track = np.asarray(cte)
     if cte:
         result.cross_track_error_median_m = float(np.median(cte))
         result.cross_track_error_p95_m = float(np.percentile(cte, 95))

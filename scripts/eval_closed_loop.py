@@ -1,0 +1,60 @@
+"""Closed-loop evaluation on reproducible random scenarios (issue 6's 50-scenario target).
+
+    python scripts/eval_closed_loop.py [--map MAP] [--pairs 50] [--seed 1] [--planner gpp]
+
+Start and goal at least 0.3 m from walls and 5 m apart. Prints every run, the
+share of collision-free arrivals with each failure's reason, traversal time
+against plan length / 0.22 m/s, and the cross-track error over all control steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+from gpp_sim.scenarios import random_pairs
+from gpp_sim.sim import SimParams, SimWorld, run
+
+AWS = Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--map", default=str(AWS))
+    ap.add_argument("--pairs", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--planner", default="gpp")
+    args = ap.parse_args()
+    world = SimWorld.from_map(args.map)
+    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0)
+    rows, cte, ratios = [], [], []
+    for k, (start, goal) in enumerate(pairs):
+        r = run(world, start, goal, params=SimParams(planner=args.planner))
+        rows.append(r)
+        ratio = r.sim_time_s / (r.path_length_m / 0.22) if r.path_length_m > 0 else float("nan")
+        if r.ok:
+            ratios.append(ratio)
+            cte.append(r.cross_track)
+        print(f"{k:3d} {r.status:9s} plan {r.path_length_m:5.1f} m  time {r.sim_time_s:6.1f} s ({ratio:4.2f}x)  "
+              f"clear {r.min_clearance_m * 100:5.1f} cm  err {r.final_position_error_m * 100:4.1f} cm  "
+              f"replans {r.replans}  RTF {r.real_time_factor:5.0f}  {r.message}", flush=True)
+    ok = [r for r in rows if r.ok and r.collisions == 0]
+    allcte = np.concatenate(cte) if cte else np.zeros(1)
+    print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}")
+    print(f"collision-free arrival   {len(ok)}/{len(rows)} ({100 * len(ok) / len(rows):.0f} %)")
+    for k, r in enumerate(rows):
+        if not r.ok:
+            print(f"  failure {k}: {r.status}: {r.message}")
+    print(f"traversal time / (plan length / 0.22 m/s)   mean {statistics.fmean(ratios):.3f}  "
+          f"median {statistics.median(ratios):.3f}  max {max(ratios):.3f}  (target mean <= 1.3)")
+    print(f"cross-track error over {allcte.size} control steps   median {np.median(allcte) * 100:.2f} cm  "
+          f"p95 {np.percentile(allcte, 95) * 100:.2f} cm  max {allcte.max() * 100:.2f} cm")
+    print(f"min clearance over all runs {min(r.min_clearance_m for r in rows) * 100:.1f} cm; "
+          f"RTF median {statistics.median(r.real_time_factor for r in rows):.0f}")
+
+
+if __name__ == "__main__":
+    main()
