@@ -1,0 +1,69 @@
+"""Cost mapping: cost map value (0..255) -> traversal cost of entering a cell.
+
+ROS global_planner's rule: a value ``c < lethal_cost`` costs
+``neutral_cost + cost_factor * c``, capped at ``lethal_cost - 1``; unknown
+(255) costs ``lethal_cost - 1`` when ``allow_unknown`` (as navfn does); every
+other value (inscribed 253, lethal 254, unknown when not allowed) is blocked and
+gets ``inf``.
+
+The planners work on a *padded, flat* copy: one blocked cell of border on each
+side, so that the 4/8 neighbours of any interior cell exist and no bounds checks
+are needed. Cell (row, col) of the cost map is flat index ``(row+1)*(W+2) + col+1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..costmap import NO_INFORMATION
+from .params import PlannerParams
+
+
+def traversal_cost(cost: np.ndarray, params: PlannerParams = PlannerParams()) -> np.ndarray:
+    """float64 [H, W] traversal cost per cell, ``inf`` where the planner must not go."""
+    c = np.asarray(cost)
+    lethal = params.lethal_cost
+    out = np.minimum(params.neutral_cost + params.cost_factor * c.astype(np.float64), float(lethal - 1))
+    blocked = c >= lethal
+    if params.allow_unknown and lethal <= NO_INFORMATION:
+        out[c == NO_INFORMATION] = float(lethal - 1)
+        blocked &= c != NO_INFORMATION
+    out[blocked] = np.inf
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PaddedGrid:
+    """Flat padded traversal costs of one cost map (see module docstring)."""
+
+    cost: np.ndarray          # float64 [(H+2)*(W+2)], inf = blocked
+    height: int
+    width: int
+
+    @property
+    def stride(self) -> int:
+        return self.width + 2
+
+    @property
+    def size(self) -> int:
+        return (self.height + 2) * (self.width + 2)
+
+    def index(self, row: int, col: int) -> int:
+        return (row + 1) * (self.width + 2) + col + 1
+
+    def cell(self, index: int) -> tuple[int, int]:
+        r, c = divmod(int(index), self.width + 2)
+        return r - 1, c - 1
+
+    def unpad(self, flat: np.ndarray) -> np.ndarray:
+        """[H, W] view of a flat padded array."""
+        return flat.reshape(self.height + 2, self.width + 2)[1:-1, 1:-1]
+
+    @classmethod
+    def from_costmap_values(cls, cost: np.ndarray, params: PlannerParams) -> "PaddedGrid":
+        h, w = cost.shape
+        pad = np.full((h + 2, w + 2), np.inf)
+        pad[1:-1, 1:-1] = traversal_cost(cost, params)
+        return cls(pad.ravel(), h, w)

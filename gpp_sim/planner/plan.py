@@ -1,0 +1,123 @@
+"""The planner's output: poses in metres plus timing and search diagnostics."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from ..costmap import LETHAL
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A global plan: ``poses`` float64 [N, 3] of (x, y, yaw) in the map frame.
+
+    ``diagnostics`` holds search figures: ``expanded_forward``,
+    ``expanded_backward``, ``meeting_cell`` ([row, col] or None),
+    ``touched`` (cells given a potential), ``cost`` (potential sum at the meeting
+    cell or at the target), and others per planner.
+    """
+
+    poses: np.ndarray = field(repr=False)
+    planner: str
+    planning_time_s: float
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+    ok: bool = True
+    error: str | None = None
+    min_clearance_m: float | None = None
+
+    @property
+    def path_size(self) -> int:
+        return int(len(self.poses))
+
+    @property
+    def path_length_m(self) -> float:
+        return path_length(self.poses)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The DESIGN.md plan JSON object."""
+        diag = {k: _jsonable(v) for k, v in self.diagnostics.items()}
+        return {
+            "planner": self.planner,
+            "ok": bool(self.ok),
+            "error": self.error,
+            "planning_time_s": float(self.planning_time_s),
+            "path_size": self.path_size,
+            "path_length_m": self.path_length_m,
+            "min_clearance_m": None if self.min_clearance_m is None or not math.isfinite(self.min_clearance_m)
+            else float(self.min_clearance_m),
+            "poses": [[float(x), float(y), float(t)] for x, y, t in self.poses],
+            "diagnostics": diag,
+        }
+
+    def to_json(self, **kwargs: Any) -> str:
+        return json.dumps(self.to_dict(), **kwargs)
+
+    @classmethod
+    def failed(cls, planner: str, error: str, planning_time_s: float = 0.0) -> "Plan":
+        return cls(np.zeros((0, 3)), planner, planning_time_s, {}, ok=False, error=error)
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def path_length(poses: np.ndarray) -> float:
+    """Sum of the straight segments between consecutive poses (metres)."""
+    p = np.asarray(poses, dtype=np.float64)
+    if len(p) < 2:
+        return 0.0
+    return float(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])).sum())
+
+
+def lethal_distance(cost: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance (m) from each cell centre to the nearest lethal cell centre; inf without any."""
+    lethal = np.asarray(cost) == LETHAL
+    if not lethal.any():
+        return np.full(lethal.shape, np.inf)
+    return ndimage.distance_transform_edt(~lethal) * resolution
+
+
+def min_clearance(poses: np.ndarray, distance: np.ndarray, frame) -> float:
+    """Smallest ``distance`` (from :func:`lethal_distance`) at the cells under the poses."""
+    p = np.asarray(poses, dtype=np.float64)
+    if len(p) == 0:
+        return math.inf
+    cols = np.floor((p[:, 0] - frame.origin_x) / frame.resolution).astype(np.int64)
+    rows = np.floor((p[:, 1] - frame.origin_y) / frame.resolution).astype(np.int64)
+    rows = np.clip(rows, 0, frame.height - 1)
+    cols = np.clip(cols, 0, frame.width - 1)
+    return float(distance[rows, cols].min())
+
+
+def traversal_cost_of_path(poses: np.ndarray, cell_cost: np.ndarray, frame, *, samples_per_cell: int = 4) -> float:
+    """Integral of the traversal cost along the path (cost x cells travelled), by dense sampling."""
+    p = np.asarray(poses, dtype=np.float64)
+    if len(p) < 2:
+        return 0.0
+    total = 0.0
+    res = frame.resolution
+    for a, b in zip(p[:-1], p[1:]):
+        seg = math.hypot(b[0] - a[0], b[1] - a[1]) / res
+        k = max(1, int(math.ceil(seg * samples_per_cell)))
+        t = (np.arange(k) + 0.5) / k
+        xs = a[0] + (b[0] - a[0]) * t
+        ys = a[1] + (b[1] - a[1]) * t
+        cols = np.clip(np.floor((xs - frame.origin_x) / res).astype(np.int64), 0, frame.width - 1)
+        rows = np.clip(np.floor((ys - frame.origin_y) / res).astype(np.int64), 0, frame.height - 1)
+        total += float(cell_cost[rows, cols].sum()) * seg / k
+    return total

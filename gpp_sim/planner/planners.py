@@ -1,0 +1,453 @@
+"""Planner classes: the paper's planner (``gpp``) and the baselines, one framework.
+
+Each planner has ``plan(costmap, start, goal) -> Plan``. A planner instance
+keeps, for the last cost map it saw, the padded traversal costs and the
+obstacle distances, and one set of search buffers for maps of that size, so
+repeated plans on one map allocate nothing (the cache is keyed on the cost map
+object: cost maps are treated as immutable). Instances are not thread-safe;
+use one per worker.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
+from ..errors import InvalidPoseError, NoPathError
+from . import expanders as ex
+from .costs import PaddedGrid
+from .orientation import apply_orientation
+from .params import PlannerParams
+from .plan import Plan, lethal_distance, min_clearance
+from .traceback import descend, parent_path, BUFFER_FULL
+
+
+class _Buffers:
+    """Search arrays for one padded grid size (reset lazily by the kernels)."""
+
+    def __init__(self, n: int, *, two_sided: bool, parents: bool):
+        self.n = n
+        cap = max(1024, n // 2)
+        self.pot = np.full(n, np.inf)
+        self.state = np.zeros(n, np.uint8)
+        self.hk = np.empty(cap)
+        self.hv = np.empty(cap, np.int32)
+        self.touched = np.empty(n, np.int32)
+        self.ntouched = 0
+        if two_sided:
+            self.pot_b = np.full(n, np.inf)
+            self.state_b = np.zeros(n, np.uint8)
+            self.hk_b = np.empty(cap)
+            self.hv_b = np.empty(cap, np.int32)
+        if parents:
+            self.parent = np.full(n, -1, np.int32)
+        self.path = np.empty((4096, 2))
+        self.out = np.zeros(8)
+
+    def grow(self, two_sided: bool) -> None:
+        cap = self.hk.shape[0] * 2
+        self.hk = np.empty(cap)
+        self.hv = np.empty(cap, np.int32)
+        if two_sided:
+            self.hk_b = np.empty(cap)
+            self.hv_b = np.empty(cap, np.int32)
+
+
+class Planner:
+    """Common part: parameters, pose checks, caches, timing, orientation."""
+
+    name = "base"
+    two_sided = False
+    parents = False
+
+    def __init__(self, params: PlannerParams | None = None, **overrides: Any):
+        base = params or PlannerParams()
+        self.params = base.replace(**overrides) if overrides else base
+        self._cm: Costmap | None = None
+        self._grid: PaddedGrid | None = None
+        self._dist: np.ndarray | None = None
+        self._buf: _Buffers | None = None
+        self._extra: dict[str, Any] = {}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"
+
+    # ----------------------------------------------------------------- caches
+    def _prepare(self, costmap: Costmap) -> PaddedGrid:
+        if self._cm is not costmap:
+            self._grid = PaddedGrid.from_costmap_values(costmap.cost, self.params)
+            self._dist = None
+            self._extra = {}
+            self._cm = costmap
+        grid = self._grid
+        if self._buf is None or self._buf.n != grid.size:
+            self._buf = _Buffers(grid.size, two_sided=self.two_sided, parents=self.parents)
+        return grid
+
+    def lethal_distance(self, costmap: Costmap) -> np.ndarray:
+        """Cached distance (m) to the nearest lethal cell, per cell."""
+        self._prepare(costmap)
+        if self._dist is None:
+            self._dist = lethal_distance(costmap.cost, costmap.resolution)
+        return self._dist
+
+    # ----------------------------------------------------------------- checks
+    def _cell_of(self, costmap: Costmap, pose, what: str) -> tuple[int, int]:
+        try:
+            x, y = float(pose[0]), float(pose[1])
+            yaw = float(pose[2]) if len(pose) > 2 else 0.0
+        except (TypeError, ValueError, IndexError):
+            raise InvalidPoseError(f"{what} {pose!r} must be (x, y) or (x, y, yaw) numbers") from None
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            raise InvalidPoseError(f"{what} ({x}, {y}, {yaw}) is not finite")
+        f = costmap.frame
+        row, col = f.world_to_cell(x, y)
+        if not f.contains(row, col):
+            x0, y0 = f.origin_x, f.origin_y
+            x1, y1 = x0 + f.width * f.resolution, y0 + f.height * f.resolution
+            raise InvalidPoseError(f"{what} ({x:.3f}, {y:.3f}) is off the map "
+                                   f"(x in [{x0:.3f}, {x1:.3f}), y in [{y0:.3f}, {y1:.3f}))")
+        c = int(costmap.cost[row, col])
+        p = self.params
+        blocked = c >= p.lethal_cost and not (c == NO_INFORMATION and p.allow_unknown)
+        if blocked:
+            kind = {LETHAL: "a lethal (obstacle) cell", INSCRIBED: "an inscribed cell (closer than the robot "
+                    f"radius {costmap.params.inscribed_radius:g} m to an obstacle)",
+                    NO_INFORMATION: "unknown space and allow_unknown is false"}.get(c, "a blocked cell")
+            raise InvalidPoseError(f"{what} ({x:.3f}, {y:.3f}) is in {kind}: cell (row {row}, col {col}) "
+                                   f"has cost {c}; choose a pose in free space")
+        return row, col
+
+    # ------------------------------------------------------------------- plan
+    def plan(self, costmap: Costmap, start, goal) -> Plan:
+        """Plan from ``start`` to ``goal`` ((x, y[, yaw]) in metres); raises on bad input / no path."""
+        t0 = time.perf_counter()
+        sr, sc = self._cell_of(costmap, start, "start")
+        gr, gc = self._cell_of(costmap, goal, "goal")
+        start_yaw = float(start[2]) if len(start) > 2 else 0.0
+        goal_yaw = float(goal[2]) if len(goal) > 2 else 0.0
+        grid = self._prepare(costmap)
+        sx, sy = float(start[0]), float(start[1])
+        gx, gy = float(goal[0]), float(goal[1])
+        diagnostics: dict[str, Any]
+        if (sx, sy) == (gx, gy):
+            xy = np.array([[gx, gy]])
+            diagnostics = {"expanded_forward": 0, "expanded_backward": 0, "meeting_cell": [gr, gc]}
+        elif (sr, sc) == (gr, gc):
+            xy = np.array([[sx, sy], [gx, gy]])
+            diagnostics = {"expanded_forward": 0, "expanded_backward": 0, "meeting_cell": [gr, gc]}
+        else:
+            grid_xy, diagnostics = self._search(costmap, grid, (sr, sc), (gr, gc), (sx, sy), (gx, gy))
+            xy = self._to_world(grid_xy, costmap)
+            xy[0] = (sx, sy)
+            xy[-1] = (gx, gy)
+        poses = np.zeros((len(xy), 3))
+        poses[:, :2] = xy
+        poses = apply_orientation(poses, self.params.orientation_mode, start_yaw=start_yaw, goal_yaw=goal_yaw,
+                                  window_size=self.params.orientation_window_size)
+        elapsed = time.perf_counter() - t0
+        clearance = min_clearance(poses, self.lethal_distance(costmap), costmap.frame)
+        return Plan(poses, self.name, elapsed, diagnostics, min_clearance_m=clearance)
+
+    @staticmethod
+    def _to_world(grid_xy: np.ndarray, costmap: Costmap) -> np.ndarray:
+        f = costmap.frame
+        out = np.empty_like(grid_xy)
+        out[:, 0] = f.origin_x + (grid_xy[:, 0] - 1.0) * f.resolution
+        out[:, 1] = f.origin_y + (grid_xy[:, 1] - 1.0) * f.resolution
+        return out
+
+    @staticmethod
+    def _to_grid(costmap: Costmap, x: float, y: float) -> tuple[float, float]:
+        f = costmap.frame
+        return (x - f.origin_x) / f.resolution + 1.0, (y - f.origin_y) / f.resolution + 1.0
+
+    def _search(self, costmap, grid, s, g, sxy, gxy):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _no_path(self, costmap, sxy, gxy) -> NoPathError:
+        return NoPathError(f"{self.name}: no path from ({sxy[0]:.3f}, {sxy[1]:.3f}) to ({gxy[0]:.3f}, "
+                           f"{gxy[1]:.3f}): the goal is not reachable through cells of cost < "
+                           f"{self.params.lethal_cost}")
+
+
+class GppPlanner(Planner):
+    """The paper's planner: Bidirectional A* over the quadratic potential, gradient path, orientation."""
+
+    name = "gpp"
+    two_sided = True
+
+    def _search(self, costmap, grid, s, g, sxy, gxy):
+        p = self.params
+        b = self._buf
+        si, gi = grid.index(*s), grid.index(*g)
+        hmode = ex.HEURISTIC_CODES[p.heuristic]
+        while True:
+            status = ex.bidirectional_search(
+                grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
+                ex.STOP_CODES[p.stop_rule], p.stop_tolerance, p.defer,
+                b.pot, b.state, b.hk, b.hv, b.pot_b, b.state_b, b.hk_b, b.hv_b, b.touched, b.ntouched, b.out)
+            b.ntouched = int(b.out[ex.D_TOUCHED])
+            if status != ex.OVERFLOW:
+                break
+            b.grow(True)
+        if status == ex.NOT_FOUND:
+            raise self._no_path(costmap, sxy, gxy)
+        meet = int(b.out[ex.D_MEET])
+        mr, mc = divmod(meet, grid.stride)
+        mxy = (mc + 0.5, mr + 0.5)
+        fwd = descend(b.pot, grid.cost, grid.stride, mxy, si, step=p.path_step, grid_only=p.use_grid_path,
+                      buffer=b.path)
+        bwd = descend(b.pot_b, grid.cost, grid.stride, mxy, gi, step=p.path_step, grid_only=p.use_grid_path,
+                      buffer=b.path)
+        path = np.concatenate([fwd[::-1], bwd[1:]])
+        diagnostics = {
+            "expanded_forward": int(b.out[ex.D_EXPANDED_F]),
+            "expanded_backward": int(b.out[ex.D_EXPANDED_B]),
+            "meeting_cell": [mr - 1, mc - 1],
+            "meeting_index": len(fwd) - 1,
+            "cost": float(b.out[ex.D_MU]),
+            "touched": b.ntouched,
+            "deferred": int(b.out[ex.D_DEFERRED]),
+        }
+        return path, diagnostics
+
+
+    def last_potentials(self) -> dict[str, np.ndarray]:
+        """[H, W] views of the last search: forward / backward potentials (inf = none)
+        and the cells each direction settled (closed). Valid until the next plan()."""
+        g, b = self._grid, self._buf
+        if g is None or b is None:
+            raise RuntimeError("no plan has been made yet")
+        return {"forward": g.unpad(b.pot), "backward": g.unpad(b.pot_b),
+                "forward_settled": g.unpad(b.state) == 2, "backward_settled": g.unpad(b.state_b) == 2}
+
+
+class _OneWayPotentialPlanner(Planner):
+    """Potential propagated from ``source`` and descended from the other end."""
+
+    from_goal = True
+    dijkstra = False
+
+    def _search(self, costmap, grid, s, g, sxy, gxy):
+        p = self.params
+        b = self._buf
+        si, gi = grid.index(*s), grid.index(*g)
+        src, dst = (gi, si) if self.from_goal else (si, gi)
+        hmode = ex.H_NONE if self.dijkstra else ex.HEURISTIC_CODES[p.heuristic]
+        margin = 3.0 * p.neutral_cost
+        while True:
+            status = ex.potential_search(grid.cost, grid.stride, src, dst, p.use_quadratic, hmode,
+                                         p.heuristic_weight * p.neutral_cost, margin,
+                                         b.pot, b.state, b.hk, b.hv, b.touched, b.ntouched, b.out)
+            b.ntouched = int(b.out[ex.D_TOUCHED])
+            if status != ex.OVERFLOW:
+                break
+            b.grow(False)
+        if status == ex.NOT_FOUND:
+            raise self._no_path(costmap, sxy, gxy)
+        far = sxy if self.from_goal else gxy
+        path = descend(b.pot, grid.cost, grid.stride, self._to_grid(costmap, *far), src, step=p.path_step,
+                       grid_only=p.use_grid_path, buffer=b.path)
+        if not self.from_goal:
+            path = path[::-1]
+        diagnostics = {
+            "expanded_forward": int(b.out[ex.D_EXPANDED_F]) if not self.from_goal else 0,
+            "expanded_backward": int(b.out[ex.D_EXPANDED_F]) if self.from_goal else 0,
+            "meeting_cell": None,
+            "cost": float(b.out[ex.D_MU]),
+            "touched": b.ntouched,
+        }
+        return path, diagnostics
+
+    def last_potentials(self) -> dict[str, np.ndarray]:
+        """[H, W] views of the last search's potential (from its source) and settled cells."""
+        g, b = self._grid, self._buf
+        if g is None or b is None:
+            raise RuntimeError("no plan has been made yet")
+        return {"potential": g.unpad(b.pot), "settled": g.unpad(b.state) == 2}
+
+
+class NavfnPlanner(_OneWayPotentialPlanner):
+    """ROS default (navfn): Dijkstra propagation of the quadratic potential from the goal
+    until the start's neighbourhood is settled, gradient descent from the start."""
+
+    name = "navfn"
+    from_goal = True
+    dijkstra = True
+
+
+class AstarPFPlanner(_OneWayPotentialPlanner):
+    """global_planner A* (use_dijkstra false): unidirectional A* from the start over the
+    quadratic potential with the paper's Manhattan x neutral_cost heuristic, gradient path
+    descended from the goal."""
+
+    name = "astar-pf"
+    from_goal = False
+
+    def __init__(self, params: PlannerParams | None = None, **overrides: Any):
+        overrides.setdefault("heuristic", "manhattan")
+        overrides.setdefault("heuristic_weight", 1.0)
+        super().__init__(params, **overrides)
+
+
+class RelaxedAstarPlanner(Planner):
+    """Relaxed A*: the binary map only (passable = traversal cost finite), 8-connected,
+    octile step costs, optimal grid path of cell centres (no cost map, no potential)."""
+
+    name = "relaxed-astar"
+    parents = True
+
+    def _passable(self, grid: PaddedGrid) -> np.ndarray:
+        m = self._extra.get("passable")
+        if m is None:
+            m = (grid.cost < np.inf).astype(np.uint8)
+            self._extra["passable"] = m
+        return m
+
+    def _search(self, costmap, grid, s, g, sxy, gxy):
+        b = self._buf
+        si, gi = grid.index(*s), grid.index(*g)
+        passable = self._passable(grid)
+        # search from the goal so that parents lead from the start to the goal
+        while True:
+            status = ex.octile_astar(passable, grid.stride, gi, si, b.pot, b.state, b.parent, b.hk, b.hv,
+                                     b.touched, b.ntouched, b.out)
+            b.ntouched = int(b.out[ex.D_TOUCHED])
+            if status != ex.OVERFLOW:
+                break
+            b.grow(False)
+        if status == ex.NOT_FOUND:
+            raise self._no_path(costmap, sxy, gxy)
+        cells = self._cells(b, si)
+        diagnostics = {"expanded_forward": 0, "expanded_backward": int(b.out[ex.D_EXPANDED_F]),
+                       "meeting_cell": None, "cost": float(b.out[ex.D_MU]), "touched": b.ntouched,
+                       "cells": cells}
+        return self._centres(grid, cells), diagnostics
+
+    @staticmethod
+    def _cells(b: _Buffers, si: int) -> np.ndarray:
+        buf = np.empty(4096, np.int64)
+        while True:
+            n = parent_path(b.parent, si, buf)
+            if n != BUFFER_FULL:
+                return buf[:n].copy()
+            buf = np.empty(buf.shape[0] * 4, np.int64)
+
+    @staticmethod
+    def _centres(grid: PaddedGrid, cells: np.ndarray) -> np.ndarray:
+        r, c = np.divmod(cells, grid.stride)
+        return np.stack([c + 0.5, r + 0.5], axis=1).astype(np.float64)
+
+
+class WavefrontPlanner(RelaxedAstarPlanner):
+    """Player wavefront: 8-connected Dijkstra from the goal with step cost = step length +
+    dist_penalty * (max_radius - obstacle distance) within max_radius of obstacles (metres;
+    max_radius defaults to the cost map's inflation radius); cells closer than the robot
+    radius are excluded (they are inscribed); the parent-pointer path is reduced to the
+    longest obstacle-free straight segments."""
+
+    name = "wavefront"
+
+    def _search(self, costmap, grid, s, g, sxy, gxy):
+        p = self.params
+        b = self._buf
+        si, gi = grid.index(*s), grid.index(*g)
+        passable = self._passable(grid)
+        penalty = self._extra.get("penalty")
+        if penalty is None:
+            max_r = costmap.params.inflation_radius if p.max_radius is None else p.max_radius
+            d = self.lethal_distance(costmap)
+            pen = np.where(d < max_r, p.dist_penalty * (max_r - d), 0.0)
+            penalty = np.zeros((grid.height + 2, grid.width + 2))
+            penalty[1:-1, 1:-1] = pen
+            penalty = penalty.ravel()
+            self._extra["penalty"] = penalty
+        while True:
+            status = ex.wavefront_search(passable, penalty, grid.stride, gi, si, float(costmap.resolution),
+                                         b.pot, b.state, b.parent, b.hk, b.hv, b.touched, b.ntouched, b.out)
+            b.ntouched = int(b.out[ex.D_TOUCHED])
+            if status != ex.OVERFLOW:
+                break
+            b.grow(False)
+        if status == ex.NOT_FOUND:
+            raise self._no_path(costmap, sxy, gxy)
+        cells = self._cells(b, si)
+        keep = np.empty(len(cells), np.int64)
+        k = shortcut(passable, grid.stride, cells, keep)
+        waypoints = cells[keep[:k]]
+        diagnostics = {"expanded_forward": 0, "expanded_backward": int(b.out[ex.D_EXPANDED_F]),
+                       "meeting_cell": None, "cost": float(b.out[ex.D_MU]), "touched": b.ntouched,
+                       "cells": cells}
+        return self._centres(grid, waypoints), diagnostics
+
+
+from numba import njit  # noqa: E402
+
+
+@njit(cache=True)
+def segment_free(passable, stride, a, b):
+    """True if the straight segment between the centres of cells a and b crosses only
+    passable cells; where it passes exactly through a cell corner, both cells beside
+    the corner must be passable (no squeezing between blocked cells). Exact integer
+    grid traversal (Amanatides & Woo)."""
+    ra = a // stride
+    ca = a - ra * stride
+    rb = b // stride
+    cb = b - rb * stride
+    dr = rb - ra
+    dc = cb - ca
+    adr = abs(dr)
+    adc = abs(dc)
+    sr = 1 if dr > 0 else -1
+    sc = 1 if dc > 0 else -1
+    big = 1 << 60
+    # crossing "times" scaled by 2*|dr|*|dc|: the k-th column boundary at (2k+1)|dr|
+    tx = adr if adc > 0 else big
+    ty = adc if adr > 0 else big
+    if adc > 0 and adr == 0:
+        tx = 1
+    if adr > 0 and adc == 0:
+        ty = 1
+    r = ra
+    c = ca
+    while r != rb or c != cb:
+        if tx < ty:
+            c += sc
+            tx += 2 * adr if adr > 0 else 2
+        elif ty < tx:
+            r += sr
+            ty += 2 * adc if adc > 0 else 2
+        else:
+            if passable[r * stride + c + sc] == 0 or passable[(r + sr) * stride + c] == 0:
+                return False
+            c += sc
+            r += sr
+            tx += 2 * adr
+            ty += 2 * adc
+        if passable[r * stride + c] == 0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def shortcut(passable, stride, cells, keep):
+    """Indices of the waypoints of ``cells`` reduced to the longest obstacle-free segments."""
+    n = cells.shape[0]
+    k = 0
+    keep[k] = 0
+    k += 1
+    i = 0
+    while i < n - 1:
+        j = i + 1
+        while j + 1 < n and segment_free(passable, stride, cells[i], cells[j + 1]):
+            j += 1
+        keep[k] = j
+        k += 1
+        i = j
+    return k

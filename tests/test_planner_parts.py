@@ -1,0 +1,334 @@
+"""Planner parts on small synthetic grids: cost mapping, potential, orientation, Plan, errors."""
+
+from __future__ import annotations
+
+import heapq
+import json
+import math
+
+import numpy as np
+import pytest
+
+from gpp_sim.costmap import Costmap, CostmapParams
+from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
+from gpp_sim.grid import GridFrame
+from gpp_sim.planner import PLANNERS, PlannerParams, make_planner, path_length
+from gpp_sim.planner.costs import traversal_cost
+from gpp_sim.planner.orientation import apply_orientation
+from gpp_sim.planner.potential import quadratic_update
+
+POINT = CostmapParams(robot_radius=0.0, inflation_radius=0.0)
+NAMES = tuple(PLANNERS)
+
+
+def grid_costmap(occ, params=POINT, res=1.0):
+    occ = np.asarray(occ, dtype=np.int8)
+    return Costmap.from_occupancy(occ, params, frame=GridFrame(occ.shape[1], occ.shape[0], res))
+
+
+def centre(cm, r, c):
+    return cm.frame.cell_to_world(r, c)
+
+
+@pytest.fixture(scope="module")
+def wall_map():
+    occ = np.zeros((40, 50), np.int8)
+    occ[5:35, 25] = 100          # a wall with gaps at both ends
+    occ[20, 5:20] = 100
+    return grid_costmap(occ)
+
+
+# ----------------------------------------------------------------- cost mapping
+def test_cost_mapping_matches_global_planner():
+    c = np.array([[0, 1, 67, 68, 100, 252, 253, 254, 255]], np.uint8)
+    got = traversal_cost(c, PlannerParams())
+    want = [50, 53, 50 + 3 * 67, 252, 252, 252, np.inf, np.inf, 252]
+    assert got[0].tolist() == want
+    no_unknown = traversal_cost(c, PlannerParams(allow_unknown=False))
+    assert no_unknown[0, -1] == np.inf
+    other = traversal_cost(c, PlannerParams(neutral_cost=10, cost_factor=0.5, lethal_cost=200))
+    assert other[0, :4].tolist() == [10, 10.5, 43.5, 44]
+    assert other[0, 5] == np.inf          # 252 >= lethal_cost 200
+
+
+def test_quadratic_update_values():
+    hf = 50.0
+    assert quadratic_update(100.0, math.inf, hf) == 150.0                  # one-sided: Eq. 5
+    assert quadratic_update(100.0, 160.0, hf) == 150.0                      # dc >= hf: Eq. 5
+    assert quadratic_update(100.0, 100.0, hf) == pytest.approx(100 + 0.704 * hf)
+    d = 20.0 / hf                                                            # Eq. 6
+    assert quadratic_update(120.0, 100.0, hf) == pytest.approx(100 + hf * (-0.2301 * d * d + 0.5307 * d + 0.704))
+
+
+# --------------------------------------------------------------- orientation
+@pytest.mark.parametrize("mode", ["none", "forward", "interpolate", "forward_then_interpolate",
+                                  "backward", "leftward", "rightward"])
+def test_orientation_modes(mode):
+    # an L-shaped path: 5 poses east, then 5 north
+    xy = [(i, 0.0) for i in range(5)] + [(4.0, j) for j in range(1, 6)]
+    poses = np.array([(x, y, 0.0) for x, y in xy])
+    out = apply_orientation(poses, mode, start_yaw=0.3, goal_yaw=1.2, window_size=1)
+    assert out[-1, 2] == pytest.approx(1.2)
+    assert np.allclose(out[:, :2], poses[:, :2])
+    n = len(poses)
+    if mode == "interpolate":
+        assert np.allclose(out[:, 2], 0.3 + np.arange(n) * 0.9 / (n - 1))
+    elif mode == "none":
+        assert np.all(out[:-1, 2] == 0)
+    elif mode in ("forward", "backward", "leftward", "rightward"):
+        shift = {"forward": 0, "backward": math.pi, "leftward": -math.pi / 2, "rightward": math.pi / 2}[mode]
+        fwd = np.array([0, 0, 0, 0, math.pi / 4, math.pi / 2, math.pi / 2, math.pi / 2,
+                        math.pi / 2])
+        diff = (out[:-1, 2] - (fwd + shift) + math.pi) % (2 * math.pi) - math.pi
+        assert np.allclose(diff, 0, atol=1e-12)
+    else:  # forward_then_interpolate: forward until the last turn, then interpolate to the goal
+        # forward yaws up to the last turn (pose 4 faces diagonally), start yaw at pose 0,
+        # then a linear blend from pose 5's forward yaw (pi/2) to the goal yaw
+        assert out[0, 2] == pytest.approx(0.3)
+        assert np.allclose(out[1:5, 2], [0, 0, 0, math.pi / 4])
+        assert np.allclose(out[5:, 2], math.pi / 2 + np.arange(5) * (1.2 - math.pi / 2) / 4)
+
+
+def test_orientation_fixes_global_planner_bugs():
+    one = apply_orientation(np.array([[1.0, 2.0, 0.0]]), "interpolate", start_yaw=0.5, goal_yaw=2.0)
+    assert one.tolist() == [[1.0, 2.0, 2.0]]                      # no division by zero
+    two = apply_orientation(np.array([[0.0, 0, 0], [1, 0, 0]]), "forward_then_interpolate",
+                            start_yaw=0.0, goal_yaw=1.0)
+    assert two[-1, 2] == 1.0 and two[0, 2] == 0.0
+    # interpolation over [i0, n-1] starts at path[i0]'s yaw, not at i0 * increment
+    xy = [(i, 0.0) for i in range(8)] + [(7.0, j) for j in range(1, 3)]
+    poses = np.array([(x, y, 0.0) for x, y in xy])
+    out = apply_orientation(poses, "forward_then_interpolate", start_yaw=0.0, goal_yaw=math.pi / 2)
+    assert np.all(np.abs(out[:5, 2]) < 1e-12)      # straight stretch keeps its forward yaw
+    assert np.all(np.diff(out[:, 2]) >= -1e-12) and out[-1, 2] == pytest.approx(math.pi / 2)
+
+
+def test_orientation_window():
+    xy = np.array([(0, 0, 0), (1, 0, 0), (2, 1, 0), (3, 1, 0), (4, 1, 0)], float)
+    out = apply_orientation(xy, "forward", start_yaw=0, goal_yaw=0, window_size=2)
+    assert out[1, 2] == pytest.approx(math.atan2(1 - 0, 3 - 0))   # poses 0 and 3
+
+
+# --------------------------------------------------------------- plans
+@pytest.mark.parametrize("name", NAMES)
+def test_plan_endpoints_and_obstacles(name, wall_map):
+    cm = wall_map
+    start, goal = centre(cm, 10, 10) + (0.0,), centre(cm, 30, 40) + (1.0,)
+    plan = make_planner(name).plan(cm, start, goal)
+    assert plan.ok and plan.planner == name
+    assert np.allclose(plan.poses[0, :2], start[:2]) and np.allclose(plan.poses[-1, :2], goal[:2])
+    assert_path_clear(cm, plan.poses)
+    assert plan.planning_time_s > 0
+    # the wall forces a detour: longer than the straight line
+    assert plan.path_length_m > math.dist(start[:2], goal[:2]) + 1.0
+
+
+def assert_path_clear(cm, poses, samples_per_cell=16):
+    """No point of any segment lies in a cell of cost 253 or 254, and no segment passes
+    through a cell corner beside such a cell (no diagonal squeeze). Segments are sampled
+    densely; where two samples are in diagonal cells, the exact crossing order of the
+    two grid lines decides which side cell the segment passes through."""
+    f = cm.frame
+    blocked = (cm.cost == 253) | (cm.cost == 254)
+    for a, b in zip(poses[:-1], poses[1:]):
+        ga = np.array([(a[0] - f.origin_x) / f.resolution, (a[1] - f.origin_y) / f.resolution])
+        gb = np.array([(b[0] - f.origin_x) / f.resolution, (b[1] - f.origin_y) / f.resolution])
+        k = max(2, int(math.ceil(np.hypot(*(gb - ga)) * samples_per_cell)))
+        t = np.linspace(0, 1, k + 1)
+        xs, ys = ga[0] + (gb[0] - ga[0]) * t, ga[1] + (gb[1] - ga[1]) * t
+        cols, rows = np.floor(xs).astype(int), np.floor(ys).astype(int)
+        assert not blocked[rows, cols].any(), f"segment {a[:2]} -> {b[:2]} touches a cell of cost >= 253"
+        dr, dc = np.diff(rows), np.diff(cols)
+        for i in np.flatnonzero((dr != 0) & (dc != 0)):
+            r0, c0 = rows[i], cols[i]
+            X, Y = c0 + (dc[i] > 0), r0 + (dr[i] > 0)
+            tx = (X - xs[i]) / (xs[i + 1] - xs[i])
+            ty = (Y - ys[i]) / (ys[i + 1] - ys[i])
+            if abs(tx - ty) < 1e-9:      # through the corner: both side cells must be free
+                assert not (blocked[r0, c0 + dc[i]] or blocked[r0 + dr[i], c0]), "diagonal squeeze"
+            else:
+                side = (r0, c0 + dc[i]) if tx < ty else (r0 + dr[i], c0)
+                assert not blocked[side], f"segment {a[:2]} -> {b[:2]} clips a blocked cell"
+
+
+def test_start_equals_goal_gives_one_pose(wall_map):
+    p = centre(wall_map, 3, 3)
+    for name in NAMES:
+        plan = make_planner(name).plan(wall_map, p + (0.2,), p + (0.7,))
+        assert plan.poses.shape == (1, 3) and plan.poses[0].tolist() == [p[0], p[1], 0.7]
+        assert plan.path_length_m == 0.0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bad_input_errors(name, wall_map):
+    planner = make_planner(name)
+    ok = centre(wall_map, 3, 3)
+    wall = centre(wall_map, 10, 25)
+    for bad, words in [((-5.0, 3.0), "off the map"), ((3.0, 1e9), "off the map"),
+                       ((math.nan, 3.0), "not finite"), ((math.inf, 3.0), "not finite"),
+                       (wall, "cost 254")]:
+        with pytest.raises(InvalidPoseError, match=words):
+            planner.plan(wall_map, bad, ok)
+        with pytest.raises(InvalidPoseError, match="goal"):
+            planner.plan(wall_map, ok, bad)
+    # an enclosed goal: NoPathError
+    occ = np.zeros((20, 20), np.int8)
+    occ[8:13, 8] = occ[8:13, 12] = occ[8, 8:13] = occ[12, 8:13] = 100
+    cm = grid_costmap(occ)
+    with pytest.raises(NoPathError, match="no path"):
+        planner.plan(cm, centre(cm, 2, 2), centre(cm, 10, 10))
+
+
+def test_inscribed_and_unknown_start_rejected():
+    occ = np.zeros((30, 30), np.int8)
+    occ[:, 15] = 100
+    occ[0:5, 0:5] = -1
+    cm = grid_costmap(occ, CostmapParams(robot_radius=0.2, inflation_radius=0.5), res=0.1)
+    planner = make_planner("gpp")
+    inscribed = centre(cm, 10, 14)
+    assert cm.cost[10, 14] == 253
+    with pytest.raises(InvalidPoseError, match="inscribed.*cost 253"):
+        planner.plan(cm, inscribed, centre(cm, 10, 5))
+    unknown = centre(cm, 1, 1)
+    strict = make_planner("gpp", allow_unknown=False)
+    with pytest.raises(InvalidPoseError, match="unknown.*cost 255"):
+        strict.plan(cm, unknown, centre(cm, 10, 5))
+    planner.plan(cm, unknown, centre(cm, 10, 5))        # allowed by default
+
+
+def test_plan_json_keys(wall_map):
+    plan = make_planner("gpp").plan(wall_map, centre(wall_map, 10, 10), centre(wall_map, 30, 40))
+    doc = json.loads(plan.to_json())
+    for key in ("planner", "ok", "error", "planning_time_s", "path_size", "path_length_m",
+                "min_clearance_m", "poses"):
+        assert key in doc
+    assert doc["path_size"] == len(doc["poses"]) == len(plan.poses)
+    assert doc["path_length_m"] == pytest.approx(path_length(np.array(doc["poses"])))
+    d = plan.diagnostics
+    assert d["expanded_forward"] > 0 and d["expanded_backward"] > 0 and len(d["meeting_cell"]) == 2
+    # clearance: exact distance (cells) from the poses' cells to the nearest wall cell
+    walls = np.argwhere(wall_map.cost == 254)
+    rows = np.floor(plan.poses[:, 1]).astype(int)
+    cols = np.floor(plan.poses[:, 0]).astype(int)
+    brute = min(np.hypot(walls[:, 0] - r, walls[:, 1] - c).min() for r, c in zip(rows, cols))
+    assert doc["min_clearance_m"] == pytest.approx(brute)
+
+
+def test_registry_and_params():
+    assert set(PLANNERS) == {"gpp", "astar-pf", "relaxed-astar", "navfn", "wavefront"}
+    with pytest.raises(ConfigError, match="unknown planner"):
+        make_planner("dwa")
+    with pytest.raises(ConfigError, match="orientation_mode"):
+        make_planner("gpp", orientation_mode="sideways")
+    assert make_planner("gpp", orientation_mode=2).params.orientation_mode == "interpolate"
+    p = PlannerParams.from_mapping({"neutral_cost": 40, "allow_unknown": False, "heuristic": "manhattan",
+                                    "inflation_radius": 0.5})
+    assert (p.neutral_cost, p.allow_unknown, p.heuristic) == (40.0, False, "manhattan")
+    with pytest.raises(ConfigError, match="allow_unknown"):
+        PlannerParams.from_mapping({"allow_unknown": "yes"})
+
+
+def test_buffers_reused_and_results_repeat(wall_map):
+    planner = make_planner("gpp")
+    a = planner.plan(wall_map, centre(wall_map, 10, 10), centre(wall_map, 30, 40))
+    buf = planner._buf
+    b = planner.plan(wall_map, centre(wall_map, 30, 40), centre(wall_map, 2, 48))
+    c = planner.plan(wall_map, centre(wall_map, 10, 10), centre(wall_map, 30, 40))
+    assert planner._buf is buf
+    assert np.array_equal(a.poses, c.poses)
+    assert not np.array_equal(a.poses, b.poses)
+
+
+# ------------------------------------------------------ potential vs oracle
+def fmm_oracle(hf: np.ndarray, src: tuple[int, int]) -> np.ndarray:
+    """Independent pure-Python Dijkstra of the quadratic potential (label-setting)."""
+    h, w = hf.shape
+    pot = np.full((h, w), np.inf)
+    done = np.zeros((h, w), bool)
+    pot[src] = 0.0
+    heap = [(0.0, src)]
+
+    def get(r, c):
+        return pot[r, c] if 0 <= r < h and 0 <= c < w else math.inf
+
+    while heap:
+        p, (r, c) = heapq.heappop(heap)
+        if done[r, c]:
+            continue
+        done[r, c] = True
+        for rr, cc in ((r, c - 1), (r, c + 1), (r - 1, c), (r + 1, c)):
+            if not (0 <= rr < h and 0 <= cc < w) or done[rr, cc] or not np.isfinite(hf[rr, cc]):
+                continue
+            new = quadratic_update(min(get(rr - 1, cc), get(rr + 1, cc)), min(get(rr, cc - 1), get(rr, cc + 1)),
+                                   float(hf[rr, cc]))
+            if new < pot[rr, cc]:
+                pot[rr, cc] = new
+                heapq.heappush(heap, (new, (rr, cc)))
+    return pot
+
+
+def inflated_test_map():
+    rng = np.random.default_rng(7)
+    occ = np.zeros((70, 90), np.int8)
+    for _ in range(25):
+        r, c = rng.integers(0, 66), rng.integers(0, 86)
+        occ[r:r + rng.integers(1, 5), c:c + rng.integers(1, 5)] = 100
+    occ[10:60, 45] = 100
+    return grid_costmap(occ, CostmapParams(robot_radius=0.1, inflation_radius=0.6, cost_scaling_factor=3.0), 0.1)
+
+
+def test_bidirectional_dijkstra_potentials_equal_full_dijkstra():
+    """With heuristic 'none' both searches settle in potential order, so every settled
+    cell's potential equals a full-map Dijkstra of the same quadratic update."""
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    planner = make_planner("gpp", heuristic="none")
+    s, g = (5, 5), (60, 85)
+    assert np.isfinite(hf[s]) and np.isfinite(hf[g])
+    planner.plan(cm, centre(cm, *s), centre(cm, *g))
+    pots = planner.last_potentials()
+    for key, src in (("forward", s), ("backward", g)):
+        settled = pots[key + "_settled"]
+        assert settled.sum() > 500
+        oracle = fmm_oracle(hf, src)
+        assert np.max(np.abs(pots[key][settled] - oracle[settled])) <= 1e-6
+
+
+def test_navfn_potential_equals_full_dijkstra():
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    planner = make_planner("navfn")
+    planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+    pots = planner.last_potentials()
+    oracle = fmm_oracle(hf, (60, 85))
+    settled = pots["settled"]
+    assert settled.sum() > 1000
+    assert np.max(np.abs(pots["potential"][settled] - oracle[settled])) <= 1e-6
+
+
+def test_astar_ordering_potential_error_is_bounded():
+    """With a heuristic the A* order can settle a cell before a neighbour on its second
+    axis; the quadratic update then misses that neighbour. Measured bound: a few percent."""
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    planner = make_planner("gpp")
+    planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+    pots = planner.last_potentials()
+    oracle = fmm_oracle(hf, (5, 5))
+    settled = pots["forward_settled"]
+    rel = np.abs(pots["forward"][settled] - oracle[settled]) / np.maximum(oracle[settled], 1.0)
+    assert rel.max() <= 0.05
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_heap_overflow_grows_and_repeats(name, wall_map):
+    """A full heap makes the kernel stop; the planner grows it and gets the same plan."""
+    planner = make_planner(name)
+    s, g = centre(wall_map, 10, 10), centre(wall_map, 30, 40)
+    first = planner.plan(wall_map, s, g)
+    b = planner._buf
+    b.hk, b.hv = np.empty(4), np.empty(4, np.int32)
+    if hasattr(b, "hk_b"):
+        b.hk_b, b.hv_b = np.empty(4), np.empty(4, np.int32)
+    again = planner.plan(wall_map, s, g)
+    assert b.hk.shape[0] > 4 and np.array_equal(first.poses, again.poses)
