@@ -57,3 +57,19 @@ def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
     if not isinstance(doc, Mapping):
         raise ConfigError(f"{path}: a parameter file must be a mapping of name: value")
     return flatten(doc, source=str(path))
+
+
+def check_output_file(path: str | os.PathLike, *, suffixes: tuple[str, ...] | None = None,
+                      what: str = "output file", example: str = "out") -> Path:
+    """An output path that can be written, or a ConfigError that says how to fix it."""
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise ConfigError(f"{p}: a {what} must end in {', '.join(suffixes)}")
+    if p.is_dir():
+        raise ConfigError(f"{p}: is a directory; give a file name such as {p / example}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{p}: folder {parent} does not exist; create it first (mkdir -p {parent})")
+    if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ConfigError(f"{p}: cannot write there (permission denied); choose a writable folder")
+    return p

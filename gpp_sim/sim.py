@@ -235,8 +235,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         logger=None, video=None, on_progress: Callable[[float, float], None] | None = None) -> RunResult:
     """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened.
 
-    ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``) only read the
-    state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``, finished here
+    with the final state) only read the state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
     """
     import mujoco
 
@@ -422,6 +422,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
 
     final = h.pose(data)
     traj.append((float(data.time), *final))
+    if video is not None:  # the last frames are due up to the final state, which lives here
+        video.close(final_data=data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
     result.status = status
     result.collisions = collisions
     result.sim_time_s = float(data.time)

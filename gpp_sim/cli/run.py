@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..config import load_params
+from ..config import check_output_file, load_params
 from ..errors import ConfigError, InputError
 from ..resources import maps_dir, resolve_map
 from ..scenarios import Scenario, load_scenarios
@@ -66,14 +66,6 @@ def _scenario(args) -> Scenario:
     raise ConfigError(f"{file}: no scenario with id {args.id!r} (ids: {', '.join(s.id for s in scenarios[:8])}...)")
 
 
-def _writable(path: Path, what: str) -> Path:
-    if path.is_dir():
-        raise ConfigError(f"{what} {path} is a folder; give a file name")
-    if not path.parent.exists():
-        raise ConfigError(f"{what} {path}: folder {path.parent} does not exist")
-    return path
-
-
 def execute(args) -> int:
     scenario = _scenario(args)
     params = dict(scenario.params)
@@ -86,13 +78,17 @@ def execute(args) -> int:
 
     from ..planner import PLANNERS
 
+    outputs_given = any((args.rrd, args.video, args.json, args.rerun_connect))
+    if args.video or not outputs_given or args.out_dir:
+        from ..video import ensure_gl_backend
+
+        ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
     if planner not in PLANNERS:
         raise ConfigError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
     world = SimWorld.from_map(scenario.map, params, physics_timestep=sim_params.physics_timestep)
     check_pose_on_map(world, scenario.start, "start")
     check_pose_on_map(world, scenario.goal, "goal")
 
-    outputs_given = any((args.rrd, args.video, args.json, args.rerun_connect))
     out_dir = None
     rrd, video_path, json_path = args.rrd, args.video, args.json
     if not outputs_given or args.out_dir:
@@ -105,11 +101,7 @@ def execute(args) -> int:
         video_path = video_path or str(out_dir / "run.mp4")
         json_path = json_path or str(out_dir / "run.json")
     if json_path and json_path != "-":
-        _writable(Path(json_path), "--json")
-    if video_path:
-        from ..video import ensure_gl_backend
-
-        ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco's renderer starts
+        check_output_file(json_path, what="--json result file", example="run.json")
     deferred: list[InputError] = []  # output problems: reported after the run, other outputs kept
     logger = video = None
     if rrd or args.rerun_connect:

@@ -1,0 +1,267 @@
+"""VideoRecorder: frames at the video rate, plan and trail drawn, the robot seen moving, physics untouched."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported (MuJoCo reads it at import)
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+
+from gpp_sim.errors import ConfigError
+from gpp_sim.maps import OccupancyMap
+from gpp_sim.robot import RobotHandles
+from gpp_sim.video import (VideoParams, VideoRecorder, ensure_gl_backend, simplify_polyline, thin_polyline,
+                           thin_trail)
+from gpp_sim.world import OVERVIEW_CAMERA, build_plane_model, build_world_model
+
+ROOT = Path(__file__).resolve().parents[1]
+START = (1.0, 1.0, 0.0)
+SMALL = dict(width=320, height=240)
+
+
+@pytest.fixture(scope="module")
+def model():
+    occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
+    return build_world_model(occ, start=START)
+
+
+def fresh(model):
+    data = mujoco.MjData(model)
+    RobotHandles.from_model(model).set_pose(model, data, *START)
+    return data
+
+
+def drive(model, data, seconds, *, video=None, every=1, plan=None):
+    """Wheels forward at 5 rad/s (~0.165 m/s); due/capture every ``every`` physics steps."""
+    h = RobotHandles.from_model(model)
+    trail = [h.pose(data)[:2]]
+    steps = int(round(seconds / model.opt.timestep))
+    trace = []
+    for k in range(steps):
+        h.set_wheel_speeds(data, 5.0, 5.0 + 0.5 * math.sin(0.01 * k))
+        if video is not None and k % every == 0 and video.due(data.time):
+            trail.append(h.pose(data)[:2])
+            video.capture(data, plan_xy=plan, trail_xy=np.asarray(trail))
+        mujoco.mj_step(model, data)
+        trace.append(np.concatenate([data.qpos, data.qvel, data.act, data.sensordata, [data.time]]))
+    return np.asarray(trace)
+
+
+def project(model, data, cam_name, xyz, width, height):
+    """Pixel (col, row) of a world point in a camera's image (pinhole, MuJoCo camera looks along -z)."""
+    cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, cam_name)
+    pos, rot = data.cam_xpos[cid], data.cam_xmat[cid].reshape(3, 3)
+    pc = rot.T @ (np.asarray(xyz, dtype=float) - pos)
+    f = 0.5 * height / math.tan(math.radians(model.cam_fovy[cid]) / 2)
+    return int(round(0.5 * width + f * pc[0] / -pc[2])), int(round(0.5 * height - f * pc[1] / -pc[2]))
+
+
+def patch(img, col, row, r=6):
+    return img[max(row - r, 0):row + r + 1, max(col - r, 0):col + r + 1].astype(np.float64)
+
+
+def test_frames_count_and_robot_moves_in_both_views(model, tmp_path):
+    path = tmp_path / "run.mp4"
+    video = VideoRecorder(model, path, params=VideoParams(camera="both", **SMALL))
+    data = fresh(model)
+    h = RobotHandles.from_model(model)
+    p0 = h.pose(data)
+    mujoco.mj_forward(model, data)
+    cams0 = data.cam_xpos.copy()
+    drive(model, data, 2.0, video=video)
+    p1 = h.pose(data)
+    assert video.close(final_data=data) == 60
+    frames = np.stack(list(iio.imiter(path)))
+    assert frames.shape == (60, 240, 640, 3)          # simulated 2 s x 30 fps; "both" = two views side by side
+    assert math.hypot(p1[0] - p0[0], p1[1] - p0[1]) > 0.25
+    w = SMALL["width"]
+    track, over = frames[:, :, :w], frames[:, :, w:]
+    # overview (fixed camera): the robot's pixels leave its start and appear at its end position
+    z = 0.1
+    c0 = project(model, data, OVERVIEW_CAMERA, (p0[0], p0[1], z), w, 240)
+    c1 = project(model, data, OVERVIEW_CAMERA, (p1[0], p1[1], z), w, 240)
+    assert abs(c1[0] - c0[0]) >= 8                     # moved at least 8 pixels in the overview
+    far = project(model, data, OVERVIEW_CAMERA, (6.0, 4.5, 0.0), w, 240)
+    d_start = np.abs(patch(over[0], *c0) - patch(over[-1], *c0)).mean()
+    d_end = np.abs(patch(over[0], *c1) - patch(over[-1], *c1)).mean()
+    d_far = np.abs(patch(over[0], *far) - patch(over[-1], *far)).mean()
+    assert d_start > 15 and d_end > 15, (d_start, d_end)
+    assert d_far < 3, d_far
+    # tracking camera follows the robot: the view moves with it, so the frames change throughout
+    diffs = [np.abs(track[i].astype(int) - track[i - 10].astype(int)).mean() for i in range(10, 60, 10)]
+    assert min(diffs) > 1.0, diffs
+    assert not np.allclose(cams0[1:], data.cam_xpos[1:])
+
+
+def test_rendering_never_changes_physics(model, tmp_path):
+    plain = drive(model, fresh(model), 1.0)
+    video = VideoRecorder(model, tmp_path / "v.mp4", params=VideoParams(camera="both", width=160, height=120))
+    plan = np.column_stack([np.linspace(1, 3, 500), np.full(500, 1.2)])
+    recorded = drive(model, fresh(model), 1.0, video=video, plan=plan)
+    assert video.close() == 30
+    assert plain.shape == recorded.shape
+    assert np.array_equal(plain, recorded)          # bit for bit: qpos, qvel, act, sensors, time
+
+
+def test_slow_caller_gets_repeated_frames_and_final_frames(model, tmp_path):
+    """Control-rate calls (20 Hz, slower than 30 fps) still give fps x simulated time frames."""
+    path = tmp_path / "slow.mp4"
+    video = VideoRecorder(model, path, params=VideoParams(camera="tracking", **SMALL))
+    data = fresh(model)
+    every = round(0.05 / model.opt.timestep)
+    assert abs(every * model.opt.timestep - 0.05) < 1e-12
+    drive(model, data, 2.0, video=video, every=every)
+    assert video.frames == 59                        # last call at t = 1.95 s covers frames up to 1.9333 s
+    assert video.close(final_data=data) == 60        # the run's end state fills frame 59 (1.9667 s)
+    assert sum(1 for _ in iio.imiter(path)) == 60
+
+
+def test_plan_and_trail_drawn_as_scene_geoms(model, tmp_path):
+    video = VideoRecorder(model, tmp_path / "p.mp4", params=VideoParams(camera="overview", **SMALL))
+    data = fresh(model)
+    mujoco.mj_forward(model, data)
+    y = 2.0
+    plan = np.column_stack([np.linspace(0.5, 3.5, 2000), np.full(2000, y)])
+    bare = video.render(data).copy()
+    n_bare = video._scene.ngeom
+    drawn = video.render(data, plan_xy=plan).copy()
+    n_plan = video._scene.ngeom
+    trail = np.column_stack([np.linspace(0.5, 3.5, 50), np.full(50, 0.5)])
+    both = video.render(data, plan_xy=plan, trail_xy=trail).copy()
+    assert n_plan - n_bare == 1                                          # a straight plan simplifies to one segment
+    assert video._scene.ngeom - n_plan == 49                             # trail: 49 segments, not thinned
+    w, hgt = SMALL["width"], SMALL["height"]
+    on = project(model, data, OVERVIEW_CAMERA, (2.0, y, 0.01), w, hgt)
+    off = project(model, data, OVERVIEW_CAMERA, (2.0, y + 0.6, 0.01), w, hgt)
+    blue = np.array(video.params.plan_rgba[:3]) * 255
+    d_on = np.abs(drawn[on[1] - 1:on[1] + 2, on[0]].astype(float) - bare[on[1] - 1:on[1] + 2, on[0]]).sum(axis=1)
+    assert d_on.max() > 60
+    assert np.array_equal(drawn[off[1], :], bare[off[1], :])           # nothing drawn away from the line
+    px = drawn[on[1] - 1:on[1] + 2, on[0]].astype(float)
+    assert np.abs(px - blue).sum(axis=1).min() < np.abs(bare[on[1], on[0]] - blue).sum()
+    t_on = project(model, data, OVERVIEW_CAMERA, (2.0, 0.5, 0.01), w, hgt)
+    assert np.abs(both[t_on[1] - 1:t_on[1] + 2, t_on[0]].astype(float)
+                  - drawn[t_on[1] - 1:t_on[1] + 2, t_on[0]]).sum(axis=1).max() > 60
+    video.close()
+
+
+def test_thin_polyline():
+    xy = np.column_stack([np.arange(1001.0), np.zeros(1001)])
+    out = thin_polyline(xy, 100)
+    assert len(out) == 101 and out[0, 0] == 0 and out[-1, 0] == 1000
+    assert np.all(np.diff(out[:, 0]) > 0)
+    assert len(thin_polyline(xy[:50], 100)) == 50
+    xy[3] = np.nan
+    assert len(thin_polyline(xy[:10], 100)) == 9
+    assert len(thin_polyline(None, 100)) == 0 and len(thin_polyline(xy, 0)) == 0
+
+
+def _dist_to_polyline(p, line):
+    a, b = line[:-1], line[1:]
+    d = b - a
+    u = np.clip(((p - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-300), 0, 1)
+    return np.hypot(*(a + u[:, None] * d - p).T).min()
+
+
+def test_simplify_polyline_stays_within_tolerance():
+    s = np.linspace(0, 6 * math.pi, 3000)
+    xy = np.column_stack([s, np.sin(s)])
+    out = simplify_polyline(xy, 0.01)
+    assert 20 < len(out) < 300
+    assert np.array_equal(out[0], xy[0]) and np.array_equal(out[-1], xy[-1])
+    assert max(_dist_to_polyline(p, out) for p in xy[::7]) <= 0.01 + 1e-12
+    straight = np.column_stack([np.linspace(0, 5, 100), np.linspace(1, 2, 100)])
+    assert len(simplify_polyline(straight, 1e-6)) == 2
+    assert len(simplify_polyline(xy, 0.0)) == len(xy)
+
+
+def test_trail_simplified_incrementally_matches_its_input(model, tmp_path):
+    video = VideoRecorder(model, tmp_path / "t.mp4", params=VideoParams(camera="overview", **SMALL))
+    s = np.linspace(0, 4 * math.pi, 1500)
+    xy = np.column_stack([1 + 0.2 * s, 3 + np.sin(s)])
+    for n in range(2, 1500, 37):                       # the trail grows frame by frame
+        pts = video._trail_points(xy[:n])[:, :2]
+        assert np.array_equal(pts[0], xy[0]) and np.array_equal(pts[-1], xy[n - 1])
+        assert len(pts) <= video.params.max_trail_segments + 1
+    assert max(_dist_to_polyline(p, pts) for p in xy[:n:5]) <= video.params.simplify_tolerance_m + 1e-9
+    other = xy[::-1]                                   # a different trail resets the cache
+    assert np.array_equal(video._trail_points(other[:10])[:, :2], other[:10])
+    video.close()
+
+
+def test_thin_trail_keeps_the_newest_points():
+    xy = np.column_stack([np.arange(5000.0), np.zeros(5000)])
+    out = thin_trail(xy, 200)
+    assert len(out) == 201 and out[0, 0] == 0
+    assert np.array_equal(out[-101:], xy[-101:])                  # last 100 segments at full resolution
+    assert np.all(np.diff(out[:, 0]) > 0)
+    assert np.array_equal(thin_trail(xy[:150], 200), xy[:150])
+
+
+def test_resolution_over_offscreen_buffer_is_raised(tmp_path):
+    occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
+    m = build_world_model(occ, start=START)
+    assert (m.vis.global_.offwidth, m.vis.global_.offheight) == (640, 480)
+    video = VideoRecorder(m, tmp_path / "big.mp4", params=VideoParams(camera="overview", width=800, height=608))
+    assert video.buffer_raised and (m.vis.global_.offwidth, m.vis.global_.offheight) == (800, 608)
+    data = fresh(m)
+    mujoco.mj_forward(m, data)
+    img = video.render(data)
+    assert img.shape == (608, 800, 3)
+    assert img[:, 650:].std() > 5 and img[500:].std() > 5      # content beyond the old 640 x 480 buffer
+    video.close()
+
+
+def test_bad_input_raises_config_error(model, tmp_path):
+    with pytest.raises(ConfigError, match="unknown video camera"):
+        VideoParams(camera="top")
+    with pytest.raises(ConfigError, match="even"):
+        VideoParams(width=641)
+    with pytest.raises(ConfigError, match="fps"):
+        VideoParams(fps=0)
+    with pytest.raises(ConfigError, match="does not exist"):
+        VideoRecorder(model, tmp_path / "missing" / "v.mp4")
+    with pytest.raises(ConfigError, match="must end in"):
+        VideoRecorder(model, tmp_path / "v.gif")
+    folder = tmp_path / "d.mp4"
+    folder.mkdir()
+    with pytest.raises(ConfigError, match="directory"):
+        VideoRecorder(model, folder)
+    plane = build_plane_model(start=START)            # has the robot's tracking camera, no overview
+    with pytest.raises(ConfigError, match="'overview' is not in the model"):
+        VideoRecorder(plane, tmp_path / "v.mp4", params=VideoParams(camera="overview"))
+    with pytest.raises(ConfigError, match="not in the model"):
+        VideoRecorder(plane, tmp_path / "v.mp4", params=VideoParams(camera="both"))
+    video = VideoRecorder(plane, tmp_path / "t.mp4", params=VideoParams(camera="tracking", width=64, height=48))
+    assert video.close() == 0 and not (tmp_path / "t.mp4").exists()
+
+
+def test_ensure_gl_backend_keeps_a_set_value_and_renders_from_a_fresh_process(monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    assert ensure_gl_backend() == "osmesa"
+    monkeypatch.delenv("MUJOCO_GL")
+    assert ensure_gl_backend() == ""             # mujoco is already imported here: too late to choose
+    assert "MUJOCO_GL" not in os.environ
+    code = ("import os\n"
+            "from gpp_sim.video import ensure_gl_backend\n"
+            "name = ensure_gl_backend()\n"
+            "assert os.environ['MUJOCO_GL'] == name\n"
+            "import mujoco\n"
+            "from gpp_sim.world import build_plane_model\n"
+            "m = build_plane_model()\n"
+            "r = mujoco.Renderer(m, 48, 64)\n"
+            "d = mujoco.MjData(m); mujoco.mj_forward(m, d); r.update_scene(d, 'tracking')\n"
+            "print(name, r.render().std() > 0)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() in (["egl", "True"], ["osmesa", "True"])
