@@ -4,6 +4,8 @@
     python scripts/bench_planner.py                       # AWS hospital, 20 long pairs
     python scripts/bench_planner.py --map ../shared/extmaps/ros/nav2_warehouse/warehouse.yaml
     python scripts/bench_planner.py --startup             # first plan in fresh processes + peak RSS
+    python scripts/bench_planner.py --variant gpp:heuristic=none \
+        --variant gpp:heuristic=euclidean,heuristic_weight=1   # extra configurations, same run
 
 For every pair, each planner plans ``--repeat`` times on the cached cost map
 (warm: numba compiled, buffers allocated) and the median is kept. Printed per
@@ -12,6 +14,11 @@ pairs), path length and integrated traversal cost ratios to navfn's (max and
 mean), and the cells expanded. ``--startup`` times ``import gpp_sim.planner``
 + load + one plan in fresh processes, with the numba cache warm and with an
 empty cache directory (cold), and reports their peak RSS.
+
+Last figures (docs/planner.md, 2-core shared machine, 3 runs, bucket-queue kernels): navfn
+33 ms; gpp (default, euclidean 0.7) 14-18 ms, 0.47-0.52 x navfn, length <= 1.0016 x and
+traversal cost <= 1.0019 x navfn's; gpp euclidean 1.0: 7.5-11 ms, 0.23-0.32 x, <= 1.0065 /
+1.0076; gpp heuristic none (exact potentials): 0.87-0.92 x.
 """
 
 from __future__ import annotations
@@ -61,6 +68,15 @@ def bench(args) -> dict:
     if "navfn" not in names:
         names.insert(0, "navfn")
     planners = {n: make_planner(n) for n in names}
+    for spec in args.variants:                      # gpp:heuristic=none,heuristic_weight=1
+        label = spec
+        base_name, _, opts = spec.partition(":")
+        kw = {}
+        for item in filter(None, opts.split(",")):
+            k, _, v = item.partition("=")
+            kw[k] = float(v) if v.replace(".", "", 1).isdigit() else (v == "true" if v in ("true", "false") else v)
+        planners[label] = make_planner(base_name, **kw)
+        names.append(label)
     hf = traversal_cost(cm.cost, planners["navfn"].params)
     pairs = long_pairs(cm, args.pairs, args.seed, args.min_distance, hf)
     for p in planners.values():                     # compile + cache the cost map
@@ -80,7 +96,7 @@ def bench(args) -> dict:
     base = rows["navfn"]
     print(f"map {args.map}  {cm.frame.height}x{cm.frame.width}  pairs {len(pairs)} (>= {args.min_distance} m, "
           f"seed {args.seed})  repeat {args.repeat}")
-    print(f"{'planner':14s} {'t_med ms':>9s} {'t/navfn med':>11s} {'min':>6s} {'max':>6s} "
+    print(f"{'planner':40s} {'t_med ms':>9s} {'t/navfn med':>11s} {'min':>6s} {'max':>6s} "
           f"{'L/navfn max':>11s} {'mean':>7s} {'C/navfn max':>11s} {'mean':>7s} {'expanded med':>12s}")
     summary = {}
     for n in names:
@@ -95,7 +111,7 @@ def bench(args) -> dict:
                       "length_ratio_max": float(lr.max()), "length_ratio_mean": float(lr.mean()),
                       "cost_ratio_max": float(cr.max()), "cost_ratio_mean": float(cr.mean()),
                       "expanded_median": float(e)}
-        print(f"{n:14s} {np.median(t) * 1e3:9.2f} {np.median(tr):11.3f} {tr.min():6.3f} {tr.max():6.3f} "
+        print(f"{n:40s} {np.median(t) * 1e3:9.2f} {np.median(tr):11.3f} {tr.min():6.3f} {tr.max():6.3f} "
               f"{lr.max():11.4f} {lr.mean():7.4f} {cr.max():11.4f} {cr.mean():7.4f} {e:12.0f}")
     return {"map": str(args.map), "pairs": len(pairs), "summary": summary, "rows": rows}
 
@@ -148,6 +164,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--min-distance", type=float, default=35.0)
     ap.add_argument("--planners", default="navfn,gpp,astar-pf,relaxed-astar,wavefront")
+    ap.add_argument("--variant", dest="variants", action="append", default=[],
+                    help="extra planner with overrides, e.g. gpp:heuristic=euclidean,heuristic_weight=0.7")
     ap.add_argument("--json", help="write the figures here")
     ap.add_argument("--startup", action="store_true", help="also time first plans in fresh processes")
     args = ap.parse_args()

@@ -60,6 +60,19 @@ def test_quadratic_update_values():
     assert quadratic_update(120.0, 100.0, hf) == pytest.approx(100 + hf * (-0.2301 * d * d + 0.5307 * d + 0.704))
 
 
+def test_quadratic_update_is_monotone_and_causal():
+    """min(1, v(d)): never above the one-sided value, non-decreasing in both neighbours,
+    above every neighbour it uses (so the discrete equations have one solution)."""
+    hf, ta = 50.0, 100.0
+    tcs = np.linspace(ta, ta + 1.2 * hf, 2001)
+    vals = np.array([quadratic_update(ta, tc, hf) for tc in tcs])
+    assert np.all(vals <= ta + hf) and np.all(np.diff(vals) >= 0)
+    assert np.all(vals[tcs < ta + hf] > tcs[tcs < ta + hf])
+    assert quadratic_update(ta, ta + 0.97 * hf, hf) == ta + hf      # ROS's polynomial gives 1.0021 hf
+    tas = np.linspace(50.0, 100.0, 501)
+    assert np.all(np.diff([quadratic_update(t, 100.0, hf) for t in tas]) >= 0)
+
+
 # --------------------------------------------------------------- orientation
 @pytest.mark.parametrize("mode", ["none", "forward", "interpolate", "forward_then_interpolate",
                                   "backward", "leftward", "rightward"])
@@ -298,7 +311,8 @@ def test_navfn_potential_equals_full_dijkstra():
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
     planner = make_planner("navfn")
-    planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+    plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+    assert plan.diagnostics["reexpanded"] > 0        # the bucket order needed label-correcting
     pots = planner.last_potentials()
     oracle = fmm_oracle(hf, (60, 85))
     settled = pots["settled"]
@@ -321,14 +335,20 @@ def test_astar_ordering_potential_error_is_bounded():
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_heap_overflow_grows_and_repeats(name, wall_map):
-    """A full heap makes the kernel stop; the planner grows it and gets the same plan."""
+def test_queue_overflow_grows_and_repeats(name, wall_map):
+    """A full queue (heap or bucket pool) makes the kernel stop; the planner grows it and
+    gets the same plan."""
     planner = make_planner(name)
     s, g = centre(wall_map, 10, 10), centre(wall_map, 30, 40)
     first = planner.plan(wall_map, s, g)
     b = planner._buf
-    b.hk, b.hv = np.empty(4), np.empty(4, np.int32)
-    if hasattr(b, "hk_b"):
-        b.hk_b, b.hv_b = np.empty(4), np.empty(4, np.int32)
+    if hasattr(b, "hk"):
+        b.hk, b.hv = np.empty(4), np.empty(4, np.int32)
+        arr = "hk"
+    else:
+        b.pcell, b.pnext = np.empty(4, np.int32), np.empty(4, np.int32)
+        if hasattr(b, "pcell_b"):
+            b.pcell_b, b.pnext_b = np.empty(4, np.int32), np.empty(4, np.int32)
+        arr = "pcell"
     again = planner.plan(wall_map, s, g)
-    assert b.hk.shape[0] > 4 and np.array_equal(first.poses, again.poses)
+    assert getattr(b, arr).shape[0] > 4 and np.array_equal(first.poses, again.poses)

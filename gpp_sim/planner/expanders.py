@@ -7,11 +7,21 @@ call on maps of the same size. Before it starts, a kernel resets only the cells
 that the previous call touched (``touched[:ntouched_prev]``); nothing is
 reallocated or cleared in full.
 
-Priority queues are array-based binary heaps with lazy deletion: a decreased
-key is pushed again and stale entries are skipped when popped (a cell is closed
-the first time it is popped; later entries of a closed cell are stale). A
-kernel returns ``OVERFLOW`` when a heap is full; the caller grows the heap and
-runs it again.
+Queues. The potential kernels (navfn, astar-pf, gpp) use *bucket queues*
+(Dial's algorithm, like the priority buffers of ROS navfn): keys are quantised
+to buckets of width ``0.352 * neutral_cost`` (half the quadratic update's
+smallest increase over its lowest neighbour), a circular array of bucket heads
+points to singly linked entries in a preallocated pool, and a bucket is swept
+whole (LIFO) before the next. Cells of one bucket are out of order by less
+than a bucket width, so with Dijkstra order the kernels are
+*label-correcting*: an expanded cell whose potential drops again (by more than
+``REOPEN_TOL`` relative; only a neighbour in the same bucket can do that) is
+queued and expanded again, and at the end every expanded cell holds the unique
+solution of the (monotone) quadratic equations, i.e. the full-map Dijkstra
+potential. With A* order re-opening cascades, so it is off unless asked
+(``reopen``). The graph kernels (relaxed A*, wavefront) use array binary heaps
+with lazy deletion. A kernel returns ``OVERFLOW`` when its pool / heap is full;
+the caller grows it and runs it again.
 
 Kernels
 -------
@@ -34,8 +44,6 @@ import math
 import numpy as np
 from numba import njit
 
-from .potential import quadratic_potential, simple_potential
-
 INF = np.inf
 OK = 0
 NOT_FOUND = 1
@@ -51,7 +59,7 @@ STOP_MEET = 1
 STOP_CODES = {"proof": STOP_PROOF, "meet": STOP_MEET}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
-D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_DEFERRED = range(7)
+D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED = range(7)
 
 
 # ----------------------------------------------------------------------------- heap
@@ -112,52 +120,79 @@ def _dist(i, stride, tr, tc, hmode):
     return 0.0
 
 
-# ------------------------------------------------------------------ one direction
-@njit(cache=True)
-def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin,
-                     pot, state, hk, hv, touched, ntouched_prev, out):
-    """Propagate the potential from ``src`` (potential 0) in order of ``P + h``.
+# ------------------------------------------------------------------ bucket queue
+# A bucket queue (Dial) for the potential searches: a key k goes to bucket
+# floor(k / width) (never below the bucket being swept); buckets are a circular
+# array ``heads`` (power-of-two size, longer than the largest key increase of
+# one update) of singly linked lists of entries in a pool (``pcell`` cell,
+# ``pnext`` next entry), filled from 0 on every call. A cell has at most one
+# live entry: ``state`` 1 = queued, 2 = expanded; an entry whose cell is not in
+# state 1 is stale and skipped. Counters of one side live in ``ctr`` (int64):
+C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
+#: a decrease smaller than this (relative) does not re-open an expanded cell
+REOPEN_TOL = 1e-9
 
-    ``h = hweight * distance(cell, dst)`` (``hmode``); ``hmode = H_NONE`` is
-    Dijkstra. With ``dst >= 0`` the search stops once the popped key exceeds
-    the key at which ``dst`` was closed by ``margin`` (so the cells around
-    ``dst`` have potentials for the gradient); ``dst < 0`` propagates over
-    everything reachable. Returns OK, NOT_FOUND (dst never reached) or OVERFLOW.
+
+def bucket_width(neutral_cost: float) -> float:
+    """Half the quadratic update's smallest increase over its lowest neighbour (0.704 hf)."""
+    return 0.5 * 0.704 * neutral_cost
+
+
+def bucket_count(width: float, max_increase: float) -> int:
+    """Power-of-two number of buckets spanning more than ``max_increase`` (+ margin)."""
+    need = int(math.ceil(max_increase / width)) + 8
+    nb = 16
+    while nb < need:
+        nb *= 2
+    return nb
+
+
+@njit(cache=True)
+def _hdist(r, c, tr, tc, hmode):
+    dr = r - tr
+    dc = c - tc
+    if hmode == H_EUCLIDEAN:
+        return math.sqrt(dr * dr + dc * dc)
+    return abs(dr) + abs(dc)
+
+
+@njit(cache=True)
+def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
+           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc):
+    """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
+
+    Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
+    ``H_NONE``: the potential). ``reopen``: an expanded cell whose potential
+    drops (by more than REOPEN_TOL relative) is queued again (label-correcting).
+    ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
+    its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
+    Returns OK or OVERFLOW (pool full).
     """
-    for k in range(ntouched_prev):
-        j = touched[k]
-        pot[j] = INF
-        state[j] = 0
-    nt = 0
-    cap = hk.shape[0]
-    tr = 0
-    tcol = 0
-    if dst >= 0:
-        tr = dst // stride
-        tcol = dst - tr * stride
-    else:
-        hmode = H_NONE
-    pot[src] = 0.0
-    state[src] = 1
-    touched[nt] = src
-    nt += 1
-    size = heap_push(hk, hv, 0, hweight * _dist(src, stride, tr, tcol, hmode), src)
-    pushes = 1
-    expanded = 0
-    stop_key = INF
+    mask = heads.shape[0] - 1
+    cap = pcell.shape[0]
+    cur = ctr[C_CUR]
+    slot = cur & mask
+    qn = ctr[C_QN]
+    npool = ctr[C_NPOOL]
+    expanded = ctr[C_EXP]
+    pushes = ctr[C_PUSH]
+    reexp = ctr[C_REEXP]
+    nt = ctr[C_NT]
+    meet = ctr[C_MEET]
+    mu = acc[0]
     status = OK
-    while size > 0:
-        key = hk[0]
-        i = hv[0]
-        size = heap_pop(hk, hv, size)
-        if state[i] == 2:
-            continue
-        if key > stop_key:
+    while True:
+        e = heads[slot]
+        if e < 0:
             break
+        heads[slot] = pnext[e]
+        qn -= 1
+        i = pcell[e]
+        if state[i] != 1:
+            continue
         state[i] = 2
         expanded += 1
-        if i == dst:
-            stop_key = key + margin
+        pi = pot[i]
         for k in range(4):
             if k == 0:
                 n = i - 1
@@ -167,34 +202,177 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin,
                 n = i - stride
             else:
                 n = i + stride
-            if state[n] == 2:
-                continue
             hf = cost[n]
             if hf == INF:
                 continue
+            old = pot[n]
+            if old <= pi:
+                continue            # the update exceeds pot[i]: i cannot lower n
+            sn = state[n]
+            if sn == 2 and not reopen:
+                continue
+            # quadratic (or simple) update, inlined
+            pl = pot[n - 1]
+            pr = pot[n + 1]
+            pd = pot[n - stride]
+            pu = pot[n + stride]
+            tc = pl if pl < pr else pr
+            ta = pd if pd < pu else pu
+            if tc < ta:
+                ta, tc = tc, ta
             if quadratic:
-                p = quadratic_potential(pot, n, stride, hf)
+                dc = tc - ta
+                if dc >= hf:
+                    p = ta + hf
+                else:
+                    x = dc / hf
+                    v = (-0.2301 * x + 0.5307) * x + 0.7040
+                    p = ta + hf * (v if v < 1.0 else 1.0)
             else:
-                p = simple_potential(pot, n, stride, hf)
-            if p < pot[n]:
-                if state[n] == 0:
-                    state[n] = 1
+                p = ta + hf
+            if not p < old:
+                continue
+            if sn == 2:
+                if p > old - REOPEN_TOL * (1.0 + old):
+                    continue
+                reexp += 1
+            h = 0.0
+            if hmode != H_NONE:
+                r = n // stride
+                c = n - r * stride
+                h = a * _hdist(r, c, t1r, t1c, hmode)
+                if b != 0.0:
+                    h -= b * _hdist(r, c, t2r, t2c, hmode)
+            bn = int((p + h) * inv_w)
+            if bn < cur:
+                bn = cur
+            push = True
+            if sn == 1:
+                bo = int((old + h) * inv_w)
+                if bo < cur:
+                    bo = cur
+                push = bo != bn
+            elif sn == 0:
+                if other_state[n] == 0:
                     touched[nt] = n
                     nt += 1
-                pot[n] = p
-                if size >= cap:
+            pot[n] = p
+            state[n] = 1
+            if push:
+                if npool >= cap:
                     status = OVERFLOW
                     break
-                size = heap_push(hk, hv, size, p + hweight * _dist(n, stride, tr, tcol, hmode), n)
+                sl = bn & mask
+                pcell[npool] = n
+                pnext[npool] = heads[sl]
+                heads[sl] = npool
+                npool += 1
+                qn += 1
                 pushes += 1
+            if two_sided:
+                q = other_pot[n]
+                if q < INF and p + q < mu:
+                    mu = p + q
+                    meet = n
         if status == OVERFLOW:
             break
-    out[D_EXPANDED_F] = expanded
-    out[D_EXPANDED_B] = 0
-    out[D_TOUCHED] = nt
+    ctr[C_QN] = qn
+    ctr[C_NPOOL] = npool
+    ctr[C_EXP] = expanded
+    ctr[C_PUSH] = pushes
+    ctr[C_REEXP] = reexp
+    ctr[C_NT] = nt
+    ctr[C_MEET] = meet
+    acc[0] = mu
+    return status
+
+
+@njit(cache=True)
+def _start_side(src, key, inv_w, pot, state, heads, pcell, pnext, ctr):
+    heads[:] = -1
+    ctr[:] = 0
+    ctr[C_MEET] = -1
+    if pcell.shape[0] < 1:
+        return OVERFLOW
+    b0 = int(key * inv_w)
+    if b0 < 0:
+        b0 = 0
+    ctr[C_CUR] = b0
+    pot[src] = 0.0
+    state[src] = 1
+    pcell[0] = src
+    pnext[0] = -1
+    heads[b0 & (heads.shape[0] - 1)] = 0
+    ctr[C_NPOOL] = 1
+    ctr[C_QN] = 1
+    ctr[C_PUSH] = 1
+    return OK
+
+
+@njit(cache=True)
+def _advance(heads, ctr):
+    """Move ``ctr[C_CUR]`` to the first non-empty bucket; False if the queue is empty."""
+    if ctr[C_QN] <= 0:
+        return False
+    mask = heads.shape[0] - 1
+    cur = ctr[C_CUR]
+    while heads[cur & mask] < 0:
+        cur += 1
+    ctr[C_CUR] = cur
+    return True
+
+
+# ------------------------------------------------------------------ one direction
+@njit(cache=True)
+def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, width, reopen,
+                     pot, state, heads, pcell, pnext, touched, ntouched_prev, out):
+    """Propagate the potential from ``src`` (potential 0) in bucket order of ``P + h``.
+
+    ``h = hweight * distance(cell, dst)`` (``hmode``); ``hmode = H_NONE`` is
+    Dijkstra. Buckets of ``width`` are swept whole; ``reopen`` makes the search
+    label-correcting (exact fixed point on the expanded cells with Dijkstra
+    order). With ``dst >= 0`` the search stops at the first bucket whose lower
+    bound exceeds ``P(dst) + margin`` once ``dst`` is expanded (so the cells
+    around ``dst`` have potentials for the gradient); ``dst < 0`` propagates
+    over everything reachable. Returns OK, NOT_FOUND or OVERFLOW.
+    """
+    for k in range(ntouched_prev):
+        j = touched[k]
+        pot[j] = INF
+        state[j] = 0
+    inv_w = 1.0 / width
+    ctr = np.zeros(8, np.int64)
+    acc = np.full(1, INF)
+    tr = 0
+    tcol = 0
+    if dst >= 0:
+        tr = dst // stride
+        tcol = dst - tr * stride
+    else:
+        hmode = H_NONE
+    key0 = 0.0
+    if hmode != H_NONE:
+        key0 = hweight * _hdist(src // stride, src % stride, tr, tcol, hmode)
+    status = _start_side(src, key0, inv_w, pot, state, heads, pcell, pnext, ctr)
+    touched[0] = src
+    ctr[C_NT] = 1
+    stop_key = INF
+    while status == OK:
+        if not _advance(heads, ctr):
+            break
+        if ctr[C_CUR] * width > stop_key:
+            break
+        status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
+                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc)
+        if dst >= 0 and stop_key == INF and state[dst] == 2:
+            stop_key = pot[dst] + margin
+    out[:] = 0.0
+    out[D_EXPANDED_F] = ctr[C_EXP]
+    out[D_TOUCHED] = ctr[C_NT]
     out[D_MEET] = -1
     out[D_MU] = pot[dst] if dst >= 0 else INF
-    out[D_PUSHES] = pushes
+    out[D_PUSHES] = ctr[C_PUSH]
+    out[D_REEXPANDED] = ctr[C_REEXP]
     if status == OVERFLOW:
         return OVERFLOW
     if dst >= 0 and state[dst] != 2:
@@ -204,68 +382,28 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin,
 
 # --------------------------------------------------------------- two directions
 @njit(cache=True)
-def _avg_potential(n, stride, half, hmode, gr, gc, sr, sc):
-    r = n // stride
-    c = n - r * stride
-    if hmode == H_EUCLIDEAN:
-        return half * (math.sqrt((r - gr) * (r - gr) + (c - gc) * (c - gc))
-                       - math.sqrt((r - sr) * (r - sr) + (c - sc) * (c - sc)))
-    if hmode == H_MANHATTAN:
-        return half * (abs(r - gr) + abs(c - gc) - abs(r - sr) - abs(c - sc))
-    return 0.0
+def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
+                         potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
+                         touched, ntouched_prev, out):
+    """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
+    Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
+    (``Pb``, ``Pb(g) = 0``). Keys use the *average* potential of Ikeda et al. /
+    Goldberg & Harrelson, ``p(v) = w (d(v, g) - d(v, s)) / 2`` (``w = hweight``;
+    zero for ``H_NONE``): forward key ``Pf + p``, backward key ``Pb - p``; the
+    two are consistent with each other. Each step sweeps the whole current
+    bucket of the side whose bucket lower bound ``lb`` is smaller.
 
-@njit(cache=True)
-def _deferral(pot, st, i, stride, key, half, hmode, gr, gc, sr, sc, sign):
-    """Key after which cell i may be closed: the largest key of an *open* 4-neighbour
-    whose potential is already below pot[i] (it would still lower pot[i]); ``key`` if none."""
-    pi = pot[i]
-    later = key
-    for k in range(4):
-        if k == 0:
-            m = i - 1
-        elif k == 1:
-            m = i + 1
-        elif k == 2:
-            m = i - stride
-        else:
-            m = i + stride
-        if st[m] == 1:
-            pm = pot[m]
-            if pm < pi:
-                km = pm + sign * _avg_potential(m, stride, half, hmode, gr, gc, sr, sc)
-                if km > later:
-                    later = km
-    if later > key:
-        later = later + 1e-9 * (1.0 + abs(later))
-    return later
+    Meeting: whenever a cell's potential drops in one direction and it has a
+    potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
+    and ``meet`` its cell.
 
-
-@njit(cache=True)
-def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, defer,
-                         potF, stF, hkF, hvF, potB, stB, hkB, hvB, touched, ntouched_prev, out):
-    """The paper's Bidirectional A* over the quadratic potential.
-
-    Forward search from ``s`` (potential ``Pf``, ``Pf(s) = 0``) and backward
-    search from ``g`` (``Pb``, ``Pb(g) = 0``), each a label-setting A* over the
-    same cell costs. Keys use the *average* potential of Ikeda et al. /
-    Goldberg & Harrelson so that both searches are consistent with each other:
-    ``p(v) = w * (d(v, g) - d(v, s)) / 2``; forward key ``Pf + p``, backward key
-    ``Pb - p``. Each step expands the side with the smaller top key.
-
-    Meeting: every time a cell's potential drops in one direction and it has a
-    potential in the other, ``Pf(v) + Pb(v)`` is a candidate; ``mu`` is the
-    smallest one and ``meet`` its cell.
-
-    Stop rules
-    ``STOP_PROOF``: stop when ``topF + topB >= mu - w * d(s, g) - tolerance * mu``
-        (the reduced-cost form of bidirectional Dijkstra's rule: with
-        ``tolerance = 0`` no unexpanded cell can give a smaller ``mu``, up to
-        the heuristic's consistency with the quadratic update; with
-        ``tolerance > 0``, ``mu`` is within ``1 / (1 - tolerance)`` of that).
-    ``STOP_MEET``: stop as soon as the frontiers have met and the best sum
-        ``mu`` has not improved during the last ``tolerance * d(s, g)``
-        expansions (a stall window proportional to the straight-line length).
+    Stop rules (tested between bucket sweeps)
+    ``STOP_PROOF``: ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no
+        unexpanded cell can give a smaller sum (bidirectional Dijkstra's rule in
+        reduced costs; exact for ``H_NONE``).
+    ``STOP_MEET``: the frontiers have met and ``mu`` has not improved during the
+        last ``tolerance * d(s, g)`` expansions.
     Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.
     """
     for k in range(ntouched_prev):
@@ -274,176 +412,80 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         potB[j] = INF
         stF[j] = 0
         stB[j] = 0
-    nt = 0
-    capF = hkF.shape[0]
-    capB = hkB.shape[0]
+    inv_w = 1.0 / width
+    ctrF = np.zeros(8, np.int64)
+    ctrB = np.zeros(8, np.int64)
+    acc = np.full(1, INF)
     sr = s // stride
     sc = s - sr * stride
     gr = g // stride
     gc = g - gr * stride
-    dsg = _dist(s, stride, gr, gc, hmode)
     half = 0.5 * hweight
-    potF[s] = 0.0
-    stF[s] = 1
-    potB[g] = 0.0
-    stB[g] = 1
-    touched[nt] = s
-    nt += 1
+    key0 = 0.0
+    if hmode != H_NONE:
+        key0 = half * _hdist(sr, sc, gr, gc, hmode)
+    status = _start_side(s, key0, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF)
+    if status == OK:
+        status = _start_side(g, key0, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
+    touched[0] = s
+    nt = 1
     if g != s:
-        touched[nt] = g
-        nt += 1
-    sizeF = heap_push(hkF, hvF, 0, half * dsg, s)
-    sizeB = heap_push(hkB, hvB, 0, half * dsg, g)
-    pushes = 2
-    mu = INF
+        touched[1] = g
+        nt = 2
+    ctrF[C_NT] = nt
     meet = -1
     if s == g:
-        mu = 0.0
+        acc[0] = 0.0
         meet = s
-    expF = 0
-    expB = 0
-    deferred = 0
+    ctrF[C_MEET] = meet
+    window = tolerance * _hdist(sr, sc, gr, gc, H_EUCLIDEAN)
+    last_mu = acc[0]
     last_improve = 0
-    window = tolerance * dsg
-    bound_shift = 0.0
-    status = OK
-    while True:
-        # drop stale tops so that the stop test sees real keys
-        while sizeF > 0 and stF[hvF[0]] == 2:
-            sizeF = heap_pop(hkF, hvF, sizeF)
-        while sizeB > 0 and stB[hvB[0]] == 2:
-            sizeB = heap_pop(hkB, hvB, sizeB)
-        if sizeF == 0 or sizeB == 0:
+    while status == OK:
+        if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
-        topF = hkF[0]
-        topB = hkB[0]
+        lbF = ctrF[C_CUR] * width
+        lbB = ctrB[C_CUR] * width
+        mu = acc[0]
         if mu < INF:
             if stop_rule == STOP_PROOF:
-                if topF + topB >= mu - bound_shift - tolerance * mu:
+                if lbF + lbB >= mu - tolerance * mu:
                     break
-            elif expF + expB - last_improve > window:
-                break
-        forward = topF <= topB
-        if forward:
-            i = hvF[0]
-            sizeF = heap_pop(hkF, hvF, sizeF)
-            if defer:
-                later = _deferral(potF, stF, i, stride, topF, half, hmode, gr, gc, sr, sc, 1.0)
-                if later > topF:
-                    if sizeF >= capF:
-                        status = OVERFLOW
-                        break
-                    sizeF = heap_push(hkF, hvF, sizeF, later, i)
-                    deferred += 1
-                    continue
-            stF[i] = 2
-            expF += 1
+            else:
+                done = ctrF[C_EXP] + ctrB[C_EXP]
+                if mu < last_mu:
+                    last_mu = mu
+                    last_improve = done
+                elif done - last_improve > window:
+                    break
+        if lbF <= lbB:
+            ctrF[C_NT] = nt
+            ctrF[C_MEET] = meet
+            status = _sweep(cost, stride, quadratic, reopen, hmode, half, gr, gc, half, sr, sc, inv_w,
+                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc)
+            nt = ctrF[C_NT]
+            meet = ctrF[C_MEET]
         else:
-            i = hvB[0]
-            sizeB = heap_pop(hkB, hvB, sizeB)
-            if defer:
-                later = _deferral(potB, stB, i, stride, topB, half, hmode, gr, gc, sr, sc, -1.0)
-                if later > topB:
-                    if sizeB >= capB:
-                        status = OVERFLOW
-                        break
-                    sizeB = heap_push(hkB, hvB, sizeB, later, i)
-                    deferred += 1
-                    continue
-            stB[i] = 2
-            expB += 1
-        for k in range(4):
-            if k == 0:
-                n = i - 1
-            elif k == 1:
-                n = i + 1
-            elif k == 2:
-                n = i - stride
-            else:
-                n = i + stride
-            hf = cost[n]
-            if hf == INF:
-                continue
-            if forward:
-                if stF[n] == 2:
-                    continue
-                if quadratic:
-                    p = quadratic_potential(potF, n, stride, hf)
-                else:
-                    p = simple_potential(potF, n, stride, hf)
-                if p < potF[n]:
-                    if stF[n] == 0:
-                        if stB[n] == 0:
-                            touched[nt] = n
-                            nt += 1
-                        stF[n] = 1
-                    potF[n] = p
-                    if sizeF >= capF:
-                        status = OVERFLOW
-                        break
-                    r = n // stride
-                    c = n - r * stride
-                    if hmode == H_EUCLIDEAN:
-                        pf = half * (math.sqrt((r - gr) * (r - gr) + (c - gc) * (c - gc))
-                                     - math.sqrt((r - sr) * (r - sr) + (c - sc) * (c - sc)))
-                    elif hmode == H_MANHATTAN:
-                        pf = half * (abs(r - gr) + abs(c - gc) - abs(r - sr) - abs(c - sc))
-                    else:
-                        pf = 0.0
-                    sizeF = heap_push(hkF, hvF, sizeF, p + pf, n)
-                    pushes += 1
-                    q = potB[n]
-                    if q < INF and p + q < mu:
-                        mu = p + q
-                        meet = n
-                        last_improve = expF + expB
-            else:
-                if stB[n] == 2:
-                    continue
-                if quadratic:
-                    p = quadratic_potential(potB, n, stride, hf)
-                else:
-                    p = simple_potential(potB, n, stride, hf)
-                if p < potB[n]:
-                    if stB[n] == 0:
-                        if stF[n] == 0:
-                            touched[nt] = n
-                            nt += 1
-                        stB[n] = 1
-                    potB[n] = p
-                    if sizeB >= capB:
-                        status = OVERFLOW
-                        break
-                    r = n // stride
-                    c = n - r * stride
-                    if hmode == H_EUCLIDEAN:
-                        pf = half * (math.sqrt((r - gr) * (r - gr) + (c - gc) * (c - gc))
-                                     - math.sqrt((r - sr) * (r - sr) + (c - sc) * (c - sc)))
-                    elif hmode == H_MANHATTAN:
-                        pf = half * (abs(r - gr) + abs(c - gc) - abs(r - sr) - abs(c - sc))
-                    else:
-                        pf = 0.0
-                    sizeB = heap_push(hkB, hvB, sizeB, p - pf, n)
-                    pushes += 1
-                    q = potF[n]
-                    if q < INF and p + q < mu:
-                        mu = p + q
-                        meet = n
-                        last_improve = expF + expB
-        if status == OVERFLOW:
-            break
-    out[D_EXPANDED_F] = expF
-    out[D_EXPANDED_B] = expB
+            ctrB[C_NT] = nt
+            ctrB[C_MEET] = meet
+            status = _sweep(cost, stride, quadratic, reopen, hmode, half, sr, sc, half, gr, gc, inv_w,
+                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc)
+            nt = ctrB[C_NT]
+            meet = ctrB[C_MEET]
+    out[:] = 0.0
+    out[D_EXPANDED_F] = ctrF[C_EXP]
+    out[D_EXPANDED_B] = ctrB[C_EXP]
     out[D_TOUCHED] = nt
     out[D_MEET] = meet
-    out[D_MU] = mu
-    out[D_PUSHES] = pushes
-    out[D_DEFERRED] = deferred
+    out[D_MU] = acc[0]
+    out[D_PUSHES] = ctrF[C_PUSH] + ctrB[C_PUSH]
+    out[D_REEXPANDED] = ctrF[C_REEXP] + ctrB[C_REEXP]
     if status == OVERFLOW:
         return OVERFLOW
     if meet < 0:
         return NOT_FOUND
     return OK
+
 
 
 # ------------------------------------------------------------ 8-connected graphs

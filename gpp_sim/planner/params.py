@@ -28,7 +28,9 @@ class PlannerParams:
     ``heuristic`` / ``heuristic_weight`` set the A* key ``P + weight *
     neutral_cost * distance`` (cells; ``manhattan`` is the paper's choice).
     ``stop_rule`` and ``stop_tolerance`` set when the bidirectional search
-    stops (see ``expanders.bidirectional_astar``).
+    stops (see ``expanders.bidirectional_search``). Searches in Dijkstra
+    order (``heuristic: none``, navfn) re-expand cells whose potential dropped
+    (exact); ``reopen`` asks for that under A* order too (it cascades: slow).
     """
 
     neutral_cost: float = 50.0
@@ -38,10 +40,10 @@ class PlannerParams:
     use_quadratic: bool = True
     use_grid_path: bool = False
     heuristic: str = "euclidean"
-    heuristic_weight: float = 0.7
+    heuristic_weight: float = 1.0
     stop_rule: str = "proof"
     stop_tolerance: float = 0.0
-    defer: bool = False
+    reopen: bool = False
     orientation_mode: str = "interpolate"
     orientation_window_size: int = 1
     path_step: float = 0.5

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
-from ..errors import InvalidPoseError, NoPathError
+from ..errors import InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
 from .costs import PaddedGrid
 from .orientation import apply_orientation
@@ -28,34 +28,60 @@ from .traceback import descend, parent_path, BUFFER_FULL
 
 
 class _Buffers:
-    """Search arrays for one padded grid size (reset lazily by the kernels)."""
+    """Search arrays for one padded grid size (reset lazily by the kernels).
 
-    def __init__(self, n: int, *, two_sided: bool, parents: bool):
+    Potential planners use bucket queues (``heads`` + entry pool ``pcell`` /
+    ``pnext``, one set per direction); the graph planners use binary heaps.
+    """
+
+    def __init__(self, n: int, *, two_sided: bool, parents: bool, buckets: int):
         self.n = n
-        cap = max(1024, n // 2)
         self.pot = np.full(n, np.inf)
         self.state = np.zeros(n, np.uint8)
-        self.hk = np.empty(cap)
-        self.hv = np.empty(cap, np.int32)
         self.touched = np.empty(n, np.int32)
         self.ntouched = 0
+        if buckets:
+            self.heads = np.full(buckets, -1, np.int32)
+            self.pcell = np.empty(n, np.int32)
+            self.pnext = np.empty(n, np.int32)
+        else:
+            cap = max(1024, n // 2)
+            self.hk = np.empty(cap)
+            self.hv = np.empty(cap, np.int32)
         if two_sided:
             self.pot_b = np.full(n, np.inf)
             self.state_b = np.zeros(n, np.uint8)
-            self.hk_b = np.empty(cap)
-            self.hv_b = np.empty(cap, np.int32)
+            self.heads_b = np.full(buckets, -1, np.int32)
+            self.pcell_b = np.empty(n, np.int32)
+            self.pnext_b = np.empty(n, np.int32)
         if parents:
             self.parent = np.full(n, -1, np.int32)
         self.path = np.empty((4096, 2))
         self.out = np.zeros(8)
 
-    def grow(self, two_sided: bool) -> None:
-        cap = self.hk.shape[0] * 2
-        self.hk = np.empty(cap)
-        self.hv = np.empty(cap, np.int32)
-        if two_sided:
-            self.hk_b = np.empty(cap)
-            self.hv_b = np.empty(cap, np.int32)
+    def ensure_buckets(self, count: int) -> None:
+        """At least ``count`` buckets (a power of two) per direction."""
+        if self.heads.shape[0] < count:
+            self.heads = np.full(count, -1, np.int32)
+            if hasattr(self, "heads_b"):
+                self.heads_b = np.full(count, -1, np.int32)
+
+    def grow(self) -> None:
+        """Double the queue capacity (heap or bucket pool) after an OVERFLOW."""
+        if hasattr(self, "hk"):
+            cap = self.hk.shape[0] * 2
+            self.hk = np.empty(cap)
+            self.hv = np.empty(cap, np.int32)
+        else:
+            cap = max(16, self.pcell.shape[0] * 2)
+            if cap > 64 * self.n + 1024:        # only re-opening under A* order (``reopen``) gets here
+                raise JobFailedError("bucket queue grew past 64 entries per cell: re-expansions cascade "
+                                   "(reopen with a heuristic); use reopen: false")
+            self.pcell = np.empty(cap, np.int32)
+            self.pnext = np.empty(cap, np.int32)
+            if hasattr(self, "pcell_b"):
+                self.pcell_b = np.empty(cap, np.int32)
+                self.pnext_b = np.empty(cap, np.int32)
 
 
 class Planner:
@@ -64,6 +90,7 @@ class Planner:
     name = "base"
     two_sided = False
     parents = False
+    buckets = False
 
     def __init__(self, params: PlannerParams | None = None, **overrides: Any):
         base = params or PlannerParams()
@@ -86,7 +113,15 @@ class Planner:
             self._cm = costmap
         grid = self._grid
         if self._buf is None or self._buf.n != grid.size:
-            self._buf = _Buffers(grid.size, two_sided=self.two_sided, parents=self.parents)
+            self._buf = _Buffers(grid.size, two_sided=self.two_sided, parents=self.parents,
+                                 buckets=16 if self.buckets else 0)
+        if self.buckets:
+            p = self.params
+            w = ex.bucket_width(p.neutral_cost)
+            self._width = w
+            # largest key increase of one update: the largest cell cost plus the heuristic change
+            self._buf.ensure_buckets(ex.bucket_count(w, float(p.lethal_cost) + 2.0 * p.heuristic_weight
+                                                     * p.neutral_cost))
         return grid
 
     def lethal_distance(self, costmap: Costmap) -> np.ndarray:
@@ -181,6 +216,7 @@ class GppPlanner(Planner):
 
     name = "gpp"
     two_sided = True
+    buckets = True
 
     def _search(self, costmap, grid, s, g, sxy, gxy):
         p = self.params
@@ -190,12 +226,13 @@ class GppPlanner(Planner):
         while True:
             status = ex.bidirectional_search(
                 grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
-                ex.STOP_CODES[p.stop_rule], p.stop_tolerance, p.defer,
-                b.pot, b.state, b.hk, b.hv, b.pot_b, b.state_b, b.hk_b, b.hv_b, b.touched, b.ntouched, b.out)
+                ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, p.reopen or hmode == ex.H_NONE,
+                b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
+                b.touched, b.ntouched, b.out)
             b.ntouched = int(b.out[ex.D_TOUCHED])
             if status != ex.OVERFLOW:
                 break
-            b.grow(True)
+            b.grow()
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         meet = int(b.out[ex.D_MEET])
@@ -213,7 +250,7 @@ class GppPlanner(Planner):
             "meeting_index": len(fwd) - 1,
             "cost": float(b.out[ex.D_MU]),
             "touched": b.ntouched,
-            "deferred": int(b.out[ex.D_DEFERRED]),
+            "reexpanded": int(b.out[ex.D_REEXPANDED]),
         }
         return path, diagnostics
 
@@ -233,6 +270,7 @@ class _OneWayPotentialPlanner(Planner):
 
     from_goal = True
     dijkstra = False
+    buckets = True
 
     def _search(self, costmap, grid, s, g, sxy, gxy):
         p = self.params
@@ -241,14 +279,16 @@ class _OneWayPotentialPlanner(Planner):
         src, dst = (gi, si) if self.from_goal else (si, gi)
         hmode = ex.H_NONE if self.dijkstra else ex.HEURISTIC_CODES[p.heuristic]
         margin = 3.0 * p.neutral_cost
+        # Dijkstra order: label-correcting (exact); A* order: only with ``reopen`` (it cascades)
+        reopen = p.reopen or hmode == ex.H_NONE
         while True:
             status = ex.potential_search(grid.cost, grid.stride, src, dst, p.use_quadratic, hmode,
-                                         p.heuristic_weight * p.neutral_cost, margin,
-                                         b.pot, b.state, b.hk, b.hv, b.touched, b.ntouched, b.out)
+                                         p.heuristic_weight * p.neutral_cost, margin, self._width, reopen,
+                                         b.pot, b.state, b.heads, b.pcell, b.pnext, b.touched, b.ntouched, b.out)
             b.ntouched = int(b.out[ex.D_TOUCHED])
             if status != ex.OVERFLOW:
                 break
-            b.grow(False)
+            b.grow()
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         far = sxy if self.from_goal else gxy
@@ -262,6 +302,7 @@ class _OneWayPotentialPlanner(Planner):
             "meeting_cell": None,
             "cost": float(b.out[ex.D_MU]),
             "touched": b.ntouched,
+            "reexpanded": int(b.out[ex.D_REEXPANDED]),
         }
         return path, diagnostics
 
@@ -321,7 +362,7 @@ class RelaxedAstarPlanner(Planner):
             b.ntouched = int(b.out[ex.D_TOUCHED])
             if status != ex.OVERFLOW:
                 break
-            b.grow(False)
+            b.grow()
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)
@@ -374,7 +415,7 @@ class WavefrontPlanner(RelaxedAstarPlanner):
             b.ntouched = int(b.out[ex.D_TOUCHED])
             if status != ex.OVERFLOW:
                 break
-            b.grow(False)
+            b.grow()
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)

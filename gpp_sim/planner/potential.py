@@ -4,12 +4,17 @@ Both compute the potential of flat cell ``n`` from its 4 neighbours'
 potentials in ``pot`` (``inf`` = not reached) and the cell's traversal cost
 ``hf``. The quadratic one interpolates between the two axes:
 tc = min(left, right), ta = min(up, down), dc = |tc - ta|, ta = min of both;
-dc >= hf -> ta + hf, else ta + hf * (-0.2301 d^2 + 0.5307 d + 0.7040), d = dc / hf.
+dc >= hf -> ta + hf, else ta + hf * min(1, -0.2301 d^2 + 0.5307 d + 0.7040), d = dc / hf.
 
-It is *monotone* (lower neighbours never raise P) and *causal* (P exceeds every
-neighbour it uses: v(d) - d >= 0.0046 on [0, 1)), so a Dijkstra order that
-settles cells by increasing P computes the unique solution of the discrete
-equations, like the fast marching method.
+The ``min(1, .)`` is ours: ROS's polynomial exceeds 1 for 0.945 < d < 1 (by up
+to 0.36 %), so there the two-sided value is *above* the one-sided ``ta + hf``
+and a lower neighbour on the second axis would *raise* P; the discrete
+equations then have no order-independent solution (the value depends on which
+neighbour arrived first). Taking the smaller of the two candidates makes the
+update *monotone* (lower neighbours never raise P); it is also *causal* (P
+exceeds every neighbour it uses: v(d) - d >= 0.0046 on [0, 1)), so any
+Dijkstra-like order that re-expands cells whose P dropped (label-correcting)
+reaches the same unique solution as the fast marching method.
 """
 
 from __future__ import annotations
@@ -32,7 +37,8 @@ def quadratic_potential(pot, n, stride, hf):
     if dc >= hf:
         return ta + hf
     x = dc / hf
-    return ta + hf * ((-0.2301 * x + 0.5307) * x + 0.7040)
+    v = (-0.2301 * x + 0.5307) * x + 0.7040
+    return ta + hf * (v if v < 1.0 else 1.0)
 
 
 @njit(cache=True)
@@ -53,7 +59,7 @@ def quadratic_update(ta: float, tc: float, hf: float) -> float:
     if dc >= hf:
         return a + hf
     x = dc / hf
-    return a + hf * (-0.2301 * x * x + 0.5307 * x + 0.7040)
+    return a + hf * min(1.0, -0.2301 * x * x + 0.5307 * x + 0.7040)
 
 
 def potential_grid(pot_flat: np.ndarray, height: int, width: int) -> np.ndarray:
