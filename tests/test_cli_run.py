@@ -69,3 +69,23 @@ def test_unreachable_goal_is_no_plan_exit_1(tmp_path, capsys):
     assert code == 1
     assert json.loads(out.read_text())["status"] == "no_plan"
     assert "no_plan" in capsys.readouterr().err
+
+
+def test_bad_video_camera_is_reported_after_the_run_and_other_outputs_are_kept(tmp_path, capsys):
+    out, rrd = tmp_path / "r.json", tmp_path / "r.rrd"
+    code = main(["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out),
+                 "--rrd", str(rrd), "--video", str(tmp_path / "v.mp4"), "--camera", "fisheye"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "fisheye" in err
+    assert json.loads(out.read_text())["status"] == "arrived"
+    assert rrd.stat().st_size > 0 and not (tmp_path / "v.mp4").exists()
+
+
+def test_unwritable_rrd_path_is_reported_and_the_result_is_kept(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code = main(["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out),
+                 "--rrd", str(tmp_path / "missing" / "r.rrd")])
+    assert code == 2
+    assert "missing" in capsys.readouterr().err
+    assert json.loads(out.read_text())["status"] == "arrived"
