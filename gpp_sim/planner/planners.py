@@ -202,6 +202,16 @@ class Planner:
         f = costmap.frame
         return (x - f.origin_x) / f.resolution + 1.0, (y - f.origin_y) / f.resolution + 1.0
 
+    def _until_fits(self, call) -> int:
+        """Run ``call(buffers)`` (a search kernel) again with larger queues until it does not overflow."""
+        b = self._buf
+        while True:
+            status = call(b)
+            b.ntouched = int(b.out[ex.D_TOUCHED])
+            if status != ex.OVERFLOW:
+                return status
+            b.grow()
+
     def _search(self, costmap, grid, s, g, sxy, gxy):  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -223,16 +233,11 @@ class GppPlanner(Planner):
         b = self._buf
         si, gi = grid.index(*s), grid.index(*g)
         hmode = ex.HEURISTIC_CODES[p.heuristic]
-        while True:
-            status = ex.bidirectional_search(
-                grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
-                ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, p.reopen or hmode == ex.H_NONE,
-                b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-                b.touched, b.ntouched, b.out)
-            b.ntouched = int(b.out[ex.D_TOUCHED])
-            if status != ex.OVERFLOW:
-                break
-            b.grow()
+        status = self._until_fits(lambda b: ex.bidirectional_search(
+            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
+            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, p.reopen or hmode == ex.H_NONE,
+            b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
+            b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         meet = int(b.out[ex.D_MEET])
@@ -281,14 +286,9 @@ class _OneWayPotentialPlanner(Planner):
         margin = 3.0 * p.neutral_cost
         # Dijkstra order: label-correcting (exact); A* order: only with ``reopen`` (it cascades)
         reopen = p.reopen or hmode == ex.H_NONE
-        while True:
-            status = ex.potential_search(grid.cost, grid.stride, src, dst, p.use_quadratic, hmode,
-                                         p.heuristic_weight * p.neutral_cost, margin, self._width, reopen,
-                                         b.pot, b.state, b.heads, b.pcell, b.pnext, b.touched, b.ntouched, b.out)
-            b.ntouched = int(b.out[ex.D_TOUCHED])
-            if status != ex.OVERFLOW:
-                break
-            b.grow()
+        status = self._until_fits(lambda b: ex.potential_search(
+            grid.cost, grid.stride, src, dst, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost, margin,
+            self._width, reopen, b.pot, b.state, b.heads, b.pcell, b.pnext, b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         far = sxy if self.from_goal else gxy
@@ -356,13 +356,8 @@ class RelaxedAstarPlanner(Planner):
         si, gi = grid.index(*s), grid.index(*g)
         passable = self._passable(grid)
         # search from the goal so that parents lead from the start to the goal
-        while True:
-            status = ex.octile_astar(passable, grid.stride, gi, si, b.pot, b.state, b.parent, b.hk, b.hv,
-                                     b.touched, b.ntouched, b.out)
-            b.ntouched = int(b.out[ex.D_TOUCHED])
-            if status != ex.OVERFLOW:
-                break
-            b.grow()
+        status = self._until_fits(lambda b: ex.octile_astar(
+            passable, grid.stride, gi, si, b.pot, b.state, b.parent, b.hk, b.hv, b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)
@@ -409,13 +404,9 @@ class WavefrontPlanner(RelaxedAstarPlanner):
             penalty[1:-1, 1:-1] = pen
             penalty = penalty.ravel()
             self._extra["penalty"] = penalty
-        while True:
-            status = ex.wavefront_search(passable, penalty, grid.stride, gi, si, float(costmap.resolution),
-                                         b.pot, b.state, b.parent, b.hk, b.hv, b.touched, b.ntouched, b.out)
-            b.ntouched = int(b.out[ex.D_TOUCHED])
-            if status != ex.OVERFLOW:
-                break
-            b.grow()
+        status = self._until_fits(lambda b: ex.wavefront_search(
+            passable, penalty, grid.stride, gi, si, float(costmap.resolution), b.pot, b.state, b.parent, b.hk,
+            b.hv, b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)
