@@ -37,10 +37,11 @@ def build(args) -> tuple:
     from ..costmap import Costmap, CostmapParams
     from ..maps import OccupancyMap
     from ..planner import PlannerParams, make_planner
+    from ..resources import resolve_map
 
     values = load_params(args.params)
     src = args.params or "parameters"
-    path = Path(args.map)
+    path = resolve_map(args.map)
     occ = OccupancyMap.load(path, resolution=args.resolution)
     if path.suffix.lower() == ".map" and not any(k in values for k in ("robot_radius", "footprint",
                                                                         "inflation_radius")):
