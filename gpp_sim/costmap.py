@@ -55,7 +55,12 @@ class CostmapParams:
         if not 1 <= int(self.lethal_cost_threshold) <= 100:
             raise ConfigError(f"lethal_cost_threshold must be in 1..100, got {self.lethal_cost_threshold!r}")
         if self.footprint is not None:
-            pts = tuple((float(p[0]), float(p[1])) for p in self.footprint)
+            try:
+                pts = tuple((float(x), float(y)) for x, y in self.footprint)
+            except (TypeError, ValueError):
+                raise ConfigError(f"footprint must be a list of [x, y] points in metres, got {self.footprint!r}") from None
+            if not all(math.isfinite(v) for p in pts for v in p):
+                raise ConfigError(f"footprint points must be finite, got {self.footprint!r}")
             if len(pts) < 3:
                 raise ConfigError(f"footprint needs at least 3 points [[x, y], ...], got {self.footprint!r}")
             object.__setattr__(self, "footprint", pts)
@@ -88,7 +93,7 @@ class CostmapParams:
                 continue
             try:
                 if key == "footprint":
-                    kwargs[key] = None if value in (None, "", "[]") else tuple(tuple(map(float, p)) for p in value)
+                    kwargs[key] = None if value in (None, "", "[]") else value
                 elif key in ("inflate_unknown", "track_unknown_space"):
                     if not isinstance(value, bool):
                         raise TypeError
@@ -99,7 +104,10 @@ class CostmapParams:
                     kwargs[key] = float(value)
             except (TypeError, ValueError):
                 raise ConfigError(f"{source}: {key} has invalid value {value!r}") from None
-        return cls(**kwargs)
+        try:
+            return cls(**kwargs)
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
 
 
 def cost_of_distance(d_m, inscribed: float, inflation_radius: float, scaling: float):

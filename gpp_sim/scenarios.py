@@ -135,15 +135,19 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
             max_d = float(g["max_distance"]) if g.get("max_distance") is not None else math.inf
         except (TypeError, ValueError):
             raise ConfigError(f"{where}: pairs/seed must be integers and distances numbers") from None
-        if pairs < 1 or min_c < 0 or min_d < 0 or max_d < min_d:
-            raise ConfigError(f"{where}: need pairs >= 1, min_clearance >= 0, 0 <= min_distance <= max_distance")
+        if pairs < 1 or seed < 0 or min_c < 0 or min_d < 0 or max_d < min_d:
+            raise ConfigError(f"{where}: need pairs >= 1, seed >= 0, min_clearance >= 0, "
+                              "0 <= min_distance <= max_distance")
+        gparams = g.get("params") or {}
+        if not isinstance(gparams, dict):
+            raise ConfigError(f"{where}: 'params' must be a mapping of parameter: value")
         map_path = _map_path(g["map"], base, where)
         occ = OccupancyMap.load(map_path)
         prefix = str(g.get("id_prefix", f"{Path(map_path).stem}-s{seed}"))
-        for k, (s, t) in enumerate(random_pairs(occ, pairs, seed=seed, min_clearance=min_c,
-                                                min_distance=min_d, max_distance=max_d)):
-            out.append(Scenario(f"{prefix}-{k:03d}", map_path, s, t, str(g.get("planner", "gpp")),
-                                dict(g.get("params") or {})))
+        cparams = CostmapParams.from_mapping(gparams, source=where)  # pairs connected in the run's cost map
+        for k, (s, t) in enumerate(random_pairs(occ, pairs, seed=seed, min_clearance=min_c, min_distance=min_d,
+                                                max_distance=max_d, params=cparams)):
+            out.append(Scenario(f"{prefix}-{k:03d}", map_path, s, t, str(g.get("planner", "gpp")), dict(gparams)))
     ids = [s.id for s in out]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
@@ -161,7 +165,7 @@ def load_movingai_scen(path: Path, *, map_path: str | None = None, resolution: f
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read .scen file ({exc})") from None
     out = []
-    sizes: dict[str, tuple[int, int]] = {}
+    sizes: dict[str, tuple[int, int, float, float, float]] = {}
     for n, line in enumerate(lines, 1):
         if not line.strip() or line.lower().startswith("version"):
             continue
@@ -196,7 +200,10 @@ def random_pairs(occ: OccupancyMap, n: int, *, seed: int, min_clearance: float =
     occupied or unknown cell, connected through cells below INSCRIBED, and
     ``min_distance <= |goal - start| <= max_distance``. Yaws are uniform in [-pi, pi)."""
     res = occ.resolution
-    clear = ndimage.distance_transform_edt((occ.data != OCCUPIED) & (occ.data >= 0)) * res
+    # Distance from a cell centre to the nearest face of an occupied or unknown cell (half a
+    # cell nearer than its centre); the map's edge counts as a wall.
+    open_ = np.pad((occ.data != OCCUPIED) & (occ.data >= 0), 1, constant_values=False)
+    clear = (ndimage.distance_transform_edt(open_)[1:-1, 1:-1] - 0.5) * res
     ok = clear >= max(min_clearance, res)
     cm = Costmap.from_occupancy(occ, params)
     labels, _ = ndimage.label(cm.cost < INSCRIBED, structure=np.ones((3, 3)))

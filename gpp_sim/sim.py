@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from .control import make_controller
 from .costmap import Costmap, CostmapParams
-from .errors import ConfigError, InvalidPoseError, NoPathError
+from .errors import ConfigError, InputError, InvalidPoseError, NoPathError
 from .lidar import Lidar, LidarParams
 from .maps import OCCUPIED, OccupancyMap
 from .robot import BURGER, DiffDriveSpec, RobotHandles
@@ -79,8 +79,6 @@ class SimParams:
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
         names = {f.name for f in fields(cls)}
         kwargs = {k: v for k, v in values.items() if k in names}
-        if "controller_frequency" in kwargs and isinstance(kwargs["controller_frequency"], int):
-            kwargs["controller_frequency"] = float(kwargs["controller_frequency"])
         try:
             return cls(**kwargs)
         except (ConfigError, TypeError) as exc:
@@ -110,6 +108,7 @@ class RunResult:
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)  # t, x, y, yaw
     plan_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
     cross_track: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # per control step (m)
+    output_errors: list = field(default_factory=list, repr=False)  # video/log failures, reported after the run
 
     @property
     def ok(self) -> bool:
@@ -117,8 +116,9 @@ class RunResult:
 
     def to_json(self) -> dict[str, Any]:
         out = {}
-        for k, v in asdict(self).items():
-            if k in ("trajectory", "plan_poses", "cross_track"):
+        for f in fields(self):
+            k, v = f.name, getattr(self, f.name)
+            if k in ("trajectory", "plan_poses", "cross_track", "output_errors"):
                 continue
             if isinstance(v, float) and not math.isfinite(v):
                 v = None
@@ -191,8 +191,7 @@ class SimWorld:
 
 
 def _world_params(params: Mapping[str, Any]) -> WorldParams:
-    names = {f.name for f in fields(WorldParams)}
-    return WorldParams(**{k: v for k, v in params.items() if k in names})
+    return WorldParams.from_mapping(params, source="parameters")
 
 
 def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
@@ -248,9 +247,10 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     check_pose_on_map(world, start, "start")
     check_pose_on_map(world, goal, "goal")
     m = world.model
-    if params.physics_timestep is not None:
-        m.opt.timestep = params.physics_timestep
     dt_phys = float(m.opt.timestep)
+    if params.physics_timestep is not None and abs(params.physics_timestep - dt_phys) > 1e-12:
+        raise ConfigError(f"physics_timestep {params.physics_timestep:g} s differs from the world's {dt_phys:g} s; "
+                          "build the SimWorld with physics_timestep= (it owns the model)")
     ratio = 1.0 / (params.controller_frequency * dt_phys)
     n_sub = int(round(ratio))
     if n_sub < 1 or abs(ratio - n_sub) > 1e-6:
@@ -393,7 +393,11 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         if video is not None and video.due(t):
             if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
                 trail.append(true_pose[:2])
-            video.capture(data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail))
+            try:
+                video.capture(data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail))
+            except InputError as exc:  # a failing video must not cost the run: report it after
+                result.output_errors.append(exc)
+                video = None
         if on_progress is not None:
             on_progress(t, float(getattr(controller, "remaining_m", 0.0)))
 
@@ -414,7 +418,6 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         if hits:
             collisions += hits
             status = "collision"
-        if status == "collision":
             p = h.pose(data)
             result.message = f"robot body touched the world at ({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s"
             if logger is not None:
@@ -423,7 +426,10 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     final = h.pose(data)
     traj.append((float(data.time), *final))
     if video is not None:  # the last frames are due up to the final state, which lives here
-        video.close(final_data=data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
+        try:
+            video.close(final_data=data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
+        except InputError as exc:
+            result.output_errors.append(exc)
     result.status = status
     result.collisions = collisions
     result.sim_time_s = float(data.time)

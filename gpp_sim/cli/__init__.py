@@ -35,16 +35,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(exc: Exception) -> str:
+    """The first line of an error (tool output such as ffmpeg's stderr can follow it)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.execute(args) or 0)
     except InputError as exc:
-        print(f"gpp-sim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"gpp-sim {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except JobFailedError as exc:
-        print(f"gpp-sim {args.command}: failed: {exc}", file=sys.stderr)
+        print(f"gpp-sim {args.command}: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"gpp-sim {args.command}: interrupted", file=sys.stderr)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from ..config import load_params
 from ..costmap import Costmap, CostmapParams
@@ -40,8 +41,9 @@ def describe(occ: OccupancyMap, params: CostmapParams) -> dict:
 def execute(args) -> int:
     occ = OccupancyMap.load(resolve_map(args.map), resolution=args.resolution)
     params = load_params(args.params)
-    if occ.source and occ.source.endswith(".map") and not params:
-        params = {"robot_radius": 0.0, "inflation_radius": 0.0}  # MovingAI: point robot
+    if occ.source and Path(occ.source).suffix.lower() == ".map" and "footprint" not in params:
+        params.setdefault("robot_radius", 0.0)  # MovingAI: a point robot unless told otherwise
+        params.setdefault("inflation_radius", 0.0)
     info = describe(occ, CostmapParams.from_mapping(params, source=args.params or "defaults"))
     if args.json:
         json.dump(info, sys.stdout, indent=2)

@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", help="write the run result as JSON here ('-' for stdout)")
     p.add_argument("--out-dir", help="folder for the default outputs when no output option is given")
     p.add_argument("--max-time", type=float, help="simulated-time limit in seconds")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--seed", type=int, help="seed of the sensor noise (default 0)")
     p.add_argument("--odometry", action="store_true", help="localise by wheel odometry instead of ground truth")
     p.set_defaults(execute=execute)
 
@@ -71,8 +71,11 @@ def execute(args) -> int:
     params = dict(scenario.params)
     params.update(load_params(args.params))
     planner = args.planner or params.pop("planner", None) or scenario.planner
-    sim_params = SimParams.from_mapping({**params, "planner": planner, "seed": args.seed,
-                                         **({"max_time": args.max_time} if args.max_time else {}),
+    if not isinstance(planner, str):
+        raise ConfigError(f"planner must be a planner name, got {planner!r}")
+    sim_params = SimParams.from_mapping({**params, "planner": planner,
+                                         **({"seed": args.seed} if args.seed is not None else {}),
+                                         **({"max_time": args.max_time} if args.max_time is not None else {}),
                                          **({"localization": "odometry"} if args.odometry else {})},
                                         source=args.params or "scenario")
 
@@ -139,6 +142,7 @@ def execute(args) -> int:
         result = run(world, scenario.start, scenario.goal, params=sim_params, planner_params=params,
                      controller_params=params, logger=logger, video=video,
                      on_progress=progress if bar is not None else None)
+        deferred.extend(result.output_errors)
     finally:
         if bar is not None:
             bar.close()
