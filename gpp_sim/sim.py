@@ -170,9 +170,10 @@ class SimWorld:
 
     @classmethod
     def from_map(cls, map_path: str | Path, params: Mapping[str, Any] | None = None,
-                 *, physics_timestep: float | None = None) -> "SimWorld":
+                 *, physics_timestep: float | None = None, resolution: float | None = None) -> "SimWorld":
+        """``resolution``: cell size of a MovingAI ``.map`` (default 1 m)."""
         params = dict(params or {})
-        occ = OccupancyMap.load(map_path)
+        occ = OccupancyMap.load(map_path, resolution=resolution)
         return cls(occ, costmap_params=CostmapParams.from_mapping(params, source="parameters"),
                    world_params=_world_params(params), physics_timestep=physics_timestep)
 

@@ -37,6 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", help="write the run result as JSON here ('-' for stdout)")
     p.add_argument("--out-dir", help="folder for the default outputs when no output option is given")
     p.add_argument("--max-time", type=float, help="simulated-time limit in seconds")
+    p.add_argument("--resolution", type=float, help="cell size of a MovingAI .map in metres (default 1)")
     p.add_argument("--seed", type=int, help="seed of the sensor noise (default 0)")
     p.add_argument("--odometry", action="store_true", help="localise by wheel odometry instead of ground truth")
     p.set_defaults(execute=execute)
@@ -88,7 +89,8 @@ def execute(args) -> int:
         ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
     if planner not in PLANNERS:
         raise ConfigError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-    world = SimWorld.from_map(scenario.map, params, physics_timestep=sim_params.physics_timestep)
+    world = SimWorld.from_map(scenario.map, params, physics_timestep=sim_params.physics_timestep,
+                              resolution=args.resolution)
     check_pose_on_map(world, scenario.start, "start")
     check_pose_on_map(world, scenario.goal, "goal")
 
