@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import JobFailedError
+
 INF = np.inf
 BUFFER_FULL = -2
 STUCK = -1
@@ -204,8 +206,10 @@ def descend(pot: np.ndarray, cost: np.ndarray, stride: int, start_xy: tuple[floa
             *, step: float = 0.5, grid_only: bool = False, buffer: np.ndarray | None = None) -> np.ndarray:
     """Python wrapper: gradient/grid descent returning an [M, 2] array (padded grid coords).
 
-    Raises ``RuntimeError`` if the field has no descent to the target (a bug:
-    callers only descend fields that reach it).
+    If the gradient descent cycles (a path longer than two points per cell) or
+    gets stuck, the path is traced again by grid steps to the lowest neighbour,
+    which always reaches the target of a field that covers the start. Raises
+    ``JobFailedError`` only if that fails too (a field that does not reach it).
     """
     n_cells = pot.shape[0]
     buf = buffer if buffer is not None else np.empty((1024, 2))
@@ -213,10 +217,12 @@ def descend(pot: np.ndarray, cost: np.ndarray, stride: int, start_xy: tuple[floa
         n = gradient_descent(pot, cost, stride, float(start_xy[0]), float(start_xy[1]), int(target),
                              float(step), buf, bool(grid_only))
         if n == BUFFER_FULL:
-            if buf.shape[0] > 8 * n_cells + 64:
-                raise RuntimeError("gradient descent did not converge")
-            buf = np.empty((buf.shape[0] * 4, 2))
-            continue
-        if n == STUCK:
-            raise RuntimeError("gradient descent stuck: the potential does not lead to the target")
-        return buf[:n].copy()
+            if buf.shape[0] <= 2 * n_cells + 64:
+                buf = np.empty((buf.shape[0] * 4, 2))
+                continue
+        if n >= 0:
+            return buf[:n].copy()
+        if grid_only:
+            raise JobFailedError("path extraction failed: the potential does not lead from "
+                                 f"({start_xy[0]:.1f}, {start_xy[1]:.1f}) to the target cell")
+        grid_only = True
