@@ -164,12 +164,16 @@ class Costmap:
 
 
 def static_layer(data: np.ndarray, params: CostmapParams = CostmapParams()) -> np.ndarray:
-    """costmap_2d StaticLayer::interpretValue for an occupancy grid (-1, 0..100)."""
-    d = np.asarray(data)
-    out = np.zeros(d.shape, dtype=np.uint8)
-    unknown = d < 0
-    out[unknown] = NO_INFORMATION if params.track_unknown_space else FREE_SPACE
-    out[d >= params.lethal_cost_threshold] = LETHAL
+    """costmap_2d StaticLayer::interpretValue for an occupancy grid (-1, 0..100).
+
+    Like costmap_2d the byte is read unsigned: 255 (-1) is unknown and every other
+    value >= ``lethal_cost_threshold`` is lethal, which matters for raw-mode maps
+    whose values 101..254 arrive as negative int8.
+    """
+    u = np.asarray(data).astype(np.int8, copy=False).view(np.uint8)
+    out = np.zeros(u.shape, dtype=np.uint8)
+    out[u == NO_INFORMATION] = NO_INFORMATION if params.track_unknown_space else FREE_SPACE
+    out[(u >= params.lethal_cost_threshold) & (u != NO_INFORMATION)] = LETHAL
     return out
 
 

@@ -62,13 +62,20 @@ class OccupancyMap:
         return (self.frame.origin_x, self.frame.origin_y, 0.0)
 
     def occupied_mask(self) -> np.ndarray:
-        return self.data == OCCUPIED
+        """100, and in raw mode every byte 101..254 (read unsigned, as costmap_2d does)."""
+        u = self.data.view(np.uint8)
+        return (u >= OCCUPIED) & (u != 255)
+
+    def occupied_at(self, row: int, col: int) -> bool:
+        """Whether one cell is occupied (the rule of ``occupied_mask``)."""
+        u = int(self.data[row, col]) & 0xFF
+        return u >= OCCUPIED and u != 255
 
     def free_mask(self) -> np.ndarray:
         return self.data == FREE
 
     def unknown_mask(self) -> np.ndarray:
-        return self.data < 0
+        return self.data == UNKNOWN
 
     def fractions(self) -> dict[str, float]:
         """Fractions of free, occupied and unknown cells (scale values 1..99 count as neither)."""

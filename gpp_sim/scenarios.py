@@ -36,7 +36,7 @@ from scipy import ndimage
 from .config import read_yaml
 from .costmap import INSCRIBED, Costmap, CostmapParams
 from .errors import ConfigError
-from .maps import OCCUPIED, OccupancyMap
+from .maps import OccupancyMap
 from .resources import resolve_map
 
 Pose = tuple[float, float, float]
@@ -202,7 +202,7 @@ def random_pairs(occ: OccupancyMap, n: int, *, seed: int, min_clearance: float =
     res = occ.resolution
     # Distance from a cell centre to the nearest face of an occupied or unknown cell (half a
     # cell nearer than its centre); the map's edge counts as a wall.
-    open_ = np.pad((occ.data != OCCUPIED) & (occ.data >= 0), 1, constant_values=False)
+    open_ = np.pad(~occ.occupied_mask() & ~occ.unknown_mask(), 1, constant_values=False)
     clear = (ndimage.distance_transform_edt(open_)[1:-1, 1:-1] - 0.5) * res
     ok = clear >= max(min_clearance, res)
     cm = Costmap.from_occupancy(occ, params)

@@ -26,7 +26,7 @@ from .control import make_controller
 from .costmap import Costmap, CostmapParams
 from .errors import ConfigError, InputError, InvalidPoseError, NoPathError
 from .lidar import Lidar, LidarParams
-from .maps import OCCUPIED, OccupancyMap
+from .maps import OccupancyMap
 from .robot import BURGER, DiffDriveSpec, RobotHandles
 from .world import WorldParams, build_world_model, wall_geom_ids
 
@@ -206,7 +206,7 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
         raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is off the map (x in [{world.occ.frame.origin_x:g}, "
                                f"{world.occ.frame.origin_x + w:g}], y in [{world.occ.frame.origin_y:g}, "
                                f"{world.occ.frame.origin_y + h:g}])")
-    if world.occ.data[r, c] == OCCUPIED:
+    if world.occ.occupied_at(r, c):
         raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is inside a wall (cell row {r}, col {c})")
 
 

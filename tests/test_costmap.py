@@ -106,6 +106,9 @@ def test_circumscribed_cost_is_the_cost_at_the_circumscribed_radius():
 def test_static_layer_values():
     data = np.array([[-1, 0, 50, 99, 100]], np.int8)
     assert static_layer(data).tolist() == [[255, 0, 0, 0, 254]]
+    # raw-mode bytes 101..254 arrive as negative int8; costmap_2d reads them unsigned: lethal
+    raw = np.array([[101, 200, 254, 255]], np.uint8).view(np.int8)
+    assert static_layer(raw).tolist() == [[254, 254, 254, 255]]
     assert static_layer(data, CostmapParams(track_unknown_space=False)).tolist() == [[0, 0, 0, 0, 254]]
     assert static_layer(data, CostmapParams(lethal_cost_threshold=50)).tolist() == [[255, 0, 254, 254, 254]]
 
