@@ -29,9 +29,9 @@ Kernels
                          quadratic (or simple) potential, 4-connected.
 ``bidirectional_search`` the paper's Bidirectional A*: forward from the start
                          and backward from the goal, each with its own potential.
-``octile_astar``         relaxed A*: binary map, 8-connected, octile costs, parents.
-``wavefront_search``     Player wavefront: 8-connected Dijkstra from the goal with
-                         an obstacle-distance penalty, parents.
+``grid_search``          8-connected search with parents: relaxed A* (binary map,
+                         octile costs and heuristic) and Player wavefront (Dijkstra
+                         from the goal with an obstacle-distance penalty).
 
 Every 8-connected kernel forbids corner cutting: a diagonal move needs both
 orthogonal neighbours passable.
@@ -490,11 +490,14 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
 
 # ------------------------------------------------------------ 8-connected graphs
 @njit(cache=True)
-def octile_astar(passable, stride, s, g, dist, state, parent, hk, hv, touched, ntouched_prev, out):
-    """A* on the binary map: 8-connected, step 1 or sqrt(2), no corner cutting.
+def grid_search(passable, penalty, stride, src, dst, step, octile, dist, state, parent,
+                hk, hv, touched, ntouched_prev, out):
+    """8-connected search from ``src`` to ``dst`` with parent pointers, no corner cutting.
 
-    ``passable`` is a uint8 flat padded mask. The octile heuristic is admissible
-    and consistent, so the path is optimal on this graph. Parents in ``parent``.
+    Entering cell n costs ``step`` (``step * sqrt 2`` diagonally) plus ``penalty[n]``;
+    with ``octile`` the key adds the octile distance to ``dst`` times ``step`` (A*,
+    admissible since penalties are >= 0), otherwise it is Dijkstra. Parents point
+    back towards ``src``. Returns OK, NOT_FOUND or OVERFLOW.
     """
     for k in range(ntouched_prev):
         j = touched[k]
@@ -503,116 +506,24 @@ def octile_astar(passable, stride, s, g, dist, state, parent, hk, hv, touched, n
         parent[j] = -1
     nt = 0
     cap = hk.shape[0]
-    gr = g // stride
-    gc = g - gr * stride
+    gr = dst // stride
+    gc = dst - gr * stride
     s2m1 = math.sqrt(2.0) - 1.0
-    dist[s] = 0.0
-    state[s] = 1
-    parent[s] = -1
-    touched[nt] = s
-    nt += 1
-    r = s // stride
-    c = s - r * stride
-    ar = abs(r - gr)
-    ac = abs(c - gc)
-    size = heap_push(hk, hv, 0, max(ar, ac) + s2m1 * min(ar, ac), s)
-    expanded = 0
-    status = NOT_FOUND
-    while size > 0:
-        i = hv[0]
-        size = heap_pop(hk, hv, size)
-        if state[i] == 2:
-            continue
-        state[i] = 2
-        expanded += 1
-        if i == g:
-            status = OK
-            break
-        di = dist[i]
-        for k in range(8):
-            if k == 0:
-                n = i - 1
-                w = 1.0
-            elif k == 1:
-                n = i + 1
-                w = 1.0
-            elif k == 2:
-                n = i - stride
-                w = 1.0
-            elif k == 3:
-                n = i + stride
-                w = 1.0
-            elif k == 4:
-                n = i - stride - 1
-                w = math.sqrt(2.0)
-                if passable[i - 1] == 0 or passable[i - stride] == 0:
-                    continue
-            elif k == 5:
-                n = i - stride + 1
-                w = math.sqrt(2.0)
-                if passable[i + 1] == 0 or passable[i - stride] == 0:
-                    continue
-            elif k == 6:
-                n = i + stride - 1
-                w = math.sqrt(2.0)
-                if passable[i - 1] == 0 or passable[i + stride] == 0:
-                    continue
-            else:
-                n = i + stride + 1
-                w = math.sqrt(2.0)
-                if passable[i + 1] == 0 or passable[i + stride] == 0:
-                    continue
-            if passable[n] == 0 or state[n] == 2:
-                continue
-            nd = di + w
-            if nd < dist[n]:
-                if state[n] == 0:
-                    state[n] = 1
-                    touched[nt] = n
-                    nt += 1
-                dist[n] = nd
-                parent[n] = i
-                if size >= cap:
-                    status = OVERFLOW
-                    break
-                r = n // stride
-                c = n - r * stride
-                ar = abs(r - gr)
-                ac = abs(c - gc)
-                size = heap_push(hk, hv, size, nd + max(ar, ac) + s2m1 * min(ar, ac), n)
-        if status == OVERFLOW:
-            break
-    out[D_EXPANDED_F] = expanded
-    out[D_TOUCHED] = nt
-    out[D_MU] = dist[g]
-    return status
-
-
-@njit(cache=True)
-def wavefront_search(passable, penalty, stride, src, dst, resolution, dist, state, parent,
-                     hk, hv, touched, ntouched_prev, out):
-    """Player wavefront: 8-connected Dijkstra from ``src`` (the goal) until ``dst``.
-
-    Entering cell n costs the step length (resolution or resolution * sqrt 2)
-    plus ``penalty[n]`` (``dist_penalty * (max_radius - obstacle distance)``
-    near obstacles). No corner cutting. Parents point back towards ``src``.
-    """
-    for k in range(ntouched_prev):
-        j = touched[k]
-        dist[j] = INF
-        state[j] = 0
-        parent[j] = -1
-    nt = 0
-    cap = hk.shape[0]
+    diag = step * math.sqrt(2.0)
     dist[src] = 0.0
     state[src] = 1
     parent[src] = -1
     touched[nt] = src
     nt += 1
-    size = heap_push(hk, hv, 0, 0.0, src)
+    h = 0.0
+    if octile:
+        r = src // stride
+        ar = abs(r - gr)
+        ac = abs(src - r * stride - gc)
+        h = step * (max(ar, ac) + s2m1 * min(ar, ac))
+    size = heap_push(hk, hv, 0, h, src)
     expanded = 0
     status = NOT_FOUND
-    diag = resolution * math.sqrt(2.0)
     while size > 0:
         i = hv[0]
         size = heap_pop(hk, hv, size)
@@ -627,16 +538,16 @@ def wavefront_search(passable, penalty, stride, src, dst, resolution, dist, stat
         for k in range(8):
             if k == 0:
                 n = i - 1
-                w = resolution
+                w = step
             elif k == 1:
                 n = i + 1
-                w = resolution
+                w = step
             elif k == 2:
                 n = i - stride
-                w = resolution
+                w = step
             elif k == 3:
                 n = i + stride
-                w = resolution
+                w = step
             elif k == 4:
                 n = i - stride - 1
                 w = diag
@@ -670,7 +581,13 @@ def wavefront_search(passable, penalty, stride, src, dst, resolution, dist, stat
                 if size >= cap:
                     status = OVERFLOW
                     break
-                size = heap_push(hk, hv, size, nd, n)
+                h = 0.0
+                if octile:
+                    r = n // stride
+                    ar = abs(r - gr)
+                    ac = abs(n - r * stride - gc)
+                    h = step * (max(ar, ac) + s2m1 * min(ar, ac))
+                size = heap_push(hk, hv, size, nd + h, n)
         if status == OVERFLOW:
             break
     out[D_EXPANDED_F] = expanded

@@ -356,8 +356,12 @@ class RelaxedAstarPlanner(Planner):
         si, gi = grid.index(*s), grid.index(*g)
         passable = self._passable(grid)
         # search from the goal so that parents lead from the start to the goal
-        status = self._until_fits(lambda b: ex.octile_astar(
-            passable, grid.stride, gi, si, b.pot, b.state, b.parent, b.hk, b.hv, b.touched, b.ntouched, b.out))
+        zero = self._extra.get("zero_penalty")
+        if zero is None:
+            zero = self._extra.setdefault("zero_penalty", np.zeros(grid.size))
+        status = self._until_fits(lambda b: ex.grid_search(
+            passable, zero, grid.stride, gi, si, 1.0, True, b.pot, b.state, b.parent, b.hk, b.hv, b.touched,
+            b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)
@@ -404,9 +408,9 @@ class WavefrontPlanner(RelaxedAstarPlanner):
             penalty[1:-1, 1:-1] = pen
             penalty = penalty.ravel()
             self._extra["penalty"] = penalty
-        status = self._until_fits(lambda b: ex.wavefront_search(
-            passable, penalty, grid.stride, gi, si, float(costmap.resolution), b.pot, b.state, b.parent, b.hk,
-            b.hv, b.touched, b.ntouched, b.out))
+        status = self._until_fits(lambda b: ex.grid_search(
+            passable, penalty, grid.stride, gi, si, float(costmap.resolution), False, b.pot, b.state, b.parent,
+            b.hk, b.hv, b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         cells = self._cells(b, si)
