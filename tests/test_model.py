@@ -15,9 +15,7 @@ from gpp_sim.robot import (WHEEL_ACTUATORS, BASE_BODY, BURGER,
                            load_model, model_path)
 from gpp_sim.world import build_plane_model
 
-
-def total_warnings(data) -> int:
-    return int(sum(w.number for w in data.warning))
+from mujoco_checks import step_random_controls, warning_count
 
 
 @pytest.fixture(scope="module")
@@ -113,12 +111,8 @@ def test_wheel_speeds_exact_inverse_inside_limits():
 
 def test_alone_steps_without_warnings(model):
     data = mujoco.MjData(model)
-    rng = np.random.default_rng(0)
-    lo, hi = model.actuator_ctrlrange.T
-    for _ in range(int(1.0 / model.opt.timestep)):
-        data.ctrl[:] = rng.uniform(lo, hi)
-        mujoco.mj_step(model, data)
-    assert total_warnings(data) == 0
+    step_random_controls(model, data)
+    assert warning_count(data) == 0
     assert np.isfinite(data.qpos).all()
 
 
@@ -133,7 +127,7 @@ def test_on_plane_random_commands_no_warnings_and_sensors_read_back():
         if i % 50 == 0:
             data.ctrl[:] = rng.uniform(lo, hi)
         mujoco.mj_step(model, data)
-    assert total_warnings(data) == 0
+    assert warning_count(data) == 0
     assert h.tilt(data) < math.radians(10)
     mujoco.mj_forward(model, data)
     lp, rp, lv, rv = h.encoders(data)

@@ -17,11 +17,9 @@ from gpp_sim.robot import RobotHandles
 from gpp_sim.world import (OVERVIEW_CAMERA, WALL_GROUP, WorldParams, build_world_model, cover_rectangles,
                            home_pose, load_world, map_yaml_files, wall_geom_ids, world_file_text, write_world)
 
+from mujoco_checks import step_random_controls, warning_count
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def warnings(data) -> int:
-    return int(sum(w.number for w in data.warning))
 
 
 def centres_inside_walls(model, occ) -> np.ndarray:
@@ -164,12 +162,8 @@ def test_random_world_steps_one_second_without_warnings():
     occ = random_map(5)
     model = build_world_model(occ, start=home_pose(occ))
     data = mujoco.MjData(model)
-    rng = np.random.default_rng(0)
-    lo, hi = model.actuator_ctrlrange.T
-    for _ in range(int(1.0 / model.opt.timestep)):
-        data.ctrl[:] = rng.uniform(lo, hi)
-        mujoco.mj_step(model, data)
-    assert warnings(data) == 0
+    step_random_controls(model, data)
+    assert warning_count(data) == 0
 
 
 def test_bad_input():
@@ -219,12 +213,8 @@ def test_project_world_up_to_date_and_steps(map_yaml):
     model = load_world(world)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    rng = np.random.default_rng(0)
-    lo, hi = model.actuator_ctrlrange.T
-    for _ in range(int(1.0 / model.opt.timestep)):
-        data.ctrl[:] = rng.uniform(lo, hi)
-        mujoco.mj_step(model, data)
-    assert warnings(data) == 0
+    step_random_controls(model, data)
+    assert warning_count(data) == 0
     inside = centres_inside_walls(model, occ)
     assert inside[occ.occupied_mask()].all()
 
