@@ -48,3 +48,13 @@ def resolve_map(name_or_path: str) -> Path:
         return p
     own = maps_dir() / f"{name_or_path}.yaml"
     return own if own.exists() else p
+
+
+def extmaps_dir() -> Path:
+    """``../shared/extmaps`` beside a source checkout: the external maps used by tests and benchmarks."""
+    return (Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps").resolve()
+
+
+def aws_hospital_map() -> Path:
+    """The AWS RoboMaker hospital map of the paper (the default map of the benchmark scripts)."""
+    return extmaps_dir() / "ros" / "aws_hospital" / "hospital.yaml"

@@ -22,8 +22,9 @@ from gpp_sim.rerun_log import RerunLogger  # noqa: E402
 from gpp_sim.scenarios import random_pairs  # noqa: E402
 from gpp_sim.sim import SimWorld, run  # noqa: E402
 from gpp_sim.video import VideoRecorder  # noqa: E402
+from gpp_sim.resources import aws_hospital_map
 
-AWS = Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+AWS = aws_hospital_map()
 
 
 def main() -> None:

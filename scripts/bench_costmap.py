@@ -10,14 +10,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 from scipy import ndimage
 
 from gpp_sim.costmap import Costmap, CostmapParams
 from gpp_sim.maps import OccupancyMap
+from gpp_sim.resources import aws_hospital_map
 
-DEFAULT = Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+DEFAULT = aws_hospital_map()
 
 
 def main() -> None:

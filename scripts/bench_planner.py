@@ -35,10 +35,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from gpp_sim.resources import aws_hospital_map, extmaps_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-DEFAULT_MAP = ROOT / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+DEFAULT_MAP = aws_hospital_map()
 
 
 def long_pairs(cm, n: int, seed: int, min_dist: float, hf):
@@ -138,7 +139,7 @@ print(f"{t2 - t0:.3f} {t1 - t0:.3f} {resource.getrusage(resource.RUSAGE_SELF).ru
 
 
 def startup(args) -> None:
-    maps = [Path(args.map), ROOT / ".." / "shared" / "extmaps" / "ros" / "nav2_warehouse" / "warehouse.yaml"]
+    maps = [Path(args.map), extmaps_dir() / "ros" / "nav2_warehouse" / "warehouse.yaml"]
 
     def run(m: Path, env: dict) -> list[str]:
         out = subprocess.run([sys.executable, "-c", STARTUP_CODE, str(m), "gpp"], env=env,

@@ -12,14 +12,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 import mujoco
 
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
+from gpp_sim.resources import aws_hospital_map
 
-AWS = Path(__file__).resolve().parents[1] / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+AWS = aws_hospital_map()
 
 
 def bare_step_rate(world: SimWorld, start, steps: int = 20000) -> float:

@@ -29,8 +29,9 @@ from gpp_sim.maps import OccupancyMap  # noqa: E402
 from gpp_sim.robot import BURGER, RobotHandles  # noqa: E402
 from gpp_sim.world import (WorldParams, allowed_mask, build_plane_model, build_world_model, cover_rectangles,  # noqa: E402
                            home_pose, tolerance_cells, wall_geom_ids, wall_mask)
+from gpp_sim.resources import aws_hospital_map
 
-DEFAULT_MAP = ROOT / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"
+DEFAULT_MAP = aws_hospital_map()
 
 
 def spread(xs):

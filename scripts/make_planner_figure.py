@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from gpp_sim.resources import aws_hospital_map
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -22,7 +23,7 @@ def main() -> int:
     from gpp_sim.planner import make_planner
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--map", default=str(ROOT / ".." / "shared" / "extmaps" / "ros" / "aws_hospital" / "hospital.yaml"))
+    ap.add_argument("--map", default=str(aws_hospital_map()))
     ap.add_argument("--start", nargs=2, type=float, default=(2.0, -28.0))
     ap.add_argument("--goal", nargs=2, type=float, default=(-5.0, 18.0))
     ap.add_argument("--out", default=str(ROOT / "docs" / "img" / "planner_hospital.png"))

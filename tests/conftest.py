@@ -10,8 +10,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest
 
+from gpp_sim.resources import extmaps_dir
+
 ROOT = Path(__file__).resolve().parents[1]
-EXTMAPS = (ROOT / ".." / "shared" / "extmaps").resolve()
+EXTMAPS = extmaps_dir()
 
 
 @pytest.fixture(scope="session")
