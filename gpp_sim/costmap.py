@@ -6,6 +6,11 @@ lethal cell gets 254 at d = 0, 253 for d <= inscribed radius,
 floor(252 * exp(-cost_scaling_factor * (d - inscribed))) for d <= inflation_radius,
 and keeps the larger of that and its static cost. Unknown cells are overwritten
 only by costs >= 253, or by any non-zero cost with ``inflate_unknown``.
+
+``solid_cells`` (off by default, on in the simulator) adds what costmap_2d leaves out:
+it measures between cell centres, so a cell whose centre is 0.079 m from the face of a
+lethal 0.05 m cell still gets a cost below INSCRIBED. A world that builds lethal cells
+as solid squares needs INSCRIBED wherever the inscribed circle would reach into one.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ class CostmapParams:
     inflate_unknown: bool = False
     track_unknown_space: bool = True
     lethal_cost_threshold: int = 100
+    solid_cells: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
@@ -94,7 +100,7 @@ class CostmapParams:
             try:
                 if key == "footprint":
                     kwargs[key] = None if value in (None, "", "[]") else value
-                elif key in ("inflate_unknown", "track_unknown_space"):
+                elif key in ("inflate_unknown", "track_unknown_space", "solid_cells"):
                     if not isinstance(value, bool):
                         raise TypeError
                     kwargs[key] = value
@@ -177,12 +183,30 @@ def static_layer(data: np.ndarray, params: CostmapParams = CostmapParams()) -> n
     return out
 
 
+def square_reach(radius_m: float, resolution: float) -> np.ndarray:
+    """Cell offsets whose square (side ``resolution``) comes within ``radius_m`` of the centre
+    cell's centre: the structuring element that dilates solid cells by a radius."""
+    k = int(math.ceil(radius_m / resolution + 0.5))
+    d = np.maximum(np.abs(np.arange(-k, k + 1, dtype=np.float64)) - 0.5, 0.0) * resolution
+    return np.hypot(d[:, None], d[None, :]) <= radius_m + 1e-9
+
+
+def near_solid(solid: np.ndarray, radius_m: float, resolution: float) -> np.ndarray:
+    """Cells whose centre lies within ``radius_m`` of some point of a ``solid`` cell's square."""
+    if radius_m <= 0 or not solid.any():
+        return solid.copy()
+    return ndimage.binary_dilation(solid, structure=square_reach(radius_m, resolution))
+
+
 def inflate(static: np.ndarray, resolution: float, params: CostmapParams = CostmapParams()) -> np.ndarray:
     """Apply the inflation layer to a static cost grid (vectorised, exact Euclidean distances)."""
     lethal = static == LETHAL
     out = static.copy()
     if not lethal.any():
         return out
+    if params.solid_cells:  # INSCRIBED overwrites unknown cells too, as any cost >= 253 does
+        inscribed = near_solid(lethal, params.inscribed_radius, resolution) & ~lethal
+        out[inscribed] = INSCRIBED
     radius_m = max(params.inflation_radius, params.inscribed_radius)
     # Squared distances between cell centres are integers: a lookup table on d^2
     # replaces exp() over the grid.

@@ -289,9 +289,10 @@ MAPS = (
 
 def reachable_fraction(occ: OccupancyMap, clearance_m: float = 0.11) -> float:
     """Fraction of the cells farther than clearance from obstacles that lie in the largest
-    connected region: the share of the floor a robot can reach from anywhere."""
+    4-connected region (the planners' connectivity): the share of the floor a robot can reach
+    from anywhere."""
     far = ndimage.distance_transform_edt(occ.data != OCCUPIED) * occ.resolution > clearance_m
-    labels, n = ndimage.label(far, structure=np.ones((3, 3)))
+    labels, n = ndimage.label(far, structure=ndimage.generate_binary_structure(2, 1))
     if n == 0:
         return 0.0
     sizes = np.bincount(labels.ravel())[1:]

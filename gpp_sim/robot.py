@@ -14,9 +14,9 @@ Names in the MJCF model that the closed loop relies on (kept here as constants):
   ``"imu_accel"`` (at site ``"imu"``).
 - sites ``"lidar"`` (LDS-01 scan origin) and ``"imu"``; camera ``"tracking"``.
 - geoms: wheels ``"left_wheel"``, ``"right_wheel"``, caster ``"caster"``; the other
-  collision geoms (``"base_collision"``, ``"lidar_collision"``) are the chassis, whose
-  contact with anything means a collision. Robot geoms use groups 2 (visual) and 3
-  (collision) only.
+  collision geoms (``"base_collision"``, ``"lidar_collision"``) are the chassis. Any
+  collision geom touching anything but the floor is a collision, and so is the chassis
+  on the floor (tipped over). Robot geoms use groups 2 (visual) and 3 (collision) only.
 
 :class:`RobotHandles` resolves all of these to ids once per compiled model.
 """
@@ -150,6 +150,7 @@ class RobotHandles:
     wheel_geoms: frozenset[int]
     caster_geoms: frozenset[int]
     chassis_geoms: frozenset[int]    # robot collision geoms that are neither wheel nor caster
+    collision_geoms: frozenset[int]  # every robot geom that takes part in contacts
     robot_geoms: frozenset[int]      # every geom of the robot, visual ones included
     lidar_site: int
     imu_site: int
@@ -194,6 +195,7 @@ class RobotHandles:
             wheel_geoms=wheels,
             caster_geoms=casters,
             chassis_geoms=chassis,
+            collision_geoms=collide,
             robot_geoms=robot,
             lidar_site=gid(obj.mjOBJ_SITE, LIDAR_SITE),
             imu_site=gid(obj.mjOBJ_SITE, IMU_SITE),

@@ -34,7 +34,7 @@ import numpy as np
 from scipy import ndimage
 
 from .config import read_yaml
-from .costmap import INSCRIBED, Costmap, CostmapParams
+from .costmap import INSCRIBED, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams
 from .errors import ConfigError
 from .maps import OccupancyMap
 from .resources import resolve_map
@@ -144,9 +144,13 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         map_path = _map_path(g["map"], base, where)
         occ = OccupancyMap.load(map_path)
         prefix = str(g.get("id_prefix", f"{Path(map_path).stem}-s{seed}"))
-        cparams = CostmapParams.from_mapping(gparams, source=where)  # pairs connected in the run's cost map
+        from .world import WorldParams, sim_costmap
+
+        # pairs connected in the cost map of the run (the simulator's: unknown policy, solid cells)
+        cm = sim_costmap(occ, WorldParams.from_mapping(gparams, source=where),
+                         CostmapParams.from_mapping(gparams, source=where))
         for k, (s, t) in enumerate(random_pairs(occ, pairs, seed=seed, min_clearance=min_c, min_distance=min_d,
-                                                max_distance=max_d, params=cparams)):
+                                                max_distance=max_d, costmap=cm)):
             out.append(Scenario(f"{prefix}-{k:03d}", map_path, s, t, str(g.get("planner", "gpp")), dict(gparams)))
     ids = [s.id for s in out]
     if len(set(ids)) != len(ids):
@@ -195,18 +199,30 @@ def load_movingai_scen(path: Path, *, map_path: str | None = None, resolution: f
 
 def random_pairs(occ: OccupancyMap, n: int, *, seed: int, min_clearance: float = 0.3, min_distance: float = 5.0,
                  max_distance: float = math.inf, params: CostmapParams = CostmapParams(),
-                 max_tries: int = 200_000) -> list[tuple[Pose, Pose]]:
-    """Reproducible random (start, goal) pairs: both at least ``min_clearance`` from any
-    occupied or unknown cell, connected through cells below INSCRIBED, and
-    ``min_distance <= |goal - start| <= max_distance``. Yaws are uniform in [-pi, pi)."""
+                 costmap: Costmap | None = None, max_tries: int = 200_000) -> list[tuple[Pose, Pose]]:
+    """Reproducible random (start, goal) pairs that every planner can solve.
+
+    Both poses lie at least ``min_clearance`` from any occupied or unknown cell, with the
+    robot footprint clear of lethal cells at the sampled yaw, and
+    ``min_distance <= |goal - start| <= max_distance``. Start and goal are connected
+    4-connectedly through cells below INSCRIBED of ``costmap`` (default: the plain cost map
+    of ``params``): the potential planners expand 4 neighbours and the grid planners never
+    cut corners, so an 8-connected diagonal squeeze is no path for them. Yaws are uniform
+    in [-pi, pi)."""
+    from .costmap import LETHAL
+    from .footprint import footprint_hits
+
     res = occ.resolution
     # Distance from a cell centre to the nearest face of an occupied or unknown cell (half a
     # cell nearer than its centre); the map's edge counts as a wall.
     open_ = np.pad(~occ.occupied_mask() & ~occ.unknown_mask(), 1, constant_values=False)
     clear = (ndimage.distance_transform_edt(open_)[1:-1, 1:-1] - 0.5) * res
     ok = clear >= max(min_clearance, res)
-    cm = Costmap.from_occupancy(occ, params)
-    labels, _ = ndimage.label(cm.cost < INSCRIBED, structure=np.ones((3, 3)))
+    cm = costmap if costmap is not None else Costmap.from_occupancy(occ, params)
+    labels, _ = ndimage.label(cm.cost < INSCRIBED, structure=ndimage.generate_binary_structure(2, 1))
+    polygon = cm.params.footprint or TB3_BURGER_FOOTPRINT
+    check_yaw = min_clearance < max(math.hypot(x, y) for x, y in polygon)
+    lethal = cm.cost == LETHAL
     cand = np.flatnonzero(ok & (labels > 0))
     if cand.size < 2:
         raise ConfigError(f"{occ.source}: no free cells with clearance >= {min_clearance} m for random pairs")
@@ -230,6 +246,9 @@ def random_pairs(occ: OccupancyMap, n: int, *, seed: int, min_clearance: float =
         if not (min_distance <= d <= max_distance):
             continue
         yaw_a, yaw_b = rng.uniform(-math.pi, math.pi, size=2)
+        if check_yaw and any(footprint_hits(cm.frame, lethal, polygon, p)[0]
+                             for p in ((xa, ya, yaw_a), (xb, yb, yaw_b))):
+            continue
         out.append(((xa, ya, float(yaw_a)), (xb, yb, float(yaw_b))))
     return out
 

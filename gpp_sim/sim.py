@@ -2,9 +2,13 @@
 
 Physics runs at the model's timestep (or ``physics_timestep``); the controller runs
 every ``round(1 / (controller_frequency * timestep))`` physics steps, which must be
-a whole number (checked). Each physics step is checked for contacts between a
-robot geom other than the wheels and caster and any world geom: one such contact
-ends the run as ``collision``. Localisation is the simulated base pose, or wheel
+a whole number (checked). A collision is any contact between a robot collision geom
+(chassis, wheels, caster, lidar turret) and any geom that is not the robot's, except
+a wheel or the caster on the floor; the chassis or lidar on the floor (tipped over)
+is a collision too. One such contact ends the run as ``collision``, naming the robot
+part and the world geom. Far from every wall a control period is stepped in one call
+(no point of the robot can reach a wall within it; see :func:`contact_guard`).
+Localisation is the simulated base pose, or wheel
 odometry integrated from the encoders (which drifts with wheel slip as real
 odometry does). A Nav2-style goal checker and progress checker end the run;
 the robot replans from its pose when it strays farther than ``replan_distance``
@@ -23,12 +27,14 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .control import make_controller
-from .costmap import Costmap, CostmapParams
-from .errors import ConfigError, InputError, InvalidPoseError, NoPathError
+from .costmap import LETHAL, CostmapParams
+from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
+from .footprint import footprint_hits
 from .lidar import Lidar, LidarParams
 from .maps import OccupancyMap
 from .robot import BURGER, DiffDriveSpec, RobotHandles
-from .world import WorldParams, build_world_model, wall_geom_ids
+from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agreement, sim_costmap,
+                    usable_cells, wall_geom_ids, wall_rects)
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
 LOCALIZATION = ("ground_truth", "odometry")
@@ -55,10 +61,9 @@ class SimParams:
     seed: int = 0
     settle_time: float = 0.3                   # zero command after arrival, then final errors
     goal_settle_timeout: float = 2.0           # within tolerance this long counts as arrived
-    contact_guard: float = 0.05                # check contacts every physics step nearer walls than this (m)
 
     def __post_init__(self) -> None:
-        for name in ("goal_settle_timeout", "contact_guard", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
+        for name in ("goal_settle_timeout", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
                      "movement_time_allowance", "replan_distance", "lidar_frequency"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
@@ -99,7 +104,9 @@ class RunResult:
     travelled_m: float = 0.0
     final_position_error_m: float = math.nan
     final_yaw_error_rad: float = math.nan
-    min_clearance_m: float = math.nan
+    min_clearance_m: float = math.nan          # whole body to the nearest wall; null if none came within reach
+    collision_part: str | None = None          # robot geom of the first collision (e.g. "left_wheel")
+    collision_geom: str | None = None          # world geom it touched (e.g. "wall_17", "floor")
     replans: int = 0
     cross_track_error_median_m: float = math.nan
     cross_track_error_p95_m: float = math.nan
@@ -130,43 +137,107 @@ def _angle_diff(a: float, b: float) -> float:
     return (a - b + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def contact_guard(drive: DiffDriveSpec, reach_m: float, control_period_s: float, *, margin: float = 2.0) -> float:
+    """Clearance (m) beyond which no robot point can touch a wall within one control period.
+
+    A point ``reach_m`` from the axle centre moves at most ``r W max(1, 2 reach / b)``
+    (wheel radius r, wheel speed limit W, separation b: both wheels forward, or spinning
+    on the spot), times ``margin`` for servo overshoot and sliding, plus 5 mm.
+    """
+    speed = drive.wheel_radius * drive.max_wheel_speed * max(1.0, 2.0 * reach_m / drive.wheel_separation)
+    return margin * speed * control_period_s + 0.005
+
+
 class SimWorld:
     """A map made ready for closed-loop runs: cost map, compiled MuJoCo world, robot handles.
 
+    The cost map is the world's own (:func:`gpp_sim.world.sim_costmap`): walls are exactly
+    its lethal cells and no wall face lies within the inscribed radius of a usable cell.
     Build once per map and reuse across runs (``run`` resets the state each time).
     """
 
     def __init__(self, occ: OccupancyMap, *, costmap_params: CostmapParams = CostmapParams(),
                  world_params: WorldParams = WorldParams(), physics_timestep: float | None = None):
+        import mujoco
+
         self.occ = occ
-        self.costmap = Costmap.from_occupancy(occ, costmap_params)
         self.world_params = world_params
-        self.model = build_world_model(occ, world_params, name=Path(occ.source or "world").stem)
+        rects = wall_rects(occ, world_params, costmap_params)
+        self.costmap = sim_costmap(occ, world_params, costmap_params, rects=rects)
+        if not usable_cells(self.costmap.cost).any():
+            raise MapError(f"{occ.source or 'map'}: every free cell lies within the robot's inscribed radius "
+                           f"{self.costmap.params.inscribed_radius:g} m of a wall, so nothing is plannable; "
+                           "use a map with wider free space or a smaller robot_radius / footprint")
+        self.model = build_world_model(occ, world_params, name=Path(occ.source or "world").stem,
+                                       costmap_params=costmap_params, rects=rects)
         if physics_timestep is not None:
             self.model.opt.timestep = float(physics_timestep)
         self.handles = RobotHandles.from_model(self.model)
         self.drive = DiffDriveSpec.from_model(self.model)
         m = self.model
-        ng = m.ngeom
-        self.chassis_mask = np.zeros(ng, dtype=bool)
-        self.chassis_mask[list(self.handles.chassis_geoms)] = True
-        self.world_mask = m.geom_bodyid == 0
+        h = self.handles
         self.wall_ids = wall_geom_ids(m)
+        self.floor_id = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
         # Wall boxes' xy extents for the clearance query (axis-aligned, static).
         pos, size = m.geom_pos[self.wall_ids], m.geom_size[self.wall_ids]
         self._wall_lo = pos[:, :2] - size[:, :2]
         self._wall_hi = pos[:, :2] + size[:, :2]
-        self._chassis = np.array(sorted(self.handles.chassis_geoms), dtype=np.int32)
-        self._chassis_list = self.chassis_mask.tolist()
-        self._world_list = self.world_mask.tolist()
+        self._robot_collide = np.array(sorted(h.collision_geoms), dtype=np.int32)
+        # per geom: 0 not the robot's, 1 robot part that may rest on the floor, 2 any other robot part
+        kind = np.zeros(m.ngeom, dtype=np.int8)
+        kind[list(h.collision_geoms)] = 2
+        kind[list(h.wheel_geoms | h.caster_geoms)] = 1
+        kind[list(h.robot_geoms - h.collision_geoms)] = -1  # visual only: never in a contact
+        self._kind = kind.tolist()
+        self.reach_m = self._robot_reach()
 
-    def chassis_contacts(self, data) -> int:
-        """Number of current contacts between a chassis geom (not wheel or caster) and a world geom."""
+    def _robot_reach(self) -> float:
+        """Farthest point of any robot collision geom from the axle centre in the floor plane (m)."""
+        import mujoco
+
+        m = self.model
+        d = mujoco.MjData(m)
+        self.handles.set_pose(m, d, 0.0, 0.0, 0.0)
+        best = 0.0
+        for g in self._robot_collide:
+            c, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            rot = d.geom_xmat[g].reshape(3, 3)
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    for sz in (-1, 1):
+                        p = d.geom_xpos[g] + rot @ (c + half * (sx, sy, sz))
+                        best = max(best, math.hypot(p[0], p[1]))
+        return best
+
+    def contacts(self, data) -> tuple[int, tuple[int, int] | None]:
+        """(number of collision contacts now, (robot geom, other geom) of the first one)."""
         n = data.ncon
         if not n:
-            return 0
-        ch, wl = self._chassis_list, self._world_list
-        return sum(1 for a, b in data.contact.geom[:n].tolist() if (ch[a] and wl[b]) or (ch[b] and wl[a]))
+            return 0, None
+        kind, floor = self._kind, self.floor_id
+        hits, first = 0, None
+        for a, b in data.contact.geom[:n].tolist():
+            ka, kb = kind[a], kind[b]
+            if ka > 0 and kb == 0:
+                r, o, k = a, b, ka
+            elif kb > 0 and ka == 0:
+                r, o, k = b, a, kb
+            else:
+                continue
+            if k == 1 and o == floor:
+                continue
+            hits += 1
+            if first is None:
+                first = (r, o)
+        return hits, first
+
+    def geom_name(self, g: int) -> str:
+        return self.model.geom(int(g)).name or f"geom {int(g)}"
+
+    def check_agreement(self) -> None:
+        """Raise ``MapError`` unless no wall face lies within the inscribed radius of a usable cell."""
+        check_world_agreement(self.model, self.costmap.cost, self.costmap.frame,
+                              self.costmap.params.inscribed_radius, where=self.occ.source or "map")
 
     @classmethod
     def from_map(cls, map_path: str | Path, params: Mapping[str, Any] | None = None,
@@ -178,7 +249,7 @@ class SimWorld:
                    world_params=_world_params(params), physics_timestep=physics_timestep)
 
     def clearance(self, data, *, reach: float = 0.6) -> float:
-        """Smallest distance (m) between the robot's chassis geoms and any wall; ``reach`` if none is closer."""
+        """Smallest distance (m) between any robot collision geom and any wall; ``reach`` if none is closer."""
         import mujoco
 
         x, y = data.xpos[self.handles.base_body, :2]
@@ -186,7 +257,7 @@ class SimWorld:
                               & (self._wall_lo[:, 1] < y + reach) & (self._wall_hi[:, 1] > y - reach))
         best = reach
         for w in self.wall_ids[near]:
-            for g in self._chassis:
+            for g in self._robot_collide:
                 best = min(best, mujoco.mj_geomDistance(self.model, data, int(g), int(w), reach, None))
         return float(best)
 
@@ -196,18 +267,40 @@ def _world_params(params: Mapping[str, Any]) -> WorldParams:
 
 
 def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
-    """Start/goal in a wall or off the map: InvalidPoseError naming the pose."""
-    x, y = float(pose[0]), float(pose[1])
+    """Start/goal off the map, or whose footprint (at its yaw) overlaps a wall or lethal cell, or
+    whose robot body touches a world geom: InvalidPoseError naming the pose and what it overlaps."""
+    import mujoco
+
     if not all(math.isfinite(float(v)) for v in pose):
         raise InvalidPoseError(f"{name} pose {tuple(pose)} is not finite")
-    r, c = world.occ.world_to_cell(x, y)
-    if not world.occ.frame.contains(r, c):
-        w, h = world.occ.frame.size_m
-        raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is off the map (x in [{world.occ.frame.origin_x:g}, "
-                               f"{world.occ.frame.origin_x + w:g}], y in [{world.occ.frame.origin_y:g}, "
-                               f"{world.occ.frame.origin_y + h:g}])")
-    if world.occ.occupied_at(r, c):
+    x, y = float(pose[0]), float(pose[1])
+    yaw = float(pose[2]) if len(pose) > 2 else 0.0
+    f = world.occ.frame
+    r, c = f.world_to_cell(x, y)
+    if not f.contains(r, c):
+        w, h = f.size_m
+        raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is off the map (x in [{f.origin_x:g}, "
+                               f"{f.origin_x + w:g}], y in [{f.origin_y:g}, {f.origin_y + h:g}])")
+    cm = world.costmap
+    if cm.cost[r, c] == LETHAL:
         raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is inside a wall (cell row {r}, col {c})")
+    desc = f"{name} pose ({x:g}, {y:g}, yaw {yaw:g})"
+    polygon = cm.params.footprint or world.drive.footprint
+    hits, off = footprint_hits(f, cm.cost == LETHAL, polygon, (x, y, yaw))
+    if hits:
+        hr, hc = min(hits, key=lambda rc: math.dist(f.cell_to_world(*rc), (x, y)))
+        hx, hy = f.cell_to_world(hr, hc)
+        raise InvalidPoseError(f"{desc}: the robot footprint overlaps {len(hits)} wall/lethal cells (nearest: row "
+                               f"{hr}, col {hc} at ({hx:.3f}, {hy:.3f})); move the pose away from the wall or "
+                               "turn it")
+    if off:
+        raise InvalidPoseError(f"{desc}: the robot footprint reaches off the map edge; move the pose inwards")
+    d = mujoco.MjData(world.model)
+    world.handles.set_pose(world.model, d, x, y, yaw)
+    n, first = world.contacts(d)
+    if n:
+        raise InvalidPoseError(f"{desc}: the robot's {world.geom_name(first[0])} overlaps "
+                               f"{world.geom_name(first[1])}; move the pose away from it")
 
 
 class _Odometry:
@@ -259,12 +352,12 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                           f"steps of {dt_phys:g} s ({ratio:.4f}); choose controller_frequency so that "
                           "1 / (frequency x timestep) is an integer")
     dt_ctrl = n_sub * dt_phys
+    guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
+    reach = max(0.6, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
     h = world.handles
     drive = world.drive
     names = {f.name for f in fields(PlannerParams)}
     pp = {k: v for k, v in (planner_params or {}).items() if k in names}
-    if world.world_params.unknown == "wall":
-        pp.setdefault("allow_unknown", False)  # unknown cells are walls in this world
     planner = make_planner(params.planner, **pp)
     ctrl_params = dict(controller_params or {})
     ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
@@ -326,7 +419,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         traj.append((t, *true_pose))
         travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
         last_xy = true_pose[:2]
-        clear = world.clearance(data)
+        clear = world.clearance(data, reach=reach)
         min_clear = min(min_clear, clear)
 
         if arrived_at is not None:
@@ -402,25 +495,30 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         if on_progress is not None:
             on_progress(t, float(getattr(controller, "remaining_m", 0.0)))
 
-        # Far from every wall no point of the robot can reach one within a control
-        # period (wheel speed limits bound it to about 3 cm), so the period is
-        # stepped in one call and contacts are checked at its end (tipping onto the
-        # floor persists and is seen there); near walls every step is checked.
-        if clear > params.contact_guard:
+        # Farther than the guard from every wall no point of the robot can reach one
+        # within a control period, so the period is stepped in one call and contacts
+        # are checked at its end (tipping onto the floor persists and is seen there);
+        # nearer, every step is checked.
+        if clear > guard:
             mujoco.mj_step(m, data, n_sub)
             steps += n_sub
-            hits = world.chassis_contacts(data)
+            hits, first = world.contacts(data)
         else:
-            hits = 0
+            hits, first = 0, None
             for _ in range(n_sub):
                 mujoco.mj_step(m, data)
                 steps += 1
-                hits += world.chassis_contacts(data)
+                hits, first = world.contacts(data)
+                if hits:
+                    break
         if hits:
             collisions += hits
             status = "collision"
             p = h.pose(data)
-            result.message = f"robot body touched the world at ({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s"
+            result.collision_part = world.geom_name(first[0])
+            result.collision_geom = world.geom_name(first[1])
+            result.message = (f"robot {result.collision_part} touched {result.collision_geom} at "
+                              f"({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s")
             if logger is not None:
                 logger.log_event(float(data.time), result.message, level="ERROR")
 
@@ -438,7 +536,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
     result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
     result.final_yaw_error_rad = abs(_angle_diff(goal[2], final[2]))
-    result.min_clearance_m = float(min_clear)
+    result.min_clearance_m = float(min_clear) if min_clear < reach else math.nan
     result.replans = replans
     result.cross_track = np.asarray(cte)
     if cte:

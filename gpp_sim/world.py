@@ -1,10 +1,15 @@
 """Occupancy map -> MuJoCo world: wall boxes, floor, lights, cameras and the included Burger.
 
-Occupied cells (and unknown ones under ``unknown='wall'``) are merged into a few
-large boxes by a greedy maximal-rectangle cover: every wall cell lies in at
-least one box, boxes may overlap, and a box covers only wall cells plus, up to
-``wall_tolerance`` (default 0.05 m, one cell of a 0.05 m map), the free cells
-bordering them. Wall geoms cost simulation time every step even when nothing
+One truth for what is solid: the walls are exactly the LETHAL cells of the cost
+map's static layer (:func:`solid_occupancy` maps unknown cells to occupied under
+``unknown='wall'``, the default, and leaves them to the cost map's
+``track_unknown_space`` under ``unknown='free'``). They are merged into a few large
+boxes by a greedy maximal-rectangle cover: every wall cell lies in at least one box,
+boxes may overlap, and a box covers only wall cells plus, up to ``wall_tolerance``
+(default 0.05 m, one cell of a 0.05 m map), the non-wall cells bordering them. The
+simulator's cost map (:func:`sim_costmap`) is built from what the boxes fill, so no
+wall face lies within the robot's inscribed radius of a cell the planner may use
+(:func:`check_world_agreement` proves it on a compiled model). Wall geoms cost simulation time every step even when nothing
 touches them (DESIGN.md section 4): on the AWS hospital map the exact cover
 needs 3,648 boxes and steps at about 0.2 x the robot-alone rate, the default
 1,024 boxes at about 0.45 x (scripts/bench_world.py). ``wall_tolerance=0``
@@ -26,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from .costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams, static_layer
 from .errors import ConfigError, MapError
 from .robot import BASE_BODY, MODEL_FILENAME, yaw_to_quat
 
@@ -40,7 +46,7 @@ WALL_PREFIX = "wall_"
 FLOOR_GEOM = "floor"
 OVERVIEW_CAMERA = "overview"
 UNKNOWN_POLICIES = ("wall", "free")
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 
 
 def models_dir() -> Path:
@@ -54,8 +60,12 @@ def models_dir() -> Path:
 class WorldParams:
     """How a map becomes a world.
 
-    ``wall_height`` in metres; ``unknown`` is ``'wall'`` (unknown cells become walls,
-    the safe default) or ``'free'``; ``wall_tolerance`` (metres, rounded down to whole
+    ``wall_height`` in metres; ``unknown`` is ``'wall'`` (unknown cells become walls and
+    the cost map marks them lethal and inflates round them, the default: in a saved SLAM
+    map unknown cells are what the lidar never saw, behind walls, inside furniture, or, on
+    the Willow map, the antialiased wall pixels themselves) or ``'free'`` (no wall; the
+    cost map gives NO_INFORMATION or FREE as ``track_unknown_space`` says, and the
+    planner's ``allow_unknown`` decides); ``wall_tolerance`` (metres, rounded down to whole
     cells) lets a box also cover non-wall cells that many 8-neighbour rings from a wall
     cell, which merges the ragged edges of scanned maps into far fewer boxes (0 gives
     the exact cover); ``floor_margin`` is floor beyond the map edge;
@@ -115,12 +125,42 @@ class WorldParams:
 
 
 # ---------------------------------------------------------------- wall cells -> boxes
-def wall_mask(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
-    """Cells that become walls: occupied (100), plus unknown under ``unknown='wall'``."""
-    mask = occ.occupied_mask()
-    if params.unknown == "wall":
-        mask = mask | occ.unknown_mask()
-    return np.ascontiguousarray(mask, dtype=np.bool_)
+def solid_occupancy(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
+    """The occupancy grid the simulator's cost map is built from: ``occ.data`` with unknown
+    cells made occupied (100) under ``unknown='wall'``, unchanged under ``'free'``."""
+    if params.unknown != "wall":
+        return occ.data
+    out = occ.data.copy()
+    out[occ.unknown_mask()] = 100
+    return out
+
+
+def wall_mask(occ: "OccupancyMap", params: WorldParams,
+              costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
+    """Cells that become walls: the LETHAL cells of the static layer of :func:`solid_occupancy`."""
+    lethal = static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL
+    return np.ascontiguousarray(lethal, dtype=np.bool_)
+
+
+def sim_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None):
+    """The cost map that agrees with the world built by :func:`world_xml` for the same parameters:
+    every cell a wall box fills is LETHAL (unknown cells too under ``unknown='wall'``), and
+    lethal cells count as solid squares for the inscribed zone (``solid_cells``)."""
+    from dataclasses import replace
+
+    from .costmap import Costmap
+
+    if rects is None:
+        rects = wall_rects(occ, params, costmap_params)
+    grid = solid_occupancy(occ, params).copy()
+    grid[rects_mask(rects, grid.shape)] = 100
+    return Costmap.from_occupancy(grid, replace(costmap_params, solid_cells=True), frame=occ.frame)
+
+
+def usable_cells(cost: np.ndarray) -> np.ndarray:
+    """Cells a planner may put the robot's centre on: cost below INSCRIBED, or unknown."""
+    return (cost < INSCRIBED) | (cost == NO_INFORMATION)
 
 
 def tolerance_cells(resolution: float, params: WorldParams) -> int:
@@ -233,10 +273,32 @@ def cover_rectangles(must: np.ndarray, may: np.ndarray | None = None) -> np.ndar
     return _cover_kernel(m, a)
 
 
-def wall_boxes(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
+def wall_rects(occ: "OccupancyMap", params: WorldParams,
+               costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
+    """The wall cover as cell rectangles ``[row0, col0, row1, col1)``: every wall cell, plus up to
+    ``wall_tolerance`` of the non-wall cells bordering them."""
+    wall = wall_mask(occ, params, costmap_params)
+    return cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params)))
+
+
+def rects_mask(rects: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Cells covered by the rectangles: what the world builds as solid."""
+    out = np.zeros(shape, dtype=np.bool_)
+    for r0, c0, r1, c1 in rects.tolist():
+        out[r0:r1, c0:c1] = True
+    return out
+
+
+def solid_mask(occ: "OccupancyMap", params: WorldParams, costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
+    """Cells the world fills with wall boxes (the wall cells and the tolerance cells boxes cover)."""
+    return rects_mask(wall_rects(occ, params, costmap_params), occ.data.shape)
+
+
+def wall_boxes(occ: "OccupancyMap", params: WorldParams, costmap_params: CostmapParams = CostmapParams(), *,
+               rects: np.ndarray | None = None) -> np.ndarray:
     """Wall boxes as rows ``[cx, cy, half_x, half_y]`` in metres (map frame)."""
-    wall = wall_mask(occ, params)
-    rects = cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params)))
+    if rects is None:
+        rects = wall_rects(occ, params, costmap_params)
     f = occ.frame
     res = f.resolution
     x0 = f.origin_x + rects[:, 1] * res
@@ -253,14 +315,15 @@ def _f(v: float) -> str:
     return "0" if s == "-0" else s
 
 
-def home_pose(occ: "OccupancyMap", params: WorldParams = WorldParams()) -> tuple[float, float, float]:
+def home_pose(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+              costmap_params: CostmapParams = CostmapParams()) -> tuple[float, float, float]:
     """(x, y, 0) at the centre of the non-wall cell farthest from any wall cell or the map edge.
 
     Worlds carry it as keyframe ``"home"`` so a viewer can drop the robot somewhere free.
     """
     from scipy import ndimage
 
-    open_ = ~wall_mask(occ, params)
+    open_ = ~wall_mask(occ, params, costmap_params)
     padded = np.pad(open_, 1, constant_values=False)
     dist = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
     r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
@@ -301,10 +364,15 @@ def _overview_camera(occ: "OccupancyMap", params: WorldParams) -> str:
 
 
 def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot_include: str,
-              name: str = "world", source: str | None = None) -> str:
-    """MJCF text of a world for ``occ``; ``robot_include`` is the include path of the robot file."""
+              name: str = "world", source: str | None = None,
+              costmap_params: CostmapParams = CostmapParams(), rects: np.ndarray | None = None) -> str:
+    """MJCF text of a world for ``occ``; ``robot_include`` is the include path of the robot file.
+
+    ``costmap_params`` are those of the cost map the robot plans on: their lethal threshold
+    says which cells are walls; ``rects`` a precomputed :func:`wall_rects`.
+    """
     _check_map(occ, params)
-    boxes = wall_boxes(occ, params)
+    boxes = wall_boxes(occ, params, costmap_params, rects=rects)
     f = occ.frame
     wx, wy = f.size_m
     cx, cy = f.origin_x + 0.5 * wx, f.origin_y + 0.5 * wy
@@ -346,7 +414,7 @@ def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot
     for k, (bx, by, sx, sy) in enumerate(boxes):
         lines.append(f'    <geom name="{WALL_PREFIX}{k}" class="{WALL_CLASS}" pos="{_f(bx)} {_f(by)} {_f(hz)}" '
                      f'size="{_f(sx)} {_f(sy)} {_f(hz)}"/>')
-    hx, hy, hyaw = home_pose(occ, params)
+    hx, hy, hyaw = home_pose(occ, params, costmap_params)
     q = yaw_to_quat(hyaw)
     # qpos layout of the included robot: free joint (x y z qw qx qy qz), left and right wheel angles
     lines += ["  </worldbody>", "  <keyframe>",
@@ -412,11 +480,13 @@ def _place(spec, start) -> None:
 
 def build_world_model(occ: "OccupancyMap", params: WorldParams = WorldParams(), *,
                       start: tuple[float, float, float] | None = None,
-                      name: str = "world") -> "mujoco.MjModel":
+                      name: str = "world", costmap_params: CostmapParams = CostmapParams(),
+                      rects: np.ndarray | None = None) -> "mujoco.MjModel":
     """Compiled world for ``occ`` with the robot's initial pose (qpos0) at ``start`` (x, y, yaw)."""
     import mujoco
 
-    xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name)
+    xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name,
+                    costmap_params=costmap_params, rects=rects)
     spec = mujoco.MjSpec.from_string(xml)
     _place(spec, start)
     return spec.compile()
@@ -457,3 +527,59 @@ def wall_geom_ids(model) -> np.ndarray:
     """Ids of the wall geoms (static world geoms in the wall group, named ``wall_<k>``)."""
     ids = np.flatnonzero((model.geom_bodyid == 0) & (model.geom_group == WALL_GROUP))
     return ids.astype(np.int32)
+
+
+# ---------------------------------------------------------------- world <-> cost map agreement
+@dataclass(frozen=True)
+class AgreementViolation:
+    """A wall box face nearer than the inscribed radius to the centre of a usable cell."""
+
+    geom: str
+    row: int
+    col: int
+    cost: int
+    distance_m: float
+
+
+def world_agreement(model, cost: np.ndarray, frame, inscribed_radius: float) -> list[AgreementViolation]:
+    """Every (wall geom, usable cell) pair whose box face lies within ``inscribed_radius`` of the
+    cell's centre, measured on the compiled model's boxes (any yaw-free box, merged or not)
+    against the cost map the planner uses. Empty when the world and the cost map agree."""
+    ids = wall_geom_ids(model)
+    usable = usable_cells(cost)
+    res = frame.resolution
+    out: list[AgreementViolation] = []
+    r = float(inscribed_radius)
+    for g in ids:
+        cx, cy = model.geom_pos[g, :2]
+        hx, hy = model.geom_size[g, :2]
+        # cells whose centres can lie within r of the box
+        c0 = max(int(math.floor((cx - hx - r - frame.origin_x) / res)), 0)
+        c1 = min(int(math.ceil((cx + hx + r - frame.origin_x) / res)), frame.width)
+        r0 = max(int(math.floor((cy - hy - r - frame.origin_y) / res)), 0)
+        r1 = min(int(math.ceil((cy + hy + r - frame.origin_y) / res)), frame.height)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        win = usable[r0:r1, c0:c1]
+        if not win.any():
+            continue
+        xs = frame.origin_x + (np.arange(c0, c1) + 0.5) * res
+        ys = frame.origin_y + (np.arange(r0, r1) + 0.5) * res
+        dx = np.maximum(np.abs(xs - cx) - hx, 0.0)
+        dy = np.maximum(np.abs(ys - cy) - hy, 0.0)
+        d = np.hypot(dy[:, None], dx[None, :])
+        bad = win & (d < r - 1e-9)
+        for i, k in zip(*np.nonzero(bad)):
+            out.append(AgreementViolation(model.geom(int(g)).name, r0 + int(i), c0 + int(k),
+                                          int(cost[r0 + i, c0 + k]), float(d[i, k])))
+    return out
+
+
+def check_world_agreement(model, cost: np.ndarray, frame, inscribed_radius: float, *, where: str = "map") -> None:
+    """Raise ``MapError`` naming the first violation of :func:`world_agreement`."""
+    bad = world_agreement(model, cost, frame, inscribed_radius)
+    if bad:
+        v = min(bad, key=lambda b: b.distance_m)
+        raise MapError(f"{where}: {len(bad)} usable cost-map cells lie nearer than the inscribed radius "
+                       f"{inscribed_radius:g} m to a wall face (nearest: {v.geom} at {v.distance_m:.3f} m from "
+                       f"cell row {v.row}, col {v.col}, cost {v.cost}); the world and the cost map disagree")

@@ -35,7 +35,8 @@ def main() -> None:
     ap.add_argument("--video", action="store_true")
     args = ap.parse_args()
     world = SimWorld.from_map(args.map)
-    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=15.0)
+    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=15.0,
+                         costmap=world.costmap)
     run(world, *pairs[0])  # warm-up
     tmp = Path(tempfile.mkdtemp())
     rr_ratio, per_frame = [], []

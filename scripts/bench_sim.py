@@ -39,7 +39,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
     world = SimWorld.from_map(args.map)
-    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0)
+    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0,
+                         costmap=world.costmap)
     run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches
     dt = world.model.opt.timestep
     rtf, ratio, bare = [], [], []

@@ -10,6 +10,7 @@ against plan length / 0.22 m/s, and the cross-track error over all control steps
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 
 import numpy as np
@@ -29,7 +30,8 @@ def main() -> None:
     ap.add_argument("--planner", default="gpp")
     args = ap.parse_args()
     world = SimWorld.from_map(args.map)
-    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0)
+    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0,
+                         costmap=world.costmap)
     rows, cte, ratios = [], [], []
     for k, (start, goal) in enumerate(pairs):
         r = run(world, start, goal, params=SimParams(planner=args.planner))
@@ -52,7 +54,8 @@ def main() -> None:
           f"median {statistics.median(ratios):.3f}  max {max(ratios):.3f}  (target mean <= 1.3)")
     print(f"cross-track error over {allcte.size} control steps   median {np.median(allcte) * 100:.2f} cm  "
           f"p95 {np.percentile(allcte, 95) * 100:.2f} cm  max {allcte.max() * 100:.2f} cm")
-    print(f"min clearance over all runs {min(r.min_clearance_m for r in rows) * 100:.1f} cm; "
+    clear = [r.min_clearance_m for r in rows if math.isfinite(r.min_clearance_m)]
+    print(f"min clearance over all runs {min(clear, default=math.nan) * 100:.1f} cm; "
           f"RTF median {statistics.median(r.real_time_factor for r in rows):.0f}")
 
 

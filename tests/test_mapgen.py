@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from gpp_sim.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.costmap import INSCRIBED, CostmapParams
 from gpp_sim.mapgen import MAPS
 from gpp_sim.maps import OccupancyMap
 from gpp_sim.resources import maps_dir
+from gpp_sim.world import WorldParams, sim_costmap
 
 
 @pytest.mark.parametrize("spec", MAPS, ids=lambda s: s.name)
@@ -31,12 +32,13 @@ def test_sizes_and_resolution(name, size):
 
 @pytest.mark.parametrize("spec", MAPS, ids=lambda s: s.name)
 def test_free_space_is_one_region_for_an_inflated_burger(spec):
-    """Every room is reachable: cells below INSCRIBED form one 8-connected region,
-    so every door leaves the robot (radius 0.105 m) a way through."""
+    """Every room is reachable: cells below INSCRIBED of the simulator's cost map form one
+    4-connected region (the planners' connectivity), so every door leaves the robot
+    (radius 0.105 m) a way through."""
     occ = OccupancyMap.load(maps_dir() / f"{spec.name}.yaml")
-    cm = Costmap.from_occupancy(occ, CostmapParams())
+    cm = sim_costmap(occ, WorldParams(), CostmapParams())
     passable = cm.cost < INSCRIBED
-    labels, n = ndimage.label(passable, structure=np.ones((3, 3)))
+    labels, n = ndimage.label(passable, structure=ndimage.generate_binary_structure(2, 1))
     sizes = np.bincount(labels.ravel())[1:]
     assert sizes.max() / passable.sum() > 0.999, f"{spec.name}: {n} separate regions"
     assert occ.fractions()["occupied"] > 0.02

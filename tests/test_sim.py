@@ -12,6 +12,8 @@ from gpp_sim.errors import ConfigError, InvalidPoseError
 from gpp_sim.maps import OccupancyMap
 from gpp_sim.resources import maps_dir
 from gpp_sim.scenarios import load_scenarios, random_pairs
+from mujoco_checks import ConstantController
+
 from gpp_sim.sim import SimParams, SimWorld, run
 
 SCENARIOS = load_scenarios(maps_dir() / "scenarios.yaml")
@@ -63,7 +65,7 @@ def test_project_scenarios_arrive_without_contact(worlds, scenario):
 
 def test_aws_hospital_random_scenarios_arrive_without_contact(extmaps):
     world = SimWorld.from_map(extmaps / "ros" / "aws_hospital" / "hospital.yaml")
-    pairs = random_pairs(world.occ, 10, seed=2024, min_clearance=0.3, min_distance=5.0)
+    pairs = random_pairs(world.occ, 10, seed=2024, min_clearance=0.3, min_distance=5.0, costmap=world.costmap)
     for start, goal in pairs:
         result = run(world, start, goal)
         assert_collision_free_arrival(result, goal)
@@ -94,31 +96,9 @@ def test_start_in_a_wall_or_off_the_map_is_rejected(worlds):
         run(world, (1.0, 1.0, 0.0), (60.0, 4.0, 0.0))
 
 
-class _Constant:
-    """A stand-in controller that ignores the plan: drives a fixed (v, w)."""
-
-    def __init__(self, v, w):
-        self.cmd = (v, w)
-        self.cross_track_error = 0.0
-        self.carrot = None
-        self.remaining_m = 1.0
-        self.mode = "track"
-        self.goal_reached = False
-        self.params = type("P", (), {"desired_linear_vel": 0.22})()
-
-    def reset(self, poses, costmap=None):
-        pass
-
-    def command(self, pose, velocity, t):
-        return self.cmd
-
-    def notify_goal_reached(self):
-        self.goal_reached = True
-
-
 def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: _Constant(0.22, 0.0))
+    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     # facing the dividing wall at x = 4 from 1 m away; the goal is behind it
     result = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0), params=SimParams(replan_distance=100.0))
     assert result.status == "collision"
@@ -129,7 +109,7 @@ def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
 
 def test_a_robot_that_does_not_move_is_stuck(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: _Constant(0.0, 0.0))
+    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.0, 0.0))
     result = run(world, (1.0, 1.0, 0.0), (2.0, 3.0, 0.0), params=SimParams(movement_time_allowance=2.0))
     assert result.status == "stuck" and 2.0 < result.sim_time_s < 2.2
 

@@ -1,0 +1,75 @@
+"""Robot footprint polygons on the grid: which cells a pose's footprint covers.
+
+Used to check start and goal poses with the whole body (not only the centre cell)
+and to keep random scenario poses clear at their sampled yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .grid import GridFrame
+
+
+def footprint_at(polygon: Sequence[Sequence[float]], pose) -> np.ndarray:
+    """Polygon vertices (base frame) moved to ``pose`` (x, y, yaw): an (n, 2) array in metres."""
+    x, y, yaw = (float(v) for v in pose)
+    c, s = math.cos(yaw), math.sin(yaw)
+    p = np.asarray(polygon, dtype=np.float64)
+    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+
+
+def _inside(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd point-in-polygon test, vectorised over points."""
+    inside = np.zeros(px.shape, dtype=bool)
+    n = len(poly)
+    for i in range(n):
+        x0, y0 = poly[i]
+        x1, y1 = poly[(i + 1) % n]
+        cross = (y0 > py) != (y1 > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xi = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+        inside ^= cross & (px < xi)
+    return inside
+
+
+def footprint_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns (possibly off the map) of every cell whose square meets the footprint
+    at ``pose``: cells holding a vertex, crossed by an edge, or whose centre lies inside."""
+    poly = footprint_at(polygon, pose)
+    res = frame.resolution
+    step = res / 4.0
+    pts = [poly]
+    n = len(poly)
+    for i in range(n):  # edges sampled finer than a cell, so every crossed cell is hit
+        a, b = poly[i], poly[(i + 1) % n]
+        k = max(int(math.ceil(np.hypot(*(b - a)) / step)), 1)
+        t = np.linspace(0.0, 1.0, k + 1)[:, None]
+        pts.append(a + t * (b - a))
+    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+    c0 = int(math.floor((x0 - frame.origin_x) / res))
+    c1 = int(math.floor((x1 - frame.origin_x) / res))
+    r0 = int(math.floor((y0 - frame.origin_y) / res))
+    r1 = int(math.floor((y1 - frame.origin_y) / res))
+    cc, rr = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
+    cx = frame.origin_x + (cc + 0.5) * res
+    cy = frame.origin_y + (rr + 0.5) * res
+    inner = _inside(cx, cy, poly)
+    edge = np.concatenate(pts)
+    ec = np.floor((edge[:, 0] - frame.origin_x) / res).astype(np.int64)
+    er = np.floor((edge[:, 1] - frame.origin_y) / res).astype(np.int64)
+    cells = np.unique(np.concatenate([np.column_stack([er, ec]),
+                                      np.column_stack([rr[inner], cc[inner]])]), axis=0)
+    return cells[:, 0], cells[:, 1]
+
+
+def footprint_hits(frame: GridFrame, mask: np.ndarray, polygon, pose) -> tuple[list[tuple[int, int]], bool]:
+    """(cells of ``mask`` under the footprint at ``pose``, whether part of it lies off the map)."""
+    rows, cols = footprint_cells(frame, polygon, pose)
+    on = (rows >= 0) & (rows < frame.height) & (cols >= 0) & (cols < frame.width)
+    r, c = rows[on], cols[on]
+    hit = mask[r, c]
+    return list(zip(r[hit].tolist(), c[hit].tolist())), bool((~on).any())

@@ -1,0 +1,36 @@
+"""The real-map closed-loop suite, CI-sized: a few pairs on every shared ROS map (willow_2010
+and the Nav2 warehouse with their unknown cells among them), gpp and navfn, collision-free."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from gpp_sim.real_maps import Job, jobs_for, run_suite, suite_maps, summarise
+from gpp_sim.resources import maps_dir
+
+
+def test_every_shared_ros_map_arrives_without_contact(extmaps):
+    maps = [m for m in suite_maps(extmaps) if "extmaps" in str(m)]
+    assert {m.parent.name for m in maps} >= {"willow_2010", "nav2_warehouse", "aws_hospital", "aws_small_house"}
+    jobs = jobs_for(maps, ["gpp", "navfn"], 2, seed=7, max_distance=10.0)
+    rows = list(run_suite(jobs, workers=1))
+    assert len(rows) == len(jobs) == 2 * 2 * len(maps)
+    bad = [(r["map"], r["planner"], r["status"], r["message"]) for r in rows if r["status"] != "arrived"]
+    assert not bad
+    for s in summarise(rows):
+        assert s["arrived"] == s["runs"] and s["collision"] == 0
+        assert s["min_clearance_m"] is None or s["min_clearance_m"] > 0
+
+
+def test_the_suite_writes_as_it_goes_and_resumes(tmp_path):
+    small = maps_dir() / "small.yaml"
+    jobs = jobs_for([small], ["gpp"], 2, seed=1)
+    out = tmp_path / "r.jsonl"
+    first = list(run_suite(jobs[:1], workers=1, out=out))
+    assert [json.loads(x)["key"] for x in out.read_text().splitlines()] == [jobs[0].key]
+    rows = list(run_suite(jobs, workers=1, out=out, resume=True))
+    assert rows[0] == first[0]  # read back, not run again
+    assert [json.loads(x)["key"] for x in out.read_text().splitlines()] == [j.key for j in jobs]
+    assert all(isinstance(j, Job) for j in jobs)
