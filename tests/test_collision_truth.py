@@ -137,8 +137,6 @@ def test_a_pose_whose_footprint_overlaps_a_wall_is_rejected_at_its_yaw(small):
 
 
 # ---------------------------------------------------------------- every robot part collides
-
-
 def test_only_a_wheel_touching_a_wall_is_a_collision_named_by_part(small, monkeypatch):
     """Beside the wall, heading along it, then curving into it: the right wheel (|y| 0.085 m)
     reaches the wall before the 0.070 m wide body box does."""
