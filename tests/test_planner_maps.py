@@ -55,7 +55,8 @@ def ros_case(request, extmaps):
 
 def test_ros_maps_all_planners(ros_case):
     cm, pairs = ros_case
-    planners = {name: make_planner(name, **STRICT) for name in PLANNERS}
+    # navfn keeps navfn_ros's own end poses (no half-cell offset, truncation): tests/test_planner_navfn.py
+    planners = {name: make_planner(name, **STRICT) for name in PLANNERS if name != "navfn"}
     half = 0.5 * cm.resolution
     for start, goal in pairs:
         lengths = {}
@@ -66,7 +67,7 @@ def test_ros_maps_all_planners(ros_case):
             assert plan.poses[-1, 2] == pytest.approx(goal[2])
             assert_path_clear(cm, plan.poses)
             lengths[name] = plan.path_length_m
-        assert lengths["gpp"] == pytest.approx(lengths["navfn"], rel=0.02), (start, goal, lengths)
+        assert lengths["gpp"] == pytest.approx(lengths["global-planner"], rel=0.02), (start, goal, lengths)
 
 
 def test_relaxed_astar_equals_csgraph_oracle(ros_case):
@@ -134,10 +135,10 @@ def test_movingai_point_robot(movingai_case):
     """gpp finds every scenario, never crosses a blocked cell or squeezes diagonally, and is
     shorter than the octile optimum on average. The issue's per-row bound of 1.02 x optimal
     does not hold for gradient paths through one-cell doors, navfn's included (worst 1.075 on
-    room-64-64-8, docs/planner.md), so the worst row is held to navfn's worst + 0.02."""
+    room-64-64-8, docs/planner.md), so the worst row is held to global-planner's worst + 0.02."""
     cm, rows = movingai_case
     h = cm.frame.height
-    gpp, navfn, relaxed = make_planner("gpp"), make_planner("navfn"), make_planner("relaxed-astar")
+    gpp, navfn, relaxed = make_planner("gpp"), make_planner("global-planner"), make_planner("relaxed-astar")
     ratios, reference = [], []
     for x0, y0, x1, y1, optimal in rows:
         start = (x0 + 0.5, h - 1 - y0 + 0.5)

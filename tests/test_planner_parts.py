@@ -129,8 +129,19 @@ def test_plan_endpoints_and_obstacles(name, wall_map):
     start, goal = centre(cm, 10, 10) + (0.0,), centre(cm, 30, 40) + (1.0,)
     plan = make_planner(name).plan(cm, start, goal)
     assert plan.ok and plan.planner == name
-    assert np.allclose(plan.poses[0, :2], start[:2]) and np.allclose(plan.poses[-1, :2], goal[:2])
-    assert_path_clear(cm, plan.poses)
+    first = start[:2]
+    if name == "navfn":     # navfn_ros: the start cell's corner (mapToWorld without the half cell)
+        first = (start[0] - 0.5 * cm.resolution, start[1] - 0.5 * cm.resolution)
+    assert np.allclose(plan.poses[0, :2], first) and np.allclose(plan.poses[-1, :2], goal[:2])
+    if name == "navfn":
+        # its descent points (shifted back by the half cell navfn_ros drops) lie in free cells;
+        # its segments may cut corners (navfn has no squeeze check)
+        xy = plan.poses[:-1, :2] + 0.5 * cm.resolution
+        rows, cols = np.floor((xy[:, 1] - cm.frame.origin_y) / cm.resolution).astype(int), \
+            np.floor((xy[:, 0] - cm.frame.origin_x) / cm.resolution).astype(int)
+        assert (cm.cost[rows, cols] < 253).all()
+    else:
+        assert_path_clear(cm, plan.poses)
     assert plan.planning_time_s > 0
     # the wall forces a detour: longer than the straight line
     assert plan.path_length_m > math.dist(start[:2], goal[:2]) + 1.0
@@ -228,7 +239,7 @@ def test_plan_json_keys(wall_map):
 
 
 def test_registry_and_params():
-    assert set(PLANNERS) == {"gpp", "astar-pf", "relaxed-astar", "navfn", "wavefront"}
+    assert set(PLANNERS) == {"gpp", "astar-pf", "relaxed-astar", "navfn", "global-planner", "wavefront"}
     with pytest.raises(ConfigError, match="unknown planner"):
         make_planner("dwa")
     with pytest.raises(ConfigError, match="orientation_mode"):
@@ -307,10 +318,10 @@ def test_bidirectional_dijkstra_potentials_equal_full_dijkstra():
         assert np.max(np.abs(pots[key][settled] - oracle[settled])) <= 1e-6
 
 
-def test_navfn_potential_equals_full_dijkstra():
+def test_global_planner_potential_equals_full_dijkstra():
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
-    planner = make_planner("navfn")
+    planner = make_planner("global-planner")
     plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
     assert plan.diagnostics["reexpanded"] > 0        # the bucket order needed label-correcting
     pots = planner.last_potentials()
@@ -334,7 +345,7 @@ def test_astar_ordering_potential_error_is_bounded():
     assert rel.max() <= 0.05
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [n for n in NAMES if n != "navfn"])   # navfn: fixed buffers, as in ROS
 def test_queue_overflow_grows_and_repeats(name, wall_map):
     """A full queue (heap or bucket pool) makes the kernel stop; the planner grows it and
     gets the same plan."""

@@ -4,7 +4,8 @@
     plan = planner.plan(costmap, start=(x, y, yaw), goal=(x, y, yaw))
 
 Registered names (``PLANNERS``): ``gpp``, ``astar-pf``, ``relaxed-astar``,
-``navfn``, ``wavefront``. Parts (each usable alone): :mod:`.costs` (cost
+``navfn`` (ROS navfn as navfn_ros runs it), ``global-planner`` (ROS global_planner
+defaults), ``wavefront``. Parts (each usable alone): :mod:`.costs` (cost
 mapping), :mod:`.potential` (calculators), :mod:`.expanders` (search kernels),
 :mod:`.traceback` (gradient / grid path), :mod:`.orientation` (filter).
 """
@@ -16,14 +17,15 @@ from typing import Any
 from ..errors import ConfigError
 from .params import PlannerParams
 from .plan import Plan, path_length, min_clearance, lethal_distance, traversal_cost_of_path
-from .planners import (AstarPFPlanner, GppPlanner, NavfnPlanner, Planner, RelaxedAstarPlanner,
-                       WavefrontPlanner)
+from .planners import (AstarPFPlanner, GlobalPlannerPlanner, GppPlanner, NavfnPlanner, Planner,
+                       RelaxedAstarPlanner, WavefrontPlanner)
 
 PLANNERS: dict[str, type[Planner]] = {
     "gpp": GppPlanner,
     "astar-pf": AstarPFPlanner,
     "relaxed-astar": RelaxedAstarPlanner,
     "navfn": NavfnPlanner,
+    "global-planner": GlobalPlannerPlanner,
     "wavefront": WavefrontPlanner,
 }
 
@@ -41,5 +43,5 @@ def make_planner(name: str, params: PlannerParams | None = None, **overrides: An
 
 
 __all__ = ["PLANNERS", "make_planner", "Plan", "PlannerParams", "Planner", "path_length", "min_clearance",
-           "lethal_distance", "traversal_cost_of_path", "GppPlanner", "NavfnPlanner", "AstarPFPlanner",
+           "lethal_distance", "traversal_cost_of_path", "GppPlanner", "NavfnPlanner", "GlobalPlannerPlanner", "AstarPFPlanner",
            "RelaxedAstarPlanner", "WavefrontPlanner"]

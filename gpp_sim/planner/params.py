@@ -47,6 +47,8 @@ class PlannerParams:
     orientation_mode: str = "interpolate"
     orientation_window_size: int = 1
     path_step: float = 0.5
+    # navfn: navfn_ros's calcPath(nx * 4) step limit (long plans truncated, as ROS ships it)
+    navfn_step_limit: bool = True
     # Player wavefront driver
     dist_penalty: float = 1.0
     max_radius: float | None = None

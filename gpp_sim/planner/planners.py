@@ -20,6 +20,7 @@ import numpy as np
 from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from ..errors import InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
+from . import navfn as nv
 from .costs import PaddedGrid
 from .orientation import apply_orientation
 from .params import PlannerParams
@@ -88,6 +89,8 @@ class Planner:
     """Common part: parameters, pose checks, caches, timing, orientation."""
 
     name = "base"
+    #: the plan's first and last poses are the start and goal given (navfn: its own poses)
+    pin_ends = True
     two_sided = False
     parents = False
     buckets = False
@@ -179,8 +182,9 @@ class Planner:
         else:
             grid_xy, diagnostics = self._search(costmap, grid, (sr, sc), (gr, gc), (sx, sy), (gx, gy))
             xy = self._to_world(grid_xy, costmap)
-            xy[0] = (sx, sy)
-            xy[-1] = (gx, gy)
+            if self.pin_ends:
+                xy[0] = (sx, sy)
+                xy[-1] = (gx, gy)
         poses = np.zeros((len(xy), 3))
         poses[:, :2] = xy
         poses = apply_orientation(poses, self.params.orientation_mode, start_yaw=start_yaw, goal_yaw=goal_yaw,
@@ -314,13 +318,74 @@ class _OneWayPotentialPlanner(Planner):
         return {"potential": g.unpad(b.pot), "settled": g.unpad(b.state) == 2}
 
 
-class NavfnPlanner(_OneWayPotentialPlanner):
-    """ROS default (navfn): Dijkstra propagation of the quadratic potential from the goal
-    until the start's neighbourhood is settled, gradient descent from the start."""
+class GlobalPlannerPlanner(_OneWayPotentialPlanner):
+    """ROS global_planner with its defaults (``use_dijkstra``, quadratic, gradient path,
+    neutral 50, factor 3, outlined map): exact (label-correcting) Dijkstra propagation of
+    the quadratic potential from the goal until the start's neighbourhood is settled,
+    gradient descent from the start. Not navfn: see :class:`NavfnPlanner`."""
 
-    name = "navfn"
+    name = "global-planner"
     from_goal = True
     dijkstra = True
+
+
+class NavfnPlanner(Planner):
+    """ROS default (navfn) as ``NavfnROS::makePlan`` runs it: see :mod:`.navfn`.
+
+    Uses navfn's own cost translation (neutral 50, factor 0.8; ``neutral_cost`` /
+    ``cost_factor`` / ``lethal_cost`` do not apply, as in ROS), ``allow_unknown``, and
+    ``navfn_step_limit`` (navfn_ros's ``calcPath(nx * 4)``). The poses are navfn_ros's:
+    the reversed descent in metres without the half-cell offset, then the goal; when the
+    step limit cut the descent short the plan starts away from the robot and
+    ``diagnostics["truncated"]`` is true."""
+
+    name = "navfn"
+    pin_ends = False
+
+    def _prepare(self, costmap: Costmap):
+        if self._cm is not costmap:
+            self._grid = nv.navfn_costs(costmap.cost, self.params.allow_unknown)
+            self._dist = None
+            self._extra = {}
+            self._cm = costmap
+        h, w = costmap.cost.shape
+        st = self._extra.get("state")
+        if st is None or (st.nx, st.ny) != (w, h):
+            st = self._extra.setdefault("state", nv.NavfnState(w, h))
+        return self._grid
+
+    def _search(self, costmap, costarr, s, g, sxy, gxy):
+        h, w = costmap.cost.shape
+        st: nv.NavfnState = self._extra["state"]
+        si, gi = s[0] * w + s[1], g[0] * w + g[1]
+        nsteps = 4 * w if self.params.navfn_step_limit else (w * h) // 2
+        saved = int(costarr[si])
+        if 0 < s[0] < h - 1 and 0 < s[1] < w - 1:
+            costarr[si] = nv.COST_NEUTRAL          # clearRobotCell: FREE_SPACE, translated (not on the border)
+        try:
+            found, xy, diag = st.make_plan(costarr, si, gi, nsteps)
+        finally:
+            costarr[si] = saved
+        if not found or len(xy) == 0:
+            raise self._no_path(costmap, sxy, gxy)
+        diag["truncated"] = diag["descent_status"] == "step_limit"
+        diag["step_limit"] = nsteps
+        diag.update({"expanded_forward": diag["updates"], "expanded_backward": 0, "meeting_cell": None,
+                     "cost": float(st.potarr[gi])})
+        f = costmap.frame
+        gx_cell = (gxy[0] - f.origin_x) / f.resolution
+        gy_cell = (gxy[1] - f.origin_y) / f.resolution
+        path = np.vstack([xy, [[gx_cell, gy_cell]]]) + 1.0      # padded-grid convention of _to_world
+        return path, diag
+
+    def last_potentials(self) -> dict[str, np.ndarray]:
+        """[H, W] view of the last potential (inf where navfn gave none)."""
+        if self._cm is None:
+            raise RuntimeError("no plan has been made yet")
+        st: nv.NavfnState = self._extra["state"]
+        pot = st.potarr.astype(np.float64).reshape(st.ny, st.nx)
+        pot[pot >= float(nv.POT_HIGH)] = np.inf
+        return {"potential": pot}
 
 
 class AstarPFPlanner(_OneWayPotentialPlanner):
