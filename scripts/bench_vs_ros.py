@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""The project's planners against the ROS C++ planners, same cost map, same cells, one run.
+
+    python scripts/bench_vs_ros.py                    # AWS hospital + Nav2 warehouse, 2 rounds
+    python scripts/bench_vs_ros.py --rounds 2 --repeat 5 --maps hospital
+
+Builds ../shared/anchors/ros_planners with its build.sh into ~/.cache/gpp_sim/ros_planners
+(skips with one line where g++ is missing), writes the project's cost map and the pairs in
+the harness format, and alternates, round by round, the C++ harness (navfn as
+NavfnROS::makePlan, global_planner defaults) and the project's gpp / navfn / global-planner
+(warm: numba loaded and the cost map cached before timing). Each timing is the median of
+``--repeat`` calls; per pair the median over rounds is kept.
+
+Printed per pair and as medians per map:
+- time ratios: gpp / C++ navfn, navfn / C++ navfn, global-planner / C++ global_planner;
+- length ratios: navfn / C++ navfn, global-planner / C++ global_planner, gpp / C++ navfn's
+  full descent (the descent without the nx*4 limit, ``long_limit_len``);
+- agreement (cells): every pose of one plan within this distance of the other plan and
+  vice versa (navfn vs C++ navfn; global-planner vs C++ global_planner);
+- truncation: whether each navfn stopped at the nx*4 step limit (C++ / project);
+- cells settled and nanoseconds per settled cell (navfn: buffer updates, counted by the
+  port, which does the same updates as the C++ code; gpp / global-planner: expansions).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from gpp_sim.costmap import Costmap, CostmapParams  # noqa: E402
+from gpp_sim.maps import OccupancyMap  # noqa: E402
+from gpp_sim.planner import anchor, make_planner  # noqa: E402
+from gpp_sim.planner.costs import traversal_cost  # noqa: E402
+from gpp_sim.resources import extmaps_dir  # noqa: E402
+
+MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0)}
+PROJECT = ("gpp", "navfn", "global-planner")
+CPP = ("navfn", "gp-dijkstra")
+
+
+def long_pairs(cm, n: int, seed: int, min_dist: float):
+    """``n`` random pairs of free cell centres (cost 0, one connected region, off the map's two
+    outermost rows and columns) ``min_dist`` apart."""
+    from scipy import ndimage
+    labels, _ = ndimage.label(np.isfinite(traversal_cost(cm.cost)))
+    inner = np.zeros(cm.cost.shape, bool)
+    inner[2:-2, 2:-2] = True            # global_planner writes out of bounds for cells on the map edge
+    free = np.argwhere((cm.cost == 0) & (labels > 0) & inner)
+    big = np.argmax(np.bincount(labels[free[:, 0], free[:, 1]]))
+    free = free[labels[free[:, 0], free[:, 1]] == big]
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+        pa, pb = cm.frame.cell_to_world(*a), cm.frame.cell_to_world(*b)
+        if math.dist(pa, pb) >= min_dist:
+            out.append((pa + (0.0,), pb + (0.0,)))
+    return out
+
+
+def settled(plan) -> int:
+    d = plan.diagnostics
+    return int(d.get("expanded_forward", 0) + d.get("expanded_backward", 0))
+
+
+def run_map(name: str, args, binary: Path) -> dict:
+    rel, min_dist = MAPS[name]
+    cm = Costmap.from_occupancy(OccupancyMap.load(extmaps_dir() / rel), CostmapParams())
+    pairs = long_pairs(cm, args.pairs, args.seed, min_dist)
+    folder = Path(tempfile.mkdtemp(prefix=f"bench_vs_ros_{name}_"))
+    anchor.write_inputs(folder, cm, pairs)
+    planners = {n: make_planner(n) for n in PROJECT}
+    for p in planners.values():
+        p.plan(cm, *pairs[0])                      # cost-map caches (numba is warm at construction)
+    cpp_t = {c: [[] for _ in pairs] for c in CPP}
+    proj_t = {n: [[] for _ in pairs] for n in PROJECT}
+    cpp_rows, plans = {}, {}
+    for rnd in range(args.rounds):
+        for row in anchor.run_harness(binary, folder, CPP, args.repeat):
+            cpp_t[row.planner][row.pair].append(row.median_ms / 1e3)
+            cpp_rows[(row.planner, row.pair)] = row
+        for k, (s, g) in enumerate(pairs):
+            for n, p in planners.items():
+                times = []
+                for _ in range(args.repeat):
+                    plan = p.plan(cm, s, g)
+                    times.append(plan.planning_time_s)
+                proj_t[n][k].append(statistics.median(times))
+                plans[(n, k)] = plan
+    res = cm.frame.resolution
+    limit = 4 * cm.frame.width
+    print(f"\n== {name}: {cm.frame.width} x {cm.frame.height} cells at {res} m, {len(pairs)} pairs >= {min_dist} m "
+          f"(seed {args.seed}), {args.rounds} rounds x {args.repeat} repeats")
+    hdr = ("pair", "Cnavfn ms", "gpp/Cn", "nf/Cn", "gp/Cgp", "Lnf/Cn", "Lgp/Cgp", "Lgpp/Cfull", "agr nf",
+           "agr gp", "trunc C/P", "nf ns/cell", "Cn ns/cell", "gpp ns/cell", "gp ns/cell")
+    print(" ".join(f"{h:>11s}" for h in hdr))
+    rows = []
+    for k in range(len(pairs)):
+        cn, cg = cpp_rows[("navfn", k)], cpp_rows[("gp-dijkstra", k)]
+        t = {n: statistics.median(proj_t[n][k]) for n in PROJECT}
+        tc = {c: statistics.median(cpp_t[c][k]) for c in CPP}
+        pn, pg, pp = plans[("navfn", k)], plans[("global-planner", k)], plans[("gpp", k)]
+        c_trunc = int(cn.extra.get("ros_steps", 0)) >= limit
+        r = {
+            "t_cnavfn": tc["navfn"], "gpp_t": t["gpp"] / tc["navfn"], "navfn_t": t["navfn"] / tc["navfn"],
+            "gp_t": t["global-planner"] / tc["gp-dijkstra"],
+            "navfn_L": pn.path_length_m / cn.length_m, "gp_L": pg.path_length_m / cg.length_m,
+            "gpp_L": pp.path_length_m / cn.extra["long_limit_len"],
+            "navfn_agree": anchor.agreement_cells(pn.poses, cn.path, res),
+            "gp_agree": anchor.agreement_cells(pg.poses, cg.path, res),
+            "trunc": (c_trunc, bool(pn.diagnostics.get("truncated"))),
+            "navfn_ns": t["navfn"] / max(settled(pn), 1) * 1e9, "cnavfn_ns": tc["navfn"] / max(settled(pn), 1) * 1e9,
+            "gpp_ns": t["gpp"] / max(settled(pp), 1) * 1e9, "gp_ns": t["global-planner"] / max(settled(pg), 1) * 1e9,
+            "cpp_ok": (cn.ok, cg.ok),
+        }
+        rows.append(r)
+        vals = (f"{k}", f"{tc['navfn'] * 1e3:.1f}", f"{r['gpp_t']:.3f}", f"{r['navfn_t']:.3f}", f"{r['gp_t']:.3f}",
+                f"{r['navfn_L']:.4f}", f"{r['gp_L']:.4f}", f"{r['gpp_L']:.4f}", f"{r['navfn_agree']:.2f}",
+                f"{r['gp_agree']:.2f}", f"{'YN'[not c_trunc]}/{'YN'[not r['trunc'][1]]}", f"{r['navfn_ns']:.1f}",
+                f"{r['cnavfn_ns']:.1f}", f"{r['gpp_ns']:.1f}", f"{r['gp_ns']:.1f}")
+        print(" ".join(f"{v:>11s}" for v in vals))
+    med = {key: statistics.median(r[key] for r in rows) for key in
+           ("t_cnavfn", "gpp_t", "navfn_t", "gp_t", "navfn_L", "gp_L", "gpp_L", "navfn_agree", "gp_agree",
+            "navfn_ns", "cnavfn_ns", "gpp_ns", "gp_ns")}
+    vals = ("median", f"{med['t_cnavfn'] * 1e3:.1f}", f"{med['gpp_t']:.3f}", f"{med['navfn_t']:.3f}",
+            f"{med['gp_t']:.3f}", f"{med['navfn_L']:.4f}", f"{med['gp_L']:.4f}", f"{med['gpp_L']:.4f}",
+            f"{med['navfn_agree']:.2f}", f"{med['gp_agree']:.2f}", "", f"{med['navfn_ns']:.1f}",
+            f"{med['cnavfn_ns']:.1f}", f"{med['gpp_ns']:.1f}", f"{med['gp_ns']:.1f}")
+    print(" ".join(f"{v:>11s}" for v in vals))
+    worst = lambda key: max(r[key] for r in rows)  # noqa: E731
+    dev = lambda key: max(abs(r[key] - 1.0) for r in rows)  # noqa: E731
+    same_trunc = sum(r["trunc"][0] == r["trunc"][1] for r in rows)
+    print(f"max: gpp/Cnavfn time {worst('gpp_t'):.3f}; gpp length / C++ full descent {worst('gpp_L'):.4f}; "
+          f"navfn agreement {worst('navfn_agree'):.2f} cells, |length - 1| {dev('navfn_L'):.4f}; "
+          f"global-planner agreement {worst('gp_agree'):.2f} cells, |length - 1| {dev('gp_L'):.4f}; "
+          f"truncation agrees on {same_trunc}/{len(rows)} pairs ({sum(r['trunc'][0] for r in rows)} truncated by ROS)")
+    return {"map": name, "rows": rows, "median": med}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--maps", default="hospital,warehouse")
+    ap.add_argument("--pairs", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    reason = anchor.missing_reason()
+    if reason:
+        print(f"bench_vs_ros: skipped: {reason}")
+        return 0
+    binary = anchor.build_harness()
+    print(f"harness: {binary}")
+    for name in args.maps.split(","):
+        run_map(name, args, binary)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
