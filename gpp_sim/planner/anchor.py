@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import JobFailedError
+from ..errors import ConfigError, JobFailedError
 
 #: harness names of the C++ planners
 CPP_PLANNERS = ("navfn", "gp-dijkstra", "gp-astar", "gp-astar-grid")
@@ -93,7 +93,9 @@ class CppRow:
 
 
 def run_harness(binary: Path, folder: Path, planners: Sequence[str], repeat: int) -> list[CppRow]:
-    """Run the harness on the inputs in ``folder``; rows with their paths."""
+    """Run the harness on the inputs in ``folder`` (``repeat >= 1`` timed calls); rows with their paths."""
+    if int(repeat) < 1:
+        raise ConfigError(f"repeat must be >= 1 (the harness takes a median of the timed calls), got {repeat!r}")
     raw, meta, pairs_txt = folder / "map.raw", folder / "map.meta", folder / "pairs.txt"
     paths_out = folder / "paths.txt"
     res = subprocess.run([str(binary), str(raw), str(meta), str(pairs_txt), ",".join(planners), str(int(repeat)),
