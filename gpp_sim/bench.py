@@ -47,7 +47,7 @@ from .errors import ConfigError, GppSimError, NoPathError
 from .maps import OccupancyMap
 from .planner import PlannerParams, make_planner
 from .planner.costs import traversal_cost as cell_traversal_cost
-from .planner.plan import lethal_distance, min_clearance
+from .planner.plan import SAMPLES_PER_CELL, lethal_distance, min_clearance, segment_samples
 from .scenarios import Scenario
 
 DEFAULT_PLANNERS = ("gpp", "astar-pf", "relaxed-astar", "navfn", "wavefront")
@@ -70,7 +70,6 @@ PAPER_HOSPITAL = {
     "phase2": {"gpp": (0.065486, 2165), "wavefront": (0.103634, 2859), "navfn": (0.236587, 2928)},
 }
 SHARP_TURN_RAD = math.radians(45.0)
-SAMPLES_PER_CELL = 4
 POINT_ROBOT = {"robot_radius": 0.0, "inflation_radius": 0.0}
 
 PlannerFactory = Callable[..., Any]
@@ -134,25 +133,6 @@ def path_metrics(poses: np.ndarray, ctx: MapContext) -> dict[str, Any]:
                heading_change_rad_per_m=turn_total / length if length > 0 else None,
                turns_over_45deg=turns)
     return out
-
-
-def segment_samples(xy: np.ndarray, frame, *, samples_per_cell: int = SAMPLES_PER_CELL):
-    """Cells under the midpoints of equal pieces of every segment, and the pieces' lengths (cells).
-
-    Each segment is cut into ``ceil(length_cells * samples_per_cell)`` pieces (at least one).
-    """
-    res = frame.resolution
-    a, b = xy[:-1], xy[1:]
-    seg_cells = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]) / res
-    k = np.maximum(1, np.ceil(seg_cells * samples_per_cell - 1e-9).astype(np.int64))
-    which = np.repeat(np.arange(len(k)), k)
-    starts = np.cumsum(k) - k
-    t = (np.arange(which.size) - starts[which] + 0.5) / k[which]
-    xs = a[which, 0] + (b[which, 0] - a[which, 0]) * t
-    ys = a[which, 1] + (b[which, 1] - a[which, 1]) * t
-    cols = np.clip(np.floor((xs - frame.origin_x) / res).astype(np.int64), 0, frame.width - 1)
-    rows = np.clip(np.floor((ys - frame.origin_y) / res).astype(np.int64), 0, frame.height - 1)
-    return rows, cols, seg_cells[which] / k[which]
 
 
 def integrated_cost(xy: np.ndarray, cell_cost: np.ndarray, frame, *, blocked_value: float,

@@ -207,9 +207,9 @@ def test_path_metrics_against_independent_oracles():
         hand += math.hypot(r1 - r0, c1 - c0) * (c_a + c_b) / 2
     assert m["blocked_length_m"] == 0.0
     assert m["traversal_cost"] == pytest.approx(hand, rel=1e-12)
-    # and close to the planner package's own sampled integration
+    # the planner package's function is the same integration (one definition)
     cell_cost = np.minimum(50 + 3.0 * cm.cost.astype(float), 252.0)
-    assert m["traversal_cost"] == pytest.approx(traversal_cost_of_path(p, cell_cost, cm.frame), rel=0.01)
+    assert traversal_cost_of_path(p, cell_cost, cm.frame) == pytest.approx(hand, rel=1e-12)
     # a straight segment through the wall (row 6): the lethal cell and the two inscribed cells beside it
     m2 = bench.path_metrics(np.array([[0.05, 2.65, 0], [2.55, 2.65, 0]]), ctx)
     assert m2["blocked_length_m"] == pytest.approx(0.3, abs=1e-9)

@@ -58,3 +58,26 @@ def test_plan_exit_codes(map_yaml, tmp_path, capsys):
     assert doc["ok"] is False and "no path" in doc["error"] and doc["poses"] == []
     assert main(base + ["--start", "0", "0.5", "--goal", "5", "-1.0", "--planner", "nope"]) == 2
     assert main(base + ["--start", "0", "--goal", "5", "0.5"]) == 2
+
+
+@pytest.mark.parametrize("line, names", [
+    ("heuristic: bogus", ("heuristic", "euclidean, manhattan, none", "bogus")),
+    ("stop_rule: fast", ("stop_rule", "proof", "fast")),
+    ("stop_tolerance: -0.5", ("stop_tolerance", "[0, 100]", "-0.5")),
+])
+def test_bad_planner_parameters_exit_2(map_yaml, tmp_path, capsys, line, names):
+    params = tmp_path / "p.yaml"
+    params.write_text(line + "\n")
+    rc = main(["plan", "--map", str(map_yaml), "--start", "0.0", "0.5", "--goal", "5.0", "-1.0",
+               "--params", str(params)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert all(n in err[0] for n in names), err[0]
+
+
+def test_plan_json_reports_startup_apart(map_yaml, tmp_path):
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--map", str(map_yaml), "--start", "0.0", "0.5", "--goal", "5.0", "-1.0",
+                 "--planner", "navfn", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["startup_s"] >= 0.0 and doc["planning_time_s"] > 0.0 and doc["planner"] == "navfn"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 from ..errors import ConfigError, InputError, JobFailedError
@@ -17,7 +18,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--map", required=True, help="ROS map YAML or MovingAI .map")
     p.add_argument("--start", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
     p.add_argument("--goal", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
-    p.add_argument("--planner", default="gpp", help="gpp, astar-pf, relaxed-astar, navfn or wavefront")
+    p.add_argument("--planner", default="gpp", help="gpp, astar-pf, relaxed-astar, navfn, global-planner or wavefront")
     p.add_argument("--params", help="parameter YAML (cost map and planner names, flat or nested)")
     p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
     p.add_argument("--json", dest="json_out", help="write the plan JSON here ('-' for stdout)")
@@ -59,19 +60,22 @@ def execute(args) -> int:
     try:
         plan = planner.plan(costmap, start, goal)
     except JobFailedError as exc:
-        _write(args, Plan.failed(args.planner, str(exc)), costmap, start, goal)
+        _write(args, Plan.failed(args.planner, str(exc)), costmap, start, goal, planner.startup_s)
         raise
-    _write(args, plan, costmap, start, goal)
+    _write(args, plan, costmap, start, goal, planner.startup_s)
     clearance = "n/a" if plan.min_clearance_m is None or not math.isfinite(plan.min_clearance_m) \
         else f"{plan.min_clearance_m:.3f} m"
     print(f"{plan.planner}: {plan.path_size} poses, {plan.path_length_m:.3f} m, "
-          f"{plan.planning_time_s * 1e3:.2f} ms, min clearance {clearance}")
+          f"{plan.planning_time_s * 1e3:.2f} ms (kernel start-up {planner.startup_s * 1e3:.0f} ms, not included), "
+          f"min clearance {clearance}", file=sys.stderr if args.json_out == "-" else sys.stdout)
     return 0
 
 
-def _write(args, plan, costmap, start, goal) -> None:
+def _write(args, plan, costmap, start, goal, startup_s: float) -> None:
     if args.json_out:
-        text = json.dumps(plan.to_dict(), indent=1)
+        doc = plan.to_dict()
+        doc["startup_s"] = float(startup_s)        # numba compile / cache load, outside planning_time_s
+        text = json.dumps(doc, indent=1)
         if args.json_out == "-":
             print(text)
         else:

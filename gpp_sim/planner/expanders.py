@@ -55,8 +55,7 @@ H_MANHATTAN = 2
 HEURISTIC_CODES = {"none": H_NONE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 
 STOP_PROOF = 0
-STOP_MEET = 1
-STOP_CODES = {"proof": STOP_PROOF, "meet": STOP_MEET}
+STOP_CODES = {"proof": STOP_PROOF}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
 D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED = range(7)
@@ -398,12 +397,10 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
     and ``meet`` its cell.
 
-    Stop rules (tested between bucket sweeps)
-    ``STOP_PROOF``: ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no
-        unexpanded cell can give a smaller sum (bidirectional Dijkstra's rule in
-        reduced costs; exact for ``H_NONE``).
-    ``STOP_MEET``: the frontiers have met and ``mu`` has not improved during the
-        last ``tolerance * d(s, g)`` expansions.
+    Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
+    ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
+    give a smaller sum (bidirectional Dijkstra's rule in reduced costs; exact for
+    ``H_NONE``).
     Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.
     """
     for k in range(ntouched_prev):
@@ -438,26 +435,14 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         acc[0] = 0.0
         meet = s
     ctrF[C_MEET] = meet
-    window = tolerance * _hdist(sr, sc, gr, gc, H_EUCLIDEAN)
-    last_mu = acc[0]
-    last_improve = 0
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
         lbF = ctrF[C_CUR] * width
         lbB = ctrB[C_CUR] * width
         mu = acc[0]
-        if mu < INF:
-            if stop_rule == STOP_PROOF:
-                if lbF + lbB >= mu - tolerance * mu:
-                    break
-            else:
-                done = ctrF[C_EXP] + ctrB[C_EXP]
-                if mu < last_mu:
-                    last_mu = mu
-                    last_improve = done
-                elif done - last_improve > window:
-                    break
+        if mu < INF and lbF + lbB >= mu - tolerance * mu:
+            break
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet

@@ -13,7 +13,7 @@ ORIENTATION_MODES = ("none", "forward", "interpolate", "forward_then_interpolate
                      "backward", "leftward", "rightward")
 #: ROS global_planner's integer codes for ``orientation_mode``.
 ORIENTATION_CODES = {i: name for i, name in enumerate(ORIENTATION_MODES)}
-STOP_RULES = ("proof", "meet")
+STOP_RULES = ("proof",)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,9 @@ from scipy import ndimage
 
 from ..costmap import LETHAL
 
+#: pieces per cell of path length when a path's cost is integrated
+SAMPLES_PER_CELL = 4
+
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -104,20 +107,31 @@ def min_clearance(poses: np.ndarray, distance: np.ndarray, frame) -> float:
     return float(distance[rows, cols].min())
 
 
-def traversal_cost_of_path(poses: np.ndarray, cell_cost: np.ndarray, frame, *, samples_per_cell: int = 4) -> float:
-    """Integral of the traversal cost along the path (cost x cells travelled), by dense sampling."""
+def segment_samples(xy: np.ndarray, frame, *, samples_per_cell: int = SAMPLES_PER_CELL):
+    """Cells under the midpoints of equal pieces of every segment, and the pieces' lengths (cells).
+
+    Each segment is cut into ``ceil(length_cells * samples_per_cell)`` pieces (at least one).
+    """
+    res = frame.resolution
+    a, b = xy[:-1], xy[1:]
+    seg_cells = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]) / res
+    k = np.maximum(1, np.ceil(seg_cells * samples_per_cell - 1e-9).astype(np.int64))
+    which = np.repeat(np.arange(len(k)), k)
+    starts = np.cumsum(k) - k
+    t = (np.arange(which.size) - starts[which] + 0.5) / k[which]
+    xs = a[which, 0] + (b[which, 0] - a[which, 0]) * t
+    ys = a[which, 1] + (b[which, 1] - a[which, 1]) * t
+    cols = np.clip(np.floor((xs - frame.origin_x) / res).astype(np.int64), 0, frame.width - 1)
+    rows = np.clip(np.floor((ys - frame.origin_y) / res).astype(np.int64), 0, frame.height - 1)
+    return rows, cols, seg_cells[which] / k[which]
+
+
+def traversal_cost_of_path(poses: np.ndarray, cell_cost: np.ndarray, frame, *,
+                           samples_per_cell: int = SAMPLES_PER_CELL) -> float:
+    """Integral of the traversal cost along the path (cost x cells travelled), sampled by
+    :func:`segment_samples`; ``inf`` if it crosses a cell of infinite cost."""
     p = np.asarray(poses, dtype=np.float64)
     if len(p) < 2:
         return 0.0
-    total = 0.0
-    res = frame.resolution
-    for a, b in zip(p[:-1], p[1:]):
-        seg = math.hypot(b[0] - a[0], b[1] - a[1]) / res
-        k = max(1, int(math.ceil(seg * samples_per_cell)))
-        t = (np.arange(k) + 0.5) / k
-        xs = a[0] + (b[0] - a[0]) * t
-        ys = a[1] + (b[1] - a[1]) * t
-        cols = np.clip(np.floor((xs - frame.origin_x) / res).astype(np.int64), 0, frame.width - 1)
-        rows = np.clip(np.floor((ys - frame.origin_y) / res).astype(np.int64), 0, frame.height - 1)
-        total += float(cell_cost[rows, cols].sum()) * seg / k
-    return total
+    rows, cols, piece = segment_samples(p[:, :2], frame, samples_per_cell=samples_per_cell)
+    return float((cell_cost[rows, cols] * piece).sum())

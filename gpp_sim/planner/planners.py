@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
+from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
+from ..grid import GridFrame
 from ..errors import InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
 from . import navfn as nv
@@ -103,6 +104,21 @@ class Planner:
         self._dist: np.ndarray | None = None
         self._buf: _Buffers | None = None
         self._extra: dict[str, Any] = {}
+        #: seconds spent making the kernels ready (numba compile or cache load), not part of any plan
+        self.startup_s = self._warm()
+
+    def _warm(self) -> float:
+        """Plan once on a tiny map so that numba has compiled / loaded every kernel this
+        planner uses before the first timed plan; returns the seconds it took."""
+        t0 = time.perf_counter()
+        occ = np.zeros((8, 10), np.int8)
+        occ[1:6, 5] = 100
+        tiny = Costmap.from_occupancy(occ, CostmapParams(robot_radius=0.0, inflation_radius=0.0),
+                                      frame=GridFrame(10, 8, 1.0))
+        self.plan(tiny, (1.5, 1.5, 0.0), (8.5, 2.5, 0.0))
+        self._cm = self._grid = self._dist = self._buf = None
+        self._extra = {}
+        return time.perf_counter() - t0
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params!r})"

@@ -1,8 +1,8 @@
-"""Potential calculators (paper Eq. 5-6; ROS global_planner quadratic / simple).
+"""The quadratic potential update (paper Eq. 5-6; ROS global_planner quadratic_calculator).
 
-Both compute the potential of flat cell ``n`` from its 4 neighbours'
-potentials in ``pot`` (``inf`` = not reached) and the cell's traversal cost
-``hf``. The quadratic one interpolates between the two axes:
+The search kernels inline it (``expanders._sweep``); this scalar form is its
+specification and the tests' oracle. navfn's own copy (float32, no clamp) is in
+:mod:`.navfn`. The update interpolates between the two axes:
 tc = min(left, right), ta = min(up, down), dc = |tc - ta|, ta = min of both;
 dc >= hf -> ta + hf, else ta + hf * min(1, -0.2301 d^2 + 0.5307 d + 0.7040), d = dc / hf.
 
@@ -19,38 +19,6 @@ reaches the same unique solution as the fast marching method.
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
-
-
-@njit(cache=True)
-def quadratic_potential(pot, n, stride, hf):
-    l = pot[n - 1]
-    r = pot[n + 1]
-    u = pot[n - stride]
-    d = pot[n + stride]
-    tc = l if l < r else r
-    ta = u if u < d else d
-    if tc < ta:
-        ta, tc = tc, ta
-    dc = tc - ta
-    if dc >= hf:
-        return ta + hf
-    x = dc / hf
-    v = (-0.2301 * x + 0.5307) * x + 0.7040
-    return ta + hf * (v if v < 1.0 else 1.0)
-
-
-@njit(cache=True)
-def simple_potential(pot, n, stride, hf):
-    l = pot[n - 1]
-    r = pot[n + 1]
-    u = pot[n - stride]
-    d = pot[n + stride]
-    m = l if l < r else r
-    m2 = u if u < d else d
-    return (m if m < m2 else m2) + hf
-
 
 def quadratic_update(ta: float, tc: float, hf: float) -> float:
     """Scalar form of the quadratic update (for documentation and tests)."""
@@ -60,8 +28,3 @@ def quadratic_update(ta: float, tc: float, hf: float) -> float:
         return a + hf
     x = dc / hf
     return a + hf * min(1.0, -0.2301 * x * x + 0.5307 * x + 0.7040)
-
-
-def potential_grid(pot_flat: np.ndarray, height: int, width: int) -> np.ndarray:
-    """[H, W] view of a flat padded potential array."""
-    return pot_flat.reshape(height + 2, width + 2)[1:-1, 1:-1]
