@@ -363,3 +363,22 @@ def test_queue_overflow_grows_and_repeats(name, wall_map):
         arr = "pcell"
     again = planner.plan(wall_map, s, g)
     assert getattr(b, arr).shape[0] > 4 and np.array_equal(first.poses, again.poses)
+
+
+def test_reopen_under_astar_order_completes_and_corrects():
+    """``reopen: true`` re-opens settled cells whose potential drops by more than 0.1 %: the
+    A*-order errors shrink (measured 4.6 % -> 1.0 %; what remains sits at the edge of the settled
+    region, whose outer neighbours have no potential), and the re-expansions stay bounded."""
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    errors = {}
+    for reopen in (False, True):
+        planner = make_planner("gpp", reopen=reopen)
+        plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+        pots = planner.last_potentials()
+        settled = pots["forward_settled"]
+        oracle = fmm_oracle(hf, (5, 5))
+        errors[reopen] = np.max(np.abs(pots["forward"][settled] - oracle[settled]) / np.maximum(oracle[settled], 1.0))
+        assert (plan.diagnostics["reexpanded"] > 0) == reopen
+        assert plan.diagnostics["reexpanded"] < 2 * cm.cost.size
+    assert errors[True] <= 0.015 and errors[True] < 0.5 * errors[False]

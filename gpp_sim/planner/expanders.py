@@ -130,6 +130,18 @@ def _dist(i, stride, tr, tc, hmode):
 C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
 #: a decrease smaller than this (relative) does not re-open an expanded cell
 REOPEN_TOL = 1e-9
+#: the same under A* order (``reopen: true``): there every correction of a settled cell ripples
+#: through all the cells settled after it, so only decreases above 0.1 % re-open a cell
+REOPEN_TOL_ASTAR = 1e-3
+#: ``reopen`` argument of the kernels that turns re-opening off
+NO_REOPEN = -1.0
+
+
+def reopen_tolerance(reopen: bool, dijkstra_order: bool) -> float:
+    """The kernels' ``reopen`` argument: the relative decrease that re-opens a settled cell."""
+    if dijkstra_order:
+        return REOPEN_TOL
+    return REOPEN_TOL_ASTAR if reopen else NO_REOPEN
 
 
 def bucket_width(neutral_cost: float) -> float:
@@ -161,8 +173,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
-    ``H_NONE``: the potential). ``reopen``: an expanded cell whose potential
-    drops (by more than REOPEN_TOL relative) is queued again (label-correcting).
+    ``H_NONE``: the potential). ``reopen`` (>= 0): an expanded cell whose potential
+    drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
     Returns OK or OVERFLOW (pool full).
@@ -208,7 +220,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             if old <= pi:
                 continue            # the update exceeds pot[i]: i cannot lower n
             sn = state[n]
-            if sn == 2 and not reopen:
+            if sn == 2 and reopen < 0.0:
                 continue
             # quadratic (or simple) update, inlined
             pl = pot[n - 1]
@@ -232,7 +244,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             if not p < old:
                 continue
             if sn == 2:
-                if p > old - REOPEN_TOL * (1.0 + old):
+                if p > old - reopen * (1.0 + old):
                     continue
                 reexp += 1
             h = 0.0

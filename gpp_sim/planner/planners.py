@@ -255,7 +255,7 @@ class GppPlanner(Planner):
         hmode = ex.HEURISTIC_CODES[p.heuristic]
         status = self._until_fits(lambda b: ex.bidirectional_search(
             grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
-            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, p.reopen or hmode == ex.H_NONE,
+            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE),
             b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
             b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
@@ -305,7 +305,7 @@ class _OneWayPotentialPlanner(Planner):
         hmode = ex.H_NONE if self.dijkstra else ex.HEURISTIC_CODES[p.heuristic]
         margin = 3.0 * p.neutral_cost
         # Dijkstra order: label-correcting (exact); A* order: only with ``reopen`` (it cascades)
-        reopen = p.reopen or hmode == ex.H_NONE
+        reopen = ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE)
         status = self._until_fits(lambda b: ex.potential_search(
             grid.cost, grid.stride, src, dst, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost, margin,
             self._width, reopen, b.pot, b.state, b.heads, b.pcell, b.pnext, b.touched, b.ntouched, b.out))
