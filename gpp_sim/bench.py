@@ -50,9 +50,10 @@ from .planner.costs import traversal_cost as cell_traversal_cost
 from .planner.plan import SAMPLES_PER_CELL, lethal_distance, min_clearance, segment_samples
 from .scenarios import Scenario
 
-DEFAULT_PLANNERS = ("gpp", "astar-pf", "relaxed-astar", "navfn", "wavefront")
+DEFAULT_PLANNERS = ("gpp", "astar-pf", "relaxed-astar", "navfn", "global-planner", "wavefront")
 REFERENCE = "gpp"
-#: The paper's two evaluation phases (Tables 2 and 3): name, caption, planners.
+#: The paper's two evaluation phases (Tables 2 and 3): name, caption, planners. global-planner
+#: (ROS global_planner defaults) is not in the paper: an extra row, outside the phases' headline.
 PHASES = (
     ("phase1", "Phase 1: without smoothing (paper Table 2)", ("gpp", "astar-pf", "relaxed-astar")),
     ("phase2", "Phase 2: with smoothing (paper Tables 3-5)", ("gpp", "wavefront", "navfn")),
@@ -62,6 +63,7 @@ PAPER_LABELS = {
     "astar-pf": "A* + cost map + PF",
     "relaxed-astar": "Relaxed A* (no cost map, no PF)",
     "navfn": "ROS default (navfn)",
+    "global-planner": "ROS global_planner (defaults)",
     "wavefront": "Wavefront",
 }
 #: Published numbers on the AWS hospital map (paper Tables 2 and 3): PT s, PS waypoints.
@@ -566,7 +568,7 @@ def _cost_image(cost: np.ndarray) -> np.ndarray:
 
 
 PLANNER_COLOURS = {"gpp": "#d62728", "astar-pf": "#1f77b4", "relaxed-astar": "#2ca02c", "navfn": "#9467bd",
-                   "wavefront": "#ff7f0e"}
+                   "global-planner": "#8c564b", "wavefront": "#ff7f0e"}
 
 
 def plot_paths(result: BenchResult, out: str | os.PathLike, *, title: str | None = None) -> Path:

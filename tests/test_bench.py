@@ -119,7 +119,7 @@ def factory(name, **overrides):
 def paper_factory(name, **overrides):
     """Maps the registry names onto stand-ins so the phase tables can be checked."""
     return {"gpp": OctileDijkstra, "astar-pf": OctileDijkstra, "relaxed-astar": Straight,
-            "navfn": Straight, "wavefront": OctileDijkstra}[name]()
+            "navfn": Straight, "global-planner": Straight, "wavefront": OctileDijkstra}[name]()
 
 
 @pytest.fixture(scope="module")

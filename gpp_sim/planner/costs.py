@@ -38,7 +38,7 @@ def traversal_cost(cost: np.ndarray, params: PlannerParams = PlannerParams()) ->
 class PaddedGrid:
     """Flat padded traversal costs of one cost map (see module docstring)."""
 
-    cost: np.ndarray          # float64 [(H+2)*(W+2)], inf = blocked
+    cost: np.ndarray          # float32 [(H+2)*(W+2)], inf = blocked (half the memory traffic of float64)
     height: int
     width: int
 
@@ -64,6 +64,6 @@ class PaddedGrid:
     @classmethod
     def from_costmap_values(cls, cost: np.ndarray, params: PlannerParams) -> "PaddedGrid":
         h, w = cost.shape
-        pad = np.full((h + 2, w + 2), np.inf)
+        pad = np.full((h + 2, w + 2), np.inf, np.float32)
         pad[1:-1, 1:-1] = traversal_cost(cost, params)
         return cls(pad.ravel(), h, w)
