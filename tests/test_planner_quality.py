@@ -13,9 +13,9 @@ from gpp_sim.grid import GridFrame
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 
-#: seed 104 (120 x 160): gpp's A*-order potentials give a path of traversal cost 1.029x the
+#: seed 104 (120 x 160): gpp's A*-order potentials give a path of traversal cost 1.027x the
 #: exact one (length 1.004x) -- the unsound stop the issue reports, not fixed yet
-KNOWN_BAD = {104: "issue 12: gpp path costs 1.029x the exact-potential path on this map"}
+KNOWN_BAD = {104: "issue 12: gpp path costs 1.027x the exact-potential path on this map (docs/planner.md)"}
 CASES = [(100 + k, 120, 160) for k in range(8)] + [(112, 300, 400)]
 
 

@@ -65,6 +65,12 @@ DESCENT_STATUS = {REACHED: "reached", STEP_LIMIT: "step_limit", OUT_OF_BOUNDS: "
 P_CYCLES, P_UPDATES, P_MAXBUF, P_TOUCHED, P_DROPPED, P_FINISHED = range(6)
 
 
+def edge_table() -> np.ndarray:
+    """navfn's push threshold ``INVSQRT2 * (float)cost`` for every cost value: the product in
+    double, stored as float32 (``float le = INVSQRT2 * (float)costarr[n-1]``)."""
+    return np.array([np.float32(INVSQRT2 * float(c)) for c in range(256)], np.float32)
+
+
 def navfn_costs(cost: np.ndarray, allow_unknown: bool = True) -> np.ndarray:
     """``NavFn::setCostmap`` (ROS mode) plus ``setupNavFn``'s border: uint8, flat, costmap_2d layout."""
     c = np.asarray(cost)
@@ -82,12 +88,13 @@ def navfn_costs(cost: np.ndarray, allow_unknown: bool = True) -> np.ndarray:
 
 
 @njit(cache=True)
-def propagate(costarr, nx, ny, src, dst, potarr, pending, pb1, pb2, pb3, touched, ntouched_prev, out):
+def propagate(costarr, nx, ny, src, dst, potarr, pending, pb1, pb2, pb3, touched, ntouched_prev, out, etab):
     """``setupNavFn`` + ``propNavFnDijkstra(max(nx*ny/20, nx+ny), True)`` from ``src`` until ``dst``
     has a potential. ``potarr`` (float32) must hold POT_HIGH except at ``touched[:ntouched_prev]``
     (reset first) and ``pending`` (bool) be all false; both hold again for the next call.
-    A push into a full buffer is dropped (and counted), as navfn's push macros do. Returns True
-    when ``dst`` got a potential."""
+    A push into a full buffer is dropped (and counted), as navfn's push macros do. ``etab[c]`` is
+    navfn's ``INVSQRT2 * c`` as float32 (:func:`edge_table`). Returns True when ``dst`` got a
+    potential."""
     for k in range(ntouched_prev):
         potarr[touched[k]] = POT_HIGH
     ns = nx * ny
@@ -117,6 +124,8 @@ def propagate(costarr, nx, ny, src, dst, potarr, pending, pb1, pb2, pb3, touched
     nwv = 0
     nc = 0
     cycle = 0
+    one = np.uintp(1)
+    unx = np.uintp(nx)
     while cycle < cycles:
         if curPe == 0 and nextPe == 0:
             break
@@ -126,15 +135,16 @@ def propagate(costarr, nx, ny, src, dst, potarr, pending, pb1, pb2, pb3, touched
         for k in range(curPe):
             pending[curP[k]] = False
         for k in range(curPe):
-            # updateCell(n); unsigned indices: the border is blocked, so n +- 1, n +- nx exist
+            # updateCell(n); unsigned indices (no negative-index wraparound checks): the border
+            # is blocked, so n +- 1 and n +- nx exist
             n = np.uintp(curP[k])
             c = costarr[n]
             if c >= COST_OBS:
                 continue
-            l = potarr[n - 1]
-            r = potarr[n + 1]
-            u = potarr[n - nx]
-            d = potarr[n + nx]
+            l = potarr[n - one]
+            r = potarr[n + one]
+            u = potarr[n - unx]
+            d = potarr[n + unx]
             tc = l if l < r else r
             ta = u if u < d else d
             hf = np.float32(c)
@@ -158,19 +168,19 @@ def propagate(costarr, nx, ny, src, dst, potarr, pending, pb1, pb2, pb3, touched
             over = not pot < curT          # below curT: next buffer, else overflow buffer
             for j in range(4):
                 if j == 0:
-                    m = n - 1
+                    m = n - one
                     pm = l
                 elif j == 1:
-                    m = n + 1
+                    m = n + one
                     pm = r
                 elif j == 2:
-                    m = n - nx
+                    m = n - unx
                     pm = u
                 else:
-                    m = n + nx
+                    m = n + unx
                     pm = d
                 cm = costarr[m]
-                if pm > pot + np.float32(INVSQRT2 * np.float32(cm)) and not pending[m] and cm < COST_OBS:
+                if pm > pot + etab[cm] and not pending[m] and cm < COST_OBS:
                     if over:
                         if overPe < cap:
                             overP[overPe] = m
@@ -373,6 +383,7 @@ class NavfnState:
         self.pathx = np.empty(0, np.float32)
         self.pathy = np.empty(0, np.float32)
         self.pout = np.zeros(8, np.int64)
+        self.etab = edge_table()
         self.cout = np.zeros(2, np.int64)
 
     def ensure_path(self, nsteps: int) -> None:
@@ -387,7 +398,7 @@ class NavfnState:
         """Propagate from ``start_cell`` (robot) and descend from ``goal_cell``; returns
         (found, path [M, 2] in cell units from the robot towards the goal, diagnostics)."""
         found = propagate(costarr, self.nx, self.ny, start_cell, goal_cell, self.potarr, self.pending,
-                          self.pb[0], self.pb[1], self.pb[2], self.touched, self.ntouched, self.pout)
+                          self.pb[0], self.pb[1], self.pb[2], self.touched, self.ntouched, self.pout, self.etab)
         self.ntouched = int(self.pout[P_TOUCHED])
         diag = {"cycles": int(self.pout[P_CYCLES]), "updates": int(self.pout[P_UPDATES]),
                 "max_buffer": int(self.pout[P_MAXBUF]), "touched": self.ntouched,

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
 from ..grid import GridFrame
-from ..errors import InvalidPoseError, JobFailedError, NoPathError
+from ..errors import GppSimError, InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
 from . import navfn as nv
 from .costs import PaddedGrid
@@ -115,7 +115,10 @@ class Planner:
         occ[1:6, 5] = 100
         tiny = Costmap.from_occupancy(occ, CostmapParams(robot_radius=0.0, inflation_radius=0.0),
                                       frame=GridFrame(10, 8, 1.0))
-        self.plan(tiny, (1.5, 1.5, 0.0), (8.5, 2.5, 0.0))
+        try:
+            self.plan(tiny, (1.5, 1.5, 0.0), (8.5, 2.5, 0.0))
+        except GppSimError:         # parameters that block the tiny map: the first real plan loads the rest
+            pass
         self._cm = self._grid = self._dist = self._buf = None
         self._extra = {}
         return time.perf_counter() - t0
