@@ -129,8 +129,19 @@ def test_plan_endpoints_and_obstacles(name, wall_map):
     start, goal = centre(cm, 10, 10) + (0.0,), centre(cm, 30, 40) + (1.0,)
     plan = make_planner(name).plan(cm, start, goal)
     assert plan.ok and plan.planner == name
-    assert np.allclose(plan.poses[0, :2], start[:2]) and np.allclose(plan.poses[-1, :2], goal[:2])
-    assert_path_clear(cm, plan.poses)
+    first = start[:2]
+    if name == "navfn":     # navfn_ros: the start cell's corner (mapToWorld without the half cell)
+        first = (start[0] - 0.5 * cm.resolution, start[1] - 0.5 * cm.resolution)
+    assert np.allclose(plan.poses[0, :2], first) and np.allclose(plan.poses[-1, :2], goal[:2])
+    if name == "navfn":
+        # its descent points (shifted back by the half cell navfn_ros drops) lie in free cells;
+        # its segments may cut corners (navfn has no squeeze check)
+        xy = plan.poses[:-1, :2] + 0.5 * cm.resolution
+        rows, cols = np.floor((xy[:, 1] - cm.frame.origin_y) / cm.resolution).astype(int), \
+            np.floor((xy[:, 0] - cm.frame.origin_x) / cm.resolution).astype(int)
+        assert (cm.cost[rows, cols] < 253).all()
+    else:
+        assert_path_clear(cm, plan.poses)
     assert plan.planning_time_s > 0
     # the wall forces a detour: longer than the straight line
     assert plan.path_length_m > math.dist(start[:2], goal[:2]) + 1.0
@@ -228,7 +239,7 @@ def test_plan_json_keys(wall_map):
 
 
 def test_registry_and_params():
-    assert set(PLANNERS) == {"gpp", "astar-pf", "relaxed-astar", "navfn", "wavefront"}
+    assert set(PLANNERS) == {"gpp", "astar-pf", "relaxed-astar", "navfn", "global-planner", "wavefront"}
     with pytest.raises(ConfigError, match="unknown planner"):
         make_planner("dwa")
     with pytest.raises(ConfigError, match="orientation_mode"):
@@ -307,10 +318,10 @@ def test_bidirectional_dijkstra_potentials_equal_full_dijkstra():
         assert np.max(np.abs(pots[key][settled] - oracle[settled])) <= 1e-6
 
 
-def test_navfn_potential_equals_full_dijkstra():
+def test_global_planner_potential_equals_full_dijkstra():
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
-    planner = make_planner("navfn")
+    planner = make_planner("global-planner")
     plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
     assert plan.diagnostics["reexpanded"] > 0        # the bucket order needed label-correcting
     pots = planner.last_potentials()
@@ -334,7 +345,7 @@ def test_astar_ordering_potential_error_is_bounded():
     assert rel.max() <= 0.05
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [n for n in NAMES if n != "navfn"])   # navfn: fixed buffers, as in ROS
 def test_queue_overflow_grows_and_repeats(name, wall_map):
     """A full queue (heap or bucket pool) makes the kernel stop; the planner grows it and
     gets the same plan."""
@@ -352,3 +363,22 @@ def test_queue_overflow_grows_and_repeats(name, wall_map):
         arr = "pcell"
     again = planner.plan(wall_map, s, g)
     assert getattr(b, arr).shape[0] > 4 and np.array_equal(first.poses, again.poses)
+
+
+def test_reopen_under_astar_order_completes_and_corrects():
+    """``reopen: true`` re-opens settled cells whose potential drops by more than 0.1 %: the
+    A*-order errors shrink (measured 4.6 % -> 1.0 %; what remains sits at the edge of the settled
+    region, whose outer neighbours have no potential), and the re-expansions stay bounded."""
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    errors = {}
+    for reopen in (False, True):
+        planner = make_planner("gpp", reopen=reopen)
+        plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
+        pots = planner.last_potentials()
+        settled = pots["forward_settled"]
+        oracle = fmm_oracle(hf, (5, 5))
+        errors[reopen] = np.max(np.abs(pots["forward"][settled] - oracle[settled]) / np.maximum(oracle[settled], 1.0))
+        assert (plan.diagnostics["reexpanded"] > 0) == reopen
+        assert plan.diagnostics["reexpanded"] < 2 * cm.cost.size
+    assert errors[True] <= 0.015 and errors[True] < 0.5 * errors[False]

@@ -55,8 +55,7 @@ H_MANHATTAN = 2
 HEURISTIC_CODES = {"none": H_NONE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 
 STOP_PROOF = 0
-STOP_MEET = 1
-STOP_CODES = {"proof": STOP_PROOF, "meet": STOP_MEET}
+STOP_CODES = {"proof": STOP_PROOF}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
 D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED = range(7)
@@ -131,6 +130,18 @@ def _dist(i, stride, tr, tc, hmode):
 C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
 #: a decrease smaller than this (relative) does not re-open an expanded cell
 REOPEN_TOL = 1e-9
+#: the same under A* order (``reopen: true``): there every correction of a settled cell ripples
+#: through all the cells settled after it, so only decreases above 0.1 % re-open a cell
+REOPEN_TOL_ASTAR = 1e-3
+#: ``reopen`` argument of the kernels that turns re-opening off
+NO_REOPEN = -1.0
+
+
+def reopen_tolerance(reopen: bool, dijkstra_order: bool) -> float:
+    """The kernels' ``reopen`` argument: the relative decrease that re-opens a settled cell."""
+    if dijkstra_order:
+        return REOPEN_TOL
+    return REOPEN_TOL_ASTAR if reopen else NO_REOPEN
 
 
 def bucket_width(neutral_cost: float) -> float:
@@ -162,8 +173,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
-    ``H_NONE``: the potential). ``reopen``: an expanded cell whose potential
-    drops (by more than REOPEN_TOL relative) is queued again (label-correcting).
+    ``H_NONE``: the potential). ``reopen`` (>= 0): an expanded cell whose potential
+    drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
     Returns OK or OVERFLOW (pool full).
@@ -209,7 +220,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             if old <= pi:
                 continue            # the update exceeds pot[i]: i cannot lower n
             sn = state[n]
-            if sn == 2 and not reopen:
+            if sn == 2 and reopen < 0.0:
                 continue
             # quadratic (or simple) update, inlined
             pl = pot[n - 1]
@@ -233,7 +244,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             if not p < old:
                 continue
             if sn == 2:
-                if p > old - REOPEN_TOL * (1.0 + old):
+                if p > old - reopen * (1.0 + old):
                     continue
                 reexp += 1
             h = 0.0
@@ -398,12 +409,10 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
     and ``meet`` its cell.
 
-    Stop rules (tested between bucket sweeps)
-    ``STOP_PROOF``: ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no
-        unexpanded cell can give a smaller sum (bidirectional Dijkstra's rule in
-        reduced costs; exact for ``H_NONE``).
-    ``STOP_MEET``: the frontiers have met and ``mu`` has not improved during the
-        last ``tolerance * d(s, g)`` expansions.
+    Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
+    ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
+    give a smaller sum (bidirectional Dijkstra's rule in reduced costs; exact for
+    ``H_NONE``).
     Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.
     """
     for k in range(ntouched_prev):
@@ -438,26 +447,14 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         acc[0] = 0.0
         meet = s
     ctrF[C_MEET] = meet
-    window = tolerance * _hdist(sr, sc, gr, gc, H_EUCLIDEAN)
-    last_mu = acc[0]
-    last_improve = 0
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
         lbF = ctrF[C_CUR] * width
         lbB = ctrB[C_CUR] * width
         mu = acc[0]
-        if mu < INF:
-            if stop_rule == STOP_PROOF:
-                if lbF + lbB >= mu - tolerance * mu:
-                    break
-            else:
-                done = ctrF[C_EXP] + ctrB[C_EXP]
-                if mu < last_mu:
-                    last_mu = mu
-                    last_improve = done
-                elif done - last_improve > window:
-                    break
+        if mu < INF and lbF + lbB >= mu - tolerance * mu:
+            break
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet

@@ -13,7 +13,7 @@ ORIENTATION_MODES = ("none", "forward", "interpolate", "forward_then_interpolate
                      "backward", "leftward", "rightward")
 #: ROS global_planner's integer codes for ``orientation_mode``.
 ORIENTATION_CODES = {i: name for i, name in enumerate(ORIENTATION_MODES)}
-STOP_RULES = ("proof", "meet")
+STOP_RULES = ("proof",)
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,8 @@ class PlannerParams:
     orientation_mode: str = "interpolate"
     orientation_window_size: int = 1
     path_step: float = 0.5
+    # navfn: navfn_ros's calcPath(nx * 4) step limit (long plans truncated, as ROS ships it)
+    navfn_step_limit: bool = True
     # Player wavefront driver
     dist_penalty: float = 1.0
     max_radius: float | None = None
