@@ -1,8 +1,8 @@
-"""Parameter files: YAML with Nav2 parameter names, flat or nested as in nav2_params.yaml.
+"""Parameter files and output paths: YAML reading, ``load_params`` (a flat view), output checks.
 
-Nested mappings (``global_costmap: {ros__parameters: {inflation_layer: {...}}}``)
-are flattened to their leaf keys, so one file can carry cost map, planner and
-controller parameters; each component's ``from_mapping`` takes the keys it knows.
+Parameter files are read by :mod:`gpp_sim.nav2_params` (Nav2 node and plugin
+namespaces, or a flat mapping); :func:`load_params` gives the flat ``name: value``
+view of one for code whose components each take the keys they know.
 """
 
 from __future__ import annotations
@@ -16,20 +16,8 @@ import yaml
 from .errors import ConfigError
 
 
-def flatten(values: Mapping[str, Any], *, source: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-
-    def walk(node: Mapping[str, Any]) -> None:
-        for key, value in node.items():
-            if not isinstance(key, str):
-                raise ConfigError(f"{source}: parameter names must be strings, got {key!r}")
-            if isinstance(value, Mapping):
-                walk(value)
-            else:
-                out[key] = value
-
-    walk(values)
-    return out
+class ParameterWarning(UserWarning):
+    """A parameter that is unknown, unsupported or clamped (the CLI prints it as one line)."""
 
 
 def read_yaml(path: str | os.PathLike, *, what: str) -> Any:
@@ -48,15 +36,10 @@ def read_yaml(path: str | os.PathLike, *, what: str) -> Any:
 
 
 def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
-    """Read a parameter YAML into a flat dict; ``None`` gives an empty dict."""
-    if path is None:
-        return {}
-    doc = read_yaml(path, what="parameter file")
-    if doc is None:
-        return {}
-    if not isinstance(doc, Mapping):
-        raise ConfigError(f"{path}: a parameter file must be a mapping of name: value")
-    return flatten(doc, source=str(path))
+    """Read a parameter YAML (Nav2 or flat) into a flat dict; ``None`` gives an empty dict."""
+    from .nav2_params import flat_values
+
+    return flat_values(path)
 
 
 def check_output_file(path: str | os.PathLike, *, suffixes: tuple[str, ...] | None = None,

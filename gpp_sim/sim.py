@@ -32,6 +32,7 @@ from .world import WorldParams, build_world_model, wall_geom_ids
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
 LOCALIZATION = ("ground_truth", "odometry")
+CLEARANCE_REACH_M = 0.6      # body clearance is measured up to this distance; farther is reported as null
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,7 @@ class SimWorld:
         return cls(occ, costmap_params=CostmapParams.from_mapping(params, source="parameters"),
                    world_params=_world_params(params), physics_timestep=physics_timestep)
 
-    def clearance(self, data, *, reach: float = 0.6) -> float:
+    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M) -> float:
         """Smallest distance (m) between the robot's chassis geoms and any wall; ``reach`` if none is closer."""
         import mujoco
 
@@ -237,6 +238,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
 
     ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``, finished here
     with the final state) only read the state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
+    controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
     """
     import mujoco
 
@@ -261,16 +264,22 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     dt_ctrl = n_sub * dt_phys
     h = world.handles
     drive = world.drive
-    names = {f.name for f in fields(PlannerParams)}
-    pp = {k: v for k, v in (planner_params or {}).items() if k in names}
-    if world.world_params.unknown == "wall":
-        pp.setdefault("allow_unknown", False)  # unknown cells are walls in this world
-    planner = make_planner(params.planner, **pp)
-    ctrl_params = dict(controller_params or {})
-    ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
-    ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
-    ctrl_params.setdefault("controller_frequency", params.controller_frequency)
-    controller = make_controller(params.controller, ctrl_params)
+    if isinstance(planner_params, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
+        planner = make_planner(params.planner, planner_params)
+    else:
+        names = {f.name for f in fields(PlannerParams)}
+        pp = {k: v for k, v in (planner_params or {}).items() if k in names}
+        if world.world_params.unknown == "wall":
+            pp.setdefault("allow_unknown", False)  # unknown cells are walls in this world
+        planner = make_planner(params.planner, **pp)
+    if controller_params is not None and not isinstance(controller_params, Mapping):
+        controller = make_controller(params.controller, controller_params)   # the controller's params object
+    else:
+        ctrl_params = dict(controller_params or {})
+        ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
+        ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
+        ctrl_params.setdefault("controller_frequency", params.controller_frequency)
+        controller = make_controller(params.controller, ctrl_params)
 
     data = mujoco.MjData(m)
     h.set_pose(m, data, *start)
@@ -438,7 +447,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
     result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
     result.final_yaw_error_rad = abs(_angle_diff(goal[2], final[2]))
-    result.min_clearance_m = float(min_clear)
+    # nothing within the clearance query's reach: unknown (null), not the reach itself
+    result.min_clearance_m = float(min_clear) if min_clear < CLEARANCE_REACH_M else math.nan
     result.replans = replans
     result.cross_track = np.asarray(cte)
     if cte:

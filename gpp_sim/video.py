@@ -21,6 +21,12 @@ cannot make a context.
 ``camera``: ``"tracking"`` (follows the robot), ``"overview"`` (whole map), or
 ``"both"``: the two views side by side, each ``width`` x ``height``, so a "both"
 frame is ``2 * width`` x ``height`` pixels (tracking left, overview right).
+
+``overlay`` (on in ``gpp-sim run``'s videos) writes a text box on each frame with
+Pillow: simulated time, speed, distance to the goal (``set_goal``), status and the
+number of replans (counted from the plans the caller passes), a label per view and a
+legend of the plan and trail colours. Only a small corner of the frame is converted,
+so it costs a fraction of a millisecond next to the rendering.
 """
 
 from __future__ import annotations
@@ -119,6 +125,7 @@ class VideoParams:
     max_trail_segments: int = 200
     plan_rgba: tuple[float, float, float, float] = (0.1, 0.45, 1.0, 1.0)
     trail_rgba: tuple[float, float, float, float] = (0.9, 0.15, 0.1, 1.0)
+    overlay: bool = False
 
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
@@ -224,6 +231,83 @@ def thin_trail(xy: np.ndarray | None, max_segments: int) -> np.ndarray:
     return np.vstack([head, a[len(a) - k:]])
 
 
+def _rgb(rgba) -> tuple[int, int, int]:
+    return tuple(int(round(255 * c)) for c in rgba[:3])
+
+
+class _Hud:
+    """The overlay: a text box (time, speed, distance to goal, status, replans), view labels, legend."""
+
+    def __init__(self, model, params: VideoParams):
+        from PIL import ImageFont
+
+        from .robot import RobotHandles
+
+        self.params = params
+        try:
+            self.base = RobotHandles.from_model(model).base_body
+        except Exception:  # noqa: BLE001 - a model without the robot: no speed or distance
+            self.base = None
+        size = max(10, params.height // 32)
+        try:
+            self.font = ImageFont.load_default(size=size)
+        except TypeError:          # Pillow < 10.1: the fixed bitmap font
+            self.font = ImageFont.load_default()
+        self.line_h = size + 4
+        self.goal: tuple[float, float] | None = None
+        self.tolerance = 0.0
+        self.replans = 0
+        self._last: tuple[float, float, float] | None = None    # t, x, y of the previous frame
+        self._speed = 0.0
+
+    def lines(self, data) -> list[str]:
+        t = float(data.time)
+        out = [f"t {t:6.1f} s"]
+        if self.base is not None:
+            x, y = (float(v) for v in data.xpos[self.base, :2])
+            if self._last is not None and t > self._last[0]:
+                self._speed = math.hypot(x - self._last[1], y - self._last[2]) / (t - self._last[0])
+            self._last = (t, x, y)
+            out.append(f"speed {self._speed:4.2f} m/s")
+            if self.goal is not None:
+                d = math.hypot(self.goal[0] - x, self.goal[1] - y)
+                out.append(f"to goal {d:5.2f} m")
+                status = "at goal" if d <= self.tolerance else ("driving" if self._speed > 0.01 else "turning / stopped")
+                out.append(f"status {status}")
+        out.append(f"replans {self.replans}")
+        return out
+
+    def draw(self, frame: np.ndarray, data, views) -> None:
+        from PIL import Image, ImageDraw
+
+        p = self.params
+        lines = self.lines(data)
+        box_w = min(p.width, 11 * self.line_h)
+        box_h = min(p.height, self.line_h * (len(lines) + 1) + 6)
+        region = frame[:box_h, :box_w]
+        img = Image.fromarray(np.ascontiguousarray(region))
+        d = ImageDraw.Draw(img)
+        d.rectangle((0, 0, box_w, box_h), fill=(20, 20, 20))
+        for i, text in enumerate(lines):
+            d.text((6, 3 + i * self.line_h), text, fill=(255, 255, 255), font=self.font)
+        y = 3 + len(lines) * self.line_h + self.line_h // 2
+        for k, (label, rgba) in enumerate((("plan", p.plan_rgba), ("trail", p.trail_rgba))):
+            x0 = 6 + k * (box_w // 2)
+            d.line((x0, y, x0 + 18, y), fill=_rgb(rgba), width=3)
+            d.text((x0 + 22, y - self.line_h // 2), label, fill=(255, 255, 255), font=self.font)
+        region[...] = np.asarray(img)
+        for j, name in enumerate(views):      # view labels, bottom left of each view
+            label = "chase" if name == "tracking" else name
+            lw, lh = 8 * len(label) + 12, self.line_h + 4
+            y0, x0 = p.height - lh, j * p.width
+            patch = frame[y0:, x0:x0 + lw]
+            img = Image.fromarray(np.ascontiguousarray(patch))
+            d = ImageDraw.Draw(img)
+            d.rectangle((0, 0, lw, lh), fill=(20, 20, 20))
+            d.text((6, 2), label, fill=(255, 255, 255), font=self.font)
+            patch[...] = np.asarray(img)
+
+
 class VideoRecorder:
     """Renders frames of a run at ``params.fps`` of simulated time into an H.264 file.
 
@@ -285,10 +369,18 @@ class VideoRecorder:
         self._trail_done = np.zeros((0, 2))   # simplified trail up to raw point self._trail_j
         self._trail_j = 0
         self._frame = np.empty((params.height, params.frame_size[0], 3), dtype=np.uint8)
+        self._views = views
+        self._hud = _Hud(model, params) if params.overlay else None
         self._writer = None
         self._next = 0               # index of the next frame to write
         self.frames = 0
         self._closed = False
+
+    def set_goal(self, goal, tolerance: float) -> None:
+        """The goal (x, y[, yaw]) and its xy tolerance, for the overlay's distance and status."""
+        if self._hud is not None:
+            self._hud.goal = (float(goal[0]), float(goal[1]))
+            self._hud.tolerance = float(tolerance)
 
     # ------------------------------------------------------------ timing
     def _last_frame(self, t: float, *, inclusive: bool = True) -> int:
@@ -358,12 +450,17 @@ class VideoRecorder:
         else:
             src = np.asarray(plan_xy)
             if self._plan_src is None or self._plan_src.shape != src.shape or not np.array_equal(self._plan_src, src):
+                if self._hud is not None and self._plan_src is not None:
+                    self._hud.replans += 1
                 self._plan_src = src.copy()
                 simple = simplify_polyline(_xy(src, "plan"), self.params.simplify_tolerance_m)
                 self._plan_pts = self._lift(thin_polyline(simple, self.params.max_plan_segments))
             plan_pts = self._plan_pts
         trail_pts = self._trail_points(trail_xy)
-        return self._render_views(data, plan_pts, trail_pts)
+        frame = self._render_views(data, plan_pts, trail_pts)
+        if self._hud is not None:
+            self._hud.draw(frame, data, self._views)
+        return frame
 
     # ------------------------------------------------------------ output
     def _open_writer(self):

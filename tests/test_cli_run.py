@@ -51,8 +51,9 @@ def test_timeout_exits_1_and_still_writes_the_result(tmp_path, capsys):
                  "--json", str(out)])
     assert code == 1
     assert json.loads(out.read_text())["status"] == "timeout"
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "timeout" in err
+    err = capsys.readouterr().err.splitlines()   # progress lines (stderr is not a terminal), then the failure
+    assert [line for line in err if line.startswith("gpp-sim")] == [err[-1]] and "timeout" in err[-1]
+    assert not any("Traceback" in line for line in err)
 
 
 def test_unreachable_goal_is_no_plan_exit_1(tmp_path, capsys):
@@ -71,21 +72,17 @@ def test_unreachable_goal_is_no_plan_exit_1(tmp_path, capsys):
     assert "no_plan" in capsys.readouterr().err
 
 
-def test_bad_video_camera_is_reported_after_the_run_and_other_outputs_are_kept(tmp_path, capsys):
+def test_bad_video_camera_and_missing_folders_fail_before_the_run(tmp_path, capsys):
+    """Issue 15: options were checked only after the whole simulation; now nothing runs."""
     out, rrd = tmp_path / "r.json", tmp_path / "r.rrd"
-    code = main(["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out),
-                 "--rrd", str(rrd), "--video", str(tmp_path / "v.mp4"), "--camera", "fisheye"])
-    assert code == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "fisheye" in err
-    assert json.loads(out.read_text())["status"] == "arrived"
-    assert rrd.stat().st_size > 0 and not (tmp_path / "v.mp4").exists()
-
-
-def test_unwritable_rrd_path_is_reported_and_the_result_is_kept(tmp_path, capsys):
-    out = tmp_path / "r.json"
-    code = main(["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out),
-                 "--rrd", str(tmp_path / "missing" / "r.rrd")])
-    assert code == 2
-    assert "missing" in capsys.readouterr().err
-    assert json.loads(out.read_text())["status"] == "arrived"
+    base = ["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out)]
+    for extra, word in ((["--rrd", str(rrd), "--video", str(tmp_path / "v.mp4"), "--camera", "fisheye"], "fisheye"),
+                        (["--rrd", str(tmp_path / "missing" / "r.rrd")], "missing"),
+                        (["--video", str(tmp_path / "nowhere" / "v.mp4")], "nowhere"),
+                        (["--video", str(tmp_path / "v.avi")], ".mp4")):
+        assert main(base + extra) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and word in err
+        assert not out.exists() and not rrd.exists() and not (tmp_path / "v.mp4").exists()
+    assert main(["run", "--scenario", "maps/scenarios.yaml", "--json", str(tmp_path / "no" / "r.json")]) == 2
+    assert "mkdir -p" in capsys.readouterr().err

@@ -44,8 +44,22 @@ def _one_line(exc: Exception) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    import warnings
+
+    from ..config import ParameterWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ParameterWarning):
+            print(f"gpp-sim {args.command}: warning: {message}", file=sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    previous = warnings.showwarning
     try:
-        return int(args.execute(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", ParameterWarning)
+            warnings.showwarning = show
+            return int(args.execute(args) or 0)
     except InputError as exc:
         print(f"gpp-sim {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2

@@ -14,11 +14,13 @@ HELP = "plan a global path from a start to a goal pose on a map"
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("plan", help=HELP, description=HELP)
-    p.add_argument("--map", required=True, help="ROS map YAML or MovingAI .map")
+    p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
     p.add_argument("--start", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
     p.add_argument("--goal", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
-    p.add_argument("--planner", default="gpp", help="gpp, astar-pf, relaxed-astar, navfn or wavefront")
-    p.add_argument("--params", help="parameter YAML (cost map and planner names, flat or nested)")
+    p.add_argument("--planner", help="gpp, astar-pf, relaxed-astar, navfn or wavefront (default: the "
+                                     "parameter file's planner, else gpp)")
+    p.add_argument("--params", help="parameter YAML: a Nav2 nav2_params.yaml (planner_server, global_costmap) "
+                                    "or a flat mapping of parameter names")
     p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
     p.add_argument("--json", dest="json_out", help="write the plan JSON here ('-' for stdout)")
     p.add_argument("--png", dest="png_out", help="draw the path over the cost map into this PNG")
@@ -28,66 +30,96 @@ def add_parser(subparsers) -> None:
 def _pose(values: list[float], what: str) -> tuple[float, ...]:
     if len(values) not in (2, 3):
         raise ConfigError(f"--{what} takes X Y [YAW], got {len(values)} numbers")
+    if not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"--{what} {' '.join(f'{v:g}' for v in values)}: must be finite numbers")
     return tuple(values) if len(values) == 3 else (values[0], values[1], 0.0)
 
 
-def build(args) -> tuple:
-    """Load the map, cost map and planner the arguments name."""
-    from ..config import load_params
-    from ..costmap import Costmap, CostmapParams
-    from ..maps import OccupancyMap
-    from ..planner import PlannerParams, make_planner
-    from ..resources import resolve_map
+def point_robot_if_movingai(path: Path, config):
+    """On a MovingAI ``.map`` the default cost map is a point robot's, unless the parameters size it."""
+    import dataclasses
 
-    values = load_params(args.params)
-    src = args.params or "parameters"
-    path = resolve_map(args.map)
+    cm = config.global_costmap
+    if path.suffix.lower() == ".map" and not any(config.given("global_costmap", k)
+                                                 for k in ("robot_radius", "footprint", "inflation_radius")):
+        cm = dataclasses.replace(cm, robot_radius=0.0, inflation_radius=0.0)
+    return cm
+
+
+def build(args) -> tuple:
+    """Load the parameters, map, cost map and planner the arguments name (parameters read once)."""
+    from ..costmap import Costmap
+    from ..maps import OccupancyMap
+    from ..planner import make_planner
+    from .common import check_planner_name, load_cli_config, resolve_map_arg
+
+    config = load_cli_config(args.params)
+    name = check_planner_name(args.planner) if args.planner else config.planner.name
+    path = resolve_map_arg(args.map)
     occ = OccupancyMap.load(path, resolution=args.resolution)
-    if path.suffix.lower() == ".map" and not any(k in values for k in ("robot_radius", "footprint",
-                                                                        "inflation_radius")):
-        values = {**values, "robot_radius": 0.0, "inflation_radius": 0.0}   # MovingAI: point robot
-    costmap = Costmap.from_occupancy(occ, CostmapParams.from_mapping(values, source=src))
-    planner = make_planner(args.planner, PlannerParams.from_mapping(values, source=src))
-    return occ, costmap, planner
+    costmap = Costmap.from_occupancy(occ, point_robot_if_movingai(path, config))
+    planner = make_planner(name, config.planner.params)
+    return occ, costmap, planner, config, name
+
+
+def planned_goal(costmap, config, start, goal):
+    """The goal handed to the planner: NavFn's tolerance applied when the planner config has one."""
+    if config.planner.tolerance <= 0:
+        return tuple(goal)
+    from ..goal_tolerance import navfn_goal
+
+    used = navfn_goal(costmap, start, goal, config.planner.tolerance,
+                      allow_unknown=config.planner.params.allow_unknown)
+    return tuple(goal) if used is None else used
 
 
 def execute(args) -> int:
+    from .common import output_path, say
+
     start, goal = _pose(args.start, "start"), _pose(args.goal, "goal")
-    _, costmap, planner = build(args)
+    to_stdout = args.json_out == "-"
+    json_path = output_path(args.json_out, "--json", example="plan.json", stdout_ok=True)
+    png_path = output_path(args.png_out, "--png", suffixes=(".png",), example="plan.png")
+    _, costmap, planner, config, name = build(args)
     from ..planner import Plan
 
+    used = planned_goal(costmap, config, start, goal)
+    if used != tuple(goal):
+        say(f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached; planning to ({used[0]:.3f}, {used[1]:.3f}), "
+            f"{math.hypot(used[0] - goal[0], used[1] - goal[1]):.3f} m away, within the planner's tolerance "
+            f"{config.planner.tolerance:g} m", json_to_stdout=True)
     try:
-        plan = planner.plan(costmap, start, goal)
+        plan = planner.plan(costmap, start, used)
     except JobFailedError as exc:
-        _write(args, Plan.failed(args.planner, str(exc)), costmap, start, goal)
+        _write(args, json_path, png_path, Plan.failed(name, str(exc)), costmap, start, goal, used)
         raise
-    _write(args, plan, costmap, start, goal)
+    _write(args, json_path, png_path, plan, costmap, start, goal, used)
     clearance = "n/a" if plan.min_clearance_m is None or not math.isfinite(plan.min_clearance_m) \
         else f"{plan.min_clearance_m:.3f} m"
-    print(f"{plan.planner}: {plan.path_size} poses, {plan.path_length_m:.3f} m, "
-          f"{plan.planning_time_s * 1e3:.2f} ms, min clearance {clearance}")
+    say(f"{plan.planner}: {plan.path_size} poses, {plan.path_length_m:.3f} m, "
+        f"{plan.planning_time_s * 1e3:.2f} ms, path clearance {clearance}", json_to_stdout=to_stdout)
     return 0
 
 
-def _write(args, plan, costmap, start, goal) -> None:
+def plan_document(plan, goal, used) -> dict:
+    """The plan JSON: ``path_clearance_m`` is the path's distance to the nearest lethal cell
+    (``min_clearance_m`` is kept with the same value for readers of the first format)."""
+    doc = plan.to_dict()
+    doc["path_clearance_m"] = doc.get("min_clearance_m")
+    doc["goal"] = list(goal)
+    doc["planned_goal"] = list(used)
+    return doc
+
+
+def _write(args, json_path, png_path, plan, costmap, start, goal, used) -> None:
     if args.json_out:
-        text = json.dumps(plan.to_dict(), indent=1)
+        text = json.dumps(plan_document(plan, goal, used), indent=1)
         if args.json_out == "-":
             print(text)
         else:
-            _checked_path(args.json_out, "--json").write_text(text + "\n", encoding="utf-8")
-    if args.png_out:
-        draw_plan(costmap, [plan], _checked_path(args.png_out, "--png"), start=start, goal=goal)
-
-
-def _checked_path(value: str, option: str) -> Path:
-    p = Path(value)
-    if p.parent and not p.parent.exists():
-        try:
-            p.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(f"{option} {value}: cannot create folder ({exc.strerror or exc})") from None
-    return p
+            json_path.write_text(text + "\n", encoding="utf-8")
+    if png_path is not None:
+        draw_plan(costmap, [plan], png_path, start=start, goal=goal)
 
 
 def draw_plan(costmap, plans, out: Path, *, start=None, goal=None, potentials=None, title=None) -> Path:

@@ -11,30 +11,35 @@ import json
 import math
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
-from ..config import check_output_file, load_params
 from ..errors import ConfigError, InputError
-from ..resources import maps_dir, resolve_map
+from ..resources import maps_dir
 from ..scenarios import Scenario, load_scenarios
-from ..sim import SimParams, SimWorld, check_pose_on_map, run  # imports mujoco lazily, after MUJOCO_GL is chosen
+from ..sim import SimWorld, check_pose_on_map, run  # imports mujoco lazily, after MUJOCO_GL is chosen
+from .common import check_planner_name, load_cli_config, one_of, output_path, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
+HELP = "closed-loop run in MuJoCo: plan, follow with Regulated Pure Pursuit, check arrival"
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="closed-loop run: plan, follow with pure pursuit, check arrival")
+    p = sub.add_parser("run", help=HELP, description=HELP + ". With no arguments: the default scenario, "
+                       "outputs (run.json, run.rrd, run.mp4) in a folder it prints.")
     p.add_argument("--map", help="ROS map YAML, MovingAI .map, or a project map name")
-    p.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "YAW"))
-    p.add_argument("--goal", nargs=3, type=float, metavar=("X", "Y", "YAW"))
+    p.add_argument("--start", nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad; yaw default 0)")
+    p.add_argument("--goal", nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad; yaw default 0)")
     p.add_argument("--scenario", help="scenario YAML (runs the entry chosen by --id, else the first)")
     p.add_argument("--id", help="scenario id within --scenario")
     p.add_argument("--planner", help="planner name (gpp, astar-pf, relaxed-astar, navfn, wavefront)")
-    p.add_argument("--params", help="parameter YAML with Nav2 names (cost map, planner, controller, sim)")
-    p.add_argument("--rrd", help="write a rerun recording here")
+    p.add_argument("--params", help="parameter YAML: a Nav2 nav2_params.yaml (controller_server, planner_server, "
+                                    "global_costmap, ...) or a flat mapping of parameter names")
+    p.add_argument("--rrd", help="write a rerun recording here (open it with: rerun FILE.rrd)")
     p.add_argument("--rerun-connect", metavar="ADDRESS", help="stream to a running rerun viewer (gRPC URL)")
     p.add_argument("--video", help="write an MP4 here")
-    p.add_argument("--camera", default="tracking", help="video camera: tracking, overview or both")
-    p.add_argument("--json", help="write the run result as JSON here ('-' for stdout)")
+    p.add_argument("--camera", default="both", help="video camera: both (chase and overview side by side, "
+                                                    "the default), tracking (chase) or overview")
+    p.add_argument("--json", help="write the run result as JSON here ('-' for stdout: only the JSON there)")
     p.add_argument("--out-dir", help="folder for the default outputs when no output option is given")
     p.add_argument("--max-time", type=float, help="simulated-time limit in seconds")
     p.add_argument("--resolution", type=float, help="cell size of a MovingAI .map in metres (default 1)")
@@ -43,18 +48,24 @@ def add_parser(sub) -> None:
     p.set_defaults(execute=execute)
 
 
+def _pose(values, name: str) -> tuple[float, float, float]:
+    if len(values) not in (2, 3):
+        raise ConfigError(f"--{name} takes X Y [YAW], got {len(values)} numbers")
+    if not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"--{name} {values} must be finite numbers")
+    return (values[0], values[1], values[2] if len(values) == 3 else 0.0)
+
+
 def _scenario(args) -> Scenario:
     explicit = args.map or args.start or args.goal
     if args.scenario and explicit:
         raise ConfigError("give either --scenario FILE or --map/--start/--goal, not both")
     if explicit:
         if not (args.map and args.start and args.goal):
-            raise ConfigError("--map, --start X Y YAW and --goal X Y YAW go together")
-        for name, pose in (("start", args.start), ("goal", args.goal)):
-            if not all(math.isfinite(v) for v in pose):
-                raise ConfigError(f"--{name} {pose} must be finite numbers")
-        path = resolve_map(args.map)
-        return Scenario(f"{Path(path).stem}-run", str(path), tuple(args.start), tuple(args.goal))
+            raise ConfigError("--map, --start X Y [YAW] and --goal X Y [YAW] go together")
+        start, goal = _pose(args.start, "start"), _pose(args.goal, "goal")
+        path = resolve_map_arg(args.map)
+        return Scenario(f"{Path(path).stem}-run", str(path), start, goal)
     file = Path(args.scenario) if args.scenario else maps_dir() / "scenarios.yaml"
     scenarios = load_scenarios(file)
     if not scenarios:
@@ -67,33 +78,14 @@ def _scenario(args) -> Scenario:
     raise ConfigError(f"{file}: no scenario with id {args.id!r} (ids: {', '.join(s.id for s in scenarios[:8])}...)")
 
 
-def execute(args) -> int:
-    scenario = _scenario(args)
-    params = dict(scenario.params)
-    params.update(load_params(args.params))
-    planner = args.planner or params.pop("planner", None) or scenario.planner
-    if not isinstance(planner, str):
-        raise ConfigError(f"planner must be a planner name, got {planner!r}")
-    sim_params = SimParams.from_mapping({**params, "planner": planner,
-                                         **({"seed": args.seed} if args.seed is not None else {}),
-                                         **({"max_time": args.max_time} if args.max_time is not None else {}),
-                                         **({"localization": "odometry"} if args.odometry else {})},
-                                        source=args.params or "scenario")
+def _outputs(args, scenario: Scenario):
+    """Every output checked (and the default folder made) before any work: (rrd, video, json, out_dir)."""
+    from ..video import CAMERAS, VIDEO_SUFFIXES
 
-    from ..planner import PLANNERS
-
+    one_of(args.camera, CAMERAS, "--camera")
+    if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
+        raise ConfigError(f"--max-time must be a number of seconds > 0, got {args.max_time}")
     outputs_given = any((args.rrd, args.video, args.json, args.rerun_connect))
-    if args.video or not outputs_given or args.out_dir:
-        from ..video import ensure_gl_backend
-
-        ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
-    if planner not in PLANNERS:
-        raise ConfigError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-    world = SimWorld.from_map(scenario.map, params, physics_timestep=sim_params.physics_timestep,
-                              resolution=args.resolution)
-    check_pose_on_map(world, scenario.start, "start")
-    check_pose_on_map(world, scenario.goal, "goal")
-
     out_dir = None
     rrd, video_path, json_path = args.rrd, args.video, args.json
     if not outputs_given or args.out_dir:
@@ -105,49 +97,105 @@ def execute(args) -> int:
         rrd = rrd or str(out_dir / "run.rrd")
         video_path = video_path or str(out_dir / "run.mp4")
         json_path = json_path or str(out_dir / "run.json")
-    if json_path and json_path != "-":
-        check_output_file(json_path, what="--json result file", example="run.json")
-    deferred: list[InputError] = []  # output problems: reported after the run, other outputs kept
+    output_path(json_path, "--json", example="run.json", stdout_ok=True)
+    output_path(rrd, "--rrd", suffixes=(".rrd",), example="run.rrd")
+    output_path(video_path, "--video", suffixes=VIDEO_SUFFIXES, example="run.mp4")
+    return rrd, video_path, json_path, out_dir
+
+
+def _view_size(camera: str) -> dict:
+    """Two views side by side at 480 x 360 each cost about what one 640 x 480 view does (CPU rendering)."""
+    return {"width": 480, "height": 360} if camera == "both" else {}
+
+
+def planner_params_for_world(config):
+    """The planner's parameters for a closed-loop world: where unknown cells are walls, the planner
+    does not cross them unless the parameters say ``allow_unknown`` explicitly."""
+    import dataclasses
+
+    pp = config.planner.params
+    if config.world.unknown == "wall" and not config.given("planner", "allow_unknown"):
+        pp = dataclasses.replace(pp, allow_unknown=False)
+    return pp
+
+
+def execute(args) -> int:
+    from ..maps import OccupancyMap
+    from ..progress import Progress
+    from .plan import planned_goal
+
+    scenario = _scenario(args)
+    rrd, video_path, json_path, out_dir = _outputs(args, scenario)
+    to_stdout = json_path == "-"
+    if args.planner:
+        check_planner_name(args.planner)
+    overrides = {**({"planner": args.planner} if args.planner else {}),
+                 **({"seed": args.seed} if args.seed is not None else {}),
+                 **({"max_time": args.max_time} if args.max_time is not None else {}),
+                 **({"localization": "odometry"} if args.odometry else {})}
+    config = load_cli_config(args.params, defaults={"planner": scenario.planner, **scenario.params},
+                             overrides=overrides)
+    planner = config.planner.name
+    progress = Progress(scenario.id, unit="m", quiet=to_stdout)
+    if video_path:
+        from ..video import ensure_gl_backend
+
+        ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
+    occ = OccupancyMap.load(scenario.map, resolution=args.resolution)
+    on_map = SimpleNamespace(occ=occ)         # poses checked before any work (and any progress line)
+    check_pose_on_map(on_map, scenario.start, "start")
+    if config.planner.tolerance <= 0:
+        check_pose_on_map(on_map, scenario.goal, "goal")
+    progress.stage(f"building the MuJoCo world of {scenario.map}")
+    world = SimWorld(occ, costmap_params=config.global_costmap, world_params=config.world,
+                     physics_timestep=config.sim.physics_timestep)
+    check_pose_on_map(world, scenario.start, "start")
+    goal = planned_goal(world.costmap, config, scenario.start, scenario.goal)
+    if goal != tuple(scenario.goal):
+        say(f"{scenario.id}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) cannot be reached; driving to "
+            f"({goal[0]:.3f}, {goal[1]:.3f}) within the planner's tolerance {config.planner.tolerance:g} m",
+            json_to_stdout=True)
+    check_pose_on_map(world, goal, "goal")
+
     logger = video = None
     if rrd or args.rerun_connect:
         from ..rerun_log import RerunLogger
 
-        try:
-            logger = RerunLogger(rrd_path=rrd, connect=args.rerun_connect, recording_name=scenario.id)
-        except InputError as exc:
-            deferred.append(exc)
+        logger = RerunLogger(rrd_path=rrd, connect=args.rerun_connect, recording_name=scenario.id)
+    deferred: list[InputError] = []  # output problems met during the run: reported after it, other outputs kept
     if video_path:
         from ..video import VideoParams, VideoRecorder
 
-        try:
-            video = VideoRecorder(world.model, video_path, params=VideoParams(camera=args.camera))
-        except InputError as exc:
-            deferred.append(exc)
+        video = VideoRecorder(world.model, video_path, params=VideoParams(camera=args.camera, overlay=True, **_view_size(args.camera)))
+        video.set_goal(goal, config.goal_checker.xy_goal_tolerance)
 
-    quiet = json_path == "-" or not sys.stderr.isatty()
-    bar = None
-    if not quiet:
-        from tqdm import tqdm
+    progress.stage(f"planning with {planner} and driving")
+    import time
 
-        bar = tqdm(total=100, desc=scenario.id, unit="%", leave=False, file=sys.stderr,
-                   bar_format="{desc}: {percentage:3.0f}% |{bar}| sim {postfix}")
+    state = {"total": None, "t0": time.perf_counter()}
 
-    def progress(t: float, remaining: float, _state={"total": None}) -> None:
-        if _state["total"] is None:
-            _state["total"] = max(remaining, 1e-6)
-        done = 100.0 * (1.0 - remaining / _state["total"])
-        bar.n = max(0.0, min(100.0, done))
-        bar.set_postfix_str(f"{t:.1f} s", refresh=False)
-        bar.refresh()
+    def on_progress(t: float, remaining: float) -> None:
+        if state["total"] is None:
+            state["total"] = max(remaining, 1e-6)
+            progress.set_total(state["total"])
+        total = state["total"]
+        done = max(0.0, total - remaining)
+
+        def text() -> str:
+            wall = time.perf_counter() - state["t0"]
+            rtf = t / wall if wall > 0 else 0.0
+            return (f"sim {t:6.1f} s, route {done:5.1f} / {total:.1f} m ({100 * done / total:3.0f} %), "
+                    f"{rtf:4.1f}x real time")
+
+        progress.update(done, text)
 
     try:
-        result = run(world, scenario.start, scenario.goal, params=sim_params, planner_params=params,
-                     controller_params=params, logger=logger, video=video,
-                     on_progress=progress if bar is not None else None)
+        result = run(world, scenario.start, goal, params=config.sim, planner_params=planner_params_for_world(config),
+                     controller_params=config.controller.params, logger=logger, video=video,
+                     on_progress=None if progress.quiet else on_progress)
         deferred.extend(result.output_errors)
     finally:
-        if bar is not None:
-            bar.close()
+        progress.close()
         if video is not None:
             try:
                 video.close()
@@ -157,19 +205,21 @@ def execute(args) -> int:
             logger.close()
 
     doc = {"scenario_id": scenario.id, "map": scenario.map, "planner": planner,
-           "start": list(scenario.start), "goal": list(scenario.goal), **result.to_json()}
+           "start": list(scenario.start), "goal": list(scenario.goal), "planned_goal": list(goal),
+           **result.to_json()}
     text = json.dumps(doc, indent=2)
     if json_path == "-":
         print(text)
     elif json_path:
         Path(json_path).write_text(text + "\n")
-    if json_path != "-":
+    if not to_stdout:       # with --json - stdout is the document and stderr stays for problems
+        clearance = "n/a (no wall within reach)" if not math.isfinite(result.min_clearance_m) \
+            else f"{result.min_clearance_m * 100:.1f} cm"
         print(f"{scenario.id}: {result.status} in {result.sim_time_s:.1f} s simulated "
               f"({result.real_time_factor:.0f}x real time), plan {result.path_length_m:.2f} m, "
-              f"final error {result.final_position_error_m * 100:.1f} cm, "
-              f"min clearance {result.min_clearance_m * 100:.1f} cm")
+              f"final error {result.final_position_error_m * 100:.1f} cm, body clearance {clearance}")
         if out_dir is not None:
-            print(f"outputs in {out_dir}/")
+            print(f"outputs in {out_dir}/" + (f" (watch the run: rerun {rrd})" if rrd else ""))
     if deferred:
         raise deferred[0]
     if not result.ok:
