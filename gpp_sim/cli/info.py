@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
-from ..config import load_params
 from ..costmap import Costmap, CostmapParams
 from ..maps import OccupancyMap
-from ..resources import resolve_map
+from .common import load_cli_config, resolve_map_arg
+
+HELP = "describe a map: size, resolution, origin, free / occupied / unknown fractions, cost-map statistics"
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("info", help="describe a map and its cost map")
+    p = sub.add_parser("info", help=HELP, description=HELP)
     p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
-    p.add_argument("--params", help="parameter YAML (Nav2 names) for the cost map")
+    p.add_argument("--params", help="parameter YAML for the global cost map: Nav2 (global_costmap) or flat")
     p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(execute=execute)
@@ -39,12 +39,12 @@ def describe(occ: OccupancyMap, params: CostmapParams) -> dict:
 
 
 def execute(args) -> int:
-    occ = OccupancyMap.load(resolve_map(args.map), resolution=args.resolution)
-    params = load_params(args.params)
-    if occ.source and Path(occ.source).suffix.lower() == ".map" and "footprint" not in params:
-        params.setdefault("robot_radius", 0.0)  # MovingAI: a point robot unless told otherwise
-        params.setdefault("inflation_radius", 0.0)
-    info = describe(occ, CostmapParams.from_mapping(params, source=args.params or "defaults"))
+    from .plan import point_robot_if_movingai
+
+    config = load_cli_config(args.params)
+    path = resolve_map_arg(args.map)
+    occ = OccupancyMap.load(path, resolution=args.resolution)
+    info = describe(occ, point_robot_if_movingai(path, config))
     if args.json:
         json.dump(info, sys.stdout, indent=2)
         print()

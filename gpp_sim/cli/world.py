@@ -8,14 +8,20 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..maps import OccupancyMap
-from ..resources import resolve_map
+from ..resources import worlds_dir
 from ..world import UNKNOWN_POLICIES, WorldParams, load_world, write_world
+from .common import resolve_map_arg
+
+HELP = "build a MuJoCo world (MJCF: wall boxes, floor, lights, cameras, robot) from a map"
+#: Default folder when ./worlds is the project's own (tracked) worlds folder.
+OWN_WORLDS_FALLBACK = Path("gpp_sim_worlds")
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("world", help="build a MuJoCo world MJCF from a map")
+    p = sub.add_parser("world", help=HELP, description=HELP)
     p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
-    p.add_argument("--out", help="output MJCF (default worlds/<map name>.xml in the current folder)")
+    p.add_argument("--out", help="output MJCF (default worlds/<map name>.xml in the current folder; "
+                                 f"{OWN_WORLDS_FALLBACK}/ when ./worlds is the project's own, tracked folder)")
     p.add_argument("--wall-height", type=float, default=WorldParams.wall_height, help="metres (default 0.5)")
     p.add_argument("--unknown", choices=UNKNOWN_POLICIES, default=WorldParams.unknown,
                    help="what unknown cells become (default wall)")
@@ -26,13 +32,23 @@ def add_parser(sub) -> None:
     p.set_defaults(execute=execute)
 
 
+def default_out(stem: str) -> Path:
+    """``worlds/<stem>.xml`` here, unless ./worlds is the project's own folder (its files are tracked)."""
+    here = Path("worlds")
+    try:
+        own = here.resolve() == worlds_dir().resolve()
+    except OSError:
+        own = False
+    return (OWN_WORLDS_FALLBACK if own else here) / f"{stem}.xml"
+
+
 def execute(args) -> int:
     if not math.isfinite(args.wall_height) or args.wall_height <= 0:
         raise ConfigError(f"--wall-height must be > 0 metres, got {args.wall_height}")
     params = WorldParams(wall_height=args.wall_height, unknown=args.unknown, wall_tolerance=args.wall_tolerance)
-    map_path = resolve_map(args.map)
+    map_path = resolve_map_arg(args.map)
     occ = OccupancyMap.load(map_path, resolution=args.resolution)
-    out = Path(args.out) if args.out else Path("worlds") / f"{Path(map_path).stem}.xml"
+    out = Path(args.out) if args.out else default_out(Path(map_path).stem)
     if out.exists() and out.is_dir():
         raise ConfigError(f"--out {out}: is a folder; give a file name such as {out / 'world.xml'}")
     t0 = time.perf_counter()

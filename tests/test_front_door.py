@@ -1,0 +1,174 @@
+"""Issue 15, the first-use path: NavFn goal tolerance, JSON-only stdout, progress when piped, world output."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import textwrap
+from collections import deque
+
+import numpy as np
+import pytest
+
+from gpp_sim.cli import main
+from gpp_sim.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.goal_tolerance import navfn_goal
+from gpp_sim.maps import OccupancyMap
+from gpp_sim.progress import Progress, eta_text
+
+NAV2_PLANNER = """
+    global_costmap:
+      global_costmap:
+        ros__parameters:
+          robot_radius: 0.22
+          plugins: ["static_layer", "inflation_layer"]
+          static_layer: {plugin: "nav2_costmap_2d::StaticLayer"}
+          inflation_layer: {plugin: "nav2_costmap_2d::InflationLayer", inflation_radius: 0.55, cost_scaling_factor: 3.0}
+    planner_server:
+      ros__parameters:
+        planner_plugins: ["GridBased"]
+        GridBased:
+          plugin: "nav2_navfn_planner/NavfnPlanner"
+          tolerance: TOL
+          use_astar: false
+          allow_unknown: true
+"""
+
+
+@pytest.fixture()
+def wall_map(tmp_path):
+    """5 x 3 m at 0.05 m, a wall at x in [2.4, 2.6) across the whole height (so the far side is unreachable)."""
+    data = np.zeros((60, 100), np.int8)
+    data[:, 48:52] = 100
+    return OccupancyMap.from_array(data, resolution=0.05).save(tmp_path / "wall.yaml")
+
+
+def _oracle_goal(cost: np.ndarray, res: float, start, goal, tol: float):
+    """Breadth-first flood over 4-neighbours of cells below INSCRIBED (no border), then the nearest lattice point."""
+    h, w = cost.shape
+    s = (int(start[1] // res), int(start[0] // res))
+    seen = np.zeros_like(cost, dtype=bool)
+    seen[s] = True
+    todo = deque([s])
+    while todo:
+        r, c = todo.popleft()
+        for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if 0 < rr < h - 1 and 0 < cc < w - 1 and not seen[rr, cc] and cost[rr, cc] < INSCRIBED:
+                seen[rr, cc] = True
+                todo.append((rr, cc))
+    best, bd = None, math.inf
+    ys = [goal[1] - tol]
+    while ys[-1] + res <= goal[1] + tol:
+        ys.append(ys[-1] + res)
+    xs = [goal[0] - tol]
+    while xs[-1] + res <= goal[0] + tol:
+        xs.append(xs[-1] + res)
+    for y in ys:
+        for x in xs:
+            d = math.hypot(x - goal[0], y - goal[1])
+            if d < bd and seen[int(y // res), int(x // res)]:
+                best, bd = (x, y), d
+    return best
+
+
+def test_navfn_tolerance_plans_to_the_nearest_reachable_point(wall_map, tmp_path, capsys):
+    """Issue 15: a goal 0.14 m from a wall (inside the inscribed radius 0.22) was refused despite tolerance 0.5."""
+    start, goal = (1.0, 1.5), (2.26, 1.5)
+    strict = tmp_path / "strict.yaml"
+    strict.write_text(textwrap.dedent(NAV2_PLANNER.replace("TOL", "0.0")))
+    assert main(["plan", "--map", str(wall_map), "--start", *map(str, start), "--goal", *map(str, goal),
+                 "--params", str(strict)]) == 2
+    assert "inscribed" in capsys.readouterr().err
+
+    nav2 = tmp_path / "nav2.yaml"
+    nav2.write_text(textwrap.dedent(NAV2_PLANNER.replace("TOL", "0.5")))
+    out = tmp_path / "p.json"
+    assert main(["plan", "--map", str(wall_map), "--start", *map(str, start), "--goal", *map(str, goal),
+                 "--params", str(nav2), "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["planner"] == "navfn" and doc["ok"] is True and doc["goal"][:2] == list(goal)
+    cm = Costmap.from_occupancy(OccupancyMap.load(wall_map), CostmapParams(robot_radius=0.22, cost_scaling_factor=3.0))
+    expected = _oracle_goal(cm.cost, 0.05, start, goal, 0.5)
+    assert doc["planned_goal"][:2] == pytest.approx(expected, abs=1e-9)
+    assert expected == pytest.approx((2.16, 1.5), abs=1e-9)     # first lattice x whose cell is beyond 0.22 m
+    assert doc["poses"][-1][:2] == pytest.approx(expected, abs=0.05)
+    assert "within the planner's tolerance 0.5 m" in capsys.readouterr().err
+
+
+def test_navfn_goal_unknown_allowed_or_not_and_out_of_reach():
+    data = np.zeros((40, 40), np.int8)
+    data[:, 20:] = -1                                  # right half unknown
+    cm = Costmap.from_occupancy(data, CostmapParams(robot_radius=0.0, inflation_radius=0.0))
+    goal = (30.5, 20.5, 0.3)                           # 1 m cells
+    assert navfn_goal(cm, (5.5, 20.5), goal, 2.0, allow_unknown=True) == goal
+    assert navfn_goal(cm, (5.5, 20.5), goal, 2.0, allow_unknown=False) is None   # 10 cells away, tolerance 2
+    near = navfn_goal(cm, (5.5, 20.5), (20.5, 20.5, 0.0), 2.0, allow_unknown=False)
+    assert near == pytest.approx((19.5, 20.5, 0.0))
+
+
+def test_plan_json_to_stdout_is_only_json(capsys):
+    """Issue 15: the summary line followed the document on stdout."""
+    assert main(["plan", "--map", "small", "--start", "1", "1", "--goal", "6.5", "4", "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert doc["ok"] is True and doc["path_clearance_m"] == doc["min_clearance_m"] > 0
+    assert "poses" in captured.err                      # the human line went to stderr
+
+
+def test_piped_progress_prints_a_line_every_interval():
+    now = [0.0]
+    stream = io.StringIO()
+    p = Progress("job", stream=stream, tty=False, clock=lambda: now[0])
+    p.stage("building")
+    for k in range(351):                    # 35 s in 0.1 s steps
+        now[0] = k * 0.1
+        p.update(k, lambda: f"sim {now[0]:.1f} s")
+    p.close()
+    assert stream.getvalue().splitlines() == ["job: building", "job: sim 10.0 s", "job: sim 20.0 s", "job: sim 30.0 s"]
+    assert Progress("q", quiet=True, stream=stream).lines == 0
+    assert (eta_text(42), eta_text(185), eta_text(3725), eta_text(None)) == ("42 s", "3 min 05 s", "1 h 02 min", "?")
+
+
+def test_terminal_bar_text_is_not_garbled():
+    """Issue 15: tqdm's postfix put ', ' inside the custom format ('sim , 33.5 s')."""
+    now = [0.0]
+    stream = io.StringIO()
+    p = Progress("run", total=10.0, stream=stream, tty=True, clock=lambda: now[0])
+    now[0] = 1.0
+    p.update(4.0, "sim 33.5 s, route 4.0 / 10.0 m")
+    p.close()
+    text = stream.getvalue()
+    assert "run: sim 33.5 s, route 4.0 / 10.0 m" in text and " 40%" in text and "sim ," not in text
+
+
+def test_run_reports_progress_on_stderr_before_building_when_piped(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["run", "--scenario", "maps/scenarios.yaml", "--id", "small-around-the-box", "--json", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err and "building the MuJoCo world" in err[0]
+    doc = json.loads(out.read_text())
+    assert doc["min_clearance_m"] is None or 0 < doc["min_clearance_m"] < 0.6
+
+
+def test_world_from_the_repository_root_does_not_overwrite_tracked_worlds(root, monkeypatch, capsys):
+    tracked = root / "worlds" / "small.xml"
+    before = tracked.read_bytes()
+    monkeypatch.chdir(root)
+    written = root / "gpp_sim_worlds" / "small.xml"
+    try:
+        assert main(["world", "--map", "small"]) == 0
+        assert tracked.read_bytes() == before and written.is_file()
+        assert "gpp_sim_worlds/small.xml" in capsys.readouterr().out
+    finally:
+        if written.exists():
+            written.unlink()
+            written.parent.rmdir()
+
+
+def test_help_describes_every_command():
+    from gpp_sim.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name, parser in sub.choices.items():
+        assert parser.description, f"gpp-sim {name} --help has no description"
