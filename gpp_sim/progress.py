@@ -11,6 +11,7 @@ The caller gives ``done`` in its own unit and a ``describe(done)`` text.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from typing import Callable, TextIO
 
@@ -46,7 +47,9 @@ class Progress:
         self.t0 = clock()
         self._last_line = -float("inf")
         self._bar = None
-        self._text = ""
+        self._lock = threading.Lock()
+        self._ticker: threading.Thread | None = None
+        self._stop = threading.Event()
         self.lines = 0
 
     # ------------------------------------------------------------ output
@@ -82,6 +85,10 @@ class Progress:
         """Record progress; ``text`` (or a function giving it, called only when shown) describes it."""
         if self.quiet:
             return
+        with self._lock:
+            self._update(done, text)
+
+    def _update(self, done: float, text) -> None:
         now = self.clock()
         if self.tty:
             if now - self._last_line < 0.1:     # a terminal redraw at most 10 times a second
@@ -98,7 +105,24 @@ class Progress:
     def elapsed(self) -> float:
         return self.clock() - self.t0
 
+    def start_ticker(self, done: Callable[[], float], text: Callable[[], str], every: float = 1.0) -> None:
+        """Call ``update(done(), text)`` every ``every`` seconds from a daemon thread, for work
+        (a sweep waiting on its workers) that has no natural callback between items."""
+        if self.quiet or self._ticker is not None:
+            return
+
+        def loop() -> None:
+            while not self._stop.wait(every):
+                self.update(done(), text)
+
+        self._ticker = threading.Thread(target=loop, name="progress-ticker", daemon=True)
+        self._ticker.start()
+
     def close(self) -> None:
+        self._stop.set()
+        if self._ticker is not None:
+            self._ticker.join(timeout=2.0)
+            self._ticker = None
         if self._bar is not None:
             self._bar.close()
             self._bar = None

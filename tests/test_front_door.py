@@ -172,3 +172,42 @@ def test_help_describes_every_command():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for name, parser in sub.choices.items():
         assert parser.description, f"gpp-sim {name} --help has no description"
+
+
+def _has_colour(png, hex_colour: str, tol: int = 12) -> int:
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    rgb = np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)])
+    return int(np.count_nonzero(np.all(np.abs(img - rgb) <= tol, axis=2)))
+
+
+def test_batch_png_draws_runs_by_status_beside_a_table(tmp_path):
+    from gpp_sim.batch_plot import STATUS_COLOURS, draw_batch, status_counts
+    from gpp_sim.resources import maps_dir
+
+    small = str(maps_dir() / "small.yaml")
+    rows = [{"scenario_id": "a", "map": small, "start": [1, 1, 0], "goal": [6.5, 4, 0], "status": "arrived"},
+            {"scenario_id": "b", "map": small, "start": [1, 5, 0], "goal": [7, 1, 0], "status": "collision"},
+            {"scenario_id": "c", "map": small, "start": [1, 1, 0], "goal": [2, 1, 0], "status": "error"}]
+    assert status_counts(rows) == {"arrived": 1, "collision": 1, "timeout": 0, "no_plan": 0, "stuck": 0, "error": 1}
+    png = draw_batch(rows, tmp_path / "b.png")
+    for status in ("arrived", "collision"):
+        assert _has_colour(png, STATUS_COLOURS[status]) > 50, status
+    assert _has_colour(png, STATUS_COLOURS["timeout"]) == 0
+
+
+def test_batch_cli_png_and_piped_progress(tmp_path, capsys):
+    from gpp_sim.resources import maps_dir
+
+    scen = tmp_path / "s.yaml"
+    scen.write_text("scenarios:\n  - {id: one, map: %s, start: [1.0, 1.0, 0.0], goal: [2.5, 1.0, 0.0]}\n"
+                    % (maps_dir() / "small.yaml"))
+    out = tmp_path / "r.jsonl"
+    assert main(["batch", str(scen), "--out", str(out), "--png", str(tmp_path / "no" / "b.png")]) == 2
+    assert not out.exists()                                   # checked before any work
+    capsys.readouterr()
+    assert main(["batch", str(scen), "--workers", "1", "--out", str(out), "--png", str(tmp_path / "b.png")]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.splitlines()[0] == "batch: 1 scenarios to run; starting the cluster"
+    assert _has_colour(tmp_path / "b.png", "#009E73") > 50

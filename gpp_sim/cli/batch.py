@@ -35,18 +35,8 @@ def add_parser(sub) -> None:
     p.add_argument("--summary-json", metavar="OUT", help="write the summary as JSON")
     p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
                    help="seconds to wait for --scheduler (default 5)")
+    p.add_argument("--png", metavar="OUT", help="draw the runs on each map, coloured by status, beside a table")
     p.set_defaults(execute=execute)
-
-
-def _check_out(path: str | None, what: str) -> Path | None:
-    if path is None:
-        return None
-    p = Path(path)
-    if p.is_dir():
-        raise ConfigError(f"{what} {p} is a folder; give a file name")
-    if not p.parent.exists():
-        raise ConfigError(f"{what} {p}: folder {p.parent} does not exist")
-    return p
 
 
 def execute(args) -> int:
@@ -64,8 +54,13 @@ def execute(args) -> int:
         raise ConfigError(f"--limit must be >= 0, got {args.limit}")
     if not args.connect_timeout > 0:
         raise ConfigError(f"--connect-timeout must be > 0 seconds, got {args.connect_timeout}")
-    md_path = _check_out(args.summary_md, "--summary-md")
-    json_path = _check_out(args.summary_json, "--summary-json")
+    from ..progress import Progress, eta_text, rate_eta
+    from .common import output_path
+
+    md_path = output_path(args.summary_md, "--summary-md", example="summary.md")
+    json_path = output_path(args.summary_json, "--summary-json", example="summary.json")
+    png_path = output_path(args.png, "--png", suffixes=(".png",), example="batch.png")
+    output_path(args.out, "--out", example="results.jsonl")
     scenarios = with_absolute_maps(load_scenarios(args.scenarios))
     if not scenarios:
         raise ConfigError(f"{args.scenarios}: holds no scenario")
@@ -83,24 +78,33 @@ def execute(args) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         previous[sig] = signal.signal(sig, on_signal)
-    bar = None
+    progress = Progress("batch", unit="scenario")
+    count = {"done": 0, "errors": 0}
     try:
         todo = sum(1 for s in scenarios if s.id not in results.rows)
         if args.limit is not None:
             todo = min(todo, args.limit)
+        progress.set_total(max(todo, 1))
+
+        def text() -> str:
+            done = count["done"]
+            per_min, left = rate_eta(done, todo, progress.elapsed())
+            errors = f", {count['errors']} error rows" if count["errors"] else ""
+            return f"{done} / {todo} scenarios, {per_min:.1f} per min, ETA {eta_text(left)}{errors}"
+
         def on_row(row):
-            if bar is not None:
-                bar.update(1)
-                if row.get("error"):
-                    bar.set_postfix_str(f"last error: {row['scenario_id']}", refresh=False)
+            count["done"] += 1
+            count["errors"] += bool(row.get("error"))
+            progress.update(count["done"], text)
 
         if todo:
+            progress.stage(f"{todo} scenarios to run; starting the cluster"
+                           + (f" at {args.scheduler}" if args.scheduler else ""))
             with dask_client(workers=args.workers, scheduler=args.scheduler,
                              connect_timeout=args.connect_timeout) as client:
-                if sys.stderr.isatty():  # started once the cluster is up, so the ETA is the sweep's
-                    from tqdm import tqdm
-
-                    bar = tqdm(total=todo, unit="scenario", desc="batch", file=sys.stderr, dynamic_ncols=True)
+                progress.t0 = progress.clock()      # the rate and ETA are the sweep's, not the cluster start's
+                progress.stage(f"running {todo} scenarios")
+                progress.start_ticker(lambda: count["done"], text)
                 if stop.requested:
                     report = None
                 else:
@@ -109,8 +113,7 @@ def execute(args) -> int:
         else:
             report = None
     finally:
-        if bar is not None:
-            bar.close()
+        progress.close()
         results.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
@@ -126,6 +129,11 @@ def execute(args) -> int:
         md_path.write_text(summary_markdown(summary, title=f"Batch summary: {Path(args.scenarios).name}"))
     if json_path is not None:
         json_path.write_text(json.dumps(summary, indent=2) + "\n")
+    if png_path is not None:
+        from ..batch_plot import draw_batch
+
+        draw_batch(rows, png_path, title=f"{Path(args.scenarios).name}: {len(rows)} runs")
+        print(f"wrote {png_path}")
     done = len(rows)
     line = f"{done} of {len(scenarios)} scenarios have rows in {args.out}"
     if report is not None:
