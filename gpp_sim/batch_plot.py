@@ -85,11 +85,6 @@ def draw_batch(rows: Iterable[Mapping[str, Any]], out: str | Path, *, title: str
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(out)
-    try:
-        fig.savefig(path)
-    except OSError as exc:
-        raise ConfigError(f"--png {path}: cannot write ({exc.strerror or exc})") from None
-    finally:
-        plt.close(fig)
-    return path
+    from .figures import save_figure
+
+    return save_figure(fig, out)

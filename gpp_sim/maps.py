@@ -273,52 +273,25 @@ def read_image(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def parse_pgm(raw: bytes, where: str) -> np.ndarray:
-    """Parse binary (P5) or ASCII (P2) PGM with comments; maxval up to 65535 scaled to 0..255."""
-    magic = raw[:2]
-    tokens: list[bytes] = []
-    pos = 2
-    n = len(raw)
-    while len(tokens) < 3:
-        while pos < n and raw[pos:pos + 1].isspace():
-            pos += 1
-        if pos < n and raw[pos:pos + 1] == b"#":
-            while pos < n and raw[pos:pos + 1] not in (b"\n", b"\r"):
-                pos += 1
-            continue
-        start = pos
-        while pos < n and not raw[pos:pos + 1].isspace() and raw[pos:pos + 1] != b"#":
-            pos += 1
-        if start == pos:
-            raise MapError(f"{where}: truncated PGM header (need width, height, maxval)")
-        tokens.append(raw[start:pos])
+    """Decode a binary (P5) or ASCII (P2) PGM with Pillow; any maxval up to 65535, scaled to 0..255.
+
+    Pillow scales 8-bit data to 0..255 and 16-bit data to 0..65535; the latter is
+    brought to 0..255 (rounded) as map_server's SDL_image reading does for 8 bits.
+    """
+    from PIL import Image, UnidentifiedImageError
+
     try:
-        w, h, maxval = (int(t) for t in tokens)
-    except ValueError:
-        raise MapError(f"{where}: malformed PGM header {b' '.join(tokens)[:40]!r}") from None
-    if w <= 0 or h <= 0 or not 0 < maxval < 65536:
-        raise MapError(f"{where}: invalid PGM size {w} x {h} or maxval {maxval}")
-    count = w * h
-    if magic == b"P5":
-        pos += 1  # exactly one whitespace byte after maxval
-        size = 2 if maxval > 255 else 1
-        body = raw[pos:pos + count * size]
-        if len(body) < count * size:
-            raise MapError(f"{where}: truncated PGM data ({len(body)} of {count * size} bytes)")
-        arr = np.frombuffer(body, dtype=">u2" if size == 2 else np.uint8).reshape(h, w)
-    else:
-        try:
-            vals = np.array(raw[pos:].split(), dtype=np.int64)
-        except ValueError:
-            raise MapError(f"{where}: ASCII PGM data contains a non-number") from None
-        if vals.size < count:
-            raise MapError(f"{where}: truncated PGM data ({vals.size} of {count} values)")
-        arr = vals[:count].reshape(h, w)
-        if (arr < 0).any() or (arr > maxval).any():
-            raise MapError(f"{where}: PGM values outside 0..{maxval}")
-    arr = arr.astype(np.float64)
-    if maxval != 255:
-        arr = np.rint(arr * (255.0 / maxval))
-    return arr
+        with Image.open(io.BytesIO(raw)) as img:
+            img.load()
+            arr = np.asarray(img)
+    except (OSError, ValueError, SyntaxError, UnidentifiedImageError) as exc:
+        raise MapError(f"{where}: not a readable PGM ({str(exc) or type(exc).__name__}); "
+                       "give an 8- or 16-bit greyscale PGM (P5 or P2)") from None
+    if arr.ndim != 2:
+        raise MapError(f"{where}: a PGM map must be greyscale, got an image of shape {arr.shape}")
+    if arr.dtype == np.uint8:
+        return arr.astype(np.float64)
+    return np.rint(arr.astype(np.float64) / 257.0)
 
 
 def write_pgm(path: Path, img: np.ndarray) -> None:

@@ -58,3 +58,16 @@ def extmaps_dir() -> Path:
 def aws_hospital_map() -> Path:
     """The AWS RoboMaker hospital map of the paper (the default map of the benchmark scripts)."""
     return extmaps_dir() / "ros" / "aws_hospital" / "hospital.yaml"
+
+
+def map_for_script(path) -> str:
+    """A benchmark script's map: the path when the file exists, else one line on stderr naming it and
+    what to run instead, and exit status 2 (a checkout without ../shared/extmaps lacks the AWS map)."""
+    import sys
+
+    p = Path(path)
+    if not p.is_file():
+        print(f"{Path(sys.argv[0]).name}: map {p} not found; the external maps live in ../shared/extmaps beside "
+              "the repository; without them pass --map maps/hospital.yaml (the project's own map)", file=sys.stderr)
+        raise SystemExit(2)
+    return str(p)

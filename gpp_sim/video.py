@@ -22,6 +22,10 @@ cannot make a context.
 ``"both"``: the two views side by side, each ``width`` x ``height``, so a "both"
 frame is ``2 * width`` x ``height`` pixels (tracking left, overview right).
 
+``overview_every`` (with ``camera='both'``) renders the overview, which sees every wall
+box and costs several times the chase view, only every k-th frame and reuses it in
+between (``gpp-sim run`` uses 3: the overview moves at 10 Hz, the chase view at 30).
+
 ``overlay`` (on in ``gpp-sim run``'s videos) writes a text box on each frame with
 Pillow: simulated time, speed, distance to the goal (``set_goal``), status and the
 number of replans (counted from the plans the caller passes), a label per view and a
@@ -126,6 +130,7 @@ class VideoParams:
     plan_rgba: tuple[float, float, float, float] = (0.1, 0.45, 1.0, 1.0)
     trail_rgba: tuple[float, float, float, float] = (0.9, 0.15, 0.1, 1.0)
     overlay: bool = False
+    overview_every: int = 1
 
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
@@ -153,6 +158,9 @@ class VideoParams:
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"video {key} must be an integer >= 0, got {v!r}")
+        if isinstance(self.overview_every, bool) or not isinstance(self.overview_every, int) \
+                or not 1 <= self.overview_every <= 30:
+            raise ConfigError(f"video overview_every must be an integer in 1..30, got {self.overview_every!r}")
         _rgba("plan_rgba", self.plan_rgba)
         _rgba("trail_rgba", self.trail_rgba)
 
@@ -370,6 +378,7 @@ class VideoRecorder:
         self._trail_j = 0
         self._frame = np.empty((params.height, params.frame_size[0], 3), dtype=np.uint8)
         self._views = views
+        self._renders = 0
         self._hud = _Hud(model, params) if params.overlay else None
         self._writer = None
         self._next = 0               # index of the next frame to write
@@ -436,7 +445,11 @@ class VideoRecorder:
 
     def _render_views(self, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> np.ndarray:
         w = self.params.width
+        self._renders += 1
         for j, cid in enumerate(self._cam_ids):
+            if (len(self._cam_ids) > 1 and self._views[j] == "overview" and self._renders > 1
+                    and (self._renders - 1) % self.params.overview_every):
+                continue        # the whole-map view costs most (every wall in sight): kept from its last render
             self._renderer.update_scene(data, camera=cid)
             self._add_polyline(plan_pts, self._plan_rgba)
             self._add_polyline(trail_pts, self._trail_rgba)

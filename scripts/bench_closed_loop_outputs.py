@@ -22,7 +22,7 @@ from gpp_sim.rerun_log import RerunLogger  # noqa: E402
 from gpp_sim.scenarios import random_pairs  # noqa: E402
 from gpp_sim.sim import SimWorld, run  # noqa: E402
 from gpp_sim.video import VideoRecorder  # noqa: E402
-from gpp_sim.resources import aws_hospital_map
+from gpp_sim.resources import aws_hospital_map, map_for_script
 
 AWS = aws_hospital_map()
 
@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--video", action="store_true")
     args = ap.parse_args()
+    args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=15.0)
     run(world, *pairs[0])  # warm-up

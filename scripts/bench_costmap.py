@@ -15,7 +15,7 @@ from scipy import ndimage
 
 from gpp_sim.costmap import Costmap, CostmapParams
 from gpp_sim.maps import OccupancyMap
-from gpp_sim.resources import aws_hospital_map
+from gpp_sim.resources import aws_hospital_map, map_for_script
 
 DEFAULT = aws_hospital_map()
 
@@ -25,6 +25,7 @@ def main() -> None:
     ap.add_argument("map", nargs="?", default=str(DEFAULT))
     ap.add_argument("--repeat", type=int, default=21)
     args = ap.parse_args()
+    args.map = map_for_script(args.map)
     occ = OccupancyMap.load(args.map)
     params = CostmapParams(robot_radius=0.105, inflation_radius=0.55, cost_scaling_factor=10.0)
     free = occ.data != 100

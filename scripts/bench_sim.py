@@ -17,7 +17,7 @@ import mujoco
 
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
-from gpp_sim.resources import aws_hospital_map
+from gpp_sim.resources import aws_hospital_map, map_for_script
 
 AWS = aws_hospital_map()
 
@@ -38,6 +38,7 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
+    args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0)
     run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches

@@ -16,7 +16,7 @@ import numpy as np
 
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
-from gpp_sim.resources import aws_hospital_map
+from gpp_sim.resources import aws_hospital_map, map_for_script
 
 AWS = aws_hospital_map()
 
@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--planner", default="gpp")
     args = ap.parse_args()
+    args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0)
     rows, cte, ratios = [], [], []

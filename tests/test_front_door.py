@@ -211,3 +211,13 @@ def test_batch_cli_png_and_piped_progress(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err.splitlines()[0] == "batch: 1 scenarios to run; starting the cluster"
     assert _has_colour(tmp_path / "b.png", "#009E73") > 50
+
+
+def test_result_scripts_exit_2_with_one_line_when_the_map_is_missing(root, tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, str(root / "scripts" / "bench_costmap.py"), str(tmp_path / "gone.yaml")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.count("\n") == 1 and "gone.yaml not found" in res.stderr and "../shared/extmaps" in res.stderr

@@ -265,3 +265,46 @@ def test_ensure_gl_backend_keeps_a_set_value_and_renders_from_a_fresh_process(mo
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() in (["egl", "True"], ["osmesa", "True"])
+
+
+def test_overlay_writes_the_run_state_and_counts_replans(model, tmp_path):
+    """Issue 15: the default video had no legend or text; the overlay shows time, speed, distance, replans."""
+    video = VideoRecorder(model, tmp_path / "o.mp4", params=VideoParams(camera="both", overlay=True, **SMALL))
+    plain = VideoRecorder(model, tmp_path / "p.mp4", params=VideoParams(camera="both", **SMALL))
+    goal = (3.0, 1.0)
+    video.set_goal(goal, 0.25)
+    data = fresh(model)
+    mujoco.mj_forward(model, data)
+    plan_a = np.array([[1.0, 1.0], [3.0, 1.0]])
+    plan_b = np.array([[1.0, 1.0], [2.0, 1.5], [3.0, 1.0]])
+    lines = video._hud.lines(data)
+    x, y = data.xpos[RobotHandles.from_model(model).base_body, :2]
+    assert lines[0] == f"t {0.0:6.1f} s" and f"to goal {math.hypot(goal[0] - x, goal[1] - y):5.2f} m" in lines
+    assert lines[-1] == "replans 0"
+    with_text = video.render(data, plan_xy=plan_a).copy()
+    without = plain.render(data, plan_xy=plan_a).copy()
+    box = with_text[:40, :100].astype(int)
+    assert (np.abs(box - 20) <= 2).all(axis=2).mean() > 0.5          # dark box behind the text
+    assert (box > 200).all(axis=2).any()                             # white text in it
+    assert np.array_equal(with_text[100:220, 160:310], without[100:220, 160:310])   # the scene itself untouched
+    video.render(data, plan_xy=plan_b)
+    video.render(data, plan_xy=plan_b)
+    assert video._hud.lines(data)[-1] == "replans 1"
+    video.close()
+    plain.close()
+
+
+def test_overview_every_reuses_the_overview_between_renders(model, tmp_path):
+    video = VideoRecorder(model, tmp_path / "e.mp4", params=VideoParams(camera="both", overview_every=3, **SMALL))
+    data = fresh(model)
+    h = RobotHandles.from_model(model)
+    w = SMALL["width"]
+    frames = []
+    for k in range(4):
+        h.set_pose(model, data, 1.0 + 0.3 * k, 1.0, 0.0)
+        mujoco.mj_forward(model, data)
+        frames.append(video.render(data).copy())
+    over = [f[:, w:] for f in frames]
+    assert np.array_equal(over[0], over[1]) and np.array_equal(over[0], over[2]) and not np.array_equal(over[2], over[3])
+    assert not np.array_equal(frames[0][:, :w], frames[1][:, :w])     # the chase view follows every frame
+    video.close()

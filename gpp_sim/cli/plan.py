@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from ..errors import ConfigError, InputError, JobFailedError
+from ..errors import ConfigError, JobFailedError
 
 HELP = "plan a global path from a start to a goal pose on a map"
 
@@ -160,10 +160,6 @@ def draw_plan(costmap, plans, out: Path, *, start=None, goal=None, potentials=No
         ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
-    try:
-        fig.savefig(out)
-    except OSError as exc:
-        raise InputError(f"--png {out}: cannot write ({exc.strerror or exc})") from None
-    finally:
-        plt.close(fig)
-    return out
+    from ..figures import save_figure
+
+    return save_figure(fig, out)

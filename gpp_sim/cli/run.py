@@ -104,8 +104,9 @@ def _outputs(args, scenario: Scenario):
 
 
 def _view_size(camera: str) -> dict:
-    """Two views side by side at 480 x 360 each cost about what one 640 x 480 view does (CPU rendering)."""
-    return {"width": 480, "height": 360} if camera == "both" else {}
+    """Two views side by side at 480 x 360 each, the overview (which sees every wall) at a third of
+    the frames: about the cost of the chase view alone at 640 x 480 on the CPU renderer."""
+    return {"width": 480, "height": 360, "overview_every": 3} if camera == "both" else {}
 
 
 def planner_params_for_world(config):
