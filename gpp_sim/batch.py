@@ -157,8 +157,9 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     """Run one scenario in this process and return its row; every failure becomes an error row.
 
     Parameters map to the simulator as in ``gpp-sim run``: the scenario's
-    ``params`` feed the cost map, world, SimParams, planner and controller
-    (each takes the names it knows); ``params.planner`` overrides ``planner``.
+    ``params`` are read once (``nav2_params.config_from_mapping``) into the typed
+    objects of the cost map, world, SimParams, planner and controller;
+    ``params.planner`` overrides ``planner``.
     """
     t0 = time.perf_counter()
     info: dict[str, Any] = {"worker": _worker_name(), "world_cached": None, "task_s": None, "run_s": None,
@@ -166,10 +167,11 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     params = dict(s.params)
     planner = str(params.pop("planner", None) or s.planner)
     try:
-        from .sim import SimParams, run
+        from .nav2_params import config_from_mapping
+        from .sim import run
 
-        sim_params = SimParams.from_mapping({"seed": 0, **params, "planner": planner},
-                                            source=f"scenario {s.id} params")
+        config = config_from_mapping({"planner": planner, **params}, source=f"scenario {s.id} params")
+        sim_params = config.sim
         cache = cache if cache is not None else (worker_cache() or WorldCache(max_worlds=1))
         world, hit = cache.get(s.map, params, sim_params.physics_timestep)
         info["world_cached"] = hit
@@ -185,8 +187,8 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
                     raise ScenarioTimeout(f"exceeded the per-scenario timeout of {timeout:g} s (wall clock)")
 
         t_run, cpu_run = time.perf_counter(), time.process_time()
-        result = run(world, s.start, s.goal, params=sim_params, planner_params=params, controller_params=params,
-                     on_progress=on_progress)
+        result = run(world, s.start, s.goal, params=sim_params, planner_params=config.closed_loop_planner_params(),
+                     controller_params=config.controller.params, on_progress=on_progress)
         info["run_s"] = time.perf_counter() - t_run
         info["run_cpu_s"] = time.process_time() - cpu_run
     except ScenarioTimeout as exc:

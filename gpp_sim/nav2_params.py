@@ -34,7 +34,7 @@ import difflib
 import math
 import os
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Iterable, Mapping
 
 import yaml
@@ -166,6 +166,15 @@ class SimConfig:
     def given(self, component: str, key: str) -> bool:
         """Whether the user set ``key`` of ``component`` (rather than a default applying)."""
         return f"{component}.{key}" in self.explicit
+
+    def closed_loop_planner_params(self) -> PlannerParams:
+        """The planner's parameters in a MuJoCo world: where unknown cells are walls there
+        (``world.unknown == 'wall'``), the planner does not cross them unless ``allow_unknown``
+        was set explicitly."""
+        pp = self.planner.params
+        if self.world.unknown == "wall" and not self.given("planner", "allow_unknown"):
+            pp = replace(pp, allow_unknown=False)
+        return pp
 
 
 # --------------------------------------------------------------------------- key tables

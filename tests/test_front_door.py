@@ -209,7 +209,7 @@ def test_batch_cli_png_and_piped_progress(tmp_path, capsys):
     capsys.readouterr()
     assert main(["batch", str(scen), "--workers", "1", "--out", str(out), "--png", str(tmp_path / "b.png")]) == 0
     captured = capsys.readouterr()
-    assert captured.err.splitlines()[0] == "batch: 1 scenarios to run; starting the cluster"
+    assert captured.err.splitlines()[0] == "batch: running 1 scenarios on 1 workers"
     assert _has_colour(tmp_path / "b.png", "#009E73") > 50
 
 

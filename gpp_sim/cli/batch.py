@@ -98,12 +98,11 @@ def execute(args) -> int:
             progress.update(count["done"], text)
 
         if todo:
-            progress.stage(f"{todo} scenarios to run; starting the cluster"
-                           + (f" at {args.scheduler}" if args.scheduler else ""))
             with dask_client(workers=args.workers, scheduler=args.scheduler,
                              connect_timeout=args.connect_timeout) as client:
                 progress.t0 = progress.clock()      # the rate and ETA are the sweep's, not the cluster start's
-                progress.stage(f"running {todo} scenarios")
+                progress.stage(f"running {todo} scenarios on {len(client.scheduler_info().get('workers', {}))} "
+                               "workers")
                 progress.start_ticker(lambda: count["done"], text)
                 if stop.requested:
                     report = None

@@ -169,23 +169,23 @@ def execute(args) -> int:
         raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")
     scenarios, maps, source = build_scenarios(args, params)
     quiet = args.json == "-"
-    bar = None
-    if not quiet and sys.stderr.isatty():
-        from tqdm import tqdm
+    from ..progress import Progress, eta_text, rate_eta
 
-        bar = tqdm(total=len(scenarios) * len(planners), unit="row", file=sys.stderr, desc="bench")
+    total = len(scenarios) * len(planners)
+    progress = Progress("bench", total=total, quiet=quiet)
+    done = [0]
 
     def on_row(row) -> None:
-        if bar is not None:
-            bar.set_postfix_str(f"pair {row['pair']} {row['planner']}", refresh=False)
-            bar.update(1)
+        done[0] += 1
+        per_min, left = rate_eta(done[0], total, progress.elapsed())
+        progress.update(done[0], lambda: f"{done[0]} / {total} rows (pair {row['pair']} {row['planner']}), "
+                                         f"ETA {eta_text(left)}")
 
     try:
         result = run_benchmark(scenarios, planners=planners, repeat=args.repeat, params=params, maps=maps,
                                source=source, on_row=on_row)
     finally:
-        if bar is not None:
-            bar.close()
+        progress.close()
     cmd = command_line(args)
     result.doc["command"] = cmd
     doc = json_ready(result.doc)

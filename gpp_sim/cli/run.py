@@ -109,17 +109,6 @@ def _view_size(camera: str) -> dict:
     return {"width": 480, "height": 360, "overview_every": 3} if camera == "both" else {}
 
 
-def planner_params_for_world(config):
-    """The planner's parameters for a closed-loop world: where unknown cells are walls, the planner
-    does not cross them unless the parameters say ``allow_unknown`` explicitly."""
-    import dataclasses
-
-    pp = config.planner.params
-    if config.world.unknown == "wall" and not config.given("planner", "allow_unknown"):
-        pp = dataclasses.replace(pp, allow_unknown=False)
-    return pp
-
-
 def execute(args) -> int:
     from ..maps import OccupancyMap
     from ..progress import Progress
@@ -191,7 +180,7 @@ def execute(args) -> int:
         progress.update(done, text)
 
     try:
-        result = run(world, scenario.start, goal, params=config.sim, planner_params=planner_params_for_world(config),
+        result = run(world, scenario.start, goal, params=config.sim, planner_params=config.closed_loop_planner_params(),
                      controller_params=config.controller.params, logger=logger, video=video,
                      on_progress=None if progress.quiet else on_progress)
         deferred.extend(result.output_errors)
