@@ -14,7 +14,7 @@ A Nav2 file (``nav2_params.yaml``) is read by node and plugin namespace:
 * ``gpp_sim`` (optional): this project's own keys (sim, world, navigator, planner name).
 
 Nodes with no counterpart here (amcl, map_server, bt_navigator, behavior_server,
-smoother, velocity smoother, ...) are noted once, not per key. A plugin type this
+smoother, velocity smoother, ...) are skipped whole: the simulation has no such part. A plugin type this
 project does not have (DWB, MPPI, Smac) gives a warning naming it and what is used
 instead; values beyond the TurtleBot3 Burger's limits are clamped with a warning;
 an unknown key gives a warning with its full path and the closest known name.
@@ -245,7 +245,6 @@ class _Reader:
         self.values: dict[str, dict[str, tuple[Any, str]]] = {c: {} for c in FLAT_KEYS}
         self.values["_ignore"] = {}       # known keys of layers that have no counterpart here
         self.warnings: list[str] = []
-        self.notes: list[str] = []
 
     # ---- messages
     def warn(self, path: str, text: str) -> None:
@@ -331,10 +330,9 @@ class _Reader:
 
     def read_nav2(self, doc: Mapping[str, Any]) -> None:
         flat: dict[str, Any] = {}
-        ignored = []
         for node, block in doc.items():
             if node in _OTHER_NODES:
-                ignored.append(node)
+                continue
             elif node == "global_costmap" or node == "local_costmap":
                 self._costmap(node, *self._params_of(node, block))
             elif node == "planner_server":
@@ -352,8 +350,6 @@ class _Reader:
                 flat[node] = block
         if flat:
             self.read_flat(flat)
-        if ignored:
-            self.notes.append(f"{self.source}: not simulated here, ignored: {', '.join(ignored)}")
 
     def _costmap(self, node: str, params: Mapping[str, Any], path: str) -> None:
         own = _COSTMAP + (_LOCAL_OWN if node == "local_costmap" else ())
@@ -377,14 +373,14 @@ class _Reader:
                 sources = self._names(block.get("observation_sources", ""), f"{lpath}.observation_sources") \
                     if isinstance(block.get("observation_sources", ""), list) else \
                     str(block.get("observation_sources", "")).split()
-                self._keys(block, lpath, "local_costmap", _OBSTACLE, skip=sources) if node == "local_costmap" \
-                    else self._keys(block, lpath, "_ignore", _OBSTACLE, skip=sources)
+                # only the local cost map has an object for its obstacle layer; the global one's is checked
+                target = "local_costmap" if node == "local_costmap" else "_ignore"
+                self._keys(block, lpath, target, _OBSTACLE, skip=sources)
                 for src in sources:
                     if src in block:
                         spath = f"{lpath}.{src}"
                         if not isinstance(block[src], Mapping):
                             raise self.error(spath, f"expected a mapping (observation source), got {_kind(block[src])}")
-                        target = "local_costmap" if node == "local_costmap" else "_ignore"
                         self._keys(block[src], spath, target, ("obstacle_max_range", "raytrace_max_range"))
             else:
                 self.warn(lpath, f"layer {block['plugin']} is not simulated; ignored")
@@ -478,9 +474,10 @@ class _Reader:
             kwargs.update(fixed)
             try:
                 return cls(**kwargs)
-            except ConfigError as exc:
-                where = ", ".join(sorted({p for _, p in self.values[component].values()})[:1]) or component
-                raise ConfigError(f"{self.source}: {component} ({where}): {exc}") from None
+            except ConfigError as exc:   # a range check: name the key's path when the message names the key
+                key = str(exc).split(" ", 1)[0]
+                where = self.values[component].get(key, (None, component))[1]
+                raise ConfigError(f"{self.source}: {where}: {exc}") from None
 
         gcm = typed(CostmapParams, "global_costmap")
         local_cm = typed(CostmapParams, "local_costmap")

@@ -168,6 +168,8 @@ def test_unsupported_planner_plugin_warns_and_names_the_replacement(tmp_path):
            stateful: "yes"
      """, "controller_server.ros__parameters.goal_checker.stateful: expected true or false"),
     ("inflation_radius: [1, 2]\n", "inflation_radius: expected a number, got a list"),
+    ("global_costmap:\n  global_costmap:\n    ros__parameters:\n      robot_radius: -1\n",
+     "global_costmap.global_costmap.ros__parameters.robot_radius: robot_radius must be a finite number >= 0"),
 ])
 def test_bad_parameter_files_exit_2_naming_the_key_path_and_type(tmp_path, capsys, text, needle):
     path = _write(tmp_path, text)
