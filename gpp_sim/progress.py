@@ -78,7 +78,7 @@ class Progress:
         if self._bar is None:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self.total, file=self.stream, leave=False, dynamic_ncols=True,
+            self._bar = tqdm(total=self.total, desc=self.label, file=self.stream, leave=False, dynamic_ncols=True,
                              bar_format="{desc} |{bar}| {percentage:3.0f}%")
 
     def update(self, done: float, text: str | Callable[[], str]) -> None:
