@@ -221,3 +221,20 @@ def test_result_scripts_exit_2_with_one_line_when_the_map_is_missing(root, tmp_p
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr.count("\n") == 1 and "gone.yaml not found" in res.stderr and "../shared/extmaps" in res.stderr
+
+
+def test_run_body_clearance_is_null_when_nothing_came_near(tmp_path, capsys):
+    """Issue 15: a timed-out run far from walls printed the query's 0.6 m cap as '60.0 cm'."""
+    out = tmp_path / "r.json"
+    assert main(["run", "--map", "small", "--start", "1.5", "1.5", "0", "--goal", "6.5", "4", "0",
+                 "--max-time", "1", "--json", str(out)]) == 1
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "timeout" and doc["min_clearance_m"] is None
+    assert "body clearance n/a" in capsys.readouterr().out
+
+
+def test_run_start_and_goal_yaw_are_optional(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["run", "--map", "small", "--start", "1.0", "1.0", "--goal", "6.5", "4.0", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["start"] == [1.0, 1.0, 0.0] and doc["goal"] == [6.5, 4.0, 0.0] and doc["status"] == "arrived"
