@@ -24,7 +24,7 @@ frame is ``2 * width`` x ``height`` pixels (tracking left, overview right).
 
 ``overview_every`` (with ``camera='both'``) renders the overview, which sees every wall
 box and costs several times the chase view, only every k-th frame and reuses it in
-between (``gpp-sim run`` uses 3: the overview moves at 10 Hz, the chase view at 30).
+between (``gpp-sim run`` uses 6: the overview moves at 5 Hz, the chase view at 30).
 
 ``overlay`` (on in ``gpp-sim run``'s videos) writes a text box on each frame with
 Pillow: simulated time, speed, distance to the goal (``set_goal``), status and the

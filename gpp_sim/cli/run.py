@@ -104,9 +104,10 @@ def _outputs(args, scenario: Scenario):
 
 
 def _view_size(camera: str) -> dict:
-    """Two views side by side at 480 x 360 each, the overview (which sees every wall) at a third of
-    the frames: about the cost of the chase view alone at 640 x 480 on the CPU renderer."""
-    return {"width": 480, "height": 360, "overview_every": 3} if camera == "both" else {}
+    """Two views side by side at 480 x 360 each, the overview (which sees every wall box and costs
+    about 3x the chase view) at every 6th frame (5 Hz): close to the cost of the former default,
+    the chase view alone at 640 x 480, on the CPU renderer (scripts/bench_video_views.py)."""
+    return {"width": 480, "height": 360, "overview_every": 6} if camera == "both" else {}
 
 
 def execute(args) -> int:
