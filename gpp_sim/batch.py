@@ -187,7 +187,10 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
                     raise ScenarioTimeout(f"exceeded the per-scenario timeout of {timeout:g} s (wall clock)")
 
         t_run, cpu_run = time.perf_counter(), time.process_time()
-        result = run(world, s.start, s.goal, params=sim_params, planner_params=config.closed_loop_planner_params(),
+        from .goal_tolerance import planner_goal
+
+        goal = planner_goal(world.costmap, config.planner, s.start, s.goal)   # NavFn's tolerance, as in run
+        result = run(world, s.start, goal, params=sim_params, planner_params=config.closed_loop_planner_params(),
                      controller_params=config.controller.params, on_progress=on_progress)
         info["run_s"] = time.perf_counter() - t_run
         info["run_cpu_s"] = time.process_time() - cpu_run
@@ -203,6 +206,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
                 text += f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})"
         return error_row(s, text or type(exc).__name__, "exception", planner=planner, batch=info)
     row = _base_row(s, planner)
+    row["planned_goal"] = list(goal)
     res = result.to_json()
     row.update({k: res.get(k) for k in RUN_KEYS})
     row.update(error=None, error_type=None)

@@ -74,3 +74,13 @@ def navfn_goal(costmap: Costmap, start, goal, tolerance: float, *,
             x += res
         y += res
     return best
+
+
+def planner_goal(costmap: Costmap, planner, start, goal) -> tuple[float, ...]:
+    """The goal handed to the planner configured by ``planner`` (a ``nav2_params.PlannerConfig``):
+    ``goal`` itself without a tolerance or when nothing within it is reachable (the planner then
+    reports the goal as it stands), else :func:`navfn_goal`'s point."""
+    if planner.tolerance <= 0:
+        return tuple(goal)
+    used = navfn_goal(costmap, start, goal, planner.tolerance, allow_unknown=planner.params.allow_unknown)
+    return tuple(goal) if used is None else used

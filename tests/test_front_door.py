@@ -238,3 +238,15 @@ def test_run_start_and_goal_yaw_are_optional(tmp_path):
     assert main(["run", "--map", "small", "--start", "1.0", "1.0", "--goal", "6.5", "4.0", "--json", str(out)]) == 0
     doc = json.loads(out.read_text())
     assert doc["start"] == [1.0, 1.0, 0.0] and doc["goal"] == [6.5, 4.0, 0.0] and doc["status"] == "arrived"
+
+
+def test_batch_applies_the_scenario_planner_tolerance(wall_map):
+    """A scenario's NavFn tolerance reaches the closed loop in batch as in run (the goal is 0.14 m from a wall)."""
+    from gpp_sim.batch import WorldCache, run_scenario
+    from gpp_sim.scenarios import Scenario
+
+    params = {"robot_radius": 0.22, "cost_scaling_factor": 3.0, "tolerance": 0.5, "planner": "navfn"}
+    row = run_scenario(Scenario("tol", str(wall_map), (1.0, 1.5, 0.0), (2.26, 1.5, 0.0), "gpp", params),
+                       cache=WorldCache(max_worlds=1))
+    assert row["error"] is None and row["status"] == "arrived" and row["planner"] == "navfn"
+    assert row["planned_goal"][:2] == pytest.approx((2.16, 1.5), abs=1e-9)

@@ -62,17 +62,6 @@ def build(args) -> tuple:
     return occ, costmap, planner, config, name
 
 
-def planned_goal(costmap, config, start, goal):
-    """The goal handed to the planner: NavFn's tolerance applied when the planner config has one."""
-    if config.planner.tolerance <= 0:
-        return tuple(goal)
-    from ..goal_tolerance import navfn_goal
-
-    used = navfn_goal(costmap, start, goal, config.planner.tolerance,
-                      allow_unknown=config.planner.params.allow_unknown)
-    return tuple(goal) if used is None else used
-
-
 def execute(args) -> int:
     from .common import output_path, say
 
@@ -83,7 +72,9 @@ def execute(args) -> int:
     _, costmap, planner, config, name = build(args)
     from ..planner import Plan
 
-    used = planned_goal(costmap, config, start, goal)
+    from ..goal_tolerance import planner_goal
+
+    used = planner_goal(costmap, config.planner, start, goal)
     if used != tuple(goal):
         say(f"goal ({goal[0]:g}, {goal[1]:g}) cannot be reached; planning to ({used[0]:.3f}, {used[1]:.3f}), "
             f"{math.hypot(used[0] - goal[0], used[1] - goal[1]):.3f} m away, within the planner's tolerance "

@@ -113,7 +113,7 @@ def _view_size(camera: str) -> dict:
 def execute(args) -> int:
     from ..maps import OccupancyMap
     from ..progress import Progress
-    from .plan import planned_goal
+    from ..goal_tolerance import planner_goal
 
     scenario = _scenario(args)
     rrd, video_path, json_path, out_dir = _outputs(args, scenario)
@@ -141,7 +141,7 @@ def execute(args) -> int:
     world = SimWorld(occ, costmap_params=config.global_costmap, world_params=config.world,
                      physics_timestep=config.sim.physics_timestep)
     check_pose_on_map(world, scenario.start, "start")
-    goal = planned_goal(world.costmap, config, scenario.start, scenario.goal)
+    goal = planner_goal(world.costmap, config.planner, scenario.start, scenario.goal)
     if goal != tuple(scenario.goal):
         say(f"{scenario.id}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) cannot be reached; driving to "
             f"({goal[0]:.3f}, {goal[1]:.3f}) within the planner's tolerance {config.planner.tolerance:g} m",
