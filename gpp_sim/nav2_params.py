@@ -212,7 +212,7 @@ _ROS_ONLY = frozenset({
     "use_collision_detection", "max_allowed_time_to_collision_up_to_carrot", "use_interpolation",
     "allow_reversing", "use_final_approach_orientation", "map_topic", "subscribe_to_updates",
     "inf_is_valid", "expected_update_rate", "sensor_frame", "observation_persistence",
-    "trans_stopped_velocity", "rot_stopped_velocity", "required_movement_angle", "lookahead_dist",
+    "trans_stopped_velocity", "rot_stopped_velocity", "required_movement_angle",
     "enabled", "odom_topic", "speed_limit_topic", "costmap_update_timeout",
 })
 #: Nodes a simulation of one robot on a static map has no use for.
