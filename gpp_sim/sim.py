@@ -38,6 +38,7 @@ from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agre
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
 LOCALIZATION = ("ground_truth", "odometry")
+CLEARANCE_REACH_M = 0.6      # body clearance is measured up to this distance; farther is reported as null
 
 
 @dataclass(frozen=True)
@@ -248,7 +249,7 @@ class SimWorld:
         return cls(occ, costmap_params=CostmapParams.from_mapping(params, source="parameters"),
                    world_params=_world_params(params), physics_timestep=physics_timestep)
 
-    def clearance(self, data, *, reach: float = 0.6) -> float:
+    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M) -> float:
         """Smallest distance (m) between any robot collision geom and any wall; ``reach`` if none is closer."""
         import mujoco
 
@@ -268,7 +269,8 @@ def _world_params(params: Mapping[str, Any]) -> WorldParams:
 
 def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
     """Start/goal off the map, or whose footprint (at its yaw) overlaps a wall or lethal cell, or
-    whose robot body touches a world geom: InvalidPoseError naming the pose and what it overlaps."""
+    whose robot body touches a world geom: InvalidPoseError naming the pose and what it overlaps.
+    ``world`` may be anything with ``occ`` alone: then only the centre cell is checked."""
     import mujoco
 
     if not all(math.isfinite(float(v)) for v in pose):
@@ -281,9 +283,11 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
         w, h = f.size_m
         raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is off the map (x in [{f.origin_x:g}, "
                                f"{f.origin_x + w:g}], y in [{f.origin_y:g}, {f.origin_y + h:g}])")
-    cm = world.costmap
-    if cm.cost[r, c] == LETHAL:
+    cm = getattr(world, "costmap", None)
+    if (world.occ.occupied_at(r, c) if cm is None else cm.cost[r, c] == LETHAL):
         raise InvalidPoseError(f"{name} pose ({x:g}, {y:g}) is inside a wall (cell row {r}, col {c})")
+    if cm is None:  # only the map so far (a quick check before the world is built)
+        return
     desc = f"{name} pose ({x:g}, {y:g}, yaw {yaw:g})"
     polygon = cm.params.footprint or world.drive.footprint
     hits, off = footprint_hits(f, cm.cost == LETHAL, polygon, (x, y, yaw))
@@ -330,6 +334,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
 
     ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``, finished here
     with the final state) only read the state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
+    controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
     """
     import mujoco
 
@@ -353,17 +359,23 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                           "1 / (frequency x timestep) is an integer")
     dt_ctrl = n_sub * dt_phys
     guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
-    reach = max(0.6, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
+    reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
     h = world.handles
     drive = world.drive
-    names = {f.name for f in fields(PlannerParams)}
-    pp = {k: v for k, v in (planner_params or {}).items() if k in names}
-    planner = make_planner(params.planner, **pp)
-    ctrl_params = dict(controller_params or {})
-    ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
-    ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
-    ctrl_params.setdefault("controller_frequency", params.controller_frequency)
-    controller = make_controller(params.controller, ctrl_params)
+    if isinstance(planner_params, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
+        planner = make_planner(params.planner, planner_params)
+    else:
+        names = {f.name for f in fields(PlannerParams)}
+        pp = {k: v for k, v in (planner_params or {}).items() if k in names}
+        planner = make_planner(params.planner, **pp)
+    if controller_params is not None and not isinstance(controller_params, Mapping):
+        controller = make_controller(params.controller, controller_params)   # the controller's params object
+    else:
+        ctrl_params = dict(controller_params or {})
+        ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
+        ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
+        ctrl_params.setdefault("controller_frequency", params.controller_frequency)
+        controller = make_controller(params.controller, ctrl_params)
 
     data = mujoco.MjData(m)
     h.set_pose(m, data, *start)

@@ -100,7 +100,7 @@ def test_bad_unknown_policy_and_a_map_with_nothing_plannable_exit_2(tmp_path, ca
     assert main(["run", "--map", "small", "--start", "1", "1", "0", "--goal", "6.5", "4", "0",
                  "--params", str(params)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "unknown must be one of wall, free" in err
+    assert "unknown must be one of wall, free" in err.strip().splitlines()[-1] and "Traceback" not in err
 
     data = np.full((40, 40), 100, np.int8)
     data[5:35, 10:14] = 0                   # a 0.2 m wide slot: every cell within 0.105 m of a wall
@@ -109,8 +109,9 @@ def test_bad_unknown_policy_and_a_map_with_nothing_plannable_exit_2(tmp_path, ca
         SimWorld.from_map(tmp_path / "slot.yaml")
     assert main(["run", "--map", str(tmp_path / "slot.yaml"), "--start", "0.6", "1", "1.57",
                  "--goal", "0.6", "1.5", "1.57"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "nothing is plannable" in err and "slot.yaml" in err
+    err = capsys.readouterr().err  # progress lines may come first; the error is one line, no traceback
+    last = err.strip().splitlines()[-1]
+    assert "nothing is plannable" in last and "slot.yaml" in last and "Traceback" not in err
 
 
 # ---------------------------------------------------------------- poses checked with the whole body
