@@ -174,6 +174,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
         sim_params = config.sim
         cache = cache if cache is not None else (worker_cache() or WorldCache(max_worlds=1))
         world, hit = cache.get(s.map, params, sim_params.physics_timestep)
+        world = world.with_scene(s.obstacles, s.actors)
         info["world_cached"] = hit
         if planner not in cache.warmed:
             _warm_up(planner, world, s)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from .errors import ConfigError
@@ -198,26 +199,78 @@ def near_solid(solid: np.ndarray, radius_m: float, resolution: float) -> np.ndar
     return ndimage.binary_dilation(solid, structure=square_reach(radius_m, resolution))
 
 
-def inflate(static: np.ndarray, resolution: float, params: CostmapParams = CostmapParams()) -> np.ndarray:
-    """Apply the inflation layer to a static cost grid (vectorised, exact Euclidean distances)."""
+@njit(cache=True)
+def _stamp(static, rows, cols, kernel, solid):
+    """Max of ``kernel`` (costs by offset, centred) over every listed lethal cell; ``solid``:
+    a 0/1 kernel of the offsets that get INSCRIBED (solid cells), or an empty one."""
+    h, w = static.shape
+    kh, kw = kernel.shape
+    ch, cw = kh // 2, kw // 2
+    new = np.zeros((h, w), dtype=np.uint8)
+    sh, sw = solid.shape
+    sch, scw = sh // 2, sw // 2
+    for n in range(rows.size):
+        r, c = rows[n], cols[n]
+        for i in range(max(0, r - ch), min(h, r + ch + 1)):
+            ki = i - r + ch
+            for k in range(max(0, c - cw), min(w, c + cw + 1)):
+                v = kernel[ki, k - c + cw]
+                if v > new[i, k]:
+                    new[i, k] = v
+        for i in range(max(0, r - sch), min(h, r + sch + 1)):
+            for k in range(max(0, c - scw), min(w, c + scw + 1)):
+                if solid[i - r + sch, k - c + scw] and new[i, k] < 253:
+                    new[i, k] = 253
+    return new
+
+
+def inflate(static: np.ndarray, resolution: float, params: CostmapParams = CostmapParams(), *,
+            method: str = "auto") -> np.ndarray:
+    """Apply the inflation layer to a static cost grid (exact Euclidean distances between centres).
+
+    Few lethal cells (scan marks, small windows) are stamped with a kernel of costs by offset;
+    many go through one Euclidean distance transform (``method`` ``"stamp"`` or ``"edt"`` forces
+    one). Both give the same grid."""
     lethal = static == LETHAL
     out = static.copy()
     if not lethal.any():
         return out
-    if params.solid_cells:  # INSCRIBED overwrites unknown cells too, as any cost >= 253 does
-        inscribed = near_solid(lethal, params.inscribed_radius, resolution) & ~lethal
-        out[inscribed] = INSCRIBED
     radius_m = max(params.inflation_radius, params.inscribed_radius)
     # Squared distances between cell centres are integers: a lookup table on d^2
     # replaces exp() over the grid.
     d2_max = int(math.floor((radius_m / resolution) ** 2 * (1 + 1e-12) + 1e-9))
     table = cost_of_distance(np.sqrt(np.arange(d2_max + 1, dtype=np.float64)) * resolution,
                              params.inscribed_radius, radius_m, params.cost_scaling_factor)
+    k = int(math.isqrt(d2_max))
+    # Only lethal cells with a non-lethal 4-neighbour can be the nearest to a cell outside
+    # (one step towards that cell from any other lethal cell gets nearer), so only they are stamped.
+    edge = lethal.copy()
+    inner = np.zeros_like(lethal)
+    inner[1:-1, 1:-1] = (lethal[:-2, 1:-1] & lethal[2:, 1:-1] & lethal[1:-1, :-2] & lethal[1:-1, 2:])
+    edge &= ~inner
+    rows, cols = np.nonzero(edge)
+    if method == "stamp" or (method == "auto" and rows.size * (2 * k + 1) ** 2 < 100 * static.size):
+        off = np.arange(-k, k + 1)
+        d2 = off[:, None] ** 2 + off[None, :] ** 2
+        kernel = np.where(d2 <= d2_max, table[np.minimum(d2, d2_max)], 0).astype(np.uint8)
+        solid = (square_reach(params.inscribed_radius, resolution) if params.solid_cells
+                 else np.zeros((1, 1), dtype=np.bool_))
+        new = _stamp(static, rows.astype(np.int64), cols.astype(np.int64), kernel, solid)
+        return _combine(out, new, static, params)
     dist = ndimage.distance_transform_edt(~lethal)
     d2 = np.rint(dist * dist)
     near = d2 <= d2_max
     new = np.zeros(static.shape, dtype=np.uint8)
     new[near] = table[d2[near].astype(np.int64)]
+    if params.solid_cells:  # INSCRIBED overwrites unknown cells too, as any cost >= 253 does
+        inscribed = near_solid(lethal, params.inscribed_radius, resolution)
+        new[inscribed] = np.maximum(new[inscribed], INSCRIBED)
+    return _combine(out, new, static, params)
+
+
+def _combine(out: np.ndarray, new: np.ndarray, static: np.ndarray, params: CostmapParams) -> np.ndarray:
+    """Keep the larger of old and inflated costs; unknown cells take only costs >= INSCRIBED
+    (any non-zero one with ``inflate_unknown``)."""
     unknown = static == NO_INFORMATION
     if params.inflate_unknown:
         take_unknown = unknown & (new > FREE_SPACE)

@@ -36,6 +36,26 @@ def _inside(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return inside
 
 
+def _bbox_cells(frame: GridFrame, poly: np.ndarray):
+    res = frame.resolution
+    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+    c0 = int(math.floor((x0 - frame.origin_x) / res))
+    c1 = int(math.floor((x1 - frame.origin_x) / res))
+    r0 = int(math.floor((y0 - frame.origin_y) / res))
+    r1 = int(math.floor((y1 - frame.origin_y) / res))
+    cc, rr = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
+    return rr, cc, frame.origin_x + (cc + 0.5) * res, frame.origin_y + (rr + 0.5) * res
+
+
+def footprint_fill_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
+    """Cells whose centre lies inside the footprint at ``pose`` (what costmap_2d's footprint
+    clearing fills); cheap enough to run at every cost-map update."""
+    poly = footprint_at(polygon, pose)
+    rr, cc, cx, cy = _bbox_cells(frame, poly)
+    inner = _inside(cx, cy, poly)
+    return rr[inner], cc[inner]
+
+
 def footprint_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
     """Rows and columns (possibly off the map) of every cell whose square meets the footprint
     at ``pose``: cells holding a vertex, crossed by an edge, or whose centre lies inside."""
@@ -49,14 +69,7 @@ def footprint_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) 
         k = max(int(math.ceil(np.hypot(*(b - a)) / step)), 1)
         t = np.linspace(0.0, 1.0, k + 1)[:, None]
         pts.append(a + t * (b - a))
-    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
-    c0 = int(math.floor((x0 - frame.origin_x) / res))
-    c1 = int(math.floor((x1 - frame.origin_x) / res))
-    r0 = int(math.floor((y0 - frame.origin_y) / res))
-    r1 = int(math.floor((y1 - frame.origin_y) / res))
-    cc, rr = np.meshgrid(np.arange(c0, c1 + 1), np.arange(r0, r1 + 1))
-    cx = frame.origin_x + (cc + 0.5) * res
-    cy = frame.origin_y + (rr + 0.5) * res
+    rr, cc, cx, cy = _bbox_cells(frame, poly)
     inner = _inside(cx, cy, poly)
     edge = np.concatenate(pts)
     ec = np.floor((edge[:, 0] - frame.origin_x) / res).astype(np.int64)

@@ -45,28 +45,14 @@ from .costmap import CostmapParams
 from .errors import ConfigError
 from .planner.params import PlannerParams
 from .robot import BURGER
+from .layers import LayeredCostmapParams, ObstacleLayerParams
+from .navigator import NavigatorParams as NavigationParams
 from .sim import SimParams
 from .world import WorldParams
 
 
 
 # --------------------------------------------------------------------------- component objects
-
-
-@dataclass(frozen=True)
-class ObstacleLayerParams:
-    """costmap_2d ObstacleLayer / VoxelLayer settings (one scan source)."""
-
-    enabled: bool = True
-    obstacle_max_range: float = 2.5
-    raytrace_max_range: float = 3.0
-    footprint_clearing_enabled: bool = True
-    combination_method: int = 1        # 1: maximum (Nav2 default)
-
-    def __post_init__(self) -> None:
-        for name in ("obstacle_max_range", "raytrace_max_range"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ConfigError(f"{name} must be a number > 0 m, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -180,10 +166,14 @@ class SimConfig:
 # --------------------------------------------------------------------------- key tables
 
 #: component -> parameter names it takes (flat files send a key to each component naming it).
+_SIM_NESTED = {"navigator", "obstacle_layer", "global_costmap", "local_costmap", "local_costmap_costs"}
 _SIM_OWN = tuple(f.name for f in fields(SimParams)
                  if f.name not in {f2.name for f2 in fields(GoalCheckerParams)}
                  | {f2.name for f2 in fields(ProgressCheckerParams)} | {f2.name for f2 in fields(NavigatorParams)}
-                 | {"planner", "controller"})
+                 | {"planner", "controller"} | _SIM_NESTED)
+#: bt_navigator / behavior_server / controller_server behaviour (navigator.NavigatorParams)
+_NAVIGATION = tuple(f.name for f in fields(NavigationParams))
+_RPP_COLLISION = ("use_collision_detection", "max_allowed_time_to_collision_up_to_carrot")
 _LOCAL_OWN = ("width", "height", "resolution", "update_frequency", "rolling_window")
 _OBSTACLE = tuple(f.name for f in fields(ObstacleLayerParams))
 _COSTMAP = tuple(f.name for f in fields(CostmapParams))
@@ -197,6 +187,7 @@ FLAT_KEYS: Mapping[str, tuple[str, ...]] = {
     "goal_checker": tuple(f.name for f in fields(GoalCheckerParams)),
     "progress_checker": tuple(f.name for f in fields(ProgressCheckerParams)),
     "navigator": tuple(f.name for f in fields(NavigatorParams)),
+    "navigation": _NAVIGATION,
     "sim": _SIM_OWN,
     "world": tuple(f.name for f in fields(WorldParams)),
 }
@@ -208,8 +199,7 @@ _ROS_ONLY = frozenset({
     "max_obstacle_height", "min_obstacle_height", "raytrace_min_range", "obstacle_min_range",
     "publish_voxel_map", "origin_z", "z_resolution", "z_voxels", "mark_threshold", "unknown_threshold",
     "observation_sources", "expected_planner_frequency", "min_x_velocity_threshold",
-    "min_y_velocity_threshold", "min_theta_velocity_threshold", "failure_tolerance", "footprint_padding",
-    "use_collision_detection", "max_allowed_time_to_collision_up_to_carrot", "use_interpolation",
+    "min_y_velocity_threshold", "min_theta_velocity_threshold", "footprint_padding", "use_interpolation",
     "allow_reversing", "use_final_approach_orientation", "map_topic", "subscribe_to_updates",
     "inf_is_valid", "expected_update_rate", "sensor_frame", "observation_persistence",
     "trans_stopped_velocity", "rot_stopped_velocity", "required_movement_angle",
@@ -434,7 +424,9 @@ class _Reader:
         if "controller_frequency" in params:
             for comp in ("sim", "controller"):
                 self.put(comp, "controller_frequency", params["controller_frequency"], f"{path}.controller_frequency")
-        self._keys(params, path, "sim", (), skip=blocks | lists | {"controller_frequency"})
+        if "failure_tolerance" in params:
+            self.put("navigation", "failure_tolerance", params["failure_tolerance"], f"{path}.failure_tolerance")
+        self._keys(params, path, "sim", (), skip=blocks | lists | {"controller_frequency", "failure_tolerance"})
         for names, what in ((ctrl, "controller"), (goal, "goal checker"), (prog, "progress checker")):
             if len(names) > 1:
                 self.warn(path, f"{len(names)} {what}s listed ({', '.join(names)}); the first, {names[0]}, is used")
@@ -445,7 +437,10 @@ class _Reader:
             if kind in _CONTROLLER_PLUGINS:
                 self.put("controller", "controller", _CONTROLLER_PLUGINS[kind], f"{cpath}.plugin")
                 self.put("controller", "_plugin", plugin, f"{cpath}.plugin")
-                self._keys(params[ctrl[0]], cpath, "controller", _RPP)
+                self._keys(params[ctrl[0]], cpath, "controller", _RPP, skip=_RPP_COLLISION)
+                for key in _RPP_COLLISION:   # RPP's collision detection is the navigator's check here
+                    if key in params[ctrl[0]]:
+                        self.put("navigation", key, params[ctrl[0]][key], f"{cpath}.{key}")
             else:
                 self.warn(f"{cpath}.plugin", f"controller plugin {plugin} is not available here; Regulated Pure "
                                              "Pursuit with the Burger's defaults is used instead, its keys are ignored")
@@ -499,6 +494,12 @@ class _Reader:
         sim_kwargs.update({f.name: getattr(progress, f.name) for f in fields(ProgressCheckerParams)})
         sim_kwargs.update({f.name: getattr(navigator, f.name) for f in fields(NavigatorParams)})
         cname = self._name("controller", "controller", SimParams.controller)
+        sim_kwargs.update(
+            navigator=typed(NavigationParams, "navigation"),
+            obstacle_layer=lcm.obstacle_layer,
+            local_costmap=LayeredCostmapParams(update_frequency=lcm.update_frequency, rolling_window=lcm.rolling_window,
+                                               width=lcm.width, height=lcm.height, resolution=lcm.resolution),
+            local_costmap_costs=local_cm)
         sim = typed(SimParams, "sim", planner=pname, controller=cname, **sim_kwargs)
         ctrl_fixed = {"xy_goal_tolerance": goal_checker.xy_goal_tolerance,
                       "yaw_goal_tolerance": goal_checker.yaw_goal_tolerance,

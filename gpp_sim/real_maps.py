@@ -34,6 +34,9 @@ class Job:
     index: int
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
+    obstacles: tuple = ()      # gpp_sim.obstacles.Obstacle, not in the map
+    actors: tuple = ()         # gpp_sim.obstacles.Actor
+    params: tuple = ()         # (name, value) pairs for SimParams.from_mapping
 
     @property
     def key(self) -> str:
@@ -88,7 +91,8 @@ def run_chunk(jobs: list[Job]) -> list[dict]:
     world = SimWorld.from_map(jobs[0].map)
     rows = []
     for job in jobs:
-        r = run(world, job.start, job.goal, params=SimParams(planner=job.planner))
+        params = SimParams.from_mapping({**dict(job.params), "planner": job.planner}, source=job.key)
+        r = run(world.with_scene(job.obstacles, job.actors), job.start, job.goal, params=params)
         row = r.to_json()
         row.update(key=job.key, map=job.map, planner=job.planner, index=job.index,
                    start=list(job.start), goal=list(job.goal))

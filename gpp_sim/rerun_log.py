@@ -64,6 +64,10 @@ BODY = "world/robot/body"
 TRAJECTORY = "world/trajectory"
 SCAN = "world/scan"
 CARROT = "world/carrot"
+OBSTACLES = "world/obstacles"
+ACTORS = "world/actors"
+LOCAL_COSTMAP = "world/local_costmap"
+MARKS = "world/marks"
 LINEAR_VELOCITY = "plots/linear_velocity"
 ANGULAR_VELOCITY = "plots/angular_velocity"
 CROSS_TRACK_ERROR = "plots/cross_track_error"
@@ -111,6 +115,8 @@ class RerunParams:
     lidar_offset: tuple[float, float, float] = (-0.032, 0.0, 0.182)
     robot_height: float = 0.192
     costmap_opacity: float = 0.6
+    local_costmap_rate_hz: float = 1.0
+    global_costmap_period_s: float = 5.0
 
     def __post_init__(self) -> None:
         _positive("state_rate_hz", self.state_rate_hz, allow_inf=True)
@@ -127,6 +133,8 @@ class RerunParams:
         if len(self.lidar_offset) != 3 or not all(math.isfinite(float(v)) for v in self.lidar_offset):
             raise ConfigError(f"rerun lidar_offset must be three finite numbers (x, y, z), got {self.lidar_offset!r}")
         _positive("robot_height", self.robot_height)
+        _positive("local_costmap_rate_hz", self.local_costmap_rate_hz, allow_inf=True)
+        _positive("global_costmap_period_s", self.global_costmap_period_s)
         if not 0.0 <= self.costmap_opacity <= 1.0:
             raise ConfigError(f"rerun costmap_opacity must lie in [0, 1], got {self.costmap_opacity!r}")
 
@@ -432,6 +440,56 @@ class RerunLogger:
         self._scan_r.append(np.array(ranges, dtype=np.float64)[::s])
         self.scans_logged += 1
         self._flush_due()
+
+    def log_scene(self, obstacles) -> None:
+        """Obstacles that are not in the map, as outlines (static)."""
+        self._check_open()
+        if not obstacles:
+            return
+        strips = []
+        for o in obstacles:
+            ring = np.vstack([o.polygon(), o.polygon()[:1]])
+            strips.append(np.column_stack([ring, np.full(len(ring), 0.02)]).astype(np.float32))
+        self._rec.log(OBSTACLES, self._rr.LineStrips3D(strips, colors=[[230, 120, 20]], radii=0.015), static=True)
+
+    def log_actors(self, t: float, positions, radii) -> None:
+        """Actors (people, carts) at ``t``, at the state rate."""
+        self._check_open()
+        if t < getattr(self, "_next_actor", -math.inf) - 1e-9:
+            return
+        self._next_actor = t + (self._state_period or 0.0)
+        self._time(t)
+        xy = np.asarray(positions, dtype=np.float32).reshape(-1, 2)
+        self._rec.log(ACTORS, self._rr.Points3D(np.column_stack([xy, np.full(len(xy), 0.3)]),
+                                                radii=np.asarray(radii, dtype=np.float32), colors=[[40, 150, 230]]))
+
+    def log_costmaps(self, t: float, global_cm, local) -> None:
+        """The local cost map (rolling window) and the scan marks of the global one, at
+        ``local_costmap_rate_hz``; the whole global cost map every ``global_costmap_period_s``
+        when it changed."""
+        self._check_open()
+        p = self.params
+        if t < getattr(self, "_next_local", -math.inf) - 1e-9:
+            return
+        self._next_local = t + (0.0 if math.isinf(p.local_costmap_rate_hz) else 1.0 / p.local_costmap_rate_hz)
+        rr = self._rr
+        self._time(t)
+        self._rec.log(LOCAL_COSTMAP, self._grid(np.asarray(local.cost, dtype=np.uint8), local.frame,
+                                                rr.components.Colormap.RvizCostmap, z=0.004,
+                                                opacity=p.costmap_opacity, order=2.0))
+        marks = (global_cm.obstacles.grid == 254) & (global_cm.static != 254)
+        rows, cols = np.nonzero(marks)
+        x, y = global_cm.frame.cell_to_world(rows, cols)
+        self._rec.log(MARKS, rr.Points3D(np.column_stack([np.atleast_1d(x), np.atleast_1d(y),
+                                                          np.full(rows.size, 0.03)]).astype(np.float32),
+                                         radii=0.5 * global_cm.frame.resolution, colors=[[220, 30, 30]]))
+        if global_cm.updates and (t >= getattr(self, "_next_global", 0.0) - 1e-9
+                                  and global_cm.costmap is not getattr(self, "_global_seen", None)):
+            self._next_global = t + p.global_costmap_period_s
+            self._global_seen = global_cm.costmap
+            self._rec.log(COSTMAP, self._grid(np.asarray(global_cm.costmap.cost, dtype=np.uint8), global_cm.frame,
+                                              rr.components.Colormap.RvizCostmap, z=0.002,
+                                              opacity=p.costmap_opacity, order=1.0))
 
     def log_event(self, t: float, text: str, *, level: str = "INFO") -> None:
         """A run event (start, replan, collision, arrival) in the ``events`` text log."""

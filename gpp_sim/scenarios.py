@@ -10,6 +10,8 @@ Scenario YAML (paths relative to the file)::
         goal: [49.0, 20.0, 0.0]
         planner: gpp            # optional
         params: {inflation_radius: 0.55}   # optional overrides
+        obstacles: [{shape: box, pos: [20.0, 3.0], size: [0.6, 0.4]}]       # optional, not in the map
+        actors: [{radius: 0.25, speed: 0.6, waypoints: [[18, 2], [18, 6]]}]  # optional movers
     generate:
       - map: ../maps/hospital.yaml
         pairs: 50
@@ -37,6 +39,7 @@ from .config import read_yaml
 from .costmap import INSCRIBED, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams
 from .errors import ConfigError
 from .maps import OccupancyMap
+from .obstacles import Actor, Obstacle, check_scene, parse_scene
 from .resources import resolve_map
 
 Pose = tuple[float, float, float]
@@ -53,10 +56,17 @@ class Scenario:
     planner: str = "gpp"
     params: dict[str, Any] = field(default_factory=dict)
     optimal_length: float | None = None  # MovingAI rows: published optimal length (metres)
+    obstacles: tuple[Obstacle, ...] = ()  # things not in the map (gpp_sim.obstacles)
+    actors: tuple[Actor, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"id": self.id, "map": self.map, "start": list(self.start), "goal": list(self.goal),
-                "planner": self.planner, "params": dict(self.params), "optimal_length": self.optimal_length}
+        out = {"id": self.id, "map": self.map, "start": list(self.start), "goal": list(self.goal),
+               "planner": self.planner, "params": dict(self.params), "optimal_length": self.optimal_length}
+        if self.obstacles:
+            out["obstacles"] = [o.to_json() for o in self.obstacles]
+        if self.actors:
+            out["actors"] = [a.to_json() for a in self.actors]
+        return out
 
 
 def _pose(value: Any, where: str, key: str, *, need_yaw: bool = False) -> Pose:
@@ -94,6 +104,7 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         raise ConfigError(f"{p}: unknown top-level key {sorted(unknown)[0]!r} (use 'scenarios' or 'generate')")
     base = p.parent
     out: list[Scenario] = []
+    frames: dict[str, Any] = {}
     entries = doc.get("scenarios") or []
     if not isinstance(entries, list):
         raise ConfigError(f"{p}: 'scenarios' must be a list")
@@ -101,7 +112,7 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         where = f"{p}: scenarios[{i}]"
         if not isinstance(e, dict):
             raise ConfigError(f"{where}: each scenario is a mapping with id, map, start, goal")
-        bad = set(e) - {"id", "map", "start", "goal", "planner", "params", "optimal_length"}
+        bad = set(e) - {"id", "map", "start", "goal", "planner", "params", "optimal_length", "obstacles", "actors"}
         if bad:
             raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r}")
         for key in ("map", "start", "goal"):
@@ -113,9 +124,17 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         planner = e.get("planner", "gpp")
         if not isinstance(planner, str):
             raise ConfigError(f"{where}: 'planner' must be a planner name")
-        out.append(Scenario(str(e.get("id", f"{p.stem}-{i}")), _map_path(e["map"], base, where),
-                            _pose(e["start"], where, "start"), _pose(e["goal"], where, "goal"),
-                            planner, dict(params)))
+        sid = str(e.get("id", f"{p.stem}-{i}"))
+        map_path = _map_path(e["map"], base, where)
+        start, goal = _pose(e["start"], where, "start"), _pose(e["goal"], where, "goal")
+        obstacles, actors = parse_scene(e.get("obstacles"), e.get("actors"), f"{p}: scenario {sid!r}")
+        if obstacles or actors:
+            if map_path not in frames:
+                frames[map_path] = OccupancyMap.load(map_path).frame
+            fp = CostmapParams.from_mapping(params, source=where).footprint or TB3_BURGER_FOOTPRINT
+            check_scene(obstacles, actors, frame=frames[map_path], footprint=fp, start=start, goal=goal,
+                        where=f"{p}: scenario {sid!r}")
+        out.append(Scenario(sid, map_path, start, goal, planner, dict(params), obstacles=obstacles, actors=actors))
     gens = doc.get("generate") or []
     if not isinstance(gens, list):
         raise ConfigError(f"{p}: 'generate' must be a list")
@@ -259,5 +278,8 @@ def scenario_set_key(scenarios: Iterable[Scenario]) -> str:
 
     h = hashlib.sha256()
     for s in scenarios:
-        h.update(repr((s.id, s.map, s.start, s.goal, s.planner, sorted(s.params.items()))).encode())
+        key = (s.id, s.map, s.start, s.goal, s.planner, sorted(s.params.items()))
+        if s.obstacles or s.actors:
+            key += (s.obstacles, s.actors)
+        h.update(repr(key).encode())
     return h.hexdigest()[:16]

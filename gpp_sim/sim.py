@@ -18,22 +18,28 @@ same scenario and seed give the same trajectory bit for bit.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .control import make_controller
+from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
 from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
-from .footprint import footprint_hits
+from .footprint import footprint_fill_cells, footprint_hits
+from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
+                     ObstacleLayerParams, params_from_mapping)
 from .lidar import Lidar, LidarParams
+from .navigator import Navigator, NavigatorParams
+from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .maps import OccupancyMap
 from .robot import BURGER, DiffDriveSpec, RobotHandles
-from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agreement, sim_costmap,
+from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agreement, sim_costmap, sim_static_layer,
                     usable_cells, wall_geom_ids, wall_rects)
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
@@ -62,6 +68,11 @@ class SimParams:
     seed: int = 0
     settle_time: float = 0.3                   # zero command after arrival, then final errors
     goal_settle_timeout: float = 2.0           # within tolerance this long counts as arrived
+    navigator: NavigatorParams = NavigatorParams()
+    obstacle_layer: ObstacleLayerParams = ObstacleLayerParams()
+    global_costmap: LayeredCostmapParams = GLOBAL_COSTMAP
+    local_costmap: LayeredCostmapParams = LOCAL_COSTMAP
+    local_costmap_costs: CostmapParams | None = None   # the local cost map's inflation; None: the global one's
 
     def __post_init__(self) -> None:
         for name in ("goal_settle_timeout", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
@@ -81,10 +92,26 @@ class SimParams:
         if not isinstance(self.settle_time, (int, float)) or not 0 <= self.settle_time <= 10:
             raise ConfigError(f"settle_time must lie in [0, 10] s, got {self.settle_time!r}")
 
+        if self.navigator.perception and not self.lidar:
+            raise ConfigError("perception needs the lidar: set lidar: true, or perception: false for the "
+                              "ground-truth loop")
+
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
-        names = {f.name for f in fields(cls)}
-        kwargs = {k: v for k, v in values.items() if k in names}
+        """Flat keys for the loop, the navigator and the obstacle layer; ``global_costmap`` /
+        ``local_costmap`` may be mappings of their update settings."""
+        nested = {"navigator", "obstacle_layer", "global_costmap", "local_costmap", "local_costmap_costs"}
+        names = {f.name for f in fields(cls)} - nested
+        kwargs: dict[str, Any] = {k: v for k, v in values.items() if k in names}
+        kwargs["navigator"] = NavigatorParams.from_mapping(values, source=source)
+        kwargs["obstacle_layer"] = params_from_mapping(ObstacleLayerParams, values, source=source)
+        for key, base in (("global_costmap", GLOBAL_COSTMAP), ("local_costmap", LOCAL_COSTMAP)):
+            sub = values.get(key)
+            if sub is not None:
+                if not isinstance(sub, Mapping):
+                    raise ConfigError(f"{source}: {key} must be a mapping of its settings")
+                kwargs[key] = params_from_mapping(LayeredCostmapParams, {**base.__dict__, **sub},
+                                                  source=f"{source}: {key}")
         try:
             return cls(**kwargs)
         except (ConfigError, TypeError) as exc:
@@ -108,7 +135,12 @@ class RunResult:
     min_clearance_m: float = math.nan          # whole body to the nearest wall; null if none came within reach
     collision_part: str | None = None          # robot geom of the first collision (e.g. "left_wheel")
     collision_geom: str | None = None          # world geom it touched (e.g. "wall_17", "floor")
+    collided_with: str | None = None           # map | obstacle | actor, for a collision
     replans: int = 0
+    recoveries: int = 0
+    recovery_kinds: dict = field(default_factory=dict)   # kind -> count
+    min_actor_distance_m: float = math.nan     # robot body to the nearest actor (exact within 1 m)
+    events: list = field(default_factory=list)            # [t, kind, text]: replans, recoveries, ...
     cross_track_error_median_m: float = math.nan
     cross_track_error_p95_m: float = math.nan
     physics_steps: int = 0
@@ -134,10 +166,6 @@ class RunResult:
         return out
 
 
-def _angle_diff(a: float, b: float) -> float:
-    return (a - b + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def contact_guard(drive: DiffDriveSpec, reach_m: float, control_period_s: float, *, margin: float = 2.0) -> float:
     """Clearance (m) beyond which no robot point can touch a wall within one control period.
 
@@ -159,30 +187,60 @@ class SimWorld:
 
     def __init__(self, occ: OccupancyMap, *, costmap_params: CostmapParams = CostmapParams(),
                  world_params: WorldParams = WorldParams(), physics_timestep: float | None = None):
-        import mujoco
-
         self.occ = occ
         self.world_params = world_params
-        rects = wall_rects(occ, world_params, costmap_params)
-        self.costmap = sim_costmap(occ, world_params, costmap_params, rects=rects)
+        self.costmap_params = costmap_params
+        self.physics_timestep = physics_timestep
+        self._rects = wall_rects(occ, world_params, costmap_params)
+        self.static_layer = sim_static_layer(occ, world_params, costmap_params, rects=self._rects)
+        self.costmap = sim_costmap(occ, world_params, costmap_params, rects=self._rects)
         if not usable_cells(self.costmap.cost).any():
             raise MapError(f"{occ.source or 'map'}: every free cell lies within the robot's inscribed radius "
                            f"{self.costmap.params.inscribed_radius:g} m of a wall, so nothing is plannable; "
                            "use a map with wider free space or a smaller robot_radius / footprint")
-        self.model = build_world_model(occ, world_params, name=Path(occ.source or "world").stem,
-                                       costmap_params=costmap_params, rects=rects)
-        if physics_timestep is not None:
-            self.model.opt.timestep = float(physics_timestep)
-        self.handles = RobotHandles.from_model(self.model)
-        self.drive = DiffDriveSpec.from_model(self.model)
-        m = self.model
-        h = self.handles
+        self.obstacles: tuple[Obstacle, ...] = ()
+        self.actors: tuple[Actor, ...] = ()
+        self._bind(self._build())
+
+    def _build(self, obstacles=(), actors=()):
+        model = build_world_model(self.occ, self.world_params, name=Path(self.occ.source or "world").stem,
+                                  costmap_params=self.costmap_params, rects=self._rects,
+                                  obstacles=obstacles, actors=actors)
+        if self.physics_timestep is not None:
+            model.opt.timestep = float(self.physics_timestep)
+        return model
+
+    def with_scene(self, obstacles: Sequence[Obstacle] = (), actors: Sequence[Actor] = ()) -> "SimWorld":
+        """The same map with things it does not hold (a new MuJoCo model; cost map and walls shared)."""
+        obstacles, actors = tuple(obstacles), tuple(actors)
+        if obstacles == self.obstacles and actors == self.actors:
+            return self
+        other = copy.copy(self)
+        other.obstacles, other.actors = obstacles, actors
+        other._bind(self._build(obstacles, actors))
+        return other
+
+    def _bind(self, model) -> None:
+        """Resolve ids and per-geom tables of a compiled model."""
+        import mujoco
+
+        self.model = m = model
+        self.handles = h = RobotHandles.from_model(m)
+        self.drive = DiffDriveSpec.from_model(m)
         self.wall_ids = wall_geom_ids(m)
         self.floor_id = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
-        # Wall boxes' xy extents for the clearance query (axis-aligned, static).
+        name = lambda prefix, k: int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{prefix}{k}"))
+        self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
+        self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
+        self.actor_mocap = np.array([m.body_mocapid[m.geom_bodyid[g]] for g in self.actor_geoms], dtype=np.int32)
+        # Static solids' xy extents for the clearance query: wall boxes exactly, obstacles by bounding radius.
         pos, size = m.geom_pos[self.wall_ids], m.geom_size[self.wall_ids]
-        self._wall_lo = pos[:, :2] - size[:, :2]
-        self._wall_hi = pos[:, :2] + size[:, :2]
+        lo, hi = pos[:, :2] - size[:, :2], pos[:, :2] + size[:, :2]
+        if len(self.obstacle_ids):
+            op, rb = m.geom_pos[self.obstacle_ids, :2], m.geom_rbound[self.obstacle_ids, None]
+            lo, hi = np.vstack([lo, op - rb]), np.vstack([hi, op + rb])
+        self._solid_ids = np.concatenate([self.wall_ids, self.obstacle_ids]).astype(np.int32)
+        self._wall_lo, self._wall_hi = lo, hi
         self._robot_collide = np.array(sorted(h.collision_geoms), dtype=np.int32)
         # per geom: 0 not the robot's, 1 robot part that may rest on the floor, 2 any other robot part
         kind = np.zeros(m.ngeom, dtype=np.int8)
@@ -191,6 +249,32 @@ class SimWorld:
         kind[list(h.robot_geoms - h.collision_geoms)] = -1  # visual only: never in a contact
         self._kind = kind.tolist()
         self.reach_m = self._robot_reach()
+
+    def place_actors(self, data, t: float) -> None:
+        """Move every actor's mocap body to where it is at time ``t``."""
+        for k, a in enumerate(self.actors):
+            x, y = a.position(t)
+            data.mocap_pos[self.actor_mocap[k], 0] = x
+            data.mocap_pos[self.actor_mocap[k], 1] = y
+
+    def actor_distance(self, data, *, exact_within: float = 1.0) -> float:
+        """Robot body to the nearest actor (m): exact (``mj_geomDistance``) within ``exact_within``,
+        beyond it the lower bound centre distance - radius - robot reach; inf without actors."""
+        import mujoco
+
+        if not len(self.actors):
+            return math.inf
+        x, y = data.xpos[self.handles.base_body, :2]
+        best = math.inf
+        for k, g in enumerate(self.actor_geoms):
+            ax, ay = data.geom_xpos[g, :2]
+            bound = math.hypot(ax - x, ay - y) - self.actors[k].radius - self.reach_m
+            if bound > exact_within:
+                best = min(best, bound)
+                continue
+            for rg in self._robot_collide:
+                best = min(best, mujoco.mj_geomDistance(self.model, data, int(rg), int(g), exact_within, None))
+        return float(best)
 
     def _robot_reach(self) -> float:
         """Farthest point of any robot collision geom from the axle centre in the floor plane (m)."""
@@ -250,14 +334,15 @@ class SimWorld:
                    world_params=_world_params(params), physics_timestep=physics_timestep)
 
     def clearance(self, data, *, reach: float = CLEARANCE_REACH_M) -> float:
-        """Smallest distance (m) between any robot collision geom and any wall; ``reach`` if none is closer."""
+        """Smallest distance (m) between any robot collision geom and any wall or obstacle; ``reach`` if
+        none is closer."""
         import mujoco
 
         x, y = data.xpos[self.handles.base_body, :2]
         near = np.flatnonzero((self._wall_lo[:, 0] < x + reach) & (self._wall_hi[:, 0] > x - reach)
                               & (self._wall_lo[:, 1] < y + reach) & (self._wall_hi[:, 1] > y - reach))
         best = reach
-        for w in self.wall_ids[near]:
+        for w in self._solid_ids[near]:
             for g in self._robot_collide:
                 best = min(best, mujoco.mj_geomDistance(self.model, data, int(g), int(w), reach, None))
         return float(best)
@@ -323,8 +408,43 @@ class _Odometry:
         mid = self.yaw + 0.5 * dth
         self.x += ds * math.cos(mid)
         self.y += ds * math.sin(mid)
-        self.yaw = _angle_diff(self.yaw + dth, 0.0)
+        self.yaw = angle_diff(self.yaw + dth, 0.0)
         return self.x, self.y, self.yaw
+
+
+class Costmaps:
+    """The perception cost maps and their schedule: scans are buffered as they come and folded
+    into the global (``global_costmap.update_frequency``) and local cost maps when each is due."""
+
+    def __init__(self, world: SimWorld, params: SimParams):
+        static = world.costmap
+        self.footprint = static.params.footprint or world.drive.footprint
+        self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.obstacle_layer,
+                                       params.global_costmap)
+        self.local = LocalCostmap(params.local_costmap_costs or static.params, params.obstacle_layer,
+                                  params.local_costmap)
+        self._pending_global: list = []
+        self._pending_local: list = []
+        self._next_global = 0.0
+        self._next_local = 0.0
+
+    def add_scan(self, scan) -> None:
+        self._pending_global.append(scan)
+        self._pending_local.append(scan)
+
+    def update(self, t: float, pose) -> bool:
+        """Fold pending scans into the cost maps that are due; whether the global one changed."""
+        changed = False
+        fp = lambda frame: footprint_fill_cells(frame, self.footprint, pose)
+        if t >= self._next_local - 1e-9:
+            self._next_local = t + 1.0 / self.local.update_params.update_frequency
+            self.local.update(self._pending_local, pose, fp)
+            self._pending_local = []
+        if t >= self._next_global - 1e-9:
+            self._next_global = t + 1.0 / self.global_cm.update_params.update_frequency
+            changed = self.global_cm.update(self._pending_global, fp(self.global_cm.frame))
+            self._pending_global = []
+        return changed
 
 
 def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
@@ -332,8 +452,10 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         logger=None, video=None, on_progress: Callable[[float, float], None] | None = None) -> RunResult:
     """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened.
 
-    ``logger`` (a ``RerunLogger``) and ``video`` (a ``VideoRecorder``, finished here
-    with the final state) only read the state; ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    The world's obstacles and actors (:meth:`SimWorld.with_scene`) are in the physics and seen
+    by the lidar, never in the map. ``logger`` (a ``RerunLogger``) and ``video`` (a
+    ``VideoRecorder``, finished here with the final state) only read the state;
+    ``on_progress(sim_time, remaining_m)`` is called at the control rate.
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
     """
@@ -360,6 +482,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     dt_ctrl = n_sub * dt_phys
     guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
     reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
+    actor_reach = guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * dt_ctrl
     h = world.handles
     drive = world.drive
     if isinstance(planner_params, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
@@ -378,48 +501,72 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         controller = make_controller(params.controller, ctrl_params)
 
     data = mujoco.MjData(m)
+    world.place_actors(data, 0.0)
     h.set_pose(m, data, *start)
     lidar = Lidar(m, LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)) if params.lidar else None
+    nav_p = params.navigator
+    costmaps = Costmaps(world, params) if nav_p.perception else None
 
     result = RunResult(status="no_plan")
+    events: list = result.events
+
+    def on_event(t: float, kind: str, text: str) -> None:
+        events.append([round(t, 6), kind, text])
+        if logger is not None:
+            level = "ERROR" if kind == "aborted" else "WARN" if kind != "replan" or not nav_p.perception else "INFO"
+            logger.log_event(t, text, level=level)
+
+    navigator = Navigator(planner=planner, controller=controller, goal=goal, params=nav_p,
+                          global_costmap=costmaps.global_cm if costmaps else None,
+                          local=costmaps.local if costmaps else None, static_costmap=world.costmap,
+                          progress=ProgressChecker(start[:2], radius=params.required_movement_radius,
+                                                   allowance=params.movement_time_allowance),
+                          replan_distance=params.replan_distance, max_replans=params.max_replans,
+                          reach_m=world.reach_m, on_event=on_event)
+    next_scan = 0.0
+    if costmaps is not None:  # the cost maps run before navigation starts: see the start pose first
+        scan = lidar.scan(data)
+        next_scan += lidar.params.period
+        costmaps.add_scan(scan)
+        costmaps.update(0.0, start)
     try:
-        plan = planner.plan(world.costmap, start=start, goal=goal)
+        plan = navigator.start(0.0, start)
     except NoPathError as exc:
         result.message = str(exc)
         result.wall_time_s = time.perf_counter() - wall0
         if logger is not None:
             logger.log_event(0.0, f"no plan: {exc}", level="ERROR")
         return result
-    poses = np.asarray(plan.poses, dtype=np.float64)
     result.planning_time_s = float(plan.planning_time_s)
     result.path_length_m = float(plan.path_length_m)
-    result.plan_poses = poses
-    controller.reset(poses, world.costmap)
+    result.plan_poses = navigator.poses
     if logger is not None:
         logger.log_static(world.occ, world.costmap, drive.footprint)
         logger.log_event(0.0, f"start ({start[0]:.2f}, {start[1]:.2f}) -> goal ({goal[0]:.2f}, {goal[1]:.2f}), "
-                              f"plan {len(poses)} poses, {result.path_length_m:.2f} m")
-        logger.log_plan(0.0, poses, replan_index=0)
+                              f"plan {len(navigator.poses)} poses, {result.path_length_m:.2f} m")
+        logger.log_plan(0.0, navigator.poses, replan_index=0)
+        if hasattr(logger, "log_scene"):
+            logger.log_scene(world.obstacles)
 
     speed = float(getattr(controller.params, "desired_linear_vel", drive.max_linear_speed))
-    max_time = params.max_time or (2.0 * result.path_length_m / speed + 30.0)
+    max_time = params.max_time or (2.0 * result.path_length_m / speed + 30.0
+                                   + (60.0 if nav_p.perception else 0.0))
     enc_pos = h.encoder_pos_adr
     enc_vel = h.encoder_vel_adr
     odom = _Odometry(start, [data.sensordata[a] for a in enc_pos], drive) if params.localization == "odometry" else None
+    goal_check = GoalChecker(goal, xy_tolerance=params.xy_goal_tolerance, yaw_tolerance=params.yaw_goal_tolerance,
+                             settle_timeout=params.goal_settle_timeout, settle_time=params.settle_time)
+    collision_check = CollisionChecker(world)
 
     traj: list[tuple[float, float, float, float]] = []
-    cte: list[float] = []
     collisions = 0
     min_clear = math.inf
+    min_actor = math.inf
     travelled = 0.0
     last_xy = start[:2]
-    ref_xy, ref_t = start[:2], 0.0
-    next_scan = 0.0
-    replans = 0
     status = None
-    arrived_at = None
-    within_since = None
     steps = 0
+    plan_seen = navigator.plan
     trail: list[tuple[float, float]] = [start[:2]]
 
     while status is None:
@@ -433,50 +580,37 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         last_xy = true_pose[:2]
         clear = world.clearance(data, reach=reach)
         min_clear = min(min_clear, clear)
+        actor_d = world.actor_distance(data)
+        min_actor = min(min_actor, actor_d)
 
-        if arrived_at is not None:
+        scan = None
+        if lidar is not None and t >= next_scan - 1e-9:
+            scan = lidar.scan(data)
+            next_scan += lidar.params.period
+            if costmaps is not None:
+                costmaps.add_scan(scan)
+        if costmaps is not None:
+            costmaps.update(t, pose)
+
+        if goal_check.arrived_at is not None:
             cmd = (0.0, 0.0)
-            if t - arrived_at >= params.settle_time - 1e-9:
+            if goal_check.settled(t):
                 status = "arrived"
                 break
         else:
-            dxy = math.hypot(goal[0] - pose[0], goal[1] - pose[1])
-            dyaw = abs(_angle_diff(goal[2], pose[2]))
-            within = dxy <= params.xy_goal_tolerance and dyaw <= params.yaw_goal_tolerance
-            within_since = (within_since if within_since is not None else t) if within else None
+            dxy, dyaw = goal_check.errors(pose)
             # Within tolerance the controller may still be closing in and stopping;
             # the run is "arrived" once it has, or after goal_settle_timeout.
-            if within and (controller.goal_reached or t - within_since >= params.goal_settle_timeout):
-                arrived_at = t
+            if goal_check.update(t, pose, controller.goal_reached):
                 controller.notify_goal_reached()
                 cmd = (0.0, 0.0)
                 if logger is not None:
                     logger.log_event(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg")
             else:
-                cmd = controller.command(pose, meas, t)
-                err = float(controller.cross_track_error)
-                cte.append(err)
-                if err > params.replan_distance and replans < params.max_replans:
-                    replans += 1
-                    try:
-                        plan = planner.plan(world.costmap, start=pose, goal=goal)
-                    except (NoPathError, InvalidPoseError) as exc:
-                        if logger is not None:
-                            logger.log_event(t, f"replan {replans} failed: {exc}", level="WARN")
-                    else:
-                        poses = np.asarray(plan.poses, dtype=np.float64)
-                        controller.reset(poses, world.costmap)
-                        cmd = controller.command(pose, meas, t)
-                        if logger is not None:
-                            logger.log_event(t, f"replan {replans}: {err:.2f} m off the plan", level="WARN")
-                            logger.log_plan(t, poses, replan_index=replans)
-                if math.hypot(pose[0] - ref_xy[0], pose[1] - ref_xy[1]) >= params.required_movement_radius:
-                    ref_xy, ref_t = pose[:2], t
-                elif t - ref_t > params.movement_time_allowance and dxy > params.required_movement_radius:
-                    # (the slow final approach and rotation near the goal are left to the timeout)
-                    status = "stuck"
-                    result.message = (f"moved less than {params.required_movement_radius} m in "
-                                      f"{params.movement_time_allowance} s at ({pose[0]:.2f}, {pose[1]:.2f})")
+                cmd = navigator.command(t, pose, meas, dxy)
+                if navigator.status is not None:
+                    status = navigator.status
+                    result.message = navigator.message
                     break
             if t >= max_time:
                 status = "timeout"
@@ -488,49 +622,55 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         data.ctrl[h.wheel_actuators[1]] = rw
 
         if logger is not None:
+            if navigator.plan is not plan_seen:
+                plan_seen = navigator.plan
+                logger.log_plan(t, navigator.poses, replan_index=navigator.replans)
             carrot = getattr(controller, "carrot", None)
             logger.log_state(t, pose=true_pose, cmd=cmd, meas=meas,
                              cross_track_error=float(controller.cross_track_error), clearance=clear, carrot=carrot)
-        if lidar is not None and t >= next_scan - 1e-9:
-            scan = lidar.scan(data)
-            next_scan += lidar.params.period
-            if logger is not None:
+            if scan is not None:
                 logger.log_scan(t, pose=true_pose, angles=scan.angles, ranges=scan.ranges)
+            if hasattr(logger, "log_actors") and world.actors:
+                logger.log_actors(t, [a.position(t) for a in world.actors], [a.radius for a in world.actors])
+            if costmaps is not None and scan is not None and hasattr(logger, "log_costmaps"):
+                logger.log_costmaps(t, costmaps.global_cm, costmaps.local)
         if video is not None and video.due(t):
             if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
                 trail.append(true_pose[:2])
             try:
-                video.capture(data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail))
+                video.capture(data, plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail))
             except InputError as exc:  # a failing video must not cost the run: report it after
                 result.output_errors.append(exc)
                 video = None
         if on_progress is not None:
             on_progress(t, float(getattr(controller, "remaining_m", 0.0)))
 
-        # Farther than the guard from every wall no point of the robot can reach one
-        # within a control period, so the period is stepped in one call and contacts
-        # are checked at its end (tipping onto the floor persists and is seen there);
-        # nearer, every step is checked.
-        if clear > guard:
+        # Farther than the guard from every wall and obstacle (and from every actor by its
+        # travel too) no point of the robot can touch one within a control period, so the
+        # period is stepped in one call and contacts are checked at its end (tipping onto
+        # the floor persists and is seen there); nearer, every step is checked, and actors
+        # are moved every step.
+        hit = None
+        if clear > guard and actor_d > actor_reach:
             mujoco.mj_step(m, data, n_sub)
             steps += n_sub
-            hits, first = world.contacts(data)
+            hit = collision_check.check(data)
         else:
-            hits, first = 0, None
             for _ in range(n_sub):
+                world.place_actors(data, float(data.time))
                 mujoco.mj_step(m, data)
                 steps += 1
-                hits, first = world.contacts(data)
-                if hits:
+                hit = collision_check.check(data)
+                if hit is not None:
                     break
-        if hits:
-            collisions += hits
+        world.place_actors(data, float(data.time))
+        if hit is not None:
+            collisions += hit.count
             status = "collision"
             p = h.pose(data)
-            result.collision_part = world.geom_name(first[0])
-            result.collision_geom = world.geom_name(first[1])
-            result.message = (f"robot {result.collision_part} touched {result.collision_geom} at "
-                              f"({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s")
+            result.collision_part, result.collision_geom, result.collided_with = hit.part, hit.geom, hit.kind
+            result.message = (f"robot {hit.part} touched {hit.geom} at ({p[0]:.2f}, {p[1]:.2f}), "
+                              f"t = {data.time:.2f} s")
             if logger is not None:
                 logger.log_event(float(data.time), result.message, level="ERROR")
 
@@ -538,7 +678,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     traj.append((float(data.time), *final))
     if video is not None:  # the last frames are due up to the final state, which lives here
         try:
-            video.close(final_data=data, plan_xy=poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
+            video.close(final_data=data, plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
         except InputError as exc:
             result.output_errors.append(exc)
     result.status = status
@@ -547,9 +687,13 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.physics_steps = steps
     result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
     result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
-    result.final_yaw_error_rad = abs(_angle_diff(goal[2], final[2]))
+    result.final_yaw_error_rad = abs(angle_diff(goal[2], final[2]))
     result.min_clearance_m = float(min_clear) if min_clear < reach else math.nan
-    result.replans = replans
+    result.min_actor_distance_m = float(min_actor) if world.actors else math.nan
+    result.replans = navigator.replans
+    result.recoveries = len(navigator.recoveries)
+    result.recovery_kinds = {k: navigator.recoveries.count(k) for k in sorted(set(navigator.recoveries))}
+    cte = navigator.cross_track
     result.cross_track = np.asarray(cte)
     if cte:
         result.cross_track_error_median_m = float(np.median(cte))

@@ -26,7 +26,7 @@ import math
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from numba import njit
@@ -39,6 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import mujoco
 
     from .maps import OccupancyMap
+    from .obstacles import Actor, Obstacle
 
 WALL_CLASS = "wall"
 WALL_GROUP = 1
@@ -142,20 +143,29 @@ def wall_mask(occ: "OccupancyMap", params: WorldParams,
     return np.ascontiguousarray(lethal, dtype=np.bool_)
 
 
-def sim_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
-                costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None):
-    """The cost map that agrees with the world built by :func:`world_xml` for the same parameters:
-    every cell a wall box fills is LETHAL (unknown cells too under ``unknown='wall'``), and
-    lethal cells count as solid squares for the inscribed zone (``solid_cells``)."""
-    from dataclasses import replace
-
-    from .costmap import Costmap
-
+def sim_static_layer(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                     costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None) -> np.ndarray:
+    """The static layer that agrees with the world built by :func:`world_xml` for the same
+    parameters: LETHAL in every cell a wall box fills (unknown cells too under
+    ``unknown='wall'``), otherwise as costmap_2d's StaticLayer reads the map."""
     if rects is None:
         rects = wall_rects(occ, params, costmap_params)
     grid = solid_occupancy(occ, params).copy()
     grid[rects_mask(rects, grid.shape)] = 100
-    return Costmap.from_occupancy(grid, replace(costmap_params, solid_cells=True), frame=occ.frame)
+    return static_layer(grid, costmap_params)
+
+
+def sim_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None):
+    """The cost map of :func:`sim_static_layer` with lethal cells counted as solid squares for the
+    inscribed zone (``solid_cells``): no wall face within the inscribed radius of a usable cell."""
+    from dataclasses import replace
+
+    from .costmap import Costmap, inflate
+
+    cp = replace(costmap_params, solid_cells=True)
+    static = sim_static_layer(occ, params, costmap_params, rects=rects)
+    return Costmap(inflate(static, occ.resolution, cp), occ.frame, cp)
 
 
 def usable_cells(cost: np.ndarray) -> np.ndarray:
@@ -365,11 +375,13 @@ def _overview_camera(occ: "OccupancyMap", params: WorldParams) -> str:
 
 def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot_include: str,
               name: str = "world", source: str | None = None,
-              costmap_params: CostmapParams = CostmapParams(), rects: np.ndarray | None = None) -> str:
+              costmap_params: CostmapParams = CostmapParams(), rects: np.ndarray | None = None,
+              obstacles: Sequence["Obstacle"] = (), actors: Sequence["Actor"] = ()) -> str:
     """MJCF text of a world for ``occ``; ``robot_include`` is the include path of the robot file.
 
     ``costmap_params`` are those of the cost map the robot plans on: their lethal threshold
-    says which cells are walls; ``rects`` a precomputed :func:`wall_rects`.
+    says which cells are walls; ``rects`` a precomputed :func:`wall_rects`. ``obstacles`` and
+    ``actors`` (:mod:`gpp_sim.obstacles`) are things the map does not hold.
     """
     _check_map(occ, params)
     boxes = wall_boxes(occ, params, costmap_params, rects=rects)
@@ -403,6 +415,8 @@ def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot
         ' width="512" height="512"/>',
         '    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true"/>',
         '    <material name="wall" rgba="0.45 0.5 0.6 1"/>',
+        '    <material name="obstacle" rgba="0.85 0.45 0.1 1"/>',
+        '    <material name="actor" rgba="0.2 0.6 0.9 1"/>',
         "  </asset>",
         "  <worldbody>",
         '    <light name="sun" directional="true" castshadow="false" pos="0 0 10" dir="0.3 0.2 -1"'
@@ -414,6 +428,8 @@ def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot
     for k, (bx, by, sx, sy) in enumerate(boxes):
         lines.append(f'    <geom name="{WALL_PREFIX}{k}" class="{WALL_CLASS}" pos="{_f(bx)} {_f(by)} {_f(hz)}" '
                      f'size="{_f(sx)} {_f(sy)} {_f(hz)}"/>')
+    lines += ["    " + o.mjcf(k) for k, o in enumerate(obstacles)]
+    lines += ["    " + a.mjcf(k) for k, a in enumerate(actors)]
     hx, hy, hyaw = home_pose(occ, params, costmap_params)
     q = yaw_to_quat(hyaw)
     # qpos layout of the included robot: free joint (x y z qw qx qy qz), left and right wheel angles
@@ -481,12 +497,13 @@ def _place(spec, start) -> None:
 def build_world_model(occ: "OccupancyMap", params: WorldParams = WorldParams(), *,
                       start: tuple[float, float, float] | None = None,
                       name: str = "world", costmap_params: CostmapParams = CostmapParams(),
-                      rects: np.ndarray | None = None) -> "mujoco.MjModel":
+                      rects: np.ndarray | None = None, obstacles: Sequence["Obstacle"] = (),
+                      actors: Sequence["Actor"] = ()) -> "mujoco.MjModel":
     """Compiled world for ``occ`` with the robot's initial pose (qpos0) at ``start`` (x, y, yaw)."""
     import mujoco
 
     xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name,
-                    costmap_params=costmap_params, rects=rects)
+                    costmap_params=costmap_params, rects=rects, obstacles=obstacles, actors=actors)
     spec = mujoco.MjSpec.from_string(xml)
     _place(spec, start)
     return spec.compile()

@@ -14,6 +14,7 @@ from gpp_sim.cli import main
 from gpp_sim.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, MapError
 from gpp_sim.maps import OccupancyMap
+from gpp_sim.navigator import NavigatorParams
 from gpp_sim.planner import PLANNERS, make_planner
 from gpp_sim.resources import maps_dir
 from gpp_sim.robot import BURGER
@@ -22,6 +23,7 @@ from gpp_sim.sim import SimParams, SimWorld, contact_guard, run
 from gpp_sim.world import WorldParams, build_world_model, map_yaml_files, wall_geom_ids, world_agreement
 
 SMALL = str(maps_dir() / "small.yaml")
+GROUND_TRUTH = NavigatorParams(perception=False)  # stand-in controllers drive blind: no recoveries
 
 
 def _ros_maps(extmaps):
@@ -144,7 +146,7 @@ def test_only_a_wheel_touching_a_wall_is_a_collision_named_by_part(small, monkey
     face = _wall_face_x(small, 1.0)
     x = face - 0.115
     monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.1, -0.3))
-    result = run(small, (x, 1.0, math.pi / 2), (1.0, 4.0, 0.0), params=SimParams(replan_distance=100.0))
+    result = run(small, (x, 1.0, math.pi / 2), (1.0, 4.0, 0.0), params=SimParams(replan_distance=100.0, navigator=GROUND_TRUTH))
     assert result.status == "collision"
     assert result.collision_part == "right_wheel"
     assert result.collision_geom.startswith("wall_")
@@ -198,7 +200,7 @@ def test_a_low_control_rate_detects_contact_at_the_same_physics_step(small, monk
     out = {}
     for hz in (20.0, 2.0):
         r = run(small, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),
-                params=SimParams(controller_frequency=hz, replan_distance=100.0))
+                params=SimParams(controller_frequency=hz, replan_distance=100.0, navigator=GROUND_TRUTH))
         assert r.status == "collision" and r.collision_part == "base_collision"
         out[hz] = (r.physics_steps, r.trajectory[-1, 1])
     assert out[2.0] == out[20.0]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gpp_sim.costmap import (INSCRIBED, LETHAL, NO_INFORMATION, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams,
-                             static_layer)
+                             inflate, static_layer)
 from gpp_sim.errors import ConfigError
 from gpp_sim.grid import GridFrame
 from gpp_sim.maps import OccupancyMap
@@ -128,3 +128,23 @@ def test_from_mapping_reads_nav2_names_and_rejects_bad_types():
     assert (p.inflation_radius, p.cost_scaling_factor, p.inflate_unknown) == (0.3, 4.0, True)
     with pytest.raises(ConfigError, match="inflate_unknown"):
         CostmapParams.from_mapping({"inflate_unknown": "yes"}, source="p.yaml")
+
+
+@pytest.mark.parametrize("solid", [False, True])
+@pytest.mark.parametrize("params", [CostmapParams(), CostmapParams(robot_radius=0.22, inflation_radius=0.8,
+                                                                   cost_scaling_factor=3.0),
+                                    CostmapParams(inflate_unknown=True, inflation_radius=0.3)])
+def test_stamped_inflation_equals_the_distance_transform(params, solid):
+    """The kernel-stamping path (few lethal cells: scan marks, windows) and the EDT path agree
+    cell for cell, unknown cells included."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(7)
+    p = replace(params, solid_cells=solid)
+    for density in (0.002, 0.02, 0.2):
+        static = np.zeros((70, 90), np.uint8)
+        static[rng.random(static.shape) < density] = LETHAL
+        static[rng.random(static.shape) < 0.05] = NO_INFORMATION
+        a = inflate(static, 0.05, p, method="stamp")
+        b = inflate(static, 0.05, p, method="edt")
+        np.testing.assert_array_equal(a, b)

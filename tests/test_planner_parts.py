@@ -382,3 +382,18 @@ def test_reopen_under_astar_order_completes_and_corrects():
         assert (plan.diagnostics["reexpanded"] > 0) == reopen
         assert plan.diagnostics["reexpanded"] < 2 * cm.cost.size
     assert errors[True] <= 0.015 and errors[True] < 0.5 * errors[False]
+
+
+def test_path_min_clearance_equals_the_distance_transform_minimum():
+    """The ring search along the path gives what the full-map EDT gives, on random maps and paths."""
+    from gpp_sim.grid import GridFrame
+    from gpp_sim.planner.plan import lethal_distance, min_clearance, path_min_clearance
+
+    rng = np.random.default_rng(4)
+    for density in (0.0005, 0.01, 0.1):
+        cost = np.zeros((80, 120), np.uint8)
+        cost[rng.random(cost.shape) < density] = 254
+        frame = GridFrame(120, 80, 0.05, -1.0, 2.0)
+        poses = np.column_stack([rng.uniform(-1.0, 5.0, 30), rng.uniform(2.0, 6.0, 30), np.zeros(30)])
+        want = min_clearance(poses, lethal_distance(cost, 0.05), frame)
+        assert path_min_clearance(poses, cost, frame) == pytest.approx(want, rel=1e-12)

@@ -14,9 +14,11 @@ from gpp_sim.resources import maps_dir
 from gpp_sim.scenarios import load_scenarios, random_pairs
 from mujoco_checks import ConstantController
 
+from gpp_sim.navigator import NavigatorParams
 from gpp_sim.sim import SimParams, SimWorld, run
 
 SCENARIOS = load_scenarios(maps_dir() / "scenarios.yaml")
+GROUND_TRUTH = NavigatorParams(perception=False)  # stand-in controllers drive blind: no recoveries
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +102,7 @@ def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
     monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     # facing the dividing wall at x = 4 from 1 m away; the goal is behind it
-    result = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0), params=SimParams(replan_distance=100.0))
+    result = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0), params=SimParams(replan_distance=100.0, navigator=GROUND_TRUTH))
     assert result.status == "collision"
     assert result.collisions >= 1
     x = result.trajectory[-1, 1]
@@ -110,7 +112,7 @@ def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
 def test_a_robot_that_does_not_move_is_stuck(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
     monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.0, 0.0))
-    result = run(world, (1.0, 1.0, 0.0), (2.0, 3.0, 0.0), params=SimParams(movement_time_allowance=2.0))
+    result = run(world, (1.0, 1.0, 0.0), (2.0, 3.0, 0.0), params=SimParams(movement_time_allowance=2.0, navigator=GROUND_TRUTH))
     assert result.status == "stuck" and 2.0 < result.sim_time_s < 2.2
 
 

@@ -139,7 +139,7 @@ def execute(args) -> int:
         check_pose_on_map(on_map, scenario.goal, "goal")
     progress.stage(f"building the MuJoCo world of {scenario.map}")
     world = SimWorld(occ, costmap_params=config.global_costmap, world_params=config.world,
-                     physics_timestep=config.sim.physics_timestep)
+                     physics_timestep=config.sim.physics_timestep).with_scene(scenario.obstacles, scenario.actors)
     check_pose_on_map(world, scenario.start, "start")
     goal = planner_goal(world.costmap, config.planner, scenario.start, scenario.goal)
     if goal != tuple(scenario.goal):

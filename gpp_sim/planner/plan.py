@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from ..costmap import LETHAL
@@ -105,6 +106,47 @@ def min_clearance(poses: np.ndarray, distance: np.ndarray, frame) -> float:
     rows = np.clip(rows, 0, frame.height - 1)
     cols = np.clip(cols, 0, frame.width - 1)
     return float(distance[rows, cols].min())
+
+
+@njit(cache=True)
+def _path_min_clearance(rows, cols, lethal):
+    h, w = lethal.shape
+    best2 = np.inf
+    for n in range(rows.size):
+        r0, c0 = rows[n], cols[n]
+        k = 0
+        while True:
+            if k * k >= best2 or k > h + w:
+                break  # ring k is at least k cells away: it cannot hold a nearer lethal cell
+            for dr in range(-k, k + 1):
+                r = r0 + dr
+                if r < 0 or r >= h:
+                    continue
+                step = 1 if abs(dr) == k else 2 * k
+                dc = -k
+                while dc <= k:
+                    c = c0 + dc
+                    if 0 <= c < w and lethal[r, c]:
+                        d2 = dr * dr + dc * dc
+                        if d2 < best2:
+                            best2 = d2
+                    dc += step if step > 0 else 1
+            k += 1
+    return best2
+
+
+def path_min_clearance(poses: np.ndarray, cost: np.ndarray, frame) -> float:
+    """Smallest distance (m) from the centre of a cell under the poses to the nearest lethal cell
+    centre (what :func:`min_clearance` of :func:`lethal_distance` gives), by a ring search round
+    the path's cells that stops at the best found so far: no distance transform of the map."""
+    p = np.asarray(poses, dtype=np.float64)
+    if len(p) == 0:
+        return math.inf
+    cols = np.clip(np.floor((p[:, 0] - frame.origin_x) / frame.resolution).astype(np.int64), 0, frame.width - 1)
+    rows = np.clip(np.floor((p[:, 1] - frame.origin_y) / frame.resolution).astype(np.int64), 0, frame.height - 1)
+    cells = np.unique(rows * frame.width + cols)
+    best2 = _path_min_clearance(cells // frame.width, cells % frame.width, np.asarray(cost) == LETHAL)
+    return math.sqrt(best2) * frame.resolution if math.isfinite(best2) else math.inf
 
 
 def segment_samples(xy: np.ndarray, frame, *, samples_per_cell: int = SAMPLES_PER_CELL):

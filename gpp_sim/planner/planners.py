@@ -25,7 +25,7 @@ from . import navfn as nv
 from .costs import PaddedGrid
 from .orientation import apply_orientation
 from .params import PlannerParams
-from .plan import Plan, lethal_distance, min_clearance
+from .plan import Plan, lethal_distance, path_min_clearance
 from .traceback import descend, parent_path, BUFFER_FULL
 
 
@@ -209,7 +209,7 @@ class Planner:
         poses = apply_orientation(poses, self.params.orientation_mode, start_yaw=start_yaw, goal_yaw=goal_yaw,
                                   window_size=self.params.orientation_window_size)
         elapsed = time.perf_counter() - t0
-        clearance = min_clearance(poses, self.lethal_distance(costmap), costmap.frame)
+        clearance = path_min_clearance(poses, costmap.cost, costmap.frame)
         return Plan(poses, self.name, elapsed, diagnostics, min_clearance_m=clearance)
 
     @staticmethod

@@ -1,0 +1,318 @@
+"""Cost maps fed by the scan: costmap_2d's ObstacleLayer, a layered global cost map and a
+rolling local cost map (Nav2's semantics and parameter names).
+
+ObstacleLayer: each update first clears, for every scan ray with a return, the cells
+from the sensor to the hit point (ray traced, at most ``raytrace_max_range``), then
+marks LETHAL the hit cells nearer than ``obstacle_max_range``. The cell marked is the one
+the ray enters at the hit (half a cell past the hit point): a surface is the boundary of
+the solid behind it, and where a wall face lies on a cell boundary (as every wall the
+map extrudes does) the hit point itself falls in front of it for half the rays under
+1 cm range noise, which would thicken every wall by a cell; rays without a return
+neither clear nor mark (``inf_is_valid`` false); cells under the footprint are cleared
+(``footprint_clearing_enabled``). The layer is combined with the static layer by
+maximum (costmap_2d's updateWithMax: a mark overwrites unknown, clearing never lowers
+a static cost), and the inflation layer runs on top. The global cost map re-inflates
+only the window round the cells that changed (inflation is local), so an update costs
+about as much as the scans' ray tracing; the local cost map is a small rolling window
+(obstacle + inflation, no static layer, as in Nav2's default local cost map).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+from numba import njit
+
+from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, inflate
+from .errors import ConfigError
+from .grid import GridFrame
+
+
+def _positive(owner: str, name: str, v: Any, *, allow_zero: bool = False) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (
+            v == 0 and not allow_zero):
+        raise ConfigError(f"{owner}: {name} must be a number {'>=' if allow_zero else '>'} 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class ObstacleLayerParams:
+    """Nav2 ObstacleLayer parameters (per observation source, here the one scan)."""
+
+    enabled: bool = True
+    obstacle_max_range: float = 2.5
+    obstacle_min_range: float = 0.0
+    raytrace_max_range: float = 3.0
+    raytrace_min_range: float = 0.0
+    footprint_clearing_enabled: bool = True
+    combination_method: int = 1        # 1: maximum (Nav2's default, the one simulated)
+
+    def __post_init__(self) -> None:
+        for f in ("obstacle_max_range", "raytrace_max_range"):
+            _positive("obstacle layer", f, getattr(self, f))
+        for f in ("obstacle_min_range", "raytrace_min_range"):
+            _positive("obstacle layer", f, getattr(self, f), allow_zero=True)
+        if self.combination_method != 1:
+            raise ConfigError(f"combination_method {self.combination_method!r} is not simulated; use 1 (maximum)")
+
+
+@dataclass(frozen=True)
+class LayeredCostmapParams:
+    """Update rate and, for a rolling window, its size (Nav2 names; local defaults 3 x 3 m, 0.05 m, 5 Hz)."""
+
+    update_frequency: float = 1.0
+    rolling_window: bool = False
+    width: float = 3.0
+    height: float = 3.0
+    resolution: float = 0.05
+
+    def __post_init__(self) -> None:
+        for f in ("update_frequency", "width", "height", "resolution"):
+            _positive("cost map", f, getattr(self, f))
+
+
+GLOBAL_COSTMAP = LayeredCostmapParams(update_frequency=1.0)
+LOCAL_COSTMAP = LayeredCostmapParams(update_frequency=5.0, rolling_window=True)
+
+
+def params_from_mapping(cls, values: Mapping[str, Any], *, source: str):
+    """A frozen parameter dataclass from the keys of ``values`` that it knows."""
+    names = {f.name for f in fields(cls)}
+    try:
+        return cls(**{k: v for k, v in values.items() if k in names})
+    except (ConfigError, TypeError) as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+@njit(cache=True)
+def _grow(bbox, r, c):
+    """Grow the bounds ``(r0, c0, r1, c1)`` (ends exclusive) over cell (r, c)."""
+    bbox[0] = min(bbox[0], r)
+    bbox[1] = min(bbox[1], c)
+    bbox[2] = max(bbox[2], r + 1)
+    bbox[3] = max(bbox[3], c + 1)
+
+
+@njit(cache=True)
+def _trace(grid, frame_x0, frame_y0, res, ox, oy, ex, ey, valid, clear_max, clear_min, mark_max, mark_min,
+           mark_depth, bbox):
+    """Clear along every valid ray, then mark the hits; grow ``bbox`` (r0, c0, r1, c1) over changed cells."""
+    h, w = grid.shape
+    oc = int(math.floor((ox - frame_x0) / res))
+    orow = int(math.floor((oy - frame_y0) / res))
+    n = ex.shape[0]
+    for i in range(n):
+        if not valid[i]:
+            continue
+        dx, dy = ex[i] - ox, ey[i] - oy
+        d = math.hypot(dx, dy)
+        if d <= clear_min:
+            continue
+        s = min(1.0, clear_max / d) if d > 0 else 1.0
+        tx, ty = ox + dx * s, oy + dy * s
+        c1 = int(math.floor((tx - frame_x0) / res))
+        r1 = int(math.floor((ty - frame_y0) / res))
+        # Bresenham from the sensor cell to the clipped end cell, end cell included
+        c, r = oc, orow
+        dc, dr = abs(c1 - c), abs(r1 - r)
+        sc = 1 if c1 >= c else -1
+        sr = 1 if r1 >= r else -1
+        err = dc - dr
+        while True:
+            if 0 <= r < h and 0 <= c < w and grid[r, c] != FREE_SPACE:
+                grid[r, c] = FREE_SPACE
+                _grow(bbox, r, c)
+            if c == c1 and r == r1:
+                break
+            e2 = 2 * err
+            if e2 > -dr:
+                err -= dr
+                c += sc
+            if e2 < dc:
+                err += dc
+                r += sr
+    for i in range(n):
+        if not valid[i]:
+            continue
+        d = math.hypot(ex[i] - ox, ey[i] - oy)
+        if d >= mark_max or d < mark_min or d <= 0:
+            continue
+        # the cell the ray enters at the hit: half a cell past the hit point
+        f = 1.0 + mark_depth / d
+        c = int(math.floor((ox + (ex[i] - ox) * f - frame_x0) / res))
+        r = int(math.floor((oy + (ey[i] - oy) * f - frame_y0) / res))
+        if 0 <= r < h and 0 <= c < w and grid[r, c] != LETHAL:
+            grid[r, c] = LETHAL
+            _grow(bbox, r, c)
+
+
+def scan_endpoints(scan) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
+    """(origin x, origin y, hit x, hit y, has-return) of a ``LidarScan`` in the floor plane
+    (computed once per scan: both cost maps read it)."""
+    cached = getattr(scan, "_endpoints", None)
+    if cached is not None:
+        return cached
+    ok = np.isfinite(scan.ranges)
+    r = np.where(ok, scan.ranges, 0.0)
+    local = np.column_stack([r * np.cos(scan.angles), r * np.sin(scan.angles), np.zeros_like(r)])
+    pts = scan.origin + local @ scan.rotation.T
+    out = (float(scan.origin[0]), float(scan.origin[1]), pts[:, 0].copy(), pts[:, 1].copy(), ok)
+    object.__setattr__(scan, "_endpoints", out)
+    return out
+
+
+class ObstacleLayer:
+    """Marks and clears from scans on a grid of ``frame`` (LETHAL / FREE / NO_INFORMATION)."""
+
+    def __init__(self, frame: GridFrame, params: ObstacleLayerParams = ObstacleLayerParams(), *,
+                 default: int = NO_INFORMATION):
+        self.frame = frame
+        self.params = params
+        self.default = default
+        self.grid = np.full(frame.shape, default, dtype=np.uint8)
+        self.marks = 0  # cells marked by the scans so far (for events and tests)
+
+    def reset(self) -> None:
+        self.grid.fill(self.default)
+
+    def update(self, scans: Iterable, footprint_cells: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> tuple[int, int, int, int] | None:
+        """Apply scans (and footprint clearing); the changed cells' bounds ``(r0, c0, r1, c1)`` or None."""
+        f, p = self.frame, self.params
+        bbox = np.array([f.height, f.width, 0, 0], dtype=np.int64)
+        for scan in scans:
+            ox, oy, ex, ey, ok = scan_endpoints(scan)
+            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, ox, oy, ex, ey, ok,
+                   p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range, p.obstacle_min_range,
+                   0.5 * f.resolution, bbox)
+        if footprint_cells is not None and p.footprint_clearing_enabled:
+            rows, cols = footprint_cells
+            on = (rows >= 0) & (rows < f.height) & (cols >= 0) & (cols < f.width)
+            rows, cols = rows[on], cols[on]
+            sel = self.grid[rows, cols] != FREE_SPACE
+            if sel.any():
+                self.grid[rows[sel], cols[sel]] = FREE_SPACE
+                bbox[0] = min(bbox[0], rows[sel].min()); bbox[1] = min(bbox[1], cols[sel].min())
+                bbox[2] = max(bbox[2], rows[sel].max() + 1); bbox[3] = max(bbox[3], cols[sel].max() + 1)
+        if bbox[0] >= bbox[2]:
+            return None
+        return int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])
+
+    def shift_to(self, frame: GridFrame) -> None:
+        """Move a rolling window to ``frame`` (same size and resolution), keeping the overlap."""
+        old, res = self.frame, self.frame.resolution
+        dc = int(round((frame.origin_x - old.origin_x) / res))
+        dr = int(round((frame.origin_y - old.origin_y) / res))
+        if dc == 0 and dr == 0:
+            self.frame = frame
+            return
+        new = np.full(frame.shape, self.default, dtype=np.uint8)
+        h, w = frame.shape
+        r0, r1 = max(dr, 0), min(h + dr, h)
+        c0, c1 = max(dc, 0), min(w + dc, w)
+        if r0 < r1 and c0 < c1:
+            new[r0 - dr:r1 - dr, c0 - dc:c1 - dc] = self.grid[r0:r1, c0:c1]
+        self.grid = new
+        self.frame = frame
+
+
+def _inflation_cells(params: CostmapParams, resolution: float) -> int:
+    """How far (cells) a lethal cell's inflation or inscribed zone reaches."""
+    reach = max(params.inflation_radius, params.inscribed_radius + resolution * math.sqrt(0.5))
+    return int(math.ceil(reach / resolution)) + 1
+
+
+class GlobalCostmap:
+    """Static + obstacle + inflation layers on the map's frame; ``costmap`` is the latest snapshot."""
+
+    def __init__(self, static: np.ndarray, frame: GridFrame, params: CostmapParams,
+                 layer: ObstacleLayerParams = ObstacleLayerParams(),
+                 update: LayeredCostmapParams = GLOBAL_COSTMAP):
+        self.static = static
+        self.frame = frame
+        self.params = params
+        self.update_params = update
+        self.obstacles = ObstacleLayer(frame, layer)
+        self.cost = inflate(static, frame.resolution, params)
+        self._base = self.cost.copy()  # static + inflation: what clearing the layer returns to
+        self.costmap = Costmap(self.cost.copy(), frame, params)
+        self._reach = _inflation_cells(params, frame.resolution)
+        self.updates = 0
+
+    def _reinflate(self, bbox) -> None:
+        r0, c0, r1, c1 = bbox
+        h, w = self.frame.shape
+        R = self._reach
+        a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
+        i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
+        obs = self.obstacles.grid[a0:a1, b0:b1]
+        combined = np.where(obs == LETHAL, np.uint8(LETHAL), self.static[a0:a1, b0:b1])
+        win = inflate(combined, self.frame.resolution, self.params)
+        self.cost[i0:i1, j0:j1] = win[i0 - a0:i1 - a0, j0 - b0:j1 - b0]
+
+    def update(self, scans, footprint_cells=None) -> bool:
+        """Fold ``scans`` in and publish a new snapshot; whether any cost changed."""
+        self.updates += 1
+        bbox = self.obstacles.update(scans, footprint_cells)
+        if bbox is None:
+            return False
+        self._reinflate(bbox)
+        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+        return True
+
+    def clear(self) -> None:
+        """ClearEntireCostmap: forget every mark (back to the static layer)."""
+        self.obstacles.reset()
+        self.cost[:] = self._base
+        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+
+
+class LocalCostmap:
+    """Rolling window round the robot: obstacle + inflation layers (Nav2's default local cost map)."""
+
+    def __init__(self, params: CostmapParams, layer: ObstacleLayerParams = ObstacleLayerParams(),
+                 update: LayeredCostmapParams = LOCAL_COSTMAP):
+        self.params = replace(params, solid_cells=False)
+        self.update_params = update
+        res = update.resolution
+        self._w = max(int(round(update.width / res)), 1)
+        self._h = max(int(round(update.height / res)), 1)
+        self.obstacles = ObstacleLayer(self._frame_at(0.0, 0.0), layer, default=FREE_SPACE)
+        self.cost = np.zeros((self._h, self._w), dtype=np.uint8)
+        self.updates = 0
+
+    @property
+    def frame(self) -> GridFrame:
+        return self.obstacles.frame
+
+    def _frame_at(self, x: float, y: float) -> GridFrame:
+        res = self.update_params.resolution
+        ox = math.floor((x - 0.5 * self._w * res) / res) * res
+        oy = math.floor((y - 0.5 * self._h * res) / res) * res
+        return GridFrame(self._w, self._h, res, ox, oy)
+
+    def update(self, scans, pose, footprint_cells_fn=None) -> None:
+        """Roll to ``pose``, fold ``scans`` in, re-inflate (the window is small)."""
+        self.updates += 1
+        self.obstacles.shift_to(self._frame_at(pose[0], pose[1]))
+        cells = footprint_cells_fn(self.frame) if footprint_cells_fn is not None else None
+        self.obstacles.update(scans, cells)
+        self.cost = inflate(self.obstacles.grid, self.frame.resolution, self.params)
+
+    def clear(self) -> None:
+        self.obstacles.reset()
+        self.cost.fill(FREE_SPACE)
+
+    def cost_at(self, x: float, y: float) -> int:
+        """Cost under (x, y); FREE outside the window."""
+        r, c = self.frame.world_to_cell(x, y)
+        if 0 <= r < self._h and 0 <= c < self._w:
+            return int(self.cost[r, c])
+        return FREE_SPACE
+
+    def in_collision(self, x: float, y: float) -> bool:
+        """Nav2's check for a circular robot: the centre cell at INSCRIBED or above (unknown is free here)."""
+        c = self.cost_at(x, y)
+        return INSCRIBED <= c < NO_INFORMATION

@@ -1,0 +1,250 @@
+"""Things that are not in the map: static obstacles and kinematic actors (people, carts).
+
+Scenario entries (positions in metres, sizes full lengths)::
+
+    obstacles:
+      - {shape: box, pos: [x, y], size: [lx, ly], yaw: 0.0}
+      - {shape: cylinder, pos: [x, y], radius: 0.2}
+    actors:
+      - {radius: 0.25, speed: 0.6, waypoints: [[x, y], [x, y]], mode: pingpong, start_time: 0.0}
+
+In the MuJoCo world obstacles are static geoms ``obstacle_<k>`` and actors mocap
+bodies ``actor_<k>`` (a cylinder geom of the same name) moved along their waypoints
+at constant speed; both are in geom group 0 with the floor, so the lidar sees them
+and contacts with the robot count, while the map's walls stay alone in the wall group.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .errors import ConfigError
+
+SHAPES = ("box", "cylinder")
+MODES = ("once", "loop", "pingpong")
+OBSTACLE_PREFIX = "obstacle_"
+ACTOR_PREFIX = "actor_"
+SCENE_GROUP = 0
+
+
+def _num(value: Any, where: str, key: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{where}: '{key}' must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ConfigError(f"{where}: '{key}' must be > 0, got {value!r}")
+    if nonneg and value < 0:
+        raise ConfigError(f"{where}: '{key}' must be >= 0, got {value!r}")
+    return float(value)
+
+
+def _xy(value: Any, where: str, key: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ConfigError(f"{where}: '{key}' must be [x, y] in metres, got {value!r}")
+    return _num(value[0], where, key), _num(value[1], where, key)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A static solid the map does not hold: a box (full sizes ``size``, ``yaw``) or a cylinder."""
+
+    shape: str
+    pos: tuple[float, float]
+    size: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.0
+    yaw: float = 0.0
+    height: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.shape not in SHAPES:
+            raise ConfigError(f"obstacle shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+
+    @classmethod
+    def from_entry(cls, e: Any, where: str) -> "Obstacle":
+        if not isinstance(e, dict):
+            raise ConfigError(f"{where}: an obstacle is a mapping with shape, pos and size or radius")
+        bad = set(e) - {"shape", "pos", "size", "radius", "yaw", "height"}
+        if bad:
+            raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r} (use shape, pos, size, radius, yaw, height)")
+        shape = e.get("shape")
+        if shape not in SHAPES:
+            raise ConfigError(f"{where}: 'shape' must be one of {', '.join(SHAPES)}, got {shape!r}")
+        if "pos" not in e:
+            raise ConfigError(f"{where}: missing key 'pos'")
+        pos = _xy(e["pos"], where, "pos")
+        height = _num(e.get("height", 0.5), where, "height", positive=True)
+        yaw = _num(e.get("yaw", 0.0), where, "yaw")
+        if shape == "box":
+            if "size" not in e:
+                raise ConfigError(f"{where}: a box needs 'size: [lx, ly]' (full lengths in metres)")
+            size = _xy(e["size"], where, "size")
+            if min(size) <= 0:
+                raise ConfigError(f"{where}: 'size' lengths must be > 0, got {list(e['size'])!r}")
+            return cls("box", pos, size=size, yaw=yaw, height=height)
+        if "radius" not in e:
+            raise ConfigError(f"{where}: a cylinder needs 'radius' (metres)")
+        return cls("cylinder", pos, radius=_num(e["radius"], where, "radius", positive=True), height=height)
+
+    def to_json(self) -> dict[str, Any]:
+        if self.shape == "box":
+            return {"shape": "box", "pos": list(self.pos), "size": list(self.size), "yaw": self.yaw,
+                    "height": self.height}
+        return {"shape": "cylinder", "pos": list(self.pos), "radius": self.radius, "height": self.height}
+
+    def polygon(self, segments: int = 16) -> np.ndarray:
+        """Outline in the floor plane (m): the box's corners or a polygon round the cylinder."""
+        x, y = self.pos
+        if self.shape == "box":
+            hx, hy = 0.5 * self.size[0], 0.5 * self.size[1]
+            c, s = math.cos(self.yaw), math.sin(self.yaw)
+            pts = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)])
+            return np.column_stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]])
+        a = np.linspace(0.0, 2.0 * math.pi, segments, endpoint=False)
+        r = self.radius / math.cos(math.pi / segments)  # circumscribed polygon: covers the disc
+        return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+
+    def mjcf(self, k: int) -> str:
+        hz = 0.5 * self.height
+        x, y = self.pos
+        if self.shape == "box":
+            return (f'<geom name="{OBSTACLE_PREFIX}{k}" type="box" group="{SCENE_GROUP}" material="obstacle" '
+                    f'pos="{x:.6g} {y:.6g} {hz:.6g}" size="{0.5 * self.size[0]:.6g} {0.5 * self.size[1]:.6g} '
+                    f'{hz:.6g}" euler="0 0 {self.yaw:.9g}"/>')
+        return (f'<geom name="{OBSTACLE_PREFIX}{k}" type="cylinder" group="{SCENE_GROUP}" material="obstacle" '
+                f'pos="{x:.6g} {y:.6g} {hz:.6g}" size="{self.radius:.6g} {hz:.6g}"/>')
+
+
+@dataclass(frozen=True)
+class Actor:
+    """A kinematic mover: a cylinder of ``radius`` walking its ``waypoints`` at ``speed`` from
+    ``start_time``; ``once`` stops at the last one, ``loop`` returns to the first, ``pingpong``
+    walks back and forth."""
+
+    radius: float
+    speed: float
+    waypoints: tuple[tuple[float, float], ...]
+    mode: str = "pingpong"
+    start_time: float = 0.0
+    height: float = 1.7
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError(f"actor mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        pts = np.asarray(self.waypoints, dtype=np.float64)
+        if self.mode == "loop":
+            pts = np.vstack([pts, pts[:1]])
+        seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+        object.__setattr__(self, "_pts", pts)
+        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
+
+    @classmethod
+    def from_entry(cls, e: Any, where: str) -> "Actor":
+        if not isinstance(e, dict):
+            raise ConfigError(f"{where}: an actor is a mapping with radius, speed and waypoints")
+        bad = set(e) - {"radius", "speed", "waypoints", "mode", "start_time", "height"}
+        if bad:
+            raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r} "
+                              "(use radius, speed, waypoints, mode, start_time, height)")
+        for key in ("radius", "speed", "waypoints"):
+            if key not in e:
+                raise ConfigError(f"{where}: missing key '{key}'")
+        mode = e.get("mode", "pingpong")
+        if mode not in MODES:
+            raise ConfigError(f"{where}: 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
+        wps = e["waypoints"]
+        if not isinstance(wps, list) or not wps:
+            raise ConfigError(f"{where}: 'waypoints' must be a list of [x, y]")
+        pts = tuple(_xy(w, where, "waypoints") for w in wps)
+        if mode in ("loop", "pingpong") and len(pts) < 2:
+            raise ConfigError(f"{where}: mode '{mode}' needs at least two waypoints, got {len(pts)}")
+        return cls(radius=_num(e["radius"], where, "radius", positive=True),
+                   speed=_num(e["speed"], where, "speed", nonneg=True), waypoints=pts, mode=mode,
+                   start_time=_num(e.get("start_time", 0.0), where, "start_time", nonneg=True),
+                   height=_num(e.get("height", 1.7), where, "height", positive=True))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"radius": self.radius, "speed": self.speed, "waypoints": [list(p) for p in self.waypoints],
+                "mode": self.mode, "start_time": self.start_time, "height": self.height}
+
+    def position(self, t: float) -> tuple[float, float]:
+        """Where the actor is at simulated time ``t``."""
+        pts, cum = self._pts, self._cum
+        total = float(cum[-1])
+        s = max(0.0, t - self.start_time) * self.speed
+        if total <= 0.0:
+            return float(pts[0, 0]), float(pts[0, 1])
+        if self.mode == "once":
+            s = min(s, total)
+        elif self.mode == "loop":
+            s = s % total
+        else:
+            s = s % (2.0 * total)
+            if s > total:
+                s = 2.0 * total - s
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
+        f = (s - cum[i]) / max(cum[i + 1] - cum[i], 1e-12)
+        p = pts[i] + f * (pts[i + 1] - pts[i])
+        return float(p[0]), float(p[1])
+
+    def mjcf(self, k: int) -> str:
+        x, y = self.position(0.0)
+        hz = 0.5 * self.height
+        return (f'<body name="{ACTOR_PREFIX}{k}" mocap="true" pos="{x:.6g} {y:.6g} {hz:.6g}">'
+                f'<geom name="{ACTOR_PREFIX}{k}" type="cylinder" group="{SCENE_GROUP}" material="actor" '
+                f'size="{self.radius:.6g} {hz:.6g}"/></body>')
+
+
+def parse_scene(obstacles: Any, actors: Any, where: str) -> tuple[tuple[Obstacle, ...], tuple[Actor, ...]]:
+    """Typed obstacles and actors from scenario entries; errors name the entry and the field."""
+    out_o, out_a = [], []
+    if obstacles is not None:
+        if not isinstance(obstacles, list):
+            raise ConfigError(f"{where}: 'obstacles' must be a list")
+        out_o = [Obstacle.from_entry(e, f"{where}: obstacles[{i}]") for i, e in enumerate(obstacles)]
+    if actors is not None:
+        if not isinstance(actors, list):
+            raise ConfigError(f"{where}: 'actors' must be a list")
+        out_a = [Actor.from_entry(e, f"{where}: actors[{i}]") for i, e in enumerate(actors)]
+    return tuple(out_o), tuple(out_a)
+
+
+def _poly_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Separating-axis test for two convex polygons (vertices in order)."""
+    for poly in (a, b):
+        edges = np.roll(poly, -1, axis=0) - poly
+        normals = np.column_stack([-edges[:, 1], edges[:, 0]])
+        for n in normals:
+            pa, pb = a @ n, b @ n
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return False
+    return True
+
+
+def check_scene(obstacles: Sequence[Obstacle], actors: Sequence[Actor], *, frame, footprint, start, goal,
+                where: str) -> None:
+    """Obstacles and actor waypoints must lie on the map; obstacles must not overlap the start or
+    goal footprint (``ConfigError`` naming the entry and the field)."""
+    from .footprint import footprint_at
+
+    x0, y0 = frame.origin_x, frame.origin_y
+    x1, y1 = x0 + frame.size_m[0], y0 + frame.size_m[1]
+
+    def on_map(x, y):
+        return x0 <= x <= x1 and y0 <= y <= y1
+
+    for i, o in enumerate(obstacles):
+        if not on_map(*o.pos):
+            raise ConfigError(f"{where}: obstacles[{i}]: 'pos' {list(o.pos)} is outside the map "
+                              f"(x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}])")
+        for name, pose in (("start", start), ("goal", goal)):
+            if _poly_overlap(o.polygon(), footprint_at(footprint, pose)):
+                raise ConfigError(f"{where}: obstacles[{i}] overlaps the robot footprint at the {name} "
+                                  f"({pose[0]:g}, {pose[1]:g}); move it or the {name}")
+    for i, a in enumerate(actors):
+        for j, w in enumerate(a.waypoints):
+            if not on_map(*w):
+                raise ConfigError(f"{where}: actors[{i}]: 'waypoints'[{j}] {list(w)} is outside the map "
+                                  f"(x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}])")

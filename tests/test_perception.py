@@ -1,0 +1,210 @@
+"""Perception in the loop: things that are not in the map, the scan-fed cost maps, replanning
+and Nav2's recoveries, moving actors, and the scenario contract for them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gpp_sim.cli import main
+from gpp_sim.costmap import LETHAL, CostmapParams
+from gpp_sim.errors import ConfigError
+from gpp_sim.grid import GridFrame
+from gpp_sim.layers import GlobalCostmap, LocalCostmap, ObstacleLayer, ObstacleLayerParams
+from gpp_sim.lidar import LidarScan
+from gpp_sim.maps import OccupancyMap
+from gpp_sim.obstacles import Actor, Obstacle
+from gpp_sim.planner import make_planner
+from gpp_sim.scenarios import load_scenarios
+from gpp_sim.sim import SimParams, SimWorld, run
+
+
+def _room(width_m: float, height_m: float, island=None) -> OccupancyMap:
+    """A walled room at 0.05 m; ``island`` (x0, y0, x1, y1) is a block inside it."""
+    res = 0.05
+    data = np.zeros((int(round(height_m / res)), int(round(width_m / res))), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    if island is not None:
+        x0, y0, x1, y1 = (int(round(v / res)) for v in island)
+        data[y0:y1, x0:x1] = 100
+    return OccupancyMap.from_array(data, resolution=res, source="room")
+
+
+@pytest.fixture(scope="module")
+def two_corridors():
+    """8 x 4 m with a block in the middle: a lower and an upper corridor, 1.35 m each."""
+    return SimWorld(_room(8.0, 4.0, island=(2.0, 1.4, 6.0, 2.6)))
+
+
+START, GOAL = (1.0, 0.7, 0.0), (7.0, 0.7, 0.0)
+BLOCK = Obstacle("box", (4.0, 0.72), size=(0.4, 1.3))
+
+
+def _inside_box(traj, o: Obstacle, margin: float = 0.0) -> bool:
+    hx, hy = 0.5 * o.size[0] + margin, 0.5 * o.size[1] + margin
+    return bool(np.any((np.abs(traj[:, 1] - o.pos[0]) < hx) & (np.abs(traj[:, 2] - o.pos[1]) < hy)))
+
+
+# ---------------------------------------------------------------- the closed loop
+def test_an_unmapped_box_on_the_plan_is_seen_and_avoided(two_corridors):
+    w = two_corridors
+    plan = make_planner("gpp").plan(w.costmap, START, GOAL)
+    box = Obstacle("box", tuple(plan.poses[len(plan.poses) // 2, :2]), size=(0.35, 0.35))
+    assert _inside_box(np.column_stack([np.zeros(len(plan.poses)), plan.poses[:, :2]]), box)  # on the first plan
+    r = run(w.with_scene([box]), START, GOAL)
+    assert r.status == "arrived", r.message
+    assert r.collisions == 0 and r.collided_with is None
+    assert r.replans >= 1
+    assert not _inside_box(r.trajectory, box, margin=0.07)   # the body box's half width never entered it
+
+
+def test_a_blocked_corridor_is_left_for_the_detour(two_corridors):
+    r = run(two_corridors.with_scene([BLOCK]), START, GOAL)
+    assert r.status == "arrived", r.message
+    assert r.collisions == 0
+    assert r.trajectory[:, 2].max() > 2.6          # went round the block through the upper corridor
+    assert not _inside_box(r.trajectory, BLOCK, margin=0.07)
+
+
+def test_a_corridor_blocked_with_no_detour_ends_no_plan_after_the_recoveries():
+    w = SimWorld(_room(8.0, 1.4)).with_scene([Obstacle("box", (4.0, 0.7), size=(0.4, 1.3))])
+    r = run(w, START, GOAL, params=SimParams(max_time=600.0))
+    assert r.status == "no_plan", r.message
+    assert r.collisions == 0
+    assert r.recoveries == 6 and set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"}
+    assert "wait" in r.recovery_kinds
+    assert r.sim_time_s < 150.0                    # bounded: six recoveries, not the 600 s limit
+    kinds = [e[1] for e in r.events]
+    assert kinds.count("recovery") == 6 and kinds[-1] == "aborted"
+    assert r.trajectory[:, 1].max() < 4.0 - 0.2 - 0.04   # never pushed into the box (face at 3.8 m)
+
+
+def test_an_actor_crossing_the_path_at_walking_speed_is_waited_for():
+    w = SimWorld(_room(8.0, 4.0))
+    start, goal = (1.0, 2.0, 0.0), (7.0, 2.0, 0.0)
+    free = run(w, start, goal)
+    t_cross = free.trajectory[np.argmax(free.trajectory[:, 1] > 3.3), 0]   # when the robot would pass x = 3.3
+    actor = Actor(radius=0.25, speed=0.8, waypoints=((4.0, 0.4), (4.0, 3.6)), mode="once",
+                  start_time=max(0.0, t_cross - 1.6 / 0.8))
+    r = run(w.with_scene(actors=[actor]), start, goal)
+    assert r.status == "arrived", r.message
+    assert r.collisions == 0 and r.collided_with is None
+    assert 0.0 < r.min_actor_distance_m < 0.8      # it came close and the robot did not touch it
+    assert r.sim_time_s > free.sim_time_s          # the robot yielded
+
+
+def test_perception_false_is_the_ground_truth_loop(two_corridors):
+    """Planner-only studies: the unmapped box is not seen, the robot drives into it."""
+    r = run(two_corridors.with_scene([BLOCK]), START, GOAL, params=SimParams.from_mapping({"perception": False}))
+    assert r.status == "collision" and r.collided_with == "obstacle" and r.collision_geom == "obstacle_0"
+    assert r.replans == 0 and r.recoveries == 0
+
+
+def test_an_actor_walking_into_the_robot_is_an_actor_collision():
+    w = SimWorld(_room(4.0, 3.0))
+    actor = Actor(radius=0.25, speed=0.6, waypoints=((3.6, 1.5), (0.4, 1.5)), mode="once")   # head-on
+    r = run(w.with_scene(actors=[actor]), (0.8, 1.5, 0.0), (3.0, 1.5, 0.0),
+            params=SimParams.from_mapping({"perception": False}))
+    assert r.status == "collision" and r.collided_with == "actor" and r.collision_geom == "actor_0"
+
+
+# ---------------------------------------------------------------- the layers alone
+def _scan(origin, angles, ranges):
+    return LidarScan(0.0, np.asarray(angles, float), np.asarray(ranges, float), np.array([*origin, 0.18]),
+                     np.eye(3))
+
+
+def test_obstacle_layer_marks_hits_and_clears_the_ray():
+    frame = GridFrame(100, 100, 0.05)
+    layer = ObstacleLayer(frame, ObstacleLayerParams())
+    layer.grid[50, 60:70] = LETHAL                      # an old mark the ray now passes through
+    layer.update([_scan((2.5, 2.525), [0.0], [1.0])])   # a hit at x = 3.5 on row 50
+    assert layer.grid[50, 70] == LETHAL                 # the cell the ray enters at the hit
+    assert (layer.grid[50, 50:70] == 0).all()           # cleared up to it
+    layer.update([_scan((2.5, 2.525), [0.0], [2.7])])   # beyond obstacle_max_range 2.5: clears, no mark
+    assert layer.grid[50, 70] == 0 and (layer.grid[50, 50:] != LETHAL).all()
+    layer.update([_scan((2.5, 2.525), [0.0], [np.inf])])  # no return: neither clears nor marks
+
+
+def test_global_costmap_reinflates_only_round_the_change_and_matches_a_full_inflation():
+    from gpp_sim.costmap import inflate
+
+    static = np.zeros((120, 160), np.uint8)
+    static[0, :] = static[:, 0] = LETHAL
+    frame = GridFrame(160, 120, 0.05)
+    params = CostmapParams(solid_cells=True)
+    g = GlobalCostmap(static, frame, params)
+    g.update([_scan((4.0, 3.0), np.linspace(0, 1.0, 20), np.full(20, 1.2))])
+    full = inflate(np.where(g.obstacles.grid == LETHAL, np.uint8(LETHAL), static), 0.05, params)
+    np.testing.assert_array_equal(g.costmap.cost, full)
+    g.clear()
+    np.testing.assert_array_equal(g.costmap.cost, inflate(static, 0.05, params))
+
+
+def test_local_costmap_rolls_with_the_robot_and_keeps_what_it_saw():
+    local = LocalCostmap(CostmapParams())
+    local.update([_scan((1.0, 1.0), [0.0], [1.0])], (1.0, 1.0, 0.0))
+    assert local.cost_at(2.01, 1.01) == LETHAL
+    local.update([], (1.5, 1.0, 0.0))                   # moved 0.5 m: the mark stays where it is in the world
+    assert local.cost_at(2.01, 1.01) == LETHAL and local.in_collision(2.01, 1.01)
+    local.update([], (5.0, 5.0, 0.0))                   # far away: it rolled out of the window
+    assert not local.obstacles.grid.any()
+
+
+def test_actor_positions_follow_their_mode():
+    a = Actor(radius=0.2, speed=1.0, waypoints=((0.0, 0.0), (2.0, 0.0)), mode="pingpong")
+    assert a.position(1.0) == pytest.approx((1.0, 0.0)) and a.position(3.0) == pytest.approx((1.0, 0.0))
+    loop = Actor(radius=0.2, speed=1.0, waypoints=((0.0, 0.0), (2.0, 0.0), (2.0, 2.0)), mode="loop")
+    back = 4.0 + math.sqrt(8)  # the closing leg (2, 2) -> (0, 0) included
+    assert loop.position(back) == pytest.approx((0.0, 0.0)) and loop.position(back + 1.0) == pytest.approx((1.0, 0.0))
+    assert loop.position(4.0 + 0.5 * math.sqrt(8)) == pytest.approx((1.0, 1.0))
+    once = Actor(radius=0.2, speed=1.0, waypoints=((0.0, 0.0), (2.0, 0.0)), mode="once", start_time=1.0)
+    assert once.position(0.5) == (0.0, 0.0) and once.position(10.0) == (2.0, 0.0)
+
+
+# ---------------------------------------------------------------- the scenario contract
+def _scenario_file(tmp_path, entry: str) -> str:
+    (tmp_path / "s.yaml").write_text(
+        "scenarios:\n  - id: walk\n    map: small\n    start: [1.0, 1.0, 0.0]\n    goal: [6.5, 4.0, 1.57]\n" + entry)
+    return str(tmp_path / "s.yaml")
+
+
+def test_scenario_obstacles_and_actors_are_read_and_reach_the_world(tmp_path):
+    path = _scenario_file(tmp_path, "    obstacles:\n      - {shape: box, pos: [2.5, 1.0], size: [0.4, 0.3], yaw: 0.5}\n"
+                                    "      - {shape: cylinder, pos: [5.5, 2.0], radius: 0.2}\n"
+                                    "    actors:\n      - {radius: 0.25, speed: 0.6, waypoints: [[5, 1], [5, 5]]}\n")
+    (s,) = load_scenarios(path)
+    assert [o.shape for o in s.obstacles] == ["box", "cylinder"] and s.actors[0].mode == "pingpong"
+    assert s.to_json()["obstacles"][0] == {"shape": "box", "pos": [2.5, 1.0], "size": [0.4, 0.3], "yaw": 0.5,
+                                           "height": 0.5}
+    import mujoco
+
+    w = SimWorld.from_map(s.map).with_scene(s.obstacles, s.actors)
+    m = w.model
+    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obstacle_0")
+    assert list(m.geom_size[g, :2]) == pytest.approx([0.2, 0.15])
+    assert m.nmocap == 1 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "actor_0") >= 0
+
+
+@pytest.mark.parametrize("entry,words", [
+    ("    obstacles:\n      - {shape: box, pos: [20.0, 1.0], size: [0.4, 0.3]}\n", ["obstacles[0]", "'pos'", "outside"]),
+    ("    obstacles:\n      - {shape: box, pos: [1.05, 1.0], size: [0.4, 0.3]}\n", ["obstacles[0]", "start"]),
+    ("    obstacles:\n      - {shape: cone, pos: [2.0, 1.0]}\n", ["obstacles[0]", "'shape'"]),
+    ("    obstacles:\n      - {shape: cylinder, pos: [2.0, 1.0], radius: -0.2}\n", ["obstacles[0]", "'radius'"]),
+    ("    obstacles:\n      - {shape: box, pos: [2.0, 1.0], size: [0.4, -1]}\n", ["obstacles[0]", "'size'"]),
+    ("    actors:\n      - {radius: 0.25, speed: 0.6, waypoints: [[5, 1]], mode: loop}\n",
+     ["actors[0]", "two waypoints"]),
+    ("    actors:\n      - {radius: 0.25, speed: -1, waypoints: [[5, 1], [5, 2]]}\n", ["actors[0]", "'speed'"]),
+    ("    actors:\n      - {radius: 0.25, speed: 1, waypoints: [[5, 1], [5, 2]], mode: jog}\n",
+     ["actors[0]", "'mode'"]),
+])
+def test_bad_obstacles_and_actors_exit_2_naming_scenario_entry_and_field(tmp_path, capsys, entry, words):
+    path = _scenario_file(tmp_path, entry)
+    with pytest.raises(ConfigError) as exc:
+        load_scenarios(path)
+    assert "'walk'" in str(exc.value) and all(w in str(exc.value) for w in words), str(exc.value)
+    assert main(["run", "--scenario", path, "--json", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and all(w in err.strip().splitlines()[-1] for w in words)
