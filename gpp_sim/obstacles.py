@@ -129,6 +129,7 @@ class Actor:
     mode: str = "pingpong"
     start_time: float = 0.0
     height: float = 1.7
+    yield_distance: float = 0.0    # > 0: waits while the robot stands this close ahead in its way
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -144,10 +145,10 @@ class Actor:
     def from_entry(cls, e: Any, where: str) -> "Actor":
         if not isinstance(e, dict):
             raise ConfigError(f"{where}: an actor is a mapping with radius, speed and waypoints")
-        bad = set(e) - {"radius", "speed", "waypoints", "mode", "start_time", "height"}
+        bad = set(e) - {"radius", "speed", "waypoints", "mode", "start_time", "height", "yield_distance"}
         if bad:
             raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r} "
-                              "(use radius, speed, waypoints, mode, start_time, height)")
+                              "(use radius, speed, waypoints, mode, start_time, height, yield_distance)")
         for key in ("radius", "speed", "waypoints"):
             if key not in e:
                 raise ConfigError(f"{where}: missing key '{key}'")
@@ -163,17 +164,30 @@ class Actor:
         return cls(radius=_num(e["radius"], where, "radius", positive=True),
                    speed=_num(e["speed"], where, "speed", nonneg=True), waypoints=pts, mode=mode,
                    start_time=_num(e.get("start_time", 0.0), where, "start_time", nonneg=True),
-                   height=_num(e.get("height", 1.7), where, "height", positive=True))
+                   height=_num(e.get("height", 1.7), where, "height", positive=True),
+                   yield_distance=_num(e.get("yield_distance", 0.0), where, "yield_distance", nonneg=True))
 
     def to_json(self) -> dict[str, Any]:
-        return {"radius": self.radius, "speed": self.speed, "waypoints": [list(p) for p in self.waypoints],
-                "mode": self.mode, "start_time": self.start_time, "height": self.height}
+        out = {"radius": self.radius, "speed": self.speed, "waypoints": [list(p) for p in self.waypoints],
+               "mode": self.mode, "start_time": self.start_time, "height": self.height}
+        if self.yield_distance:
+            out["yield_distance"] = self.yield_distance
+        return out
 
     def position(self, t: float) -> tuple[float, float]:
-        """Where the actor is at simulated time ``t``."""
+        """Where the actor is at simulated time ``t`` when nothing holds it up."""
+        return self.at(max(0.0, t - self.start_time) * self.speed)
+
+    def heading(self, s: float) -> tuple[float, float]:
+        """Unit direction of motion after walking ``s`` metres ((0, 0) once a ``once`` walk is over)."""
+        a, b = self.at(s), self.at(s + 1e-3)
+        d = math.hypot(b[0] - a[0], b[1] - a[1])
+        return ((b[0] - a[0]) / d, (b[1] - a[1]) / d) if d > 1e-9 else (0.0, 0.0)
+
+    def at(self, s: float) -> tuple[float, float]:
+        """Where the actor is after walking ``s`` metres from its first waypoint."""
         pts, cum = self._pts, self._cum
         total = float(cum[-1])
-        s = max(0.0, t - self.start_time) * self.speed
         if total <= 0.0:
             return float(pts[0, 0]), float(pts[0, 1])
         if self.mode == "once":
@@ -195,6 +209,39 @@ class Actor:
         return (f'<body name="{ACTOR_PREFIX}{k}" mocap="true" pos="{x:.6g} {y:.6g} {hz:.6g}">'
                 f'<geom name="{ACTOR_PREFIX}{k}" type="cylinder" group="{SCENE_GROUP}" material="actor" '
                 f'size="{self.radius:.6g} {hz:.6g}"/></body>')
+
+
+class ActorDriver:
+    """Walks the actors of one run: each keeps the distance it has walked, and one with a
+    ``yield_distance`` stands still for a control period while the robot is in its way
+    (ahead of it within its radius + the robot's reach + ``yield_distance``, and within that
+    sideways). Positions inside a period move at the speed decided at its start."""
+
+    def __init__(self, actors: Sequence[Actor], robot_reach: float):
+        self.actors = tuple(actors)
+        self.reach = robot_reach
+        self.walked = [0.0] * len(self.actors)
+        self.rate = [0.0] * len(self.actors)
+        self.t0 = 0.0
+
+    def period(self, t: float, robot_xy) -> None:
+        """Commit the walk up to ``t`` and decide who walks during the next control period."""
+        for i, a in enumerate(self.actors):
+            self.walked[i] += self.rate[i] * (t - self.t0)
+            self.rate[i] = a.speed if t >= a.start_time - 1e-9 and not self._yields(a, self.walked[i], robot_xy) else 0.0
+        self.t0 = t
+
+    def _yields(self, a: Actor, s: float, robot_xy) -> bool:
+        if a.yield_distance <= 0:
+            return False
+        (x, y), (dx, dy) = a.at(s), a.heading(s)
+        vx, vy = robot_xy[0] - x, robot_xy[1] - y
+        ahead, side = vx * dx + vy * dy, abs(vx * dy - vy * dx)
+        near = a.radius + self.reach
+        return 0.0 < ahead < near + a.yield_distance and side < near
+
+    def positions(self, t: float) -> list[tuple[float, float]]:
+        return [a.at(self.walked[i] + self.rate[i] * (t - self.t0)) for i, a in enumerate(self.actors)]
 
 
 def parse_scene(obstacles: Any, actors: Any, where: str) -> tuple[tuple[Obstacle, ...], tuple[Actor, ...]]:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator
 
+import numpy as np
+
 from .errors import ConfigError
 
 MIN_CLEARANCE = 0.3
@@ -169,3 +171,50 @@ def summarise(rows: Iterable[dict]) -> list[dict]:
             "min_clearance_m": min(clear) if clear else None,
         })
     return out
+
+
+def scene_on_route(world, start, goal, *, boxes: int, actors: int, rng,
+                   yield_distance: float = 0.0) -> tuple[tuple, tuple]:
+    """Unmapped boxes and people for a pair (the perception suite's scenes): ``boxes`` 0.3 m
+    boxes centred on the first gpp plan where it has >= 0.7 m of clearance (20-80 % of its
+    length), ``actors`` people (radius 0.25 m) walking back and forth across the corridor at
+    plan points with >= 0.6 m of clearance, at 0.5-0.8 m/s, waiting ``yield_distance`` short
+    of the robot when it is in their way (0: they walk on regardless)."""
+    from .obstacles import Actor, Obstacle
+    from .planner import make_planner
+    from .planner.plan import lethal_distance
+
+    plan = make_planner("gpp").plan(world.costmap, start, goal)
+    p = plan.poses[:, :2]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    dist = lethal_distance(world.costmap.cost, world.costmap.resolution)
+    f = world.costmap.frame
+    rows = np.clip(np.floor((p[:, 1] - f.origin_y) / f.resolution).astype(int), 0, f.height - 1)
+    cols = np.clip(np.floor((p[:, 0] - f.origin_x) / f.resolution).astype(int), 0, f.width - 1)
+    clear = dist[rows, cols]
+    far_ends = (np.hypot(*(p - np.asarray(start[:2])).T) > 1.0) & (np.hypot(*(p - np.asarray(goal[:2])).T) > 1.0)
+    out_b = []
+    for k in range(boxes):
+        target = s[-1] * (0.2 + 0.6 * (k + 0.5) / boxes)
+        ok = np.flatnonzero((clear >= 0.7) & far_ends)
+        if ok.size == 0:
+            break
+        i = ok[np.argmin(np.abs(s[ok] - target))]
+        out_b.append(Obstacle("box", (float(p[i, 0]), float(p[i, 1])), size=(0.3, 0.3),
+                              yaw=float(rng.uniform(0, math.pi))))
+    out_a = []
+    cross = np.flatnonzero((clear >= 0.6) & far_ends)
+    for k in range(actors):
+        if cross.size == 0:
+            break
+        target = s[-1] * (0.3 + 0.5 * k / max(actors - 1, 1))
+        i = cross[np.argmin(np.abs(s[cross] - target))]
+        j = min(i + 1, len(p) - 1) if i + 1 < len(p) else i - 1
+        tx, ty = (p[j] - p[i]) / max(np.hypot(*(p[j] - p[i])), 1e-9)
+        half = float(clear[i]) - 0.3           # walk across the corridor, 0.3 m short of either side
+        a, b = p[i] + half * np.array([-ty, tx]), p[i] - half * np.array([-ty, tx])
+        out_a.append(Actor(radius=0.25, speed=float(rng.uniform(0.5, 0.8)),
+                           waypoints=((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))),
+                           mode="pingpong", start_time=float(rng.uniform(0.0, 10.0)),
+                           yield_distance=yield_distance))
+    return tuple(out_b), tuple(out_a)

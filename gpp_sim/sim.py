@@ -36,7 +36,7 @@ from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostma
                      ObstacleLayerParams, params_from_mapping)
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator, NavigatorParams
-from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
+from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
 from .maps import OccupancyMap
 from .robot import BURGER, DiffDriveSpec, RobotHandles
 from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agreement, sim_costmap, sim_static_layer,
@@ -250,10 +250,9 @@ class SimWorld:
         self._kind = kind.tolist()
         self.reach_m = self._robot_reach()
 
-    def place_actors(self, data, t: float) -> None:
-        """Move every actor's mocap body to where it is at time ``t``."""
-        for k, a in enumerate(self.actors):
-            x, y = a.position(t)
+    def place_actors(self, data, positions) -> None:
+        """Move the actors' mocap bodies to ``positions`` ((x, y) per actor)."""
+        for k, (x, y) in enumerate(positions):
             data.mocap_pos[self.actor_mocap[k], 0] = x
             data.mocap_pos[self.actor_mocap[k], 1] = y
 
@@ -501,7 +500,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         controller = make_controller(params.controller, ctrl_params)
 
     data = mujoco.MjData(m)
-    world.place_actors(data, 0.0)
+    walkers = ActorDriver(world.actors, world.reach_m)
+    walkers.period(0.0, start[:2])
+    world.place_actors(data, walkers.positions(0.0))
     h.set_pose(m, data, *start)
     lidar = Lidar(m, LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)) if params.lidar else None
     nav_p = params.navigator
@@ -631,7 +632,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             if scan is not None:
                 logger.log_scan(t, pose=true_pose, angles=scan.angles, ranges=scan.ranges)
             if hasattr(logger, "log_actors") and world.actors:
-                logger.log_actors(t, [a.position(t) for a in world.actors], [a.radius for a in world.actors])
+                logger.log_actors(t, walkers.positions(t), [a.radius for a in world.actors])
             if costmaps is not None and scan is not None and hasattr(logger, "log_costmaps"):
                 logger.log_costmaps(t, costmaps.global_cm, costmaps.local)
         if video is not None and video.due(t):
@@ -651,19 +652,20 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         # the floor persists and is seen there); nearer, every step is checked, and actors
         # are moved every step.
         hit = None
+        walkers.period(t, true_pose[:2])
         if clear > guard and actor_d > actor_reach:
             mujoco.mj_step(m, data, n_sub)
             steps += n_sub
             hit = collision_check.check(data)
         else:
             for _ in range(n_sub):
-                world.place_actors(data, float(data.time))
+                world.place_actors(data, walkers.positions(float(data.time)))
                 mujoco.mj_step(m, data)
                 steps += 1
                 hit = collision_check.check(data)
                 if hit is not None:
                     break
-        world.place_actors(data, float(data.time))
+        world.place_actors(data, walkers.positions(float(data.time)))
         if hit is not None:
             collisions += hit.count
             status = "collision"

@@ -13,9 +13,12 @@ import argparse
 import statistics
 import time
 
+import numpy as np
+
 import mujoco
 
 from gpp_sim.scenarios import random_pairs
+from gpp_sim.real_maps import scene_on_route
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
 
@@ -37,17 +40,24 @@ def main() -> None:
     ap.add_argument("--map", default=str(AWS))
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--perception", choices=("on", "off"), default="off",
+                    help="on: scan-fed cost maps, 1 Hz replanning, recoveries (off: the ground-truth loop)")
+    ap.add_argument("--actors", type=int, default=0, help="people crossing each route (perception suite's scenes)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0,
                          costmap=world.costmap)
-    run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches
+    params = SimParams.from_mapping({"lidar": True, "perception": args.perception == "on"})
+    run(world, *pairs[0], params=SimParams.from_mapping({"max_time": 2.0, "perception": args.perception == "on"}))
     dt = world.model.opt.timestep
+    rng = np.random.default_rng(args.seed)
     rtf, ratio, bare = [], [], []
     for start, goal in pairs:
         rate = bare_step_rate(world, start)
-        r = run(world, start, goal, params=SimParams(lidar=True))
+        scene = world.with_scene(actors=scene_on_route(world, start, goal, boxes=0, actors=args.actors, rng=rng)[1]) \
+            if args.actors else world
+        r = run(scene, start, goal, params=params)
         loop_rate = r.physics_steps / r.wall_time_s
         bare.append(rate)
         rtf.append(r.real_time_factor)
@@ -55,7 +65,8 @@ def main() -> None:
         print(f"  {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  wall {r.wall_time_s:5.2f} s  "
               f"RTF {r.real_time_factor:6.1f}  loop/bare cost {rate / loop_rate:4.2f}")
     s = lambda xs, f="{:.1f}": f"median {f.format(statistics.median(xs))}  min {f.format(min(xs))}  max {f.format(max(xs))}"
-    print(f"map {args.map}: {world.model.ngeom} geoms, timestep {dt} s, {len(pairs)} runs, lidar 5 Hz, logging off")
+    print(f"map {args.map}: {world.model.ngeom} geoms, timestep {dt} s, {len(pairs)} runs, lidar 5 Hz, logging off, "
+          f"perception {args.perception}, {args.actors} actors")
     print(f"bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
     print(f"closed-loop RTF          {s(rtf)}  (target >= 100)")
     print(f"closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")

@@ -28,6 +28,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--planner", default="gpp")
+    ap.add_argument("--perception", choices=("on", "off"), default="on",
+                    help="off: the ground-truth loop (the planner sees the static map only)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
@@ -35,7 +37,8 @@ def main() -> None:
                          costmap=world.costmap)
     rows, cte, ratios = [], [], []
     for k, (start, goal) in enumerate(pairs):
-        r = run(world, start, goal, params=SimParams(planner=args.planner))
+        r = run(world, start, goal, params=SimParams.from_mapping({"planner": args.planner,
+                                                                   "perception": args.perception == "on"}))
         rows.append(r)
         ratio = r.sim_time_s / (r.path_length_m / 0.22) if r.path_length_m > 0 else float("nan")
         if r.ok:
@@ -46,7 +49,8 @@ def main() -> None:
               f"replans {r.replans}  RTF {r.real_time_factor:5.0f}  {r.message}", flush=True)
     ok = [r for r in rows if r.ok and r.collisions == 0]
     allcte = np.concatenate(cte) if cte else np.zeros(1)
-    print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}")
+    print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}, "
+          f"perception {args.perception}")
     print(f"collision-free arrival   {len(ok)}/{len(rows)} ({100 * len(ok) / len(rows):.0f} %)")
     for k, r in enumerate(rows):
         if not r.ok:

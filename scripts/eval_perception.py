@@ -2,14 +2,15 @@
 plan and people walking the route.
 
     .venv/bin/python scripts/eval_perception.py [--pairs 50] [--seed 1] [--boxes 3] [--actors 2]
-        [--planner gpp] [--workers 2] [--out perception.jsonl] [--resume] [--map MAP]
+        [--planner gpp] [--workers 2] [--out perception.jsonl] [--resume] [--map MAP] [--yield-distance 0.4]
 
 Each scenario: a random pair (>= 0.3 m clearance, >= 5 m apart), the first gpp plan on the
 static map, ``--boxes`` 0.3 x 0.3 m boxes centred on that plan where it has >= 0.7 m of
 clearance (evenly spread between 20 % and 80 % of its length), and ``--actors`` people
 (radius 0.25 m) walking back and forth across the corridor at points of the plan with
->= 0.6 m of clearance (30 % to 80 % of its length), at 0.5-0.8 m/s. They do not avoid the
-robot: one that walks into it is an actor collision. Prints every run, then arrived / collisions by what was hit
+>= 0.6 m of clearance (30 % to 80 % of its length), at 0.5-0.8 m/s. They wait
+``--yield-distance`` (0.4 m) short of the robot when it stands in their way, as people do;
+with 0 they walk on regardless, and one that walks into the robot is an actor collision. Prints every run, then arrived / collisions by what was hit
 (map, obstacle, actor) / stuck / no plan / timeout, recoveries, the real-time factor,
 and the actor collisions one by one.
 """
@@ -17,7 +18,6 @@ and the actor collisions one by one.
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import sys
 from collections import Counter
@@ -26,48 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from gpp_sim.errors import GppSimError
-from gpp_sim.obstacles import Actor, Obstacle
-from gpp_sim.planner import make_planner
-from gpp_sim.planner.plan import lethal_distance
-from gpp_sim.real_maps import Job, map_pairs, run_suite
+from gpp_sim.real_maps import Job, map_pairs, run_suite, scene_on_route
 from gpp_sim.resources import aws_hospital_map
 from gpp_sim.sim import SimWorld
-
-
-def scene_for(world, start, goal, *, boxes: int, actors: int, rng) -> tuple[tuple, tuple]:
-    plan = make_planner("gpp").plan(world.costmap, start, goal)
-    p = plan.poses[:, :2]
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    dist = lethal_distance(world.costmap.cost, world.costmap.resolution)
-    f = world.costmap.frame
-    rows = np.clip(np.floor((p[:, 1] - f.origin_y) / f.resolution).astype(int), 0, f.height - 1)
-    cols = np.clip(np.floor((p[:, 0] - f.origin_x) / f.resolution).astype(int), 0, f.width - 1)
-    clear = dist[rows, cols]
-    far_ends = (np.hypot(*(p - np.asarray(start[:2])).T) > 1.0) & (np.hypot(*(p - np.asarray(goal[:2])).T) > 1.0)
-    out_b = []
-    for k in range(boxes):
-        target = s[-1] * (0.2 + 0.6 * (k + 0.5) / boxes)
-        ok = np.flatnonzero((clear >= 0.7) & far_ends)
-        if ok.size == 0:
-            break
-        i = ok[np.argmin(np.abs(s[ok] - target))]
-        out_b.append(Obstacle("box", (float(p[i, 0]), float(p[i, 1])), size=(0.3, 0.3),
-                              yaw=float(rng.uniform(0, math.pi))))
-    out_a = []
-    cross = np.flatnonzero((clear >= 0.6) & far_ends)
-    for k in range(actors):
-        if cross.size == 0:
-            break
-        target = s[-1] * (0.3 + 0.5 * k / max(actors - 1, 1))
-        i = cross[np.argmin(np.abs(s[cross] - target))]
-        j = min(i + 1, len(p) - 1) if i + 1 < len(p) else i - 1
-        tx, ty = (p[j] - p[i]) / max(np.hypot(*(p[j] - p[i])), 1e-9)
-        half = float(clear[i]) - 0.3           # walk across the corridor, 0.3 m short of either side
-        a, b = p[i] + half * np.array([-ty, tx]), p[i] - half * np.array([-ty, tx])
-        out_a.append(Actor(radius=0.25, speed=float(rng.uniform(0.5, 0.8)),
-                           waypoints=((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))),
-                           mode="pingpong", start_time=float(rng.uniform(0.0, 10.0))))
-    return tuple(out_b), tuple(out_a)
 
 
 def main() -> int:
@@ -81,6 +42,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="perception.jsonl")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--yield-distance", type=float, default=0.4,
+                    help="people wait this far short of the robot in their way (0: they walk into it)")
     args = ap.parse_args()
     if not Path(args.map).is_file():
         print(f"eval_perception: error: {args.map}: map not found (the AWS hospital lives in ../shared/extmaps; "
@@ -91,7 +54,8 @@ def main() -> int:
         rng = np.random.default_rng(args.seed)
         jobs = []
         for k, (s, g) in enumerate(map_pairs(world, args.pairs, seed=args.seed)):
-            obstacles, actors = scene_for(world, s, g, boxes=args.boxes, actors=args.actors, rng=rng)
+            obstacles, actors = scene_on_route(world, s, g, boxes=args.boxes, actors=args.actors, rng=rng,
+                                                 yield_distance=args.yield_distance)
             jobs.append(Job(args.map, args.planner, k, s, g, obstacles, actors))
         rows = []
         for row in run_suite(jobs, workers=args.workers, out=Path(args.out), resume=args.resume):
@@ -106,8 +70,8 @@ def main() -> int:
     status = Counter(r["status"] for r in rows)
     hit = Counter(r.get("collided_with") for r in rows if r["status"] == "collision")
     n = len(rows)
-    print(f"\n{n} scenarios on {args.map} ({args.boxes} boxes on the first plan, {args.actors} actors on the route), "
-          f"planner {args.planner}")
+    print(f"\n{n} scenarios on {args.map} ({args.boxes} boxes on the first plan, {args.actors} actors on the route, "
+          f"yield distance {args.yield_distance:g} m), planner {args.planner}")
     print(f"arrived {status['arrived']}/{n} ({100 * status['arrived'] / n:.0f} %); collisions with the map "
           f"{hit.get('map', 0)}, boxes {hit.get('obstacle', 0)}, actors {hit.get('actor', 0)}; stuck "
           f"{status['stuck']}, no plan {status['no_plan']}, timeout {status['timeout']}")

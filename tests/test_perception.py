@@ -208,3 +208,23 @@ def test_bad_obstacles_and_actors_exit_2_naming_scenario_entry_and_field(tmp_pat
     assert main(["run", "--scenario", path, "--json", str(tmp_path / "r.json")]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and all(w in err.strip().splitlines()[-1] for w in words)
+
+
+def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
+    """Head-on towards a robot that stands still: a kinematic actor walks into it, one with a
+    yield distance stops that far before the robot's reach."""
+    from mujoco_checks import ConstantController
+
+    from gpp_sim.navigator import NavigatorParams
+
+    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.0, 0.0))
+    w = SimWorld(_room(4.0, 3.0))
+    params = SimParams(movement_time_allowance=8.0, navigator=NavigatorParams(perception=False))
+    out = {}
+    for y in (0.0, 0.3):
+        actor = Actor(radius=0.25, speed=0.6, waypoints=((3.6, 1.5), (0.4, 1.5)), mode="once", yield_distance=y)
+        out[y] = run(w.with_scene(actors=[actor]), (1.5, 1.5, 0.0), (1.5, 2.5, 1.57), params=params)
+    assert out[0.0].status == "collision" and out[0.0].collided_with == "actor"
+    assert out[0.3].status == "stuck" and out[0.3].collisions == 0
+    # it stopped about yield_distance short of the robot's reach (one 20 Hz period of walking at most)
+    assert 0.3 - 0.6 * 0.05 - 0.13 <= out[0.3].min_actor_distance_m <= 0.3 + 0.13
