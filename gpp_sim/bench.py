@@ -527,7 +527,7 @@ def to_markdown(doc: Mapping[str, Any], *, command: str | None = None) -> str:
             lines += _table(["Baseline", "Pairs", "PT improvement (%)", "PS improvement (%)",
                              "PT, 1 - median ratio (%)"],
                             ([b, str(imp["baselines"][b]["pairs"]), fmt(imp["baselines"][b]["pt_percent"], 1),
-                              fmt(imp["baselines"][b]["ps_percent"], 1),
+                              _ps_text(b, imp["baselines"][b]["ps_percent"], unit=""),
                               fmt(imp["baselines"][b].get("pt_percent_of_medians"), 1)] for b in bases))
             lines += ["", "(The last column, 1 - median gpp PT / median baseline PT over the same pairs, is not "
                       "the paper's rule; it is less sensitive to pairs where the baseline is very fast.)"]
@@ -537,6 +537,16 @@ def to_markdown(doc: Mapping[str, Any], *, command: str | None = None) -> str:
                           f"PT {fmt(ph['pt_percent'], 1)} %, PS {fmt(ph['ps_percent'], 1)} %."]
         lines.append("")
     return "\n".join(lines)
+
+
+#: planners whose poses are waypoints of straight segments, not a pose per cell: PS not comparable
+WAYPOINT_PLANNERS = frozenset({"wavefront"})
+
+
+def _ps_text(baseline: str, percent, *, unit: str = " %") -> str:
+    if baseline in WAYPOINT_PLANNERS:
+        return "n/a (its poses are segment waypoints, not comparable)"
+    return f"{fmt(percent, 1)}{unit}"
 
 
 def text_summary(doc: Mapping[str, Any]) -> str:
@@ -550,7 +560,7 @@ def text_summary(doc: Mapping[str, Any]) -> str:
                    f"{s['ok']:>3}/{s['pairs']:<4}")
     imp = doc.get("improvement") or {}
     for b, v in imp.get("baselines", {}).items():
-        out.append(f"gpp vs {b}: PT {fmt(v['pt_percent'], 1)} %, PS {fmt(v['ps_percent'], 1)} % "
+        out.append(f"gpp vs {b}: PT {fmt(v['pt_percent'], 1)} %, PS {_ps_text(b, v['ps_percent'])} "
                    f"(mean over {v['pairs']} pairs of (baseline - gpp) / baseline)")
     out.append(f"wall time {doc['wall_time_s']:.1f} s")
     return "\n".join(out)

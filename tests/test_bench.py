@@ -328,7 +328,10 @@ def test_markdown_phase_tables_read_back_from_json():
         for line in imp:
             v = doc["improvement"]["baselines"][line["Baseline"]]
             assert float(line["PT improvement (%)"]) == pytest.approx(v["pt_percent"], abs=0.05)
-            assert float(line["PS improvement (%)"]) == pytest.approx(v["ps_percent"], abs=0.05)
+            if line["Baseline"] == "wavefront":  # segment waypoints: a PS ratio would mean nothing
+                assert line["PS improvement (%)"].startswith("n/a")
+            else:
+                assert float(line["PS improvement (%)"]) == pytest.approx(v["ps_percent"], abs=0.05)
             assert float(line["PT, 1 - median ratio (%)"]) == pytest.approx(v["pt_percent_of_medians"], abs=0.05)
     # the stand-ins make gpp (octile) and straight-line "navfn" differ in PS by a known amount
     ps = {(r["planner"], r["pair"]): r["path_size"] for r in doc["results"]}
@@ -459,3 +462,16 @@ def test_cli_scen_file_on_a_ros_map_uses_pixel_centres(tmp_path, capsys):
     assert row["ok"] and row["optimal_length"] is None and row["length_ratio"] is None
     assert row["start"][:2] == pytest.approx([(c1 + 0.5) * 0.05, (r1 + 0.5) * 0.05], abs=1e-12)
     assert row["goal"][:2] == pytest.approx([(c0 + 0.5) * 0.05, (r0 + 0.5) * 0.05], abs=1e-12)
+
+
+def test_text_summary_gives_no_ps_percentage_against_the_waypoint_planner():
+    from gpp_sim.bench import text_summary
+
+    row = {"pt_median_s": 0.01, "ps_mean": 10.0, "length_mean_m": 5.0, "min_clearance_m": 0.2, "ok": 1, "pairs": 1}
+    doc = {"planners": ["gpp", "wavefront", "navfn"], "summary": {p: row for p in ("gpp", "wavefront", "navfn")},
+           "improvement": {"baselines": {"wavefront": {"pt_percent": 80.0, "ps_percent": -25081.7, "pairs": 1},
+                                         "navfn": {"pt_percent": 20.0, "ps_percent": 5.0, "pairs": 1}}},
+           "wall_time_s": 1.0}
+    text = text_summary(doc)
+    assert "-25081.7" not in text and "gpp vs wavefront: PT 80.0 %, PS n/a" in text
+    assert "gpp vs navfn: PT 20.0 %, PS 5.0 %" in text
