@@ -190,6 +190,12 @@ def _f(v) -> float:
     return v if math.isfinite(v) else math.nan
 
 
+def _micro(times) -> np.ndarray:
+    """Times in whole microseconds: readers convert the timeline to datetime.timedelta, and
+    simulated times such as 1.0999999999 s would not convert."""
+    return np.rint(np.asarray(times, dtype=np.float64) * 1e6).astype(np.int64).astype("timedelta64[us]")
+
+
 class RerunLogger:
     """Logs one closed-loop run; see the module docstring for the entity layout.
 
@@ -274,7 +280,8 @@ class RerunLogger:
             raise RuntimeError("RerunLogger is closed")
 
     def _time(self, t: float) -> None:
-        self._rec.set_time(TIMELINE, duration=float(t))
+        # whole microseconds: the viewer and readers convert to datetime.timedelta
+        self._rec.set_time(TIMELINE, duration=_micro(float(t))[()])
 
     def _flush_due(self) -> None:
         now = time.perf_counter()
@@ -517,7 +524,7 @@ class RerunLogger:
             xy = np.asarray(pts, dtype=np.float32)
             strips = [np.column_stack([xy[:n], np.full(n, 0.008, np.float32)]) for _, n in rows]
             self._rec.send_columns(f"{TRAJECTORY}/{chunk}",
-                                   indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray([t for t, _ in rows]))],
+                                   indexes=[rr.TimeColumn(TIMELINE, duration=_micro([t for t, _ in rows]))],
                                    columns=rr.LineStrips3D.columns(strips=strips, colors=[TRAIL_RGB] * len(rows),
                                                                    radii=[0.008] * len(rows)))
         self._traj_rows = []
@@ -528,7 +535,7 @@ class RerunLogger:
         rr = self._rr
         rec = self._rec
         if self._t:
-            times = [rr.TimeColumn(TIMELINE, duration=np.asarray(self._t))]
+            times = [rr.TimeColumn(TIMELINE, duration=_micro(self._t))]
             pose = np.asarray(self._pose)
             n = len(pose)
             trans = np.column_stack([pose[:, 0], pose[:, 1], np.zeros(n)])
@@ -569,7 +576,7 @@ class RerunLogger:
         pts[:, 0] = (pose[:, 0:1] + c * lx - sn * ly)[ok]
         pts[:, 1] = (pose[:, 1:2] + sn * lx + c * ly)[ok]
         pts[:, 2] = oz
-        self._rec.send_columns(SCAN, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(self._scan_t))],
+        self._rec.send_columns(SCAN, indexes=[rr.TimeColumn(TIMELINE, duration=_micro(self._scan_t))],
                                columns=rr.Points3D.columns(positions=pts).partition(ok.sum(axis=1).tolist()))
         self._scan_t, self._scan_pose, self._scan_r = [], [], []
 

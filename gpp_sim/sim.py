@@ -55,7 +55,7 @@ class SimParams:
     controller: str = "regulated_pure_pursuit"
     controller_frequency: float = 20.0
     physics_timestep: float | None = None      # None: the model's own timestep
-    max_time: float | None = None              # None: 2 x (plan length / desired speed) + 30 s
+    max_time: float | None = None              # None: 2 x (plan length / desired speed) + 30 s (perception: 3 x + 120 s)
     xy_goal_tolerance: float = 0.05
     yaw_goal_tolerance: float = 0.1
     required_movement_radius: float = 0.5      # progress checker (SimpleProgressChecker)
@@ -550,8 +550,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             logger.log_scene(world.obstacles)
 
     speed = float(getattr(controller.params, "desired_linear_vel", drive.max_linear_speed))
-    max_time = params.max_time or (2.0 * result.path_length_m / speed + 30.0
-                                   + (60.0 if nav_p.perception else 0.0))
+    # with perception, detours round what the map does not hold and recoveries take time too
+    max_time = params.max_time or ((3.0 * result.path_length_m / speed + 120.0) if nav_p.perception
+                                   else (2.0 * result.path_length_m / speed + 30.0))
     enc_pos = h.encoder_pos_adr
     enc_vel = h.encoder_vel_adr
     odom = _Odometry(start, [data.sensordata[a] for a in enc_pos], drive) if params.localization == "odometry" else None

@@ -138,8 +138,11 @@ def solid_occupancy(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
 
 def wall_mask(occ: "OccupancyMap", params: WorldParams,
               costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
-    """Cells that become walls: the LETHAL cells of the static layer of :func:`solid_occupancy`."""
+    """Cells that become walls: the LETHAL cells of the static layer of :func:`solid_occupancy`,
+    and the map's outermost ring of cells (as navfn borders its grid), so that no robot drives
+    off the edge of a map whose free space reaches it (the AWS hospital's grey exterior)."""
     lethal = static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL
+    lethal[0, :] = lethal[-1, :] = lethal[:, 0] = lethal[:, -1] = True
     return np.ascontiguousarray(lethal, dtype=np.bool_)
 
 

@@ -55,7 +55,7 @@ def test_the_agreement_check_finds_costmap_2d_centre_distances_too_close(extmaps
     model = build_world_model(occ, WorldParams(wall_tolerance=0.0))
     plain = Costmap.from_occupancy(occ, CostmapParams())
     bad = world_agreement(model, plain.cost, plain.frame, 0.105)
-    assert bad and min(v.distance_m for v in bad) == pytest.approx(math.hypot(1.5, 0.5) * 0.05, abs=1e-9)
+    assert any(v.distance_m == pytest.approx(math.hypot(1.5, 0.5) * 0.05, abs=1e-9) for v in bad)
 
 
 def _patchy_map():

@@ -228,3 +228,24 @@ def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
     assert out[0.3].status == "stuck" and out[0.3].collisions == 0
     # it stopped about yield_distance short of the robot's reach (one 20 Hz period of walking at most)
     assert 0.3 - 0.6 * 0.05 - 0.13 <= out[0.3].min_actor_distance_m <= 0.3 + 0.13
+
+
+def test_rerun_shows_the_cost_maps_as_they_change_marks_obstacles_and_actors(tmp_path, two_corridors):
+    from test_rerun_log import read_rows
+
+    from gpp_sim.rerun_log import RerunLogger
+
+    actor = Actor(radius=0.25, speed=0.5, waypoints=((3.0, 3.2), (5.0, 3.2)), yield_distance=0.4)
+    world = two_corridors.with_scene([BLOCK], [actor])
+    path = tmp_path / "p.rrd"
+    with RerunLogger(rrd_path=path) as lg:
+        r = run(world, START, GOAL, logger=lg)
+    assert r.status == "arrived"
+    rows = read_rows(path)
+    local = [x for x in rows["/world/local_costmap"] if x.get("sim_time") is not None]
+    marks = [x for x in rows["/world/marks"] if x.get("sim_time") is not None]
+    assert len(local) >= r.sim_time_s * 0.9 - 1 and len(marks) == len(local)   # 1 Hz over the run
+    assert any(len(x["Points3D:positions"] or []) > 0 for x in marks)         # the box and the actor were marked
+    assert len([x for x in rows["/world/costmap"] if x.get("sim_time") is not None]) >= 2  # global, as it changed
+    assert rows["/world/obstacles"] and len([x for x in rows["/world/actors"] if x.get("sim_time")]) > 10
+    assert any(e[1] == "replan" for e in r.events)

@@ -84,13 +84,20 @@ def test_cover_merges_a_room_into_four_boxes():
     assert len(cover_rectangles(m)) == 4
 
 
+def with_border(mask: np.ndarray) -> np.ndarray:
+    """The map's outermost ring of cells is wall too (nothing drives off the map's edge)."""
+    out = mask.copy()
+    out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = True
+    return out
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_exact_walls_cover_exactly_the_wall_cells(seed):
     occ = random_map(seed)
     for unknown in ("wall", "free"):
         model = build_world_model(occ, WorldParams(unknown=unknown, wall_tolerance=0.0), start=(0.0, 3.1, 0.0))
         inside = centres_inside_walls(model, occ)
-        wall = occ.occupied_mask() | (occ.unknown_mask() if unknown == "wall" else False)
+        wall = with_border(occ.occupied_mask() | (occ.unknown_mask() if unknown == "wall" else False))
         assert (inside == wall).all()
 
 
@@ -102,7 +109,7 @@ def test_default_tolerance_walls_cover_occupied_and_only_near_cells(seed):
     assert k == 1
     model = build_world_model(occ, params)
     inside = centres_inside_walls(model, occ)
-    wall = occ.occupied_mask() | occ.unknown_mask()
+    wall = with_border(occ.occupied_mask() | occ.unknown_mask())
     near = ndimage.binary_dilation(wall, structure=np.ones((3, 3)), iterations=k)
     assert inside[wall].all()
     assert not inside[~near].any()
@@ -225,7 +232,7 @@ def test_hospital_wall_budget(extmaps):
     ids = wall_geom_ids(model)
     assert len(ids) <= 1500
     inside = centres_inside_walls(model, occ)
-    wall = occ.occupied_mask() | occ.unknown_mask()
+    wall = with_border(occ.occupied_mask() | occ.unknown_mask())
     assert inside[wall].all()
     assert not inside[~ndimage.binary_dilation(wall, structure=np.ones((3, 3)))].any()
 
