@@ -204,23 +204,15 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
         state[i] = 2
         expanded += 1
         pi = pot[i]
-        ri = i // stride
-        ci = i - ri * stride
         for k in range(4):
-            r = ri
-            c = ci
             if k == 0:
                 n = i - 1
-                c -= 1
             elif k == 1:
                 n = i + 1
-                c += 1
             elif k == 2:
                 n = i - stride
-                r -= 1
             else:
                 n = i + stride
-                r += 1
             hf = cost[n]
             if hf == INF:
                 continue
@@ -257,6 +249,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 reexp += 1
             h = 0.0
             if hmode != H_NONE:
+                r = n // stride
+                c = n - r * stride
                 h = a * _hdist(r, c, t1r, t1c, hmode)
                 if b != 0.0:
                     h -= b * _hdist(r, c, t2r, t2c, hmode)

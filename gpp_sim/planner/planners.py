@@ -38,16 +38,8 @@ class _Buffers:
 
     def __init__(self, n: int, *, two_sided: bool, parents: bool, buckets: int):
         self.n = n
-        if two_sided:
-            # forward and backward values of a cell side by side (one cache line for both, where
-            # the kernel reads the other side's potential and state, and resets both)
-            pot2 = np.full((n, 2), np.inf)
-            state2 = np.zeros((n, 2), np.uint8)
-            self.pot, self.pot_b = pot2[:, 0], pot2[:, 1]
-            self.state, self.state_b = state2[:, 0], state2[:, 1]
-        else:
-            self.pot = np.full(n, np.inf)
-            self.state = np.zeros(n, np.uint8)
+        self.pot = np.full(n, np.inf)
+        self.state = np.zeros(n, np.uint8)
         self.touched = np.empty(n, np.int32)
         self.ntouched = 0
         if buckets:
@@ -59,6 +51,8 @@ class _Buffers:
             self.hk = np.empty(cap)
             self.hv = np.empty(cap, np.int32)
         if two_sided:
+            self.pot_b = np.full(n, np.inf)
+            self.state_b = np.zeros(n, np.uint8)
             self.heads_b = np.full(buckets, -1, np.int32)
             self.pcell_b = np.empty(n, np.int32)
             self.pnext_b = np.empty(n, np.int32)
