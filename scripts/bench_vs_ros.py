@@ -20,15 +20,25 @@ Printed per pair and as medians per map:
 - truncation: whether each navfn stopped at the nx*4 step limit (C++ / project);
 - cells settled and nanoseconds per settled cell (navfn: buffer updates, counted by the
   port, which does the same updates as the C++ code; gpp / global-planner: expansions).
+
+``--baseline REV`` also times the gpp of git revision REV (its ``gpp_sim`` exported with
+``git archive`` into a temporary package), interleaved with today's gpp, and prints
+today's / REV's planning time per pair (wall, and thread CPU time, which other jobs on a
+loaded machine disturb much less) and whether the two plans are identical: how a kernel
+change is shown to be faster in one run.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import statistics
+import subprocess
 import sys
+import tarfile
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +54,7 @@ from gpp_sim.resources import extmaps_dir  # noqa: E402
 
 MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0)}
 PROJECT = ("gpp", "navfn", "global-planner")
+BASE = "gpp-base"
 CPP = ("navfn", "gp-dijkstra")
 
 
@@ -67,6 +78,28 @@ def long_pairs(cm, n: int, seed: int, min_dist: float):
     return out
 
 
+def baseline_planner(rev: str):
+    """gpp of git revision ``rev``: its ``gpp_sim`` package exported as ``gpp_sim_base``."""
+    folder = Path(tempfile.mkdtemp(prefix="bench_vs_ros_base_"))
+    archive = folder / "src.tar"
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive), rev, "gpp_sim"],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"bench_vs_ros: --baseline {rev}: git archive failed: {done.stderr.strip()}")
+    with tarfile.open(archive) as tar:
+        tar.extractall(folder, filter="data")
+    (folder / "gpp_sim").rename(folder / "gpp_sim_base")
+    sys.path.insert(0, str(folder))
+    return importlib.import_module("gpp_sim_base.planner").make_planner("gpp")
+
+
+def timed_plan(planner, cm, s, g):
+    """(plan, thread CPU seconds of the call)."""
+    t0 = time.thread_time()
+    plan = planner.plan(cm, s, g)
+    return plan, time.thread_time() - t0
+
+
 def settled(plan) -> int:
     d = plan.diagnostics
     return int(d.get("expanded_forward", 0) + d.get("expanded_backward", 0))
@@ -79,10 +112,13 @@ def run_map(name: str, args, binary: Path) -> dict:
     folder = Path(tempfile.mkdtemp(prefix=f"bench_vs_ros_{name}_"))
     anchor.write_inputs(folder, cm, pairs)
     planners = {n: make_planner(n) for n in PROJECT}
+    if args.baseline:
+        planners[BASE] = baseline_planner(args.baseline)
     for p in planners.values():
         p.plan(cm, *pairs[0])                      # cost-map caches (numba is warm at construction)
     cpp_t = {c: [[] for _ in pairs] for c in CPP}
-    proj_t = {n: [[] for _ in pairs] for n in PROJECT}
+    proj_t = {n: [[] for _ in pairs] for n in planners}
+    cpu_t = {n: [[] for _ in pairs] for n in planners}
     cpp_rows, plans = {}, {}
     for rnd in range(args.rounds):
         for row in anchor.run_harness(binary, folder, CPP, args.repeat):
@@ -90,11 +126,13 @@ def run_map(name: str, args, binary: Path) -> dict:
             cpp_rows[(row.planner, row.pair)] = row
         for k, (s, g) in enumerate(pairs):
             for n, p in planners.items():
-                times = []
+                times, cpu = [], []
                 for _ in range(args.repeat):
-                    plan = p.plan(cm, s, g)
+                    plan, c = timed_plan(p, cm, s, g)
                     times.append(plan.planning_time_s)
+                    cpu.append(c)
                 proj_t[n][k].append(statistics.median(times))
+                cpu_t[n][k].append(statistics.median(cpu))
                 plans[(n, k)] = plan
     res = cm.frame.resolution
     limit = 4 * cm.frame.width
@@ -143,7 +181,26 @@ def run_map(name: str, args, binary: Path) -> dict:
           f"navfn agreement {worst('navfn_agree'):.2f} cells, |length - 1| {dev('navfn_L'):.4f}; "
           f"global-planner agreement {worst('gp_agree'):.2f} cells, |length - 1| {dev('gp_L'):.4f}; "
           f"truncation agrees on {same_trunc}/{len(rows)} pairs ({sum(r['trunc'][0] for r in rows)} truncated by ROS)")
+    if args.baseline:
+        print_baseline(name, args.baseline, pairs, proj_t, cpu_t, plans)
     return {"map": name, "rows": rows, "median": med}
+
+
+def print_baseline(name, rev, pairs, proj_t, cpu_t, plans) -> None:
+    """Today's gpp against gpp at ``rev``, same run: time ratios per pair and their median / range."""
+    wall, cpu = [], []
+    print(f"-- {name}: gpp / gpp at {rev} (planning time, same run)")
+    print(" ".join(f"{h:>11s}" for h in ("pair", "wall", "cpu", "same plan")))
+    for k in range(len(pairs)):
+        w = statistics.median(proj_t["gpp"][k]) / statistics.median(proj_t[BASE][k])
+        c = statistics.median(cpu_t["gpp"][k]) / statistics.median(cpu_t[BASE][k])
+        a, b = plans[("gpp", k)], plans[(BASE, k)]
+        same = a.poses.shape == b.poses.shape and bool((a.poses == b.poses).all()) and a.diagnostics == b.diagnostics
+        wall.append(w)
+        cpu.append(c)
+        print(" ".join(f"{v:>11s}" for v in (f"{k}", f"{w:.3f}", f"{c:.3f}", "yes" if same else "no")))
+    print(f"median wall {statistics.median(wall):.3f} ({min(wall):.3f}-{max(wall):.3f}), "
+          f"cpu {statistics.median(cpu):.3f} ({min(cpu):.3f}-{max(cpu):.3f})")
 
 
 def main(argv=None) -> int:
@@ -153,6 +210,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline", metavar="REV", help="also time gpp at this git revision (same run)")
     args = ap.parse_args(argv)
     reason = anchor.missing_reason()
     if reason:
