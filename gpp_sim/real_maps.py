@@ -73,7 +73,7 @@ def map_pairs(world, n: int, *, seed: int, min_distance: float = 5.0, max_distan
 
 
 def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int,
-             max_distance: float = math.inf) -> list[Job]:
+             max_distance: float = math.inf, params: dict | None = None) -> list[Job]:
     from .sim import SimWorld
 
     jobs = []
@@ -81,7 +81,7 @@ def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int
     for mp in maps:
         world = SimWorld.from_map(mp)
         for k, (s, g) in enumerate(map_pairs(world, n, seed=seed, max_distance=max_distance)):
-            jobs += [Job(str(mp), p, k, s, g) for p in planners]
+            jobs += [Job(str(mp), p, k, s, g, params=tuple(sorted((params or {}).items()))) for p in planners]
     return jobs
 
 

@@ -38,13 +38,16 @@ def main() -> int:
     ap.add_argument("--no-shared", action="store_true", help="project maps only (no ../shared/extmaps)")
     ap.add_argument("--max-distance", type=float, default=math.inf)
     ap.add_argument("--maps", help="comma list of map-name substrings to keep")
+    ap.add_argument("--perception", choices=("on", "off"), default="on",
+                    help="off: the ground-truth loop (the planner sees the static map only)")
     args = ap.parse_args()
     try:
         maps = suite_maps(None if args.no_shared else extmaps_dir())
         if args.maps:
             keep = args.maps.split(",")
             maps = [m for m in maps if any(k in str(m) for k in keep)]
-        jobs = jobs_for(maps, args.planners.split(","), args.pairs, seed=args.seed, max_distance=args.max_distance)
+        jobs = jobs_for(maps, args.planners.split(","), args.pairs, seed=args.seed, max_distance=args.max_distance,
+                        params={"perception": args.perception == "on"})
         rows = []
         for row in run_suite(jobs, workers=args.workers, out=Path(args.out), resume=args.resume):
             rows.append(row)
