@@ -215,20 +215,35 @@ class ActorDriver:
     """Walks the actors of one run: each keeps the distance it has walked, and one with a
     ``yield_distance`` stands still for a control period while the robot is in its way
     (ahead of it within its radius + the robot's reach + ``yield_distance``, and within that
-    sideways). Positions inside a period move at the speed decided at its start."""
+    sideways); a ``pingpong`` walker kept waiting ``patience`` seconds turns back, as a person
+    would, so that a robot waiting for it is not waited for in turn. Positions inside a
+    period move at the speed decided at its start."""
 
-    def __init__(self, actors: Sequence[Actor], robot_reach: float):
+    def __init__(self, actors: Sequence[Actor], robot_reach: float, *, patience: float = 3.0):
         self.actors = tuple(actors)
         self.reach = robot_reach
+        self.patience = patience
         self.walked = [0.0] * len(self.actors)
         self.rate = [0.0] * len(self.actors)
+        self.waited = [0.0] * len(self.actors)
         self.t0 = 0.0
 
     def period(self, t: float, robot_xy) -> None:
         """Commit the walk up to ``t`` and decide who walks during the next control period."""
         for i, a in enumerate(self.actors):
             self.walked[i] += self.rate[i] * (t - self.t0)
-            self.rate[i] = a.speed if t >= a.start_time - 1e-9 and not self._yields(a, self.walked[i], robot_xy) else 0.0
+            if t < a.start_time - 1e-9:
+                self.rate[i] = 0.0
+                continue
+            if self._yields(a, self.walked[i], robot_xy):
+                self.waited[i] += t - self.t0
+                if self.waited[i] < self.patience or a.mode != "pingpong":
+                    self.rate[i] = 0.0
+                    continue
+                cycle = 2.0 * float(a._cum[-1])  # the same point of the back-and-forth, walking the other way
+                self.walked[i] = cycle - self.walked[i] % cycle
+            self.waited[i] = 0.0
+            self.rate[i] = a.speed
         self.t0 = t
 
     def _yields(self, a: Actor, s: float, robot_xy) -> bool:
