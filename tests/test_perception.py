@@ -249,3 +249,21 @@ def test_rerun_shows_the_cost_maps_as_they_change_marks_obstacles_and_actors(tmp
     assert len([x for x in rows["/world/costmap"] if x.get("sim_time") is not None]) >= 2  # global, as it changed
     assert rows["/world/obstacles"] and len([x for x in rows["/world/actors"] if x.get("sim_time")]) > 10
     assert any(e[1] == "replan" for e in r.events)
+
+
+def test_a_yielding_pingpong_walker_kept_waiting_turns_back():
+    from gpp_sim.obstacles import ActorDriver
+
+    a = Actor(radius=0.25, speed=0.6, waypoints=((3.6, 1.5), (0.4, 1.5)), mode="pingpong", yield_distance=0.3)
+    d = ActorDriver([a], robot_reach=0.124, patience=3.0)
+    robot = (1.5, 1.5)
+    xs = []
+    for k in range(200):                     # 10 s at 20 Hz, the robot standing still in its way
+        d.period(k * 0.05, robot)
+        xs.append(d.positions(k * 0.05)[0][0])
+    stop = min(xs)
+    assert stop > robot[0] + 0.25 + 0.124      # never reached the robot
+    first = xs.index(stop)
+    assert max(xs[first:]) > stop + 1.0        # and after waiting it walked back the way it came
+    held = [x for x in xs if abs(x - stop) < 1e-9]
+    assert 2.9 <= 0.05 * len(held) <= 3.2      # for its 3 s of patience
