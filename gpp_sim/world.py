@@ -146,6 +146,12 @@ def wall_mask(occ: "OccupancyMap", params: WorldParams,
     return np.ascontiguousarray(lethal, dtype=np.bool_)
 
 
+def _border_rects(shape: tuple[int, int]) -> np.ndarray:
+    """The map's outer ring of cells as four rectangles."""
+    h, w = shape
+    return np.array([[0, 0, 1, w], [h - 1, 0, h, w], [0, 0, h, 1], [0, w - 1, h, w]], dtype=np.int32)
+
+
 def sim_static_layer(occ: "OccupancyMap", params: WorldParams = WorldParams(),
                      costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None) -> np.ndarray:
     """The static layer that agrees with the world built by :func:`world_xml` for the same
@@ -289,9 +295,12 @@ def cover_rectangles(must: np.ndarray, may: np.ndarray | None = None) -> np.ndar
 def wall_rects(occ: "OccupancyMap", params: WorldParams,
                costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
     """The wall cover as cell rectangles ``[row0, col0, row1, col1)``: every wall cell, plus up to
-    ``wall_tolerance`` of the non-wall cells bordering them."""
-    wall = wall_mask(occ, params, costmap_params)
-    return cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params)))
+    ``wall_tolerance`` of the non-wall cells bordering them, and the map's outer ring."""
+    wall = np.ascontiguousarray(static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL)
+    # the outer ring goes in as boxes of its own: in the cover it would stretch every box that
+    # reaches it by the tolerance along its whole length
+    return np.vstack([cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params))),
+                      _border_rects(wall.shape)])
 
 
 def rects_mask(rects: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
