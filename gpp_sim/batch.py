@@ -90,9 +90,11 @@ class ScenarioTimeout(GppSimError):
 def world_key(map_path: str, params: Mapping[str, Any], physics_timestep: float | None) -> tuple:
     """Cache key of a SimWorld: the map and only the parameters that shape the cost map or world."""
     from .costmap import CostmapParams
+    from .physics_pool import PoolParams
     from .world import WorldParams
 
-    names = {f.name for f in fields(CostmapParams)} | {f.name for f in fields(WorldParams)}
+    names = {f.name for f in fields(CostmapParams)} | {f.name for f in fields(WorldParams)} | {
+        f.name for f in fields(PoolParams)}
     shaping = tuple(sorted((k, repr(v)) for k, v in params.items() if k in names))
     return (str(map_path), shaping, physics_timestep)
 

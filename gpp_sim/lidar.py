@@ -60,6 +60,11 @@ class LidarParams:
     def period(self) -> float:
         return 1.0 / self.rate_hz
 
+    @property
+    def cutoff(self) -> float:
+        """Rays ignore geoms farther than this (m); a little beyond range_max so noise near it is honest."""
+        return self.range_max + 1.0
+
 
 @dataclass(frozen=True, eq=False)
 class LidarScan:
@@ -82,11 +87,15 @@ class LidarScan:
 class Lidar:
     """Scanner bound to one compiled model; owns its noise generator (seeded, reproducible)."""
 
-    def __init__(self, model, params: LidarParams = LidarParams()):
+    def __init__(self, model, params: LidarParams = LidarParams(), *, scene=None):
+        """``scene``: optional ``(origin, data) -> (model, data)`` giving the world to cast into (a
+        collision pool's ray model when ``model`` holds only the walls near the robot); the site pose
+        and the ``data`` passed to :meth:`scan` stay those of ``model``."""
         import mujoco
 
         self.params = params
         self._model = model
+        self._scene = scene
         self._site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, params.site)
         if self._site < 0:
             raise ConfigError(f"model has no site '{params.site}' for the lidar")
@@ -113,8 +122,9 @@ class Lidar:
         origin = data.site_xpos[self._site].copy()
         rot = data.site_xmat[self._site].reshape(3, 3).copy()
         self._vec[:] = (self._local @ rot.T).ravel()
-        mujoco.mj_multiRay(self._model, data, origin, self._vec, self._groups, 1, self._exclude,
-                           self._geomid, self._dist, None, p.samples, p.range_max + 1.0)
+        m, d = self._scene(origin, data) if self._scene is not None else (self._model, data)
+        mujoco.mj_multiRay(m, d, origin, self._vec, self._groups, 1, self._exclude,
+                           self._geomid, self._dist, None, p.samples, p.cutoff)
         ranges = self._dist.copy()
         hit = self._geomid >= 0
         if p.noise_std > 0.0:

@@ -11,7 +11,7 @@ A Nav2 file (``nav2_params.yaml``) is read by node and plugin namespace:
 * ``controller_server``: ``controller_frequency``, the first of ``controller_plugins``
   (RegulatedPurePursuitController -> Regulated Pure Pursuit), the goal checker named
   by ``goal_checker_plugins`` and the progress checker named by ``progress_checker_plugin``;
-* ``gpp_sim`` (optional): this project's own keys (sim, world, navigator, planner name).
+* ``gpp_sim`` (optional): this project's own keys (sim, world, collision pool, navigator, planner name).
 
 Nodes with no counterpart here (amcl, map_server, bt_navigator, behavior_server,
 smoother, velocity smoother, ...) are skipped whole: the simulation has no such part. A plugin type this
@@ -48,6 +48,7 @@ from .robot import BURGER
 from .layers import LayeredCostmapParams, ObstacleLayerParams
 from .navigator import NavigatorParams as NavigationParams
 from .sim import SimParams
+from .physics_pool import PoolParams
 from .world import WorldParams
 
 
@@ -146,6 +147,7 @@ class SimConfig:
     navigator: NavigatorParams = NavigatorParams()
     sim: SimParams = SimParams()
     world: WorldParams = WorldParams()
+    pool: PoolParams = PoolParams()
     warnings: tuple[str, ...] = field(default=(), compare=False)
     explicit: frozenset = field(default=frozenset(), compare=False)   # "component.key" set by the user
 
@@ -190,6 +192,7 @@ FLAT_KEYS: Mapping[str, tuple[str, ...]] = {
     "navigation": _NAVIGATION,
     "sim": _SIM_OWN,
     "world": tuple(f.name for f in fields(WorldParams)),
+    "pool": tuple(f.name for f in fields(PoolParams)),
 }
 
 #: Nav2 plumbing with no counterpart in a simulation on a static map: accepted silently.
@@ -512,9 +515,10 @@ class _Reader:
         controller = ControllerConfig(name=cname, params=rpp,
                                       plugin=self.values["controller"].get("_plugin", (None,))[0])
         world = typed(WorldParams, "world")
+        pool = typed(PoolParams, "pool")
         return SimConfig(global_costmap=gcm, local_costmap=lcm, planner=planner, controller=controller,
                          goal_checker=goal_checker, progress_checker=progress, navigator=navigator, sim=sim,
-                         world=world, warnings=tuple(self.warnings), explicit=explicit)
+                         world=world, pool=pool, warnings=tuple(self.warnings), explicit=explicit)
 
     def _name(self, component: str, key: str, default: str) -> str:
         if key not in self.values[component]:
@@ -681,7 +685,7 @@ def _built(reader: _Reader) -> SimConfig:
 
 #: Order in which a component's value wins for the flat view (the local cost map never does).
 _FLAT_ORDER = ("global_costmap", "planner", "controller", "goal_checker", "progress_checker", "navigator",
-               "sim", "world")
+               "sim", "world", "pool")
 
 
 def flat_values(path: str | os.PathLike | None) -> dict[str, Any]:

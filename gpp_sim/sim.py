@@ -38,9 +38,10 @@ from .lidar import Lidar, LidarParams
 from .navigator import Navigator, NavigatorParams
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .maps import OccupancyMap
+from .physics_pool import CollisionPool, PoolParams
 from .robot import BURGER, DiffDriveSpec, RobotHandles
-from .world import (FLOOR_GEOM, WorldParams, build_world_model, check_world_agreement, sim_costmap, sim_static_layer,
-                    usable_cells, wall_geom_ids, wall_rects)
+from .world import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
+                    rects_mask, sim_costmap, sim_static_layer, usable_cells, wall_geom_ids, wall_rects, world_spec)
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
 LOCALIZATION = ("ground_truth", "odometry")
@@ -183,11 +184,18 @@ class SimWorld:
     The cost map is the world's own (:func:`gpp_sim.world.sim_costmap`): walls are exactly
     its lethal cells and no wall face lies within the inscribed radius of a usable cell.
     Build once per map and reuse across runs (``run`` resets the state each time).
+    ``scene_model`` holds every wall (rendering, clearance, the pose checks); ``model`` is
+    what is stepped: the scene itself, or with ``pool_params.collision_pool`` (the default)
+    the robot, the floor, the obstacles, the actors and a pool of wall slots refilled near
+    the robot (physics_pool.py, docs/physics.md). The slots live in ``model``, so one
+    SimWorld runs one run at a time (not from two threads).
     """
 
     def __init__(self, occ: OccupancyMap, *, costmap_params: CostmapParams = CostmapParams(),
-                 world_params: WorldParams = WorldParams(), physics_timestep: float | None = None):
+                 world_params: WorldParams = WorldParams(), physics_timestep: float | None = None,
+                 pool_params: PoolParams = PoolParams()):
         self.occ = occ
+        self.pool_params = pool_params
         self.world_params = world_params
         self.costmap_params = costmap_params
         self.physics_timestep = physics_timestep
@@ -200,6 +208,7 @@ class SimWorld:
                            "use a map with wider free space or a smaller robot_radius / footprint")
         self.obstacles: tuple[Obstacle, ...] = ()
         self.actors: tuple[Actor, ...] = ()
+        self.pool: CollisionPool | None = None
         self._bind(self._build())
 
     def _build(self, obstacles=(), actors=()):
@@ -209,6 +218,17 @@ class SimWorld:
         if self.physics_timestep is not None:
             model.opt.timestep = float(self.physics_timestep)
         return model
+
+    def _pool_for(self, scene_model) -> CollisionPool:
+        """The collision pool of ``scene_model``: its physics and ray models are built from the
+        same world without the wall boxes (obstacles and actors kept as ordinary geoms)."""
+        spec = world_spec(self.occ, self.world_params, name=Path(self.occ.source or "world").stem,
+                          costmap_params=self.costmap_params, rects=self._rects, obstacles=self.obstacles,
+                          actors=self.actors, walls=False)
+        free = ~rects_mask(self._rects, self.occ.data.shape)
+        return CollisionPool.build(spec, scene_model, self.pool_params, wall_group=WALL_GROUP, wall_class=WALL_CLASS,
+                                   free_mask=free, frame=self.occ.frame, source=self.occ.source or "the map",
+                                   like=self.pool)
 
     def with_scene(self, obstacles: Sequence[Obstacle] = (), actors: Sequence[Actor] = ()) -> "SimWorld":
         """The same map with things it does not hold (a new MuJoCo model; cost map and walls shared)."""
@@ -221,33 +241,34 @@ class SimWorld:
         return other
 
     def _bind(self, model) -> None:
-        """Resolve ids and per-geom tables of a compiled model."""
+        """Resolve ids and per-geom tables of a compiled scene model (and its pool's physics model)."""
         import mujoco
 
-        self.model = m = model
+        self.scene_model = model
+        self.pool = self._pool_for(model) if self.pool_params.collision_pool else None
+        self.model = m = self.pool.model if self.pool is not None else model
         self.handles = h = RobotHandles.from_model(m)
         self.drive = DiffDriveSpec.from_model(m)
-        self.wall_ids = wall_geom_ids(m)
+        self.wall_ids = wall_geom_ids(model)                 # the scene's walls
         self.floor_id = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
         name = lambda prefix, k: int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{prefix}{k}"))
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self.actor_mocap = np.array([m.body_mocapid[m.geom_bodyid[g]] for g in self.actor_geoms], dtype=np.int32)
-        # Static solids' xy extents for the clearance query: wall boxes exactly, obstacles by bounding radius.
-        pos, size = m.geom_pos[self.wall_ids], m.geom_size[self.wall_ids]
+        # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
+        # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
+        walls = self.wall_ids if self.pool is None else np.zeros(0, np.int32)
+        pos, size = m.geom_pos[walls], m.geom_size[walls]
         lo, hi = pos[:, :2] - size[:, :2], pos[:, :2] + size[:, :2]
         if len(self.obstacle_ids):
             op, rb = m.geom_pos[self.obstacle_ids, :2], m.geom_rbound[self.obstacle_ids, None]
             lo, hi = np.vstack([lo, op - rb]), np.vstack([hi, op + rb])
-        self._solid_ids = np.concatenate([self.wall_ids, self.obstacle_ids]).astype(np.int32)
+        self._solid_ids = np.concatenate([walls, self.obstacle_ids]).astype(np.int32)
         self._wall_lo, self._wall_hi = lo, hi
         self._robot_collide = np.array(sorted(h.collision_geoms), dtype=np.int32)
-        # per geom: 0 not the robot's, 1 robot part that may rest on the floor, 2 any other robot part
-        kind = np.zeros(m.ngeom, dtype=np.int8)
-        kind[list(h.collision_geoms)] = 2
-        kind[list(h.wheel_geoms | h.caster_geoms)] = 1
-        kind[list(h.robot_geoms - h.collision_geoms)] = -1  # visual only: never in a contact
-        self._kind = kind.tolist()
+        self._contact_table = _contact_table(m, h)
+        self._scene_table = (self._contact_table if self.pool is None
+                             else _contact_table(model, RobotHandles.from_model(model)))
         self.reach_m = self._robot_reach()
 
     def place_actors(self, data, t: float) -> None:
@@ -294,12 +315,13 @@ class SimWorld:
                         best = max(best, math.hypot(p[0], p[1]))
         return best
 
-    def contacts(self, data) -> tuple[int, tuple[int, int] | None]:
-        """(number of collision contacts now, (robot geom, other geom) of the first one)."""
+    def contacts(self, data, *, scene: bool = False) -> tuple[int, tuple[int, int] | None]:
+        """(number of collision contacts now, (robot geom, other geom) of the first one), in the
+        stepped model (``scene``: in the scene model, for a ``data`` of it)."""
         n = data.ncon
         if not n:
             return 0, None
-        kind, floor = self._kind, self.floor_id
+        kind, floor = self._scene_table if scene else self._contact_table
         hits, first = 0, None
         for a, b in data.contact.geom[:n].tolist():
             ka, kb = kind[a], kind[b]
@@ -316,12 +338,49 @@ class SimWorld:
                 first = (r, o)
         return hits, first
 
-    def geom_name(self, g: int) -> str:
-        return self.model.geom(int(g)).name or f"geom {int(g)}"
+    def geom_name(self, g: int, *, scene: bool = False) -> str:
+        """Name of geom ``g`` of the stepped model (``scene``: of the scene model); a pool slot is
+        named by the scene wall it holds (``wall_<k>``)."""
+        g = int(g)
+        if not scene and self.pool is not None and self.pool.is_slot(g):
+            w = self.pool.wall_of(g)
+            return self.scene_model.geom(w).name if w >= 0 else f"geom {g}"
+        return (self.scene_model if scene else self.model).geom(g).name or f"geom {g}"
+
+    def pose_contacts(self, x: float, y: float, yaw: float) -> tuple[int, tuple[str, str] | None]:
+        """Robot collision contacts with the robot at rest at (x, y, yaw) in the scene (every wall):
+        their number and the (robot geom, other geom) names of the first."""
+        import mujoco
+
+        sm = self.scene_model
+        d = mujoco.MjData(sm)
+        self.handles.set_pose(sm, d, x, y, yaw)
+        n, first = self.contacts(d, scene=True)
+        return n, (None if first is None else (self.geom_name(first[0], scene=True),
+                                               self.geom_name(first[1], scene=True)))
+
+    def prepare_pool(self, control_period: float, *, ray_cutoff: float | None = None) -> None:
+        """Start of a run with the pool: check its radii against the robot's reach plus the travel
+        bound of one control period (:func:`contact_guard`, the loop's own) and the lidar's ray
+        cutoff (ConfigError naming the smallest safe value), and empty its slots."""
+        if self.pool is not None:
+            self.pool.prepare(self.reach_m, contact_guard(self.drive, self.reach_m, control_period), control_period,
+                              ray_cutoff=ray_cutoff)
+
+    def render_data(self, data):
+        """State to draw in ``scene_model``: ``data`` itself, or the scene's data with ``data``'s state
+        copied in (pool)."""
+        return data if self.pool is None else self.pool.scene_state(data)
+
+    @property
+    def ray_scene(self):
+        """``(origin, data) -> (model, data)`` the lidar casts into (the pool's ray model), or None:
+        the stepped model."""
+        return None if self.pool is None else self.pool.ray_target
 
     def check_agreement(self) -> None:
         """Raise ``MapError`` unless no wall face lies within the inscribed radius of a usable cell."""
-        check_world_agreement(self.model, self.costmap.cost, self.costmap.frame,
+        check_world_agreement(self.scene_model, self.costmap.cost, self.costmap.frame,
                               self.costmap.params.inscribed_radius, where=self.occ.source or "map")
 
     @classmethod
@@ -331,7 +390,8 @@ class SimWorld:
         params = dict(params or {})
         occ = OccupancyMap.load(map_path, resolution=resolution)
         return cls(occ, costmap_params=CostmapParams.from_mapping(params, source="parameters"),
-                   world_params=_world_params(params), physics_timestep=physics_timestep)
+                   world_params=_world_params(params), physics_timestep=physics_timestep,
+                   pool_params=PoolParams.from_mapping(params, source="parameters"))
 
     def clearance(self, data, *, reach: float = CLEARANCE_REACH_M) -> float:
         """Smallest distance (m) between any robot collision geom and any wall or obstacle; ``reach`` if
@@ -339,13 +399,32 @@ class SimWorld:
         import mujoco
 
         x, y = data.xpos[self.handles.base_body, :2]
+        best = reach
+        if self.pool is not None:  # the walls live in the scene: measure there, robot geom poses copied over
+            walls = self.pool.walls_in_square(float(x), float(y), float(reach))
+            if len(walls):
+                sm, sd = self.scene_model, self.pool.scene_data
+                for w in walls:
+                    for g in self.pool.sync_robot_geoms(data, self._robot_collide):
+                        best = min(best, mujoco.mj_geomDistance(sm, sd, int(g), int(w), reach, None))
         near = np.flatnonzero((self._wall_lo[:, 0] < x + reach) & (self._wall_hi[:, 0] > x - reach)
                               & (self._wall_lo[:, 1] < y + reach) & (self._wall_hi[:, 1] > y - reach))
-        best = reach
         for w in self._solid_ids[near]:
             for g in self._robot_collide:
                 best = min(best, mujoco.mj_geomDistance(self.model, data, int(g), int(w), reach, None))
         return float(best)
+
+
+def _contact_table(m, h: RobotHandles) -> tuple[list, int]:
+    """Per geom of ``m``: 0 not the robot's, 1 robot part that may rest on the floor, 2 any other
+    robot collision part, -1 visual only (never in a contact); and the floor's id."""
+    import mujoco
+
+    kind = np.zeros(m.ngeom, dtype=np.int8)
+    kind[list(h.collision_geoms)] = 2
+    kind[list(h.wheel_geoms | h.caster_geoms)] = 1
+    kind[list(h.robot_geoms - h.collision_geoms)] = -1
+    return kind.tolist(), int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
 
 
 def _world_params(params: Mapping[str, Any]) -> WorldParams:
@@ -384,12 +463,9 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
                                "turn it")
     if off:
         raise InvalidPoseError(f"{desc}: the robot footprint reaches off the map edge; move the pose inwards")
-    d = mujoco.MjData(world.model)
-    world.handles.set_pose(world.model, d, x, y, yaw)
-    n, first = world.contacts(d)
+    n, first = world.pose_contacts(x, y, yaw)
     if n:
-        raise InvalidPoseError(f"{desc}: the robot's {world.geom_name(first[0])} overlaps "
-                               f"{world.geom_name(first[1])}; move the pose away from it")
+        raise InvalidPoseError(f"{desc}: the robot's {first[0]} overlaps {first[1]}; move the pose away from it")
 
 
 class _Odometry:
@@ -483,6 +559,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
     reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
     actor_reach = guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * dt_ctrl
+    lidar_params = LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)
+    world.prepare_pool(dt_ctrl, ray_cutoff=lidar_params.cutoff if params.lidar else None)
     h = world.handles
     drive = world.drive
     if isinstance(planner_params, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
@@ -503,7 +581,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     data = mujoco.MjData(m)
     world.place_actors(data, 0.0)
     h.set_pose(m, data, *start)
-    lidar = Lidar(m, LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)) if params.lidar else None
+    lidar = Lidar(m, lidar_params, scene=world.ray_scene) if params.lidar else None
     nav_p = params.navigator
     costmaps = Costmaps(world, params) if nav_p.perception else None
 
@@ -638,7 +716,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
                 trail.append(true_pose[:2])
             try:
-                video.capture(data, plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail))
+                video.capture(world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail))
             except InputError as exc:  # a failing video must not cost the run: report it after
                 result.output_errors.append(exc)
                 video = None
@@ -651,6 +729,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         # the floor persists and is seen there); nearer, every step is checked, and actors
         # are moved every step.
         hit = None
+        if world.pool is not None:
+            world.pool.update(data)  # slots hold every wall reachable before the next control step
         if clear > guard and actor_d > actor_reach:
             mujoco.mj_step(m, data, n_sub)
             steps += n_sub
@@ -678,7 +758,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     traj.append((float(data.time), *final))
     if video is not None:  # the last frames are due up to the final state, which lives here
         try:
-            video.close(final_data=data, plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
+            video.close(final_data=world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
         except InputError as exc:
             result.output_errors.append(exc)
     result.status = status

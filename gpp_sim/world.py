@@ -13,7 +13,10 @@ wall face lies within the robot's inscribed radius of a cell the planner may use
 touches them (DESIGN.md section 4): on the AWS hospital map the exact cover
 needs 3,648 boxes and steps at about 0.2 x the robot-alone rate, the default
 1,024 boxes at about 0.45 x (scripts/bench_world.py). ``wall_tolerance=0``
-gives the exact cover.
+gives the exact cover. With the collision pool (the default) the closed loop does not
+step this model: it renders it and measures clearance against it, and steps a model
+holding the robot, the floor, the obstacles, the actors and wall slots refilled near
+the robot (physics_pool.py, docs/physics.md).
 
 World geoms the closed loop can tell apart from the robot: walls are named
 ``wall_<k>``, use default class ``"wall"`` and geom group ``WALL_GROUP`` (1); the
@@ -376,15 +379,16 @@ def _overview_camera(occ: "OccupancyMap", params: WorldParams) -> str:
 def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot_include: str,
               name: str = "world", source: str | None = None,
               costmap_params: CostmapParams = CostmapParams(), rects: np.ndarray | None = None,
-              obstacles: Sequence["Obstacle"] = (), actors: Sequence["Actor"] = ()) -> str:
+              obstacles: Sequence["Obstacle"] = (), actors: Sequence["Actor"] = (), walls: bool = True) -> str:
     """MJCF text of a world for ``occ``; ``robot_include`` is the include path of the robot file.
 
     ``costmap_params`` are those of the cost map the robot plans on: their lethal threshold
     says which cells are walls; ``rects`` a precomputed :func:`wall_rects`. ``obstacles`` and
-    ``actors`` (:mod:`gpp_sim.obstacles`) are things the map does not hold.
+    ``actors`` (:mod:`gpp_sim.obstacles`) are things the map does not hold. ``walls=False`` leaves
+    the wall boxes out (keeping their default class): the base of a collision-pool physics model.
     """
     _check_map(occ, params)
-    boxes = wall_boxes(occ, params, costmap_params, rects=rects)
+    boxes = wall_boxes(occ, params, costmap_params, rects=rects) if walls else np.zeros((0, 4))
     f = occ.frame
     wx, wy = f.size_m
     cx, cy = f.origin_x + 0.5 * wx, f.origin_y + 0.5 * wy
@@ -494,19 +498,29 @@ def _place(spec, start) -> None:
     body.quat = yaw_to_quat(yaw)
 
 
+def world_spec(occ: "OccupancyMap", params: WorldParams = WorldParams(), *,
+               start: tuple[float, float, float] | None = None, name: str = "world",
+               costmap_params: CostmapParams = CostmapParams(), rects: np.ndarray | None = None,
+               obstacles: Sequence["Obstacle"] = (), actors: Sequence["Actor"] = (),
+               walls: bool = True) -> "mujoco.MjSpec":
+    """The world for ``occ`` as an uncompiled ``MjSpec`` (``walls=False``: without the wall boxes)."""
+    import mujoco
+
+    xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name,
+                    costmap_params=costmap_params, rects=rects, obstacles=obstacles, actors=actors, walls=walls)
+    spec = mujoco.MjSpec.from_string(xml)
+    _place(spec, start)
+    return spec
+
+
 def build_world_model(occ: "OccupancyMap", params: WorldParams = WorldParams(), *,
                       start: tuple[float, float, float] | None = None,
                       name: str = "world", costmap_params: CostmapParams = CostmapParams(),
                       rects: np.ndarray | None = None, obstacles: Sequence["Obstacle"] = (),
                       actors: Sequence["Actor"] = ()) -> "mujoco.MjModel":
     """Compiled world for ``occ`` with the robot's initial pose (qpos0) at ``start`` (x, y, yaw)."""
-    import mujoco
-
-    xml = world_xml(occ, params, robot_include=(models_dir() / MODEL_FILENAME).as_posix(), name=name,
-                    costmap_params=costmap_params, rects=rects, obstacles=obstacles, actors=actors)
-    spec = mujoco.MjSpec.from_string(xml)
-    _place(spec, start)
-    return spec.compile()
+    return world_spec(occ, params, start=start, name=name, costmap_params=costmap_params, rects=rects,
+                      obstacles=obstacles, actors=actors).compile()
 
 
 def load_world(path: str | os.PathLike, *, start: tuple[float, float, float] | None = None) -> "mujoco.MjModel":

@@ -50,7 +50,7 @@ def main() -> None:
         rr_ratio.append(logged / base)
         line = f"run {k}: headless {base:.2f} s, with rerun {logged:.2f} s ({logged / base:.2f}x, {size / 1e6:.1f} MB)"
         if args.video:
-            video = VideoRecorder(world.model, tmp / f"v{k}.mp4")
+            video = VideoRecorder(world.scene_model, tmp / f"v{k}.mp4")
             r = run(world, s, g, video=video)
             frames = video.frames
             extra = (r.wall_time_s - base) / max(frames, 1)

@@ -1,10 +1,15 @@
 """Closed-loop speed: real-time factor and cost relative to bare mj_step on the same world.
 
-    python scripts/bench_sim.py [--map MAP] [--pairs N] [--seed S]
+    python scripts/bench_sim.py [--map MAP] [--pairs N] [--seed S] [--no-full]
 
-Bare stepping (the robot driving with constant wheel commands, nothing else) and
-closed-loop runs (planner, controller, lidar at 5 Hz, clearance and contact
-checks; logging and video off) are measured alternately in one process.
+Bare stepping (the robot driving with constant wheel commands, nothing else; in the
+collision-pool world with the pool refilled at the control rate) and closed-loop
+runs (ground-truth localisation, planner, controller, lidar at 5 Hz, clearance and
+contact checks; logging and video off), each with ``perception: false`` (the
+ground-truth loop: one plan, no cost-map updates) and with perception (scan-fed cost
+maps, replanning), are measured alternately in one process,
+in the collision-pool world (the default) and, unless ``--no-full``, in the
+full-wall world (``collision_pool: false``).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import time
 
 import mujoco
 
+from gpp_sim.navigator import NavigatorParams
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
@@ -22,14 +28,19 @@ from gpp_sim.resources import aws_hospital_map, map_for_script
 AWS = aws_hospital_map()
 
 
-def bare_step_rate(world: SimWorld, start, steps: int = 20000) -> float:
+def bare_step_rate(world: SimWorld, start, steps: int = 20000, n_sub: int = 10) -> float:
     data = mujoco.MjData(world.model)
     world.handles.set_pose(world.model, data, *start)
     data.ctrl[list(world.handles.wheel_actuators)] = (3.0, 3.2)
+    pool = world.pool
+    if pool is not None:
+        world.prepare_pool(n_sub * world.model.opt.timestep)
     t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(world.model, data)
-    return steps / (time.perf_counter() - t0)
+    for _ in range(steps // n_sub):
+        if pool is not None:
+            pool.update(data)
+        mujoco.mj_step(world.model, data, n_sub)
+    return (steps // n_sub) * n_sub / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -37,29 +48,42 @@ def main() -> None:
     ap.add_argument("--map", default=str(AWS))
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--no-full", action="store_true", help="skip the full-wall world")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
-    world = SimWorld.from_map(args.map)
-    pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0,
-                         costmap=world.costmap)
-    run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches
-    dt = world.model.opt.timestep
-    rtf, ratio, bare = [], [], []
+    worlds = {"collision pool": SimWorld.from_map(args.map)}
+    if not args.no_full:
+        worlds["full walls"] = SimWorld.from_map(args.map, {"collision_pool": False})
+    first = next(iter(worlds.values()))
+    pairs = random_pairs(first.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0,
+                         costmap=first.costmap)
+    for world in worlds.values():
+        run(world, *pairs[0], params=SimParams(max_time=2.0))  # warm-up: numba kernels, caches
+    dt = first.model.opt.timestep
+    modes = {"ground truth": NavigatorParams(perception=False), "perception": NavigatorParams()}
+    stats = {(mode, name): ([], [], []) for mode in modes for name in worlds}
     for start, goal in pairs:
-        rate = bare_step_rate(world, start)
-        r = run(world, start, goal, params=SimParams(lidar=True))
-        loop_rate = r.physics_steps / r.wall_time_s
-        bare.append(rate)
-        rtf.append(r.real_time_factor)
-        ratio.append(rate / loop_rate)
-        print(f"  {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  wall {r.wall_time_s:5.2f} s  "
-              f"RTF {r.real_time_factor:6.1f}  loop/bare cost {rate / loop_rate:4.2f}")
+        for mode, nav in modes.items():
+            for name, world in worlds.items():  # alternately, so machine load hits both alike
+                rtf, ratio, bare = stats[mode, name]
+                rate = bare_step_rate(world, start)
+                r = run(world, start, goal, params=SimParams(lidar=True, navigator=nav))
+                loop_rate = r.physics_steps / r.wall_time_s
+                bare.append(rate)
+                rtf.append(r.real_time_factor)
+                ratio.append(rate / loop_rate)
+                print(f"  {mode:12s} {name:15s} {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  "
+                      f"wall {r.wall_time_s:5.2f} s  RTF {r.real_time_factor:6.1f}  loop/bare cost "
+                      f"{rate / loop_rate:4.2f}", flush=True)
     s = lambda xs, f="{:.1f}": f"median {f.format(statistics.median(xs))}  min {f.format(min(xs))}  max {f.format(max(xs))}"
-    print(f"map {args.map}: {world.model.ngeom} geoms, timestep {dt} s, {len(pairs)} runs, lidar 5 Hz, logging off")
-    print(f"bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
-    print(f"closed-loop RTF          {s(rtf)}  (target >= 100)")
-    print(f"closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
-
+    print(f"map {args.map}: timestep {dt} s, {len(pairs)} runs, control 20 Hz, ground-truth localisation, "
+          "lidar 5 Hz, logging off")
+    for (mode, name), (rtf, ratio, bare) in stats.items():
+        world = worlds[name]
+        print(f"{mode}, {name} ({world.model.ngeom} geoms stepped):")
+        print(f"  bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
+        print(f"  closed-loop RTF          {s(rtf)}  (target >= 300)")
+        print(f"  closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
 
 if __name__ == "__main__":
     main()

@@ -40,14 +40,15 @@ VARIANTS = {
 
 
 def frame_times(world, params: VideoParams, frames: int, folder: Path) -> list[float]:
-    data = mujoco.MjData(world.model)
+    """Seconds per frame of the scene model (every wall: what a run's video draws)."""
+    data = mujoco.MjData(world.scene_model)
     x0, y0 = world.occ.frame.cell_to_world(world.occ.height // 2, world.occ.width // 2)
     plan = np.column_stack([np.linspace(x0, x0 + 8, 300), np.linspace(y0, y0 + 3, 300)])
-    video = VideoRecorder(world.model, folder / "v.mp4", params=params)
+    video = VideoRecorder(world.scene_model, folder / "v.mp4", params=params)
     out = []
     for k in range(frames + 1):
-        world.handles.set_pose(world.model, data, x0 + 0.02 * k, y0, 0.0)
-        mujoco.mj_forward(world.model, data)
+        world.handles.set_pose(world.scene_model, data, x0 + 0.02 * k, y0, 0.0)
+        mujoco.mj_forward(world.scene_model, data)
         t0 = time.perf_counter()
         video.render(data, plan_xy=plan, trail_xy=plan[:20 + k])
         if k:                       # the first frame builds the plan geometry: left out

@@ -1,10 +1,13 @@
 """Closed-loop evaluation on reproducible random scenarios (issue 6's 50-scenario target).
 
-    python scripts/eval_closed_loop.py [--map MAP] [--pairs 50] [--seed 1] [--planner gpp]
+    python scripts/eval_closed_loop.py [--map MAP] [--pairs 50] [--seed 1] [--planner gpp] [--compare-full] [--ground-truth]
 
 Start and goal at least 0.3 m from walls and 5 m apart. Prints every run, the
 share of collision-free arrivals with each failure's reason, traversal time
 against plan length / 0.22 m/s, and the cross-track error over all control steps.
+``--compare-full`` runs every scenario again in the full-wall world (``collision_pool:
+false``) and reports whether status, physics steps and trajectory agree (largest
+position difference), and both real-time factors.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import statistics
 
 import numpy as np
 
+from gpp_sim.navigator import NavigatorParams
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
@@ -28,14 +32,19 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--planner", default="gpp")
+    ap.add_argument("--compare-full", action="store_true", help="also run each scenario in the full-wall world")
+    ap.add_argument("--ground-truth", action="store_true", help="perception: false (the planner-only loop)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
+    full = SimWorld.from_map(args.map, {"collision_pool": False}) if args.compare_full else None
+    same, diffs, rtf_full = 0, [], []
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0,
                          costmap=world.costmap)
+    params = SimParams(planner=args.planner, navigator=NavigatorParams(perception=not args.ground_truth))
     rows, cte, ratios = [], [], []
     for k, (start, goal) in enumerate(pairs):
-        r = run(world, start, goal, params=SimParams(planner=args.planner))
+        r = run(world, start, goal, params=params)
         rows.append(r)
         ratio = r.sim_time_s / (r.path_length_m / 0.22) if r.path_length_m > 0 else float("nan")
         if r.ok:
@@ -44,9 +53,20 @@ def main() -> None:
         print(f"{k:3d} {r.status:9s} plan {r.path_length_m:5.1f} m  time {r.sim_time_s:6.1f} s ({ratio:4.2f}x)  "
               f"clear {r.min_clearance_m * 100:5.1f} cm  err {r.final_position_error_m * 100:4.1f} cm  "
               f"replans {r.replans}  RTF {r.real_time_factor:5.0f}  {r.message}", flush=True)
+        if full is not None:
+            f = run(full, start, goal, params=params)
+            rtf_full.append(f.real_time_factor)
+            n = min(len(f.trajectory), len(r.trajectory))
+            d = float(np.abs(f.trajectory[:n, 1:3] - r.trajectory[:n, 1:3]).max()) if n else 0.0
+            agree = f.status == r.status and f.physics_steps == r.physics_steps and len(f.trajectory) == len(r.trajectory)
+            same += agree
+            diffs.append(d)
+            print(f"    full-wall world: {f.status:9s} steps {f.physics_steps} ({'same' if agree else 'DIFFERENT'}), "
+                  f"largest position difference {d:.3g} m, RTF {f.real_time_factor:5.0f}", flush=True)
     ok = [r for r in rows if r.ok and r.collisions == 0]
     allcte = np.concatenate(cte) if cte else np.zeros(1)
-    print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}")
+    print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}, "
+          f"{'ground truth' if args.ground_truth else 'perception'}")
     print(f"collision-free arrival   {len(ok)}/{len(rows)} ({100 * len(ok) / len(rows):.0f} %)")
     for k, r in enumerate(rows):
         if not r.ok:
@@ -58,6 +78,10 @@ def main() -> None:
     clear = [r.min_clearance_m for r in rows if math.isfinite(r.min_clearance_m)]
     print(f"min clearance over all runs {min(clear, default=math.nan) * 100:.1f} cm; "
           f"RTF median {statistics.median(r.real_time_factor for r in rows):.0f}")
+    if full is not None:
+        print(f"full-wall world: same status and step count in {same}/{len(rows)} scenarios; largest position "
+              f"difference over all trajectories {max(diffs):.3g} m; RTF median {statistics.median(rtf_full):.0f} "
+              f"(collision pool {statistics.median(r.real_time_factor for r in rows):.0f})")
 
 
 if __name__ == "__main__":

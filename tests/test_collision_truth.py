@@ -71,8 +71,8 @@ def _box_cells(world):
     f = world.occ.frame
     cx, cy = f.cell_to_world(*np.indices(f.shape))
     inside = np.zeros(f.shape, bool)
-    for g in wall_geom_ids(world.model):
-        (x, y), (hx, hy) = world.model.geom_pos[g, :2], world.model.geom_size[g, :2]
+    for g in wall_geom_ids(world.scene_model):   # the scene holds every wall (the stepped model: a pool)
+        (x, y), (hx, hy) = world.scene_model.geom_pos[g, :2], world.scene_model.geom_size[g, :2]
         inside |= (np.abs(cx - x) < hx) & (np.abs(cy - y) < hy)
     return inside
 
@@ -193,13 +193,15 @@ def test_contact_guard_is_derived_from_speed_reach_and_period(small):
     assert contact_guard(small.drive, small.reach_m, 0.2) > 0.07  # a corner moves ~7 cm in a 5 Hz period
 
 
-def test_a_low_control_rate_detects_contact_at_the_same_physics_step(small, monkeypatch):
+def test_a_low_control_rate_detects_contact_at_the_same_physics_step(monkeypatch):
     """At 2 Hz a control period is 100 physics steps (11 cm at full speed): the collision
-    must still be seen at the step it happens, exactly as at 20 Hz."""
+    must still be seen at the step it happens, exactly as at 20 Hz. (The collision pool
+    must cover the longer period's travel: radius 0.5 m, the smallest safe being 0.49 m.)"""
+    world = SimWorld.from_map(SMALL, {"collision_pool_radius": 0.5})
     monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     out = {}
     for hz in (20.0, 2.0):
-        r = run(small, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),
+        r = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),
                 params=SimParams(controller_frequency=hz, replan_distance=100.0, navigator=GROUND_TRUTH))
         assert r.status == "collision" and r.collision_part == "base_collision"
         out[hz] = (r.physics_steps, r.trajectory[-1, 1])

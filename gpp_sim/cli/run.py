@@ -139,7 +139,7 @@ def execute(args) -> int:
         check_pose_on_map(on_map, scenario.goal, "goal")
     progress.stage(f"building the MuJoCo world of {scenario.map}")
     world = SimWorld(occ, costmap_params=config.global_costmap, world_params=config.world,
-                     physics_timestep=config.sim.physics_timestep).with_scene(scenario.obstacles, scenario.actors)
+                     physics_timestep=config.sim.physics_timestep, pool_params=config.pool).with_scene(scenario.obstacles, scenario.actors)
     check_pose_on_map(world, scenario.start, "start")
     goal = planner_goal(world.costmap, config.planner, scenario.start, scenario.goal)
     if goal != tuple(scenario.goal):
@@ -157,7 +157,7 @@ def execute(args) -> int:
     if video_path:
         from ..video import VideoParams, VideoRecorder
 
-        video = VideoRecorder(world.model, video_path, params=VideoParams(camera=args.camera, overlay=True, **_view_size(args.camera)))
+        video = VideoRecorder(world.scene_model, video_path, params=VideoParams(camera=args.camera, overlay=True, **_view_size(args.camera)))
         video.set_goal(goal, config.goal_checker.xy_goal_tolerance)
 
     progress.stage(f"planning with {planner} and driving")
