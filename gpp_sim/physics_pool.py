@@ -6,9 +6,10 @@ broad phase's per-geom loops, the mid phase's tree over the world body), and a
 360-ray ``mj_multiRay`` visits every geom once per scan. So a world is compiled
 three times from its spec:
 
-- the *scene* model holds every wall; it is never stepped. The renderer (video:
-  :meth:`CollisionPool.scene_state` copies the physics step's kinematic results
-  in) and the clearance query (robot geom poses copied in) use it.
+- the *scene* model holds every wall (and the obstacles and actors); it is never
+  stepped. The renderer (video: :meth:`CollisionPool.scene_state` copies the physics
+  step's kinematic results in), the clearance query (robot geom poses copied in) and
+  the start/goal pose checks use it.
 - the *physics* model holds the robot, the floor, the scenario's obstacles and actors
   (ordinary geoms: they are near the robot or moving anyway) and ``collision_pool_size`` box
   *slots* in the world body (geom group ``POOL_GROUP``, the walls' default class,
@@ -33,8 +34,8 @@ Safety: during one control period no robot point moves farther than the loop's
 contact guard (:func:`gpp_sim.sim.contact_guard`: the wheel speed limit, the
 farthest collision point from the axle ``SimWorld.reach_m``, a margin of 2); every
 wall the robot can touch before the next update then lies within ``reach + guard``
-of the fill centre plus the distance already moved. A ``collision_pool_radius`` below that, or a ``lidar_pool_radius``
-below the lidar's ray cutoff, is a ``ConfigError`` naming the smallest safe value,
+of the fill centre plus the distance already moved. A ``collision_pool_radius`` below
+that, or a ``lidar_pool_radius`` below the lidar's ray cutoff, is a ``ConfigError`` naming the smallest safe value,
 and so is a pool size smaller than the largest number of wall boxes within the
 radius of any free cell of the map (computed when the pool is built).
 """
@@ -482,9 +483,9 @@ def _check_size(name: str, size: int | None, need: int, radius_name: str, radius
 class CollisionPool:
     """A scene (every wall, never stepped), its physics model and its ray model, with their wall slots.
 
-    ``model``: the robot, the floor and ``contact.size`` wall slots (what is stepped);
-    ``ray_model``/``ray_data``: the floor, the robot (ignored by the lidar) and
-    ``rays.size`` slots for the walls within the lidar's reach; ``scene_model``/
+    ``model``: the robot, the floor, the obstacles, the actors and ``contact.size`` wall
+    slots (what is stepped); ``ray_model``/``ray_data``: the same without the contact slots
+    (the robot ignored by the lidar) and ``rays.size`` slots for the walls within the lidar's reach; ``scene_model``/
     ``scene_data``: every wall (rendering, clearance).
     """
 

@@ -321,3 +321,15 @@ def test_sweeps_cache_worlds_by_pool_settings_too():
     assert world_key(m, {"collision_pool_radius": 0.5}, None) != world_key(m, {}, None)
     assert world_key(m, {"collision_pool": False}, None) != world_key(m, {}, None)
     assert world_key(m, {"desired_linear_vel": 0.1}, None) == world_key(m, {}, None)
+
+
+def test_pool_settings_are_read_from_flat_and_nav2_parameter_files():
+    from gpp_sim.nav2_params import config_from_mapping
+
+    assert config_from_mapping({"collision_pool_radius": 0.5}).pool == PoolParams(collision_pool_radius=0.5)
+    nav2 = {"gpp_sim": {"ros__parameters": {"collision_pool": False, "lidar_pool_size": 300}}}
+    assert config_from_mapping(nav2).pool == PoolParams(collision_pool=False, lidar_pool_size=300)
+    with pytest.raises(ConfigError, match="collision_pool.*true or false"):
+        config_from_mapping({"collision_pool": 3})
+    with pytest.raises(ConfigError, match="collision_pool_size must be an integer >= 1"):
+        config_from_mapping({"collision_pool_size": 0})
