@@ -42,10 +42,14 @@ sys.path.insert(0, str(ROOT))
 DEFAULT_MAP = aws_hospital_map()
 
 
-def long_pairs(cm, n: int, seed: int, min_dist: float, hf):
+def long_pairs(cm, n: int, seed: int, min_dist: float, hf, *, margin: int = 0):
+    """``n`` random pairs of free cell centres (cost 0, the largest region passable in ``hf``,
+    ``margin`` cells off the map's edge) at least ``min_dist`` apart."""
     from scipy import ndimage
     labels, _ = ndimage.label(np.isfinite(hf))
-    free = np.argwhere((cm.cost == 0) & (labels > 0))
+    inner = np.zeros(cm.cost.shape, bool)
+    inner[margin:cm.cost.shape[0] - margin, margin:cm.cost.shape[1] - margin] = True
+    free = np.argwhere((cm.cost == 0) & (labels > 0) & inner)
     big = np.argmax(np.bincount(labels[free[:, 0], free[:, 1]]))
     free = free[labels[free[:, 0], free[:, 1]] == big]
     rng = np.random.default_rng(seed)

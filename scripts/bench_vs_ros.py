@@ -59,23 +59,11 @@ CPP = ("navfn", "gp-dijkstra")
 
 
 def long_pairs(cm, n: int, seed: int, min_dist: float):
-    """``n`` random pairs of free cell centres (cost 0, one connected region, off the map's two
-    outermost rows and columns) ``min_dist`` apart."""
-    from scipy import ndimage
-    labels, _ = ndimage.label(np.isfinite(traversal_cost(cm.cost)))
-    inner = np.zeros(cm.cost.shape, bool)
-    inner[2:-2, 2:-2] = True            # global_planner writes out of bounds for cells on the map edge
-    free = np.argwhere((cm.cost == 0) & (labels > 0) & inner)
-    big = np.argmax(np.bincount(labels[free[:, 0], free[:, 1]]))
-    free = free[labels[free[:, 0], free[:, 1]] == big]
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
-        pa, pb = cm.frame.cell_to_world(*a), cm.frame.cell_to_world(*b)
-        if math.dist(pa, pb) >= min_dist:
-            out.append((pa + (0.0,), pb + (0.0,)))
-    return out
+    """``n`` random pairs of free cell centres off the map's two outermost rows and columns
+    (global_planner writes out of bounds for cells on the map edge), ``min_dist`` apart."""
+    from bench_planner import long_pairs as pairs
+
+    return pairs(cm, n, seed, min_dist, traversal_cost(cm.cost), margin=2)
 
 
 def baseline_planner(rev: str):
