@@ -52,7 +52,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--no-full", action="store_true", help="skip the full-wall world")
-    ap.add_argument("--actors", type=int, default=0, help="people crossing each route (perception suite's scenes)")
+    ap.add_argument("--actors", type=int, default=0,
+                    help="people crossing each route, waiting 0.4 m short of the robot (the perception suite's scenes)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
     worlds = {"collision pool": SimWorld.from_map(args.map)}
@@ -68,7 +69,8 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     stats = {(mode, name): ([], [], []) for mode in modes for name in worlds}
     for start, goal in pairs:
-        actors = scene_on_route(first, start, goal, boxes=0, actors=args.actors, rng=rng)[1] if args.actors else ()
+        actors = (scene_on_route(first, start, goal, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1]
+                  if args.actors else ())
         for mode, nav in modes.items():
             for name, world in worlds.items():  # alternately, so machine load hits both alike
                 rtf, ratio, bare = stats[mode, name]
