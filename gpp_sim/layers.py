@@ -172,7 +172,6 @@ class ObstacleLayer:
         self.params = params
         self.default = default
         self.grid = np.full(frame.shape, default, dtype=np.uint8)
-        self.marks = 0  # cells marked by the scans so far (for events and tests)
 
     def reset(self) -> None:
         self.grid.fill(self.default)
@@ -229,13 +228,15 @@ class GlobalCostmap:
 
     def __init__(self, static: np.ndarray, frame: GridFrame, params: CostmapParams,
                  layer: ObstacleLayerParams = ObstacleLayerParams(),
-                 update: LayeredCostmapParams = GLOBAL_COSTMAP):
+                 update: LayeredCostmapParams = GLOBAL_COSTMAP, *, inflated: np.ndarray | None = None):
+        """``inflated``: ``static`` already inflated with ``params`` (saves inflating the map again)."""
         self.static = static
         self.frame = frame
         self.params = params
         self.update_params = update
         self.obstacles = ObstacleLayer(frame, layer)
-        self.cost = inflate(static, frame.resolution, params)
+        self.cost = (inflate(static, frame.resolution, params) if inflated is None
+                     else np.array(inflated, dtype=np.uint8, copy=True))
         self._base = self.cost.copy()  # static + inflation: what clearing the layer returns to
         self.costmap = Costmap(self.cost.copy(), frame, params)
         self._reach = _inflation_cells(params, frame.resolution)

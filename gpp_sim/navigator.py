@@ -78,11 +78,9 @@ class NavigatorParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "NavigatorParams":
-        names = {f.name for f in fields(cls)}
-        try:
-            return cls(**{k: v for k, v in values.items() if k in names})
-        except (ConfigError, TypeError) as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+        from .layers import params_from_mapping
+
+        return params_from_mapping(cls, values, source=source)
 
 
 def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float) -> bool:

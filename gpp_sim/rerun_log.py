@@ -239,6 +239,10 @@ class RerunLogger:
         self._scan_period = 0.0 if math.isinf(p.scan_rate_hz) else 1.0 / p.scan_rate_hz
         self._next_state = -math.inf
         self._next_scan = -math.inf
+        self._next_actor = -math.inf   # actors, local cost map and marks, global cost map: their own rates
+        self._next_local = -math.inf
+        self._next_global = 0.0
+        self._global_seen = None
         self._last_flush = time.perf_counter()
         self._offset = np.asarray(p.lidar_offset, dtype=np.float64)
         self._clear_buffers()
@@ -462,7 +466,7 @@ class RerunLogger:
     def log_actors(self, t: float, positions, radii) -> None:
         """Actors (people, carts) at ``t``, at the state rate."""
         self._check_open()
-        if t < getattr(self, "_next_actor", -math.inf) - 1e-9:
+        if t < self._next_actor - 1e-9:
             return
         self._next_actor = t + (self._state_period or 0.0)
         self._time(t)
@@ -476,7 +480,7 @@ class RerunLogger:
         when it changed."""
         self._check_open()
         p = self.params
-        if t < getattr(self, "_next_local", -math.inf) - 1e-9:
+        if t < self._next_local - 1e-9:
             return
         self._next_local = t + (0.0 if math.isinf(p.local_costmap_rate_hz) else 1.0 / p.local_costmap_rate_hz)
         rr = self._rr
@@ -490,8 +494,7 @@ class RerunLogger:
         self._rec.log(MARKS, rr.Points3D(np.column_stack([np.atleast_1d(x), np.atleast_1d(y),
                                                           np.full(rows.size, 0.03)]).astype(np.float32),
                                          radii=0.5 * global_cm.frame.resolution, colors=[[220, 30, 30]]))
-        if global_cm.updates and (t >= getattr(self, "_next_global", 0.0) - 1e-9
-                                  and global_cm.costmap is not getattr(self, "_global_seen", None)):
+        if global_cm.updates and t >= self._next_global - 1e-9 and global_cm.costmap is not self._global_seen:
             self._next_global = t + p.global_costmap_period_s
             self._global_seen = global_cm.costmap
             self._rec.log(COSTMAP, self._grid(np.asarray(global_cm.costmap.cost, dtype=np.uint8), global_cm.frame,

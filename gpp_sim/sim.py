@@ -39,7 +39,7 @@ from .navigator import Navigator, NavigatorParams
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
 from .maps import OccupancyMap
 from .physics_pool import CollisionPool, PoolParams
-from .robot import BURGER, DiffDriveSpec, RobotHandles
+from .robot import DiffDriveSpec, RobotHandles
 from .world import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
                     rects_mask, sim_costmap, sim_static_layer, usable_cells, wall_geom_ids, wall_rects, world_spec)
 
@@ -434,8 +434,6 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
     """Start/goal off the map, or whose footprint (at its yaw) overlaps a wall or lethal cell, or
     whose robot body touches a world geom: InvalidPoseError naming the pose and what it overlaps.
     ``world`` may be anything with ``occ`` alone: then only the centre cell is checked."""
-    import mujoco
-
     if not all(math.isfinite(float(v)) for v in pose):
         raise InvalidPoseError(f"{name} pose {tuple(pose)} is not finite")
     x, y = float(pose[0]), float(pose[1])
@@ -495,7 +493,7 @@ class Costmaps:
         static = world.costmap
         self.footprint = static.params.footprint or world.drive.footprint
         self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.obstacle_layer,
-                                       params.global_costmap)
+                                       params.global_costmap, inflated=static.cost)
         self.local = LocalCostmap(params.local_costmap_costs or static.params, params.obstacle_layer,
                                   params.local_costmap)
         self._pending_global: list = []

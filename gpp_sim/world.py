@@ -144,8 +144,14 @@ def wall_mask(occ: "OccupancyMap", params: WorldParams,
     """Cells that become walls: the LETHAL cells of the static layer of :func:`solid_occupancy`,
     and the map's outermost ring of cells (as navfn borders its grid), so that no robot drives
     off the edge of a map whose free space reaches it (the AWS hospital's grey exterior)."""
-    lethal = static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL
+    lethal = _static_walls(occ, params, costmap_params)
     lethal[0, :] = lethal[-1, :] = lethal[:, 0] = lethal[:, -1] = True
+    return lethal
+
+
+def _static_walls(occ: "OccupancyMap", params: WorldParams, costmap_params: CostmapParams) -> np.ndarray:
+    """The LETHAL cells of the static layer of :func:`solid_occupancy` (without the outer ring)."""
+    lethal = static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL
     return np.ascontiguousarray(lethal, dtype=np.bool_)
 
 
@@ -299,7 +305,7 @@ def wall_rects(occ: "OccupancyMap", params: WorldParams,
                costmap_params: CostmapParams = CostmapParams()) -> np.ndarray:
     """The wall cover as cell rectangles ``[row0, col0, row1, col1)``: every wall cell, plus up to
     ``wall_tolerance`` of the non-wall cells bordering them, and the map's outer ring."""
-    wall = np.ascontiguousarray(static_layer(solid_occupancy(occ, params), costmap_params) == LETHAL)
+    wall = _static_walls(occ, params, costmap_params)
     # the outer ring goes in as boxes of its own: in the cover it would stretch every box that
     # reaches it by the tolerance along its whole length
     return np.vstack([cover_rectangles(wall, allowed_mask(wall, tolerance_cells(occ.resolution, params))),

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from gpp_sim.real_maps import Job, jobs_for, run_suite, suite_maps, summarise
 from gpp_sim.resources import maps_dir
 
