@@ -226,21 +226,63 @@ def _stamp(static, rows, cols, kernel, solid):
 
 
 @njit(cache=True)
-def _lower_envelope(lethal, table, d2_max):
+def _edge_cells(static):
+    """Rows and columns of the LETHAL cells with a non-LETHAL 4-neighbour (or on the border):
+    only they can be the nearest lethal cell to a cell outside (one step towards that cell from
+    any other lethal cell gets nearer), so only they are stamped."""
+    h, w = static.shape
+    n = 0
+    rows = np.empty(16, np.int64)
+    cols = np.empty(16, np.int64)
+    for r in range(h):
+        for c in range(w):
+            if static[r, c] != LETHAL:
+                continue
+            if (0 < r < h - 1 and 0 < c < w - 1 and static[r - 1, c] == LETHAL and static[r + 1, c] == LETHAL
+                    and static[r, c - 1] == LETHAL and static[r, c + 1] == LETHAL):
+                continue
+            if n == rows.size:
+                rows = np.concatenate((rows, np.empty(n, np.int64)))
+                cols = np.concatenate((cols, np.empty(n, np.int64)))
+            rows[n] = r
+            cols[n] = c
+            n += 1
+    return rows[:n], cols[:n]
+
+
+@njit(cache=True)
+def _combine(static, new, unknown_min):
+    """Max of ``static`` and the inflated costs ``new``; an unknown cell takes a cost only from
+    ``unknown_min`` up (INSCRIBED, or 1 with ``inflate_unknown``)."""
+    h, w = static.shape
+    out = np.empty((h, w), np.uint8)
+    for r in range(h):
+        for c in range(w):
+            s, v = static[r, c], new[r, c]
+            if s == NO_INFORMATION:
+                out[r, c] = v if v >= unknown_min else s
+            else:
+                out[r, c] = v if v > s else s
+    return out
+
+
+@njit(cache=True)
+def _lower_envelope(static, table, d2_max):
     """``table[d2]`` where ``d2`` (squared centre distance in cells to the nearest lethal cell)
     is at most ``d2_max``, else 0: an exact separable distance transform (Felzenszwalb &
     Huttenlocher): per column the distance ``g`` to the nearest lethal cell above or below, per
     row the lower envelope of the parabolas ``(c - k)^2 + g_k^2``. Columns with ``g`` beyond
     the radius cannot reach ``d2_max`` and are left out. Linear in the cells, so it beats
-    stamping a kernel round every edge cell once there are many of them."""
-    h, w = lethal.shape
+    stamping a kernel round every edge cell once there are many of them. ``static``'s LETHAL
+    cells are the sources."""
+    h, w = static.shape
     far = 1
     while far * far <= d2_max:
         far += 1                       # first distance whose square exceeds d2_max
     g = np.empty((h, w), np.int32)
     for r in range(h):                 # row by row (memory order): down, then up
         for c in range(w):
-            if lethal[r, c]:
+            if static[r, c] == LETHAL:
                 g[r, c] = 0
             elif r == 0:
                 g[r, c] = far
@@ -329,54 +371,32 @@ def inflate(static: np.ndarray, resolution: float, params: CostmapParams = Costm
     ``method`` ``"stamp"``, ``"envelope"`` or ``"edt"`` (scipy's Euclidean distance transform,
     the independent check) forces one; all give the same grid. ``kernel``: an
     :class:`InflationKernel` of the same ``resolution`` and ``params``, reused across calls."""
-    lethal = static == LETHAL
-    out = static.copy()
-    if not lethal.any():
-        return out
+    rows, cols = _edge_cells(static)
+    if rows.size == 0:
+        return static.copy()
     if kernel is None or kernel.params is not params or kernel.resolution != resolution:
         kernel = InflationKernel(resolution, params)
     d2_max, table = kernel.d2_max, kernel.table
     k = kernel.kernel.shape[0] // 2
-    # Only lethal cells with a non-lethal 4-neighbour can be the nearest to a cell outside
-    # (one step towards that cell from any other lethal cell gets nearer), so only they are stamped.
-    edge = lethal.copy()
-    inner = np.zeros_like(lethal)
-    inner[1:-1, 1:-1] = (lethal[:-2, 1:-1] & lethal[2:, 1:-1] & lethal[1:-1, :-2] & lethal[1:-1, 2:])
-    edge &= ~inner
-    rows, cols = np.nonzero(edge)
     if method == "auto":
         # stamping costs about one step per kernel cell and edge cell, the envelope about ten per
         # cell (measured on the ROS maps); solid cells add a dilation to the envelope, not the stamp
         per_cell = 100 if params.solid_cells else 10
         method = "stamp" if rows.size * (2 * k + 1) ** 2 < per_cell * static.size else "envelope"
+    unknown_min = 1 if params.inflate_unknown else INSCRIBED
     if method == "stamp":
-        new = _stamp(static, rows.astype(np.int64), cols.astype(np.int64), kernel.kernel, kernel.solid)
-        return _combine(out, new, static, params)
+        return _combine(static, _stamp(static, rows, cols, kernel.kernel, kernel.solid), unknown_min)
     if method == "envelope":
-        new = _lower_envelope(lethal, table, d2_max)
+        new = _lower_envelope(static, table, d2_max)
     else:
         from scipy import ndimage
 
-        dist = ndimage.distance_transform_edt(~lethal)
+        dist = ndimage.distance_transform_edt(static != LETHAL)
         d2 = np.rint(dist * dist)
         near = d2 <= d2_max
         new = np.zeros(static.shape, dtype=np.uint8)
         new[near] = table[d2[near].astype(np.int64)]
     if params.solid_cells:  # INSCRIBED overwrites unknown cells too, as any cost >= 253 does
-        inscribed = near_solid(lethal, params.inscribed_radius, resolution)
+        inscribed = near_solid(static == LETHAL, params.inscribed_radius, resolution)
         new[inscribed] = np.maximum(new[inscribed], INSCRIBED)
-    return _combine(out, new, static, params)
-
-
-def _combine(out: np.ndarray, new: np.ndarray, static: np.ndarray, params: CostmapParams) -> np.ndarray:
-    """Keep the larger of old and inflated costs; unknown cells take only costs >= INSCRIBED
-    (any non-zero one with ``inflate_unknown``)."""
-    unknown = static == NO_INFORMATION
-    if params.inflate_unknown:
-        take_unknown = unknown & (new > FREE_SPACE)
-    else:
-        take_unknown = unknown & (new >= INSCRIBED)
-    known = ~unknown
-    np.maximum(out, new, out=out, where=known)
-    out[take_unknown] = new[take_unknown]
-    return out
+    return _combine(static, new, unknown_min)

@@ -18,9 +18,17 @@ from .grid import GridFrame
 def footprint_at(polygon: Sequence[Sequence[float]], pose) -> np.ndarray:
     """Polygon vertices (base frame) moved to ``pose`` (x, y, yaw): an (n, 2) array in metres."""
     x, y, yaw = (float(v) for v in pose)
-    c, s = math.cos(yaw), math.sin(yaw)
-    p = np.asarray(polygon, dtype=np.float64)
-    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+    return _placed(np.asarray(polygon, dtype=np.float64), x, y, math.cos(yaw), math.sin(yaw))
+
+
+@njit(cache=True)
+def _placed(p, x, y, c, s):
+    """``p`` rotated by (cos, sin) = (``c``, ``s``) and moved by (``x``, ``y``)."""
+    out = np.empty_like(p)
+    for i in range(p.shape[0]):
+        out[i, 0] = x + c * p[i, 0] - s * p[i, 1]
+        out[i, 1] = y + s * p[i, 0] + c * p[i, 1]
+    return out
 
 
 @njit(cache=True)

@@ -1,7 +1,11 @@
 """Cost maps fed by the scan: costmap_2d's ObstacleLayer, a layered global cost map and a
 rolling local cost map (Nav2's semantics and parameter names).
 
-ObstacleLayer: each update first clears, for every scan ray with a return, the cells
+ObstacleLayer: an update uses the scans in the observation buffer: with
+``observation_persistence`` 0 (the default) only the newest one, else every scan that
+came within that many seconds of the newest (costmap_2d's ObservationBuffer, so a
+cost map updated at 1 Hz marks from one scan, not from the five a 5 Hz lidar took
+since). Each update first clears, for every scan ray with a return, the cells
 from the sensor to the hit point (ray traced, at most ``raytrace_max_range``), then
 marks LETHAL the hit cells nearer than ``obstacle_max_range``. The cell marked is the one
 the ray enters at the hit (half a cell past the hit point): a surface is the boundary of
@@ -48,11 +52,12 @@ class ObstacleLayerParams:
     raytrace_min_range: float = 0.0
     footprint_clearing_enabled: bool = True
     combination_method: int = 1        # 1: maximum (Nav2's default, the one simulated)
+    observation_persistence: float = 0.0   # s a scan stays in the buffer; 0: only the newest one
 
     def __post_init__(self) -> None:
         for f in ("obstacle_max_range", "raytrace_max_range"):
             _positive("obstacle layer", f, getattr(self, f))
-        for f in ("obstacle_min_range", "raytrace_min_range"):
+        for f in ("obstacle_min_range", "raytrace_min_range", "observation_persistence"):
             _positive("obstacle layer", f, getattr(self, f), allow_zero=True)
         if self.combination_method != 1:
             raise ConfigError(f"combination_method {self.combination_method!r} is not simulated; use 1 (maximum)")
@@ -96,15 +101,25 @@ def _grow(bbox, r, c):
 
 
 @njit(cache=True)
-def _trace(grid, frame_x0, frame_y0, res, ox, oy, ex, ey, valid, clear_max, clear_min, mark_max, mark_min,
+def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max, clear_min, mark_max, mark_min,
            mark_depth, bbox):
-    """Clear along every valid ray, then mark the hits; grow ``bbox`` (r0, c0, r1, c1) over changed cells."""
+    """One scan: clear along every ray with a return, then mark the hits; grow ``bbox``
+    (r0, c0, r1, c1) over changed cells. A hit is the reading along its ray in the sensor
+    frame (``rot``: sensor to world), taken to the floor plane."""
     h, w = grid.shape
+    ox, oy = origin[0], origin[1]
     oc = int(math.floor((ox - frame_x0) / res))
     orow = int(math.floor((oy - frame_y0) / res))
-    n = ex.shape[0]
+    n = ranges.shape[0]
+    ex = np.empty(n)
+    ey = np.empty(n)
     for i in range(n):
-        if not valid[i]:
+        lx = ranges[i] * math.cos(angles[i])
+        ly = ranges[i] * math.sin(angles[i])
+        ex[i] = ox + (lx * rot[0, 0] + ly * rot[0, 1])
+        ey[i] = oy + (lx * rot[1, 0] + ly * rot[1, 1])
+    for i in range(n):
+        if not math.isfinite(ranges[i]):
             continue
         dx, dy = ex[i] - ox, ey[i] - oy
         d = math.hypot(dx, dy)
@@ -134,7 +149,7 @@ def _trace(grid, frame_x0, frame_y0, res, ox, oy, ex, ey, valid, clear_max, clea
                 err += dc
                 r += sr
     for i in range(n):
-        if not valid[i]:
+        if not math.isfinite(ranges[i]):
             continue
         d = math.hypot(ex[i] - ox, ey[i] - oy)
         if d >= mark_max or d < mark_min or d <= 0:
@@ -148,19 +163,15 @@ def _trace(grid, frame_x0, frame_y0, res, ox, oy, ex, ey, valid, clear_max, clea
             _grow(bbox, r, c)
 
 
-def scan_endpoints(scan) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
-    """(origin x, origin y, hit x, hit y, has-return) of a ``LidarScan`` in the floor plane
-    (computed once per scan: both cost maps read it)."""
-    cached = getattr(scan, "_endpoints", None)
-    if cached is not None:
-        return cached
-    ok = np.isfinite(scan.ranges)
-    r = np.where(ok, scan.ranges, 0.0)
-    local = np.column_stack([r * np.cos(scan.angles), r * np.sin(scan.angles), np.zeros_like(r)])
-    pts = scan.origin + local @ scan.rotation.T
-    out = (float(scan.origin[0]), float(scan.origin[1]), pts[:, 0].copy(), pts[:, 1].copy(), ok)
-    object.__setattr__(scan, "_endpoints", out)
-    return out
+@njit(cache=True)
+def _clear_cells(grid, rows, cols, bbox):
+    """Make the listed cells (those on the grid) FREE; grow ``bbox`` over the ones that change."""
+    h, w = grid.shape
+    for k in range(rows.size):
+        r, c = rows[k], cols[k]
+        if 0 <= r < h and 0 <= c < w and grid[r, c] != FREE_SPACE:
+            grid[r, c] = FREE_SPACE
+            _grow(bbox, r, c)
 
 
 class ObstacleLayer:
@@ -182,19 +193,11 @@ class ObstacleLayer:
         f, p = self.frame, self.params
         bbox = np.array([f.height, f.width, 0, 0], dtype=np.int64)
         for scan in scans:
-            ox, oy, ex, ey, ok = scan_endpoints(scan)
-            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, ox, oy, ex, ey, ok,
-                   p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range, p.obstacle_min_range,
-                   0.5 * f.resolution, bbox)
+            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, scan.angles,
+                   scan.ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
+                   p.obstacle_min_range, 0.5 * f.resolution, bbox)
         if footprint_cells is not None and p.footprint_clearing_enabled:
-            rows, cols = footprint_cells
-            on = (rows >= 0) & (rows < f.height) & (cols >= 0) & (cols < f.width)
-            rows, cols = rows[on], cols[on]
-            sel = self.grid[rows, cols] != FREE_SPACE
-            if sel.any():
-                self.grid[rows[sel], cols[sel]] = FREE_SPACE
-                bbox[0] = min(bbox[0], rows[sel].min()); bbox[1] = min(bbox[1], cols[sel].min())
-                bbox[2] = max(bbox[2], rows[sel].max() + 1); bbox[3] = max(bbox[3], cols[sel].max() + 1)
+            _clear_cells(self.grid, footprint_cells[0], footprint_cells[1], bbox)
         if bbox[0] >= bbox[2]:
             return None
         return int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])
@@ -247,14 +250,16 @@ class GlobalCostmap:
         """Re-inflate the window round ``bbox``. Inflation is a maximum over lethal cells of a
         cost falling with distance, so static + marks inflated equals the static layer's
         inflation (kept in ``_base``) and the marks' own inflation, combined by maximum with
-        costmap_2d's unknown-cell rule: only the few marks are inflated here."""
+        costmap_2d's unknown-cell rule: only the few marks are inflated here, and of those only
+        the ones off the static layer's lethal cells (the rest lie inside what ``_base`` inflates)."""
         r0, c0, r1, c1 = bbox
         h, w = self.frame.shape
         R = self._reach
         a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
         base = self._base[i0:i1, j0:j1]
-        marks = self.obstacles.grid[a0:a1, b0:b1] == LETHAL
+        # a mark on a static lethal cell adds nothing to the static layer's own inflation
+        marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (self.static[a0:a1, b0:b1] != LETHAL)
         if not marks.any():
             self.cost[i0:i1, j0:j1] = base
             return
