@@ -6,9 +6,10 @@ Perception mode (the default):
 - ComputePathToPose under a RateController at ``replan_frequency`` (1 Hz) on the latest
   global cost map; a planning failure clears the global cost map and retries once
   (RecoveryNode(1) with ClearGlobalCostmap). With ``replan_on_change_only`` (the default;
-  not in Nav2) a tick is skipped when no cell under the rest of the plan changed cost since
-  it was planned: from a point on the plan, the same cost map gives the same path again, and
-  planning a building-sized map every second would cost more than the physics;
+  not in Nav2) a tick is skipped when no cell under the rest of the plan got costlier since
+  it was planned: from a point on the plan, the same cost map gives the same path again, one
+  cheaper only under the plan keeps it the best, and planning a building-sized map every
+  second would cost more than the physics;
 - FollowPath with RPP's collision detection: the command is projected ahead for up to
   ``max_allowed_time_to_collision_up_to_carrot`` (and no farther than the carrot) on the
   local cost map; a collision ahead holds the robot, and after the controller server's
@@ -250,12 +251,16 @@ class Navigator:
         self._planned_on = self.costmap
 
     def _plan_still_valid(self, pose) -> bool:
-        """No cell under the rest of the plan changed cost since it was planned."""
+        """No cell under the rest of the plan got costlier since it was planned. Cells that got
+        cheaper lower the plan's cost by at least as much as any other path's (they all lie on
+        it), so it stays the best one; an unknown cell counts as the dearest passable cost
+        (``lethal_cost - 1``), and one observed LETHAL or INSCRIBED got costlier."""
         if self.costmap is self._planned_on:
             return True
         i = int(np.argmin(np.hypot(self.poses[:, 0] - pose[0], self.poses[:, 1] - pose[1])))
         rows, cols = self._plan_cells
-        return bool(np.array_equal(self.costmap.cost[rows[i:], cols[i:]], self._plan_costs[i:]))
+        new, old = self.costmap.cost[rows[i:], cols[i:]], self._plan_costs[i:]
+        return not bool(np.any((new > old) | ((old == NO_INFORMATION) & (new >= INSCRIBED) & (new != old))))
 
     def start(self, t: float, pose):
         """The first plan (NoPathError propagates: the run is ``no_plan``)."""

@@ -110,8 +110,9 @@ def min_clearance(poses: np.ndarray, distance: np.ndarray, frame) -> float:
 
 
 @njit(cache=True)
-def _path_min_clearance(rows, cols, lethal):
-    h, w = lethal.shape
+def _path_min_clearance(rows, cols, cost):
+    """Smallest squared centre distance (cells) from a listed cell to a LETHAL cell of ``cost``."""
+    h, w = cost.shape
     best2 = np.inf
     for n in range(rows.size):
         r0, c0 = rows[n], cols[n]
@@ -127,7 +128,7 @@ def _path_min_clearance(rows, cols, lethal):
                 dc = -k
                 while dc <= k:
                     c = c0 + dc
-                    if 0 <= c < w and lethal[r, c]:
+                    if 0 <= c < w and cost[r, c] == LETHAL:
                         d2 = dr * dr + dc * dc
                         if d2 < best2:
                             best2 = d2
@@ -145,8 +146,7 @@ def path_min_clearance(poses: np.ndarray, cost: np.ndarray, frame) -> float:
         return math.inf
     cols = np.clip(np.floor((p[:, 0] - frame.origin_x) / frame.resolution).astype(np.int64), 0, frame.width - 1)
     rows = np.clip(np.floor((p[:, 1] - frame.origin_y) / frame.resolution).astype(np.int64), 0, frame.height - 1)
-    cells = np.unique(rows * frame.width + cols)
-    best2 = _path_min_clearance(cells // frame.width, cells % frame.width, np.asarray(cost) == LETHAL)
+    best2 = _path_min_clearance(rows, cols, np.asarray(cost))
     return math.sqrt(best2) * frame.resolution if math.isfinite(best2) else math.inf
 
 
