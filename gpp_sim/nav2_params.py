@@ -204,7 +204,7 @@ _ROS_ONLY = frozenset({
     "observation_sources", "expected_planner_frequency", "min_x_velocity_threshold",
     "min_y_velocity_threshold", "min_theta_velocity_threshold", "footprint_padding", "use_interpolation",
     "allow_reversing", "use_final_approach_orientation", "map_topic", "subscribe_to_updates",
-    "inf_is_valid", "expected_update_rate", "sensor_frame", "observation_persistence",
+    "inf_is_valid", "expected_update_rate", "sensor_frame",
     "trans_stopped_velocity", "rot_stopped_velocity", "required_movement_angle",
     "enabled", "odom_topic", "speed_limit_topic", "costmap_update_timeout",
 })

@@ -233,6 +233,15 @@ class ActorDriver:
         self.rate = [0.0] * len(self.actors)
         self.waited = [0.0] * len(self.actors)
         self.t0 = 0.0
+        self._last = [(math.nan, (0.0, 0.0))] * len(self.actors)   # (s, at(s)) per actor
+
+    def _at(self, i: int, s: float) -> tuple[float, float]:
+        """``actors[i].at(s)``; the period's start is where the last period's end left it."""
+        last_s, xy = self._last[i]
+        if s != last_s:
+            xy = self.actors[i].at(s)
+            self._last[i] = (s, xy)
+        return xy
 
     def period(self, t: float, robot_xy) -> None:
         """Commit the walk up to ``t`` and decide who walks during the next control period."""
@@ -241,7 +250,7 @@ class ActorDriver:
             if t < a.start_time - 1e-9:
                 self.rate[i] = 0.0
                 continue
-            if self._yields(a, self.walked[i], robot_xy):
+            if self._yields(i, self.walked[i], robot_xy):
                 self.waited[i] += t - self.t0
                 if self.waited[i] < self.patience or a.mode != "pingpong":
                     self.rate[i] = 0.0
@@ -252,17 +261,21 @@ class ActorDriver:
             self.rate[i] = a.speed
         self.t0 = t
 
-    def _yields(self, a: Actor, s: float, robot_xy) -> bool:
+    def _yields(self, i: int, s: float, robot_xy) -> bool:
+        a = self.actors[i]
         if a.yield_distance <= 0:
             return False
-        (x, y), (dx, dy) = a.at_and_heading(s)
+        x, y = self._at(i, s)
         vx, vy = robot_xy[0] - x, robot_xy[1] - y
-        ahead, side = vx * dx + vy * dy, abs(vx * dy - vy * dx)
         near = a.radius + self.reach
+        if vx * vx + vy * vy >= (near + a.yield_distance) ** 2 + near * near:
+            return False  # too far to be both ahead within reach and within it sideways
+        dx, dy = a.at_and_heading(s)[1]
+        ahead, side = vx * dx + vy * dy, abs(vx * dy - vy * dx)
         return 0.0 < ahead < near + a.yield_distance and side < near
 
     def positions(self, t: float) -> list[tuple[float, float]]:
-        return [a.at(self.walked[i] + self.rate[i] * (t - self.t0)) for i, a in enumerate(self.actors)]
+        return [self._at(i, self.walked[i] + self.rate[i] * (t - self.t0)) for i in range(len(self.actors))]
 
 
 def parse_scene(obstacles: Any, actors: Any, where: str) -> tuple[tuple[Obstacle, ...], tuple[Actor, ...]]:

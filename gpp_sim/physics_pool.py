@@ -602,12 +602,12 @@ class CollisionPool:
 
     def update(self, data) -> bool:
         """Refill the contact slots if the robot may reach past what they hold before the next call."""
-        x, y = data.xpos[self.base_body, 0], data.xpos[self.base_body, 1]
+        x, y, _ = data.xpos[self.base_body].tolist()
         c = self.contact
         dx, dy = x - c.cx, y - c.cy
         if dx * dx + dy * dy <= self.slack * self.slack:
             return False
-        c.fill(float(x), float(y))
+        c.fill(x, y)
         return True
 
     def ray_target(self, origin, data) -> tuple:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+from numba import njit
 
 from .control import make_controller
 from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
@@ -255,6 +256,8 @@ class SimWorld:
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self.actor_mocap = np.array([m.body_mocapid[m.geom_bodyid[g]] for g in self.actor_geoms], dtype=np.int32)
+        self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
+        self._actor_mocap_list = self.actor_mocap.tolist()
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
         walls = self.wall_ids if self.pool is None else np.zeros(0, np.int32)
@@ -275,27 +278,31 @@ class SimWorld:
 
     def place_actors(self, data, positions) -> None:
         """Move the actors' mocap bodies to ``positions`` ((x, y) per actor)."""
-        for k, (x, y) in enumerate(positions):
-            data.mocap_pos[self.actor_mocap[k], 0] = x
-            data.mocap_pos[self.actor_mocap[k], 1] = y
+        mocap = data.mocap_pos
+        for b, (x, y) in zip(self._actor_mocap_list, positions):
+            mocap[b, 0] = x
+            mocap[b, 1] = y
 
-    def actor_distance(self, data, *, exact_within: float = 1.0) -> float:
+    def actor_distance(self, data, *, exact_within: float = 1.0, floor: float = math.inf) -> float:
         """Robot body to the nearest actor (m): exact (``mj_geomDistance``) within ``exact_within``,
-        beyond it the lower bound centre distance - radius - robot reach; inf without actors."""
+        beyond it the lower bound centre distance - radius - robot reach; inf without actors.
+        ``floor``: the caller needs no value from ``floor`` up, so an actor whose lower bound is
+        already there gets the bound too (the loop: the smallest distance so far, and the guard)."""
         import mujoco
 
-        if not len(self.actors):
+        if not self.actors:
             return math.inf
-        x, y = data.xpos[self.handles.base_body, :2]
+        x, y, _ = data.xpos[self.handles.base_body].tolist()
+        gxpos = data.geom_xpos
         best = math.inf
-        for k, g in enumerate(self.actor_geoms):
-            ax, ay = data.geom_xpos[g, :2]
-            bound = math.hypot(ax - x, ay - y) - self.actors[k].radius - self.reach_m
-            if bound > exact_within:
+        for g, radius in self._actor_radii:
+            ax, ay, _ = gxpos[g].tolist()
+            bound = math.hypot(ax - x, ay - y) - radius - self.reach_m
+            if bound > exact_within or bound >= floor:
                 best = min(best, bound)
                 continue
-            for rg in self._robot_collide:
-                best = min(best, mujoco.mj_geomDistance(self.model, data, int(rg), int(g), exact_within, None))
+            for rg in self._robot_collide_list:
+                best = min(best, mujoco.mj_geomDistance(self.model, data, rg, g, exact_within, None))
         return float(best)
 
     def _robot_reach(self, *, planar: bool = True) -> float:
@@ -324,21 +331,8 @@ class SimWorld:
         if not n:
             return 0, None
         kind, floor = self._scene_table if scene else self._contact_table
-        hits, first = 0, None
-        for a, b in data.contact.geom[:n].tolist():
-            ka, kb = kind[a], kind[b]
-            if ka > 0 and kb == 0:
-                r, o, k = a, b, ka
-            elif kb > 0 and ka == 0:
-                r, o, k = b, a, kb
-            else:
-                continue
-            if k == 1 and o == floor:
-                continue
-            hits += 1
-            if first is None:
-                first = (r, o)
-        return hits, first
+        hits, r, o = _robot_contacts(data.contact.geom[:n], kind, floor)
+        return hits, ((r, o) if hits else None)
 
     def geom_name(self, g: int, *, scene: bool = False) -> str:
         """Name of geom ``g`` of the stepped model (``scene``: of the scene model); a pool slot is
@@ -399,14 +393,17 @@ class SimWorld:
                    world_params=_world_params(params), physics_timestep=physics_timestep,
                    pool_params=PoolParams.from_mapping(params, source="parameters"))
 
-    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M) -> float:
+    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M, floor: float = math.inf) -> float:
         """Smallest distance (m) between any robot collision geom and any wall or obstacle; ``reach`` if
-        none is closer. Candidates are measured nearest first (:func:`_nearest_first`)."""
+        none is closer. Candidates are measured nearest first (:func:`_nearest_first`). ``floor``:
+        the caller needs no value from ``floor`` up, so the answer is min(distance, ``floor``)
+        and walls that cannot come nearer than ``floor`` are not measured (the loop: the
+        smallest clearance so far, and the guard)."""
         x, y = float(data.xpos[self.handles.base_body, 0]), float(data.xpos[self.handles.base_body, 1])
-        best = reach
+        best = min(reach, floor)
         if self.pool is not None:  # the walls live in the scene: measure there, robot geom poses copied over
             ids, dist = self.pool.walls.index.query(x, y, float(reach), square=True, ordered=False)
-            if len(ids):
+            if len(ids) and float(dist.min()) - self._reach_3d < best:
                 geoms = self.pool.sync_robot_geoms(data, self._robot_collide).tolist()
                 best = _nearest_first(self.scene_model, self.pool.scene_data, geoms, self.pool.walls.ids[ids],
                                       dist, best, reach, self._reach_3d)
@@ -438,7 +435,30 @@ def _nearest_first(model, data, geoms, solids, dist, best: float, reach: float, 
     return best
 
 
-def _contact_table(m, h: RobotHandles) -> tuple[list, int]:
+@njit(cache=True)
+def _robot_contacts(pairs, kind, floor):
+    """(collision contacts among the geom ``pairs``, robot geom and other geom of the first):
+    a robot collision geom (``kind`` > 0) on a non-robot geom (0), except a floor-resting part
+    (1) on the ``floor``."""
+    hits, first_r, first_o = 0, -1, -1
+    for i in range(pairs.shape[0]):
+        a, b = pairs[i, 0], pairs[i, 1]
+        ka, kb = kind[a], kind[b]
+        if ka > 0 and kb == 0:
+            r, o, k = a, b, ka
+        elif kb > 0 and ka == 0:
+            r, o, k = b, a, kb
+        else:
+            continue
+        if k == 1 and o == floor:
+            continue
+        if hits == 0:
+            first_r, first_o = r, o
+        hits += 1
+    return hits, first_r, first_o
+
+
+def _contact_table(m, h: RobotHandles) -> tuple[np.ndarray, int]:
     """Per geom of ``m``: 0 not the robot's, 1 robot part that may rest on the floor, 2 any other
     robot collision part, -1 visual only (never in a contact); and the floor's id."""
     import mujoco
@@ -447,7 +467,7 @@ def _contact_table(m, h: RobotHandles) -> tuple[list, int]:
     kind[list(h.collision_geoms)] = 2
     kind[list(h.wheel_geoms | h.caster_geoms)] = 1
     kind[list(h.robot_geoms - h.collision_geoms)] = -1
-    return kind.tolist(), int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
+    return kind, int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM))
 
 
 def _world_params(params: Mapping[str, Any]) -> WorldParams:
@@ -510,37 +530,38 @@ class _Odometry:
 
 
 class Costmaps:
-    """The perception cost maps and their schedule: scans are buffered as they come and folded
-    into the global (``global_costmap.update_frequency``) and local cost maps when each is due."""
+    """The perception cost maps and their schedule: scans are buffered as they come (costmap_2d's
+    ObservationBuffer: the newest one, or those within ``observation_persistence`` of it) and the
+    buffer is folded into the global (``global_costmap.update_frequency``) and local cost maps
+    when each is due."""
 
     def __init__(self, world: SimWorld, params: SimParams):
         static = world.costmap
-        self.footprint = static.params.footprint or world.drive.footprint
+        self.footprint = np.asarray(static.params.footprint or world.drive.footprint, dtype=np.float64)
         self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.obstacle_layer,
                                        params.global_costmap, inflated=static.cost)
         self.local = LocalCostmap(params.local_costmap_costs or static.params, params.obstacle_layer,
                                   params.local_costmap)
-        self._pending_global: list = []
-        self._pending_local: list = []
+        self.persistence = params.obstacle_layer.observation_persistence
+        self.observations: list = []       # the buffer, oldest first
         self._next_global = 0.0
         self._next_local = 0.0
 
     def add_scan(self, scan) -> None:
-        self._pending_global.append(scan)
-        self._pending_local.append(scan)
+        """Buffer ``scan`` and drop the ones it makes stale."""
+        keep = self.observations if self.persistence > 0 else []
+        self.observations = [s for s in keep if scan.time - s.time <= self.persistence] + [scan]
 
     def update(self, t: float, pose) -> bool:
-        """Fold pending scans into the cost maps that are due; whether the global one changed."""
+        """Fold the buffer into the cost maps that are due; whether the global one changed."""
         changed = False
         fp = lambda frame: footprint_fill_cells(frame, self.footprint, pose)
         if t >= self._next_local - 1e-9:
             self._next_local = t + 1.0 / self.local.update_params.update_frequency
-            self.local.update(self._pending_local, pose, fp)
-            self._pending_local = []
+            self.local.update(self.observations, pose, fp)
         if t >= self._next_global - 1e-9:
             self._next_global = t + 1.0 / self.global_cm.update_params.update_frequency
-            changed = self.global_cm.update(self._pending_global, fp(self.global_cm.frame))
-            self._pending_global = []
+            changed = self.global_cm.update(self.observations, fp(self.global_cm.frame))
         return changed
 
 
@@ -675,14 +696,17 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         t = float(data.time)
         true_pose = h.pose(data)
         pose = odom.update([data.sensordata[a] for a in enc_pos]) if odom is not None else true_pose
-        left, right = (float(data.sensordata[a]) for a in enc_vel)
+        sensors = data.sensordata
+        left, right = float(sensors[enc_vel[0]]), float(sensors[enc_vel[1]])
         meas = drive.twist(left, right)
         traj.append((t, *true_pose))
         travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
         last_xy = true_pose[:2]
-        clear = world.clearance(data, reach=reach)
+        # values at or above the smallest so far and above the guard change nothing below
+        clear = world.clearance(data, reach=reach, floor=max(min_clear, math.nextafter(guard, math.inf)))
         min_clear = min(min_clear, clear)
-        actor_d = world.actor_distance(data)
+        # values at or above the smallest so far and above the guard change nothing below
+        actor_d = world.actor_distance(data, floor=max(min_actor, math.nextafter(actor_reach, math.inf)))
         min_actor = min(min_actor, actor_d)
 
         scan = None
@@ -720,8 +744,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                 break
 
         lw, rw = drive.wheel_speeds(*cmd)
-        data.ctrl[h.wheel_actuators[0]] = lw
-        data.ctrl[h.wheel_actuators[1]] = rw
+        ctrl = data.ctrl
+        ctrl[h.wheel_actuators[0]] = lw
+        ctrl[h.wheel_actuators[1]] = rw
 
         if logger is not None:
             if navigator.plan is not plan_seen:

@@ -195,6 +195,8 @@ def test_clearance_visits_nearest_walls_first_and_equals_measuring_every_wall(po
         mujoco.mj_forward(sm, sd)
         want = min([reach] + [mujoco.mj_geomDistance(sm, sd, g, s, reach, None) for g in robot for s in solids])
         assert got == want
+        for floor in (0.0, 0.5 * want, want, 1.5 * want, 0.05, 10.0):  # the loop's floor: min(distance, floor)
+            assert w.clearance(d, reach=reach, floor=floor) == min(want, floor)
         seen.append(got)
     assert min(seen) < 0.3 < reach   # near walls: the pruning had something to prune
 

@@ -321,3 +321,98 @@ def test_footprint_clearing_fills_the_cells_whose_centre_lies_inside_the_footpri
         want = set(zip(rr[inside].tolist(), cc[inside].tolist()))
         assert want <= got and len(got - want) <= 2   # centres exactly on an edge may go either way
         assert len(want) >= 8             # the 0.146 x 0.21 m footprint covers about 12 cells
+
+
+def test_the_observation_buffer_keeps_the_newest_scan_or_those_within_the_persistence():
+    """costmap_2d's ObservationBuffer: with observation_persistence 0 an update marks from the
+    newest scan only (not from every scan since the last update), else from those that came
+    within the persistence of the newest."""
+    from gpp_sim.sim import Costmaps
+
+    w = SimWorld(_room(4.0, 3.0))
+    east = LidarScan(0.0, np.array([0.0]), np.array([1.0]), np.array([2.0, 1.5, 0.18]), np.eye(3))
+    north = LidarScan(0.2, np.array([math.pi / 2]), np.array([1.0]), np.array([2.0, 1.5, 0.18]), np.eye(3))
+    f = w.costmap.frame
+    cell = lambda x, y: f.world_to_cell(x, y)
+    for persistence, want_east in ((0.0, False), (0.1, False), (0.3, True)):
+        cms = Costmaps(w, SimParams.from_mapping({"observation_persistence": persistence}))
+        cms.add_scan(east)
+        cms.add_scan(north)
+        assert cms.observations == ([east, north] if want_east else [north])
+        assert cms.update(0.0, (1.0, 1.0, 0.0))
+        grid = cms.global_cm.obstacles.grid
+        assert grid[cell(2.0, 2.5 + 0.025)] == LETHAL                 # the newest scan's hit
+        assert (grid[cell(3.0 + 0.025, 1.5)] == LETHAL) == want_east
+    with pytest.raises(ConfigError, match="observation_persistence"):
+        SimParams.from_mapping({"observation_persistence": -1.0})
+
+
+def test_a_replan_is_skipped_only_when_no_cell_under_the_rest_of_the_plan_got_costlier():
+    """replan_on_change_only: cheaper cells under the plan keep it (it stays the best path);
+    a costlier one, an unknown cell observed lethal or inscribed, or free turning unknown do not."""
+    from gpp_sim.checkers import ProgressChecker
+    from gpp_sim.control import make_controller
+    from gpp_sim.costmap import NO_INFORMATION, Costmap
+    from gpp_sim.navigator import Navigator, NavigatorParams
+
+    w = SimWorld(_room(6.0, 3.0))
+    gcm = GlobalCostmap(w.static_layer, w.costmap.frame, w.costmap.params, inflated=w.costmap.cost)
+    start, goal = (0.8, 1.5, 0.0), (5.2, 1.5, 0.0)
+    nav = Navigator(planner=make_planner("gpp"), controller=make_controller("regulated_pure_pursuit", {}),
+                    goal=goal, params=NavigatorParams(), global_costmap=gcm, local=None,
+                    static_costmap=w.costmap, progress=ProgressChecker(start[:2], radius=0.5, allowance=10.0),
+                    replan_distance=0.5, max_replans=20, reach_m=w.reach_m, on_event=lambda *a: None)
+    nav.start(0.0, start)
+    rows, cols = nav._plan_cells
+    mid = len(rows) // 2
+    base = gcm.costmap.cost
+
+    def valid_after(change, *, unknown_first=False, at=mid):
+        cost = base.copy()
+        if unknown_first:
+            cost[rows[at], cols[at]] = NO_INFORMATION
+            nav._plan_costs = cost[rows, cols]
+        cost[rows[at], cols[at]] = change(cost[rows[at], cols[at]])
+        gcm.costmap = Costmap(cost, gcm.frame, gcm.params)
+        ok = nav._plan_still_valid(start)
+        nav._plan_costs = base[rows, cols]
+        return ok
+
+    assert base[rows[mid], cols[mid]] < 100
+    assert valid_after(lambda c: c)                                   # nothing changed
+    assert not valid_after(lambda c: c + 100)                         # costlier
+    nav._plan_costs = np.maximum(base[rows, cols], 60)                # planned when dearer here
+    gcm.costmap = Costmap(base.copy(), gcm.frame, gcm.params)
+    assert nav._plan_still_valid(start)                               # only cheaper now
+    nav._plan_costs = base[rows, cols]
+    assert not valid_after(lambda c: NO_INFORMATION)                  # free turned unknown
+    assert not valid_after(lambda c: LETHAL, unknown_first=True)      # unknown seen lethal
+    assert not valid_after(lambda c: INSCRIBED, unknown_first=True)
+    assert valid_after(lambda c: 0, unknown_first=True)               # unknown seen free
+    # a cost raised under the part already driven: only the rest of the plan counts
+    cost = base.copy()
+    cost[rows[1], cols[1]] = 200
+    gcm.costmap = Costmap(cost, gcm.frame, gcm.params)
+    assert not nav._plan_still_valid(start) and nav._plan_still_valid(tuple(nav.poses[3 * len(rows) // 4]))
+
+
+def test_actor_distance_with_a_floor_is_exact_below_it():
+    """The loop passes the smallest distance so far (and its guard) as ``floor``: below it the
+    answer is the exact one, from it up it may be any lower bound that is not below the floor."""
+    import mujoco
+
+    w = SimWorld(_room(6.0, 3.0))
+    actors = [Actor(radius=0.25, speed=0.0, waypoints=((x, 1.5),), mode="once") for x in (2.0, 4.5)]
+    w = w.with_scene(actors=actors)
+    for x in (1.2, 1.45, 3.0, 3.9):
+        d = mujoco.MjData(w.model)
+        w.handles.set_pose(w.model, d, x, 1.5, 0.0)
+        mujoco.mj_forward(w.model, d)
+        exact = w.actor_distance(d)
+        oracle = min(mujoco.mj_geomDistance(w.model, d, g, int(a), 1.0, None)
+                     for g in sorted(w.handles.collision_geoms) for a in w.actor_geoms)
+        if oracle < 1.0:
+            assert exact == pytest.approx(oracle, abs=1e-12)
+        for floor in (-1.0, 0.0, 0.5 * exact, exact, 2.0 * exact, 5.0):
+            got = w.actor_distance(d, floor=floor)
+            assert min(got, floor) == min(exact, floor) and got <= exact
