@@ -12,7 +12,9 @@ Perception mode (the default):
   second would cost more than the physics;
 - FollowPath with RPP's collision detection: the command is projected ahead for up to
   ``max_allowed_time_to_collision_up_to_carrot`` (and no farther than the carrot) on the
-  local cost map; a collision ahead holds the robot, and after the controller server's
+  local cost map, a turn in place by RPP's angular step with the footprint polygon's
+  edges checked (its corners sweep past the radius the cost map inflates by); a
+  collision ahead holds the robot, and after the controller server's
   ``failure_tolerance`` FollowPath fails; so does the progress checker. A FollowPath
   failure clears the local cost map and retries once (RecoveryNode(1) with
   ClearLocalCostmap);
@@ -38,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .checkers import ProgressChecker, angle_diff
-from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION, Costmap
+from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from .errors import ConfigError, InvalidPoseError, NoPathError
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
@@ -85,15 +87,69 @@ class NavigatorParams:
         return params_from_mapping(cls, values, source=source)
 
 
-def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float) -> bool:
+def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float,
+                    footprint: np.ndarray | None = None) -> bool:
     """RPP's isCollisionImminent on the local cost map: step the command (v, w) forward in
     cell-sized steps for up to ``max_time`` seconds and ``horizon_m`` metres; a pose whose
-    cell is INSCRIBED or LETHAL (unknown and outside the window count as free) collides."""
-    if abs(v) < 0.01:
-        return False
+    cell is INSCRIBED or LETHAL (unknown and outside the window count as free) collides.
+    A turn in place (|v| < 0.01, |w| > 0.01) is stepped by the angle that moves the
+    ``footprint``'s farthest point by half a cell, and collides where an edge of the
+    footprint polygon (base frame, (n, 2)) crosses a LETHAL cell: the centre cell never
+    changes while turning, the corners do."""
     f = local.frame
+    if abs(v) < 0.01:
+        if abs(w) <= 0.01 or footprint is None:
+            return False
+        r_max = float(np.max(np.hypot(footprint[:, 0], footprint[:, 1])))
+        dt = 2.0 * math.sin(0.5 * f.resolution / r_max) / abs(w)
+        return _turn_collides(local.cost, f.origin_x, f.origin_y, f.resolution, footprint, float(pose[0]),
+                              float(pose[1]), float(pose[2]), float(w), dt, float(max_time))
     return _collision_ahead(local.cost, f.origin_x, f.origin_y, f.resolution, float(pose[0]), float(pose[1]),
                             float(pose[2]), float(v), float(w), float(horizon_m), float(max_time))
+
+
+@njit(cache=True)
+def _edges_on_lethal(cost, ox, oy, res, poly, x, y, th):
+    """Whether an edge of ``poly`` placed at (x, y, th) crosses a LETHAL cell (Bresenham between
+    the vertices' cells, as costmap_2d's footprint cost walks them; cells off the grid are free)."""
+    h, wd = cost.shape
+    n = poly.shape[0]
+    c, s = math.cos(th), math.sin(th)
+    for k in range(n):
+        ax, ay = poly[k, 0], poly[k, 1]
+        bx, by = poly[(k + 1) % n, 0], poly[(k + 1) % n, 1]
+        c0 = int(math.floor((x + c * ax - s * ay - ox) / res))
+        r0 = int(math.floor((y + s * ax + c * ay - oy) / res))
+        c1 = int(math.floor((x + c * bx - s * by - ox) / res))
+        r1 = int(math.floor((y + s * bx + c * by - oy) / res))
+        dc, dr = abs(c1 - c0), abs(r1 - r0)
+        sc = 1 if c1 >= c0 else -1
+        sr = 1 if r1 >= r0 else -1
+        err = dc - dr
+        while True:
+            if 0 <= r0 < h and 0 <= c0 < wd and cost[r0, c0] == LETHAL:
+                return True
+            if c0 == c1 and r0 == r1:
+                break
+            e2 = 2 * err
+            if e2 > -dr:
+                err -= dr
+                c0 += sc
+            if e2 < dc:
+                err += dc
+                r0 += sr
+    return False
+
+
+@njit(cache=True)
+def _turn_collides(cost, ox, oy, res, poly, x, y, th, w, dt, max_time):
+    i = 1
+    while i * dt < max_time:
+        i += 1
+        th += dt * w
+        if _edges_on_lethal(cost, ox, oy, res, poly, x, y, th):
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -207,8 +263,11 @@ class Navigator:
 
     def __init__(self, *, planner, controller, goal, params: NavigatorParams, global_costmap, local=None,
                  static_costmap=None, progress: ProgressChecker, replan_distance: float, max_replans: int,
-                 reach_m: float, on_event: Callable[[float, str, str], None]):
+                 reach_m: float, on_event: Callable[[float, str, str], None], footprint=None):
+        """``footprint``: the robot's polygon (base frame, (n, 2)) for the collision check of
+        turns in place; None checks forward motion only."""
         self.planner, self.controller, self.goal = planner, controller, goal
+        self.footprint = None if footprint is None else np.asarray(footprint, dtype=np.float64)
         self.params = params
         self.global_cm = global_costmap   # GlobalCostmap (perception) or None
         self.static_costmap = static_costmap
@@ -327,10 +386,12 @@ class Navigator:
         cmd = self.controller.command(pose, meas, t)
         self.cross_track.append(float(self.controller.cross_track_error))
         p = self.params
-        if p.use_collision_detection and self.local is not None and cmd[0] > 0.0:
+        turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01 and self.footprint is not None
+        if p.use_collision_detection and self.local is not None and (cmd[0] > 0.0 or turning):
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
-            if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot):
+            if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
+                               self.footprint):
                 if self._blocked_since is None:
                     self._blocked_since = t
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")

@@ -644,7 +644,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                           progress=ProgressChecker(start[:2], radius=params.required_movement_radius,
                                                    allowance=params.movement_time_allowance),
                           replan_distance=params.replan_distance, max_replans=params.max_replans,
-                          reach_m=world.reach_m, on_event=on_event)
+                          reach_m=world.reach_m, on_event=on_event,
+                          footprint=costmaps.footprint if costmaps else None)
     next_scan = 0.0
     if costmaps is not None:  # the cost maps run before navigation starts: see the start pose first
         scan = lidar.scan(data)

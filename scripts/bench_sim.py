@@ -92,7 +92,8 @@ def main() -> None:
         world = worlds[name]
         print(f"{mode}, {name} ({world.model.ngeom} geoms stepped):")
         print(f"  bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
-        print(f"  closed-loop RTF          {s(rtf)}  (target >= 300)")
+        target = ("300" if mode == "ground truth" else "100 with --actors 2" if args.actors else "none")
+        print(f"  closed-loop RTF          {s(rtf)}  (target >= {target})")
         print(f"  closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
 
 if __name__ == "__main__":

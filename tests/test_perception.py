@@ -416,3 +416,31 @@ def test_actor_distance_with_a_floor_is_exact_below_it():
         for floor in (-1.0, 0.0, 0.5 * exact, exact, 2.0 * exact, 5.0):
             got = w.actor_distance(d, floor=floor)
             assert min(got, floor) == min(exact, floor) and got <= exact
+
+
+def test_a_turn_in_place_is_checked_with_the_footprint_corners():
+    """RPP projects a turn in place by the angle that moves the footprint's farthest point half
+    a cell and checks the polygon's edges: a lethal cell beyond the robot_radius circle (never
+    under the centre, never under the standing footprint's edges) holds a turn towards it,
+    not the opposite turn, and nothing holds it without a footprint (as before)."""
+    from types import SimpleNamespace
+
+    from gpp_sim.navigator import _edges_on_lethal, collision_ahead
+    from gpp_sim.robot import BURGER
+
+    fp = np.asarray(BURGER.footprint, float)
+    f = GridFrame(60, 60, 0.05, -1.5, -1.5)
+    pose = (0.013, 0.021, 0.4)
+    cost = np.zeros((60, 60), np.uint8)
+    cost[29, 32] = LETHAL                                            # centre (0.125, -0.025)
+    local = SimpleNamespace(frame=f, cost=cost)
+    cx, cy = f.cell_to_world(29, 32)
+    assert math.hypot(cx - pose[0], cy - pose[1]) > CostmapParams().robot_radius
+    assert not _edges_on_lethal(cost, f.origin_x, f.origin_y, f.resolution, fp, *pose)
+    assert collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, fp)       # counter-clockwise: the corner sweeps it
+    assert not collision_ahead(local, pose, 0.0, -1.0, math.inf, 1.0, fp)  # clockwise: away from it
+    assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, None)
+    assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 0.3, fp)   # one step is past the time allowed
+    cost[29, 32] = 0
+    cost[29, 34] = LETHAL                                            # 0.22 m away: out of the sweep
+    assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, fp)
