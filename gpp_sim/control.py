@@ -50,7 +50,7 @@ from types import MappingProxyType
 from typing import Any, Mapping, Protocol
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION
 from .errors import ConfigError, InvalidPoseError

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .errors import ConfigError
 from .grid import GridFrame

@@ -10,7 +10,7 @@ import math
 from typing import Sequence
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .grid import GridFrame
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel, inflate
 from .errors import ConfigError

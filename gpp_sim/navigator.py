@@ -34,7 +34,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Callable, Mapping
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .checkers import ProgressChecker, angle_diff
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION, Costmap

@@ -48,7 +48,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .errors import ConfigError
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 MJ_MINVAL = 1e-15
 _PLANE, _SPHERE, _CYLINDER, _BOX = 0, 2, 5, 6      # mjtGeom values

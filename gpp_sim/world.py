@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-from numba import njit
+from .kernels import njit
 
 from .costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams, static_layer
 from .errors import ConfigError, MapError

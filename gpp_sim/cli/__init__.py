@@ -13,7 +13,7 @@ import sys
 
 from ..errors import InputError, JobFailedError
 
-COMMANDS = ("plan", "bench", "world", "run", "batch", "info")
+COMMANDS = ("plan", "bench", "world", "run", "batch", "info", "compile")
 
 
 class _Parser(argparse.ArgumentParser):

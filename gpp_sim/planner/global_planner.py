@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ..kernels import njit
 
 from . import navfn as nv
 

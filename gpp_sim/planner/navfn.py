@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ..kernels import njit
 
 COST_UNKNOWN_ROS = 255
 COST_OBS = 254

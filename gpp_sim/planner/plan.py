@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
+from ..kernels import njit
 
 from ..costmap import LETHAL
 

@@ -560,7 +560,7 @@ class WavefrontPlanner(RelaxedAstarPlanner):
         return self._centres(grid, waypoints), diagnostics
 
 
-from numba import njit  # noqa: E402
+from ..kernels import njit  # noqa: E402
 
 
 @njit(cache=True)

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ..kernels import njit
 
 from ..errors import JobFailedError
 

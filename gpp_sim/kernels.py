@@ -1,0 +1,263 @@
+"""The package's numba kernels, run ahead-of-time compiled where a current build of them is present.
+
+Importing numba and loading its cached kernels costs a fresh process about a second, several
+times what ``gpp-sim plan`` itself needs. So every module decorates its kernels with this
+module's :func:`njit` (in place of ``numba.njit``), which gives a :class:`Kernel`:
+
+* called from Python, a kernel listed in :data:`AOT_KERNELS` runs the function that
+  :func:`build` (``gpp-sim compile``) exported, with numba's own ahead-of-time compiler
+  ``numba.pycc``, into ``${XDG_CACHE_HOME:-~/.cache}/gpp_sim/aot`` — when that extension was
+  built from the current sources (its name carries a hash of every ``gpp_sim`` source file
+  and the numba, numpy and Python versions) and the arguments have exactly the exported
+  types (an extension called with other types would crash, so they are checked first);
+* otherwise, and always when another numba kernel calls it (numba types a kernel through
+  ``_numba_type_``, i.e. as its JIT dispatcher), it is ``numba.njit(**options)`` of the same
+  function, created — and numba imported — at first use, cached by numba as before.
+
+One source serves both ways; ``GPP_SIM_AOT=0`` ignores any build (the JIT path only).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import importlib.util
+import os
+import re
+import shutil
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+#: the kernels the planners and the cost map call from Python, with the exact types their
+#: callers pass (C-contiguous arrays: ``[::1]``); ``module:function`` -> numba signature
+AOT_KERNELS: dict[str, str] = {
+    "gpp_sim.costmap:_lower_envelope": "u1[:, ::1](b1[:, ::1], u1[::1], i8)",
+    "gpp_sim.planner.plan:_path_min_clearance": "f8(i8[::1], i8[::1], b1[:, ::1])",
+    "gpp_sim.planner.expanders:bidirectional_search":
+        "i8(f4[::1], i8, i8, i8, b1, i8, f8, i8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], f8[::1], "
+        "u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, f8[::1])",
+    "gpp_sim.planner.expanders:potential_search":
+        "i8(f4[::1], i8, i8, i8, b1, i8, f8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, "
+        "f8[::1])",
+    "gpp_sim.planner.expanders:grid_search":
+        "i8(u1[::1], f8[::1], i8, i8, i8, f8, b1, f8[::1], u1[::1], i4[::1], f8[::1], i4[::1], i4[::1], i8, f8[::1])",
+    "gpp_sim.planner.traceback:gradient_descent": "i8(f8[::1], f4[::1], i8, f8, f8, i8, f8, f8[:, ::1], b1)",
+    "gpp_sim.planner.traceback:parent_path": "i8(i4[::1], i8, i8[::1])",
+    "gpp_sim.planner.planners:shortcut": "i8(u1[::1], i8, i8[::1], i8[::1])",
+    "gpp_sim.planner.navfn:propagate":
+        "b1(u1[::1], i8, i8, i8, f4[::1], f4[::1], i8[::1], f4[::1], i8[::1], i8, i8, f8, b1, f4[::1], b1[::1], "
+        "i4[::1], i4[::1], i4[::1], i4[::1], i8, i8[::1])",
+    "gpp_sim.planner.navfn:calc_path":
+        "i8(f4[::1], f4[::1], f4[::1], i8, i8, i8, i8, i8, f4[::1], f4[::1], i4[::1], i8, i8[::1])",
+    "gpp_sim.planner.global_planner:clear_endpoint": "i8(u1[::1], f4[::1], i8, i8, i8, i8, i8, b1, i4[::1], i8)",
+    "gpp_sim.planner.global_planner:gradient_path":
+        "i8(f4[::1], f4[::1], f4[::1], i8, i8, f8, f8, f8, f8, f4, f4[::1], f4[::1], i4[::1], i8, i8[::1])",
+}
+
+#: Python scalar types that numba types as each scalar code (what the JIT would compile for)
+_SCALARS = {"i8": (int, np.int64), "i4": (np.int32,), "f8": (float, np.float64), "f4": (np.float32,),
+            "b1": (bool, np.bool_), "u1": (np.uint8,)}
+
+
+def aot_dir() -> Path:
+    """Where builds live: ``${XDG_CACHE_HOME:-~/.cache}/gpp_sim/aot`` (the project's cache convention)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "gpp_sim" / "aot"
+
+
+def _version_file(package: str) -> bytes:
+    """The installed package's ``_version.py`` (numba's and llvmlite's carry their versions), read
+    without importing the package; empty where it is missing."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        return b""
+    path = Path(list(spec.submodule_search_locations)[0]) / "_version.py"
+    return path.read_bytes() if path.is_file() else b""
+
+
+def sources_key(package: Path) -> str:
+    """Hash of every source file under ``package`` (a kernel's globals and helpers can live in
+    any module) and of the numba, llvmlite, numpy and Python versions."""
+    h = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        h.update(str(path.relative_to(package)).encode())
+        h.update(path.read_bytes())
+    h.update(_version_file("numba") + _version_file("llvmlite"))
+    h.update(f"{np.__version__} {sys.version} {sys.implementation.cache_tag}".encode())
+    return h.hexdigest()[:20]
+
+
+@functools.lru_cache(maxsize=1)
+def source_key() -> str:
+    """:func:`sources_key` of this ``gpp_sim`` package: a build with another key is stale."""
+    return sources_key(Path(__file__).resolve().parent)
+
+
+def module_name() -> str:
+    """The extension's module name for the current sources."""
+    return f"gpp_sim_aot_{source_key()}"
+
+
+def export_name(qualified: str) -> str:
+    """``gpp_sim.planner.navfn:propagate`` -> ``gpp_sim_planner_navfn__propagate``."""
+    module, func = qualified.split(":")
+    return f"{module.replace('.', '_')}__{func}"
+
+
+@functools.lru_cache(maxsize=8)
+def load_extension(path: str):
+    """The extension module built at ``path``."""
+    spec = importlib.util.spec_from_file_location(Path(path).name.split(".")[0], path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _argument_checks(signature: str) -> tuple[tuple[str, Any, int], ...]:
+    """(kind, type, ndim) per argument of a signature in this module's notation."""
+    inside = signature[signature.index("(") + 1:-1]
+    checks = []
+    for code, dims in re.findall(r"(\w+)(\[[^\]]*\])?", inside):
+        if dims:
+            checks.append(("array", np.dtype(code), dims.count(":") - dims.count("::")))
+        else:
+            checks.append(("scalar", _SCALARS[code], 0))
+    return tuple(checks)
+
+
+def arguments_match(checks, args) -> bool:
+    """Whether ``args`` have exactly the exported types (numba's typing of them would give the signature)."""
+    if len(args) != len(checks):
+        return False
+    for (kind, want, ndim), a in zip(checks, args):
+        if kind == "scalar":
+            if type(a) not in want:
+                return False
+        elif not (type(a) is np.ndarray and a.dtype == want and a.ndim == ndim and a.flags.c_contiguous
+                  and a.flags.writeable and a.flags.aligned):
+            return False
+    return True
+
+
+class Kernel:
+    """A numba kernel: the AOT export when one is usable for a Python call, else the JIT dispatcher."""
+
+    def __init__(self, py_func: Callable, options: dict[str, Any]):
+        self.py_func = py_func
+        #: the ``numba.njit`` options (read by numba's inliner for ``inline="always"``)
+        self.targetoptions = dict(options)
+        self.qualified = f"{py_func.__module__}:{py_func.__qualname__}"
+        self._dispatcher = None
+        self._aot = None
+        functools.update_wrapper(self, py_func)
+
+    @property
+    def dispatcher(self):
+        """``numba.njit(**options)(py_func)``, made (and numba imported) on first use."""
+        if self._dispatcher is None:
+            import numba
+
+            self._dispatcher = numba.njit(**self.targetoptions)(self.py_func)
+        return self._dispatcher
+
+    @property
+    def _numba_type_(self):
+        """What numba types this object as inside another kernel: the JIT dispatcher (an AOT
+        function cannot be called from numba code)."""
+        return self.dispatcher._numba_type_
+
+    def aot_function(self):
+        """The exported function with its argument checks, or None (not listed, no current build,
+        ``GPP_SIM_AOT=0``); resolved once per process."""
+        if self._aot is None:
+            self._aot = False
+            signature = AOT_KERNELS.get(self.qualified)
+            if signature is not None and os.environ.get("GPP_SIM_AOT", "1") != "0":
+                path = current_build()
+                fn = getattr(load_extension(str(path)), export_name(self.qualified), None) if path else None
+                if fn is not None:
+                    self._aot = (fn, _argument_checks(signature))
+        return self._aot or None
+
+    def __call__(self, *args):
+        aot = self._aot if self._aot is not None else self.aot_function()
+        if aot and arguments_match(aot[1], args):
+            return aot[0](*args)
+        return self.dispatcher(*args)
+
+    def __getattr__(self, name: str):
+        # dispatcher attributes (signatures, overloads, ...) for tests and scripts
+        if name.startswith("__") or name in ("_dispatcher", "_aot", "py_func", "targetoptions"):
+            raise AttributeError(name)
+        return getattr(self.dispatcher, name)
+
+    def __reduce__(self):
+        return _kernel, (self.qualified,)
+
+    def __repr__(self) -> str:
+        return f"Kernel({self.qualified})"
+
+
+def njit(*args, **options):
+    """``numba.njit`` with the same options, deferred: ``@njit(cache=True)`` or ``@njit``."""
+    if args and callable(args[0]) and not options:
+        return Kernel(args[0], {})
+    return lambda func: Kernel(func, options)
+
+
+def _kernel(qualified: str) -> Kernel:
+    module, func = qualified.split(":")
+    return getattr(importlib.import_module(module), func)
+
+
+def compiler_missing() -> str | None:
+    """Why no extension can be built here (no C compiler), or None."""
+    cc = os.environ.get("CC", "cc").split()[0]
+    if shutil.which(cc) or shutil.which("gcc") or shutil.which("clang"):
+        return None
+    return f"no C compiler found ({cc}, gcc, clang)"
+
+
+def pycc_missing() -> str | None:
+    """Why numba's ahead-of-time compiler is not usable here (a numba without ``numba.pycc``), or None."""
+    return None if importlib.util.find_spec("numba.pycc") is not None else "this numba has no numba.pycc"
+
+
+def current_build(folder: str | os.PathLike | None = None) -> Path | None:
+    """The extension built from the current sources in ``folder`` (default :func:`aot_dir`), or None."""
+    out = Path(folder) if folder is not None else aot_dir()
+    found = sorted(out.glob(f"{module_name()}.*.so")) + sorted(out.glob(f"{module_name()}.*.pyd"))
+    return found[0] if found else None
+
+
+def build(folder: str | os.PathLike | None = None) -> Path:
+    """Compile :data:`AOT_KERNELS` with ``numba.pycc`` for this machine's CPU into ``folder``
+    (default :func:`aot_dir`) unless :func:`current_build` is there; builds from other sources
+    there go. Returns the extension's path. Needs numba and a C compiler (:func:`compiler_missing`)."""
+    out = Path(folder) if folder is not None else aot_dir()
+    done = current_build(out)
+    if done is not None:
+        return done
+    import warnings
+
+    with warnings.catch_warnings():      # "pycc is pending deprecation" (numba 0.57+): it still works
+        warnings.simplefilter("ignore")
+        from numba.pycc import CC
+
+    out.mkdir(parents=True, exist_ok=True)
+    cc = CC(module_name())
+    cc.output_dir = str(out)
+    cc.target_cpu = "host"          # as the JIT does: the build serves this machine only
+    cc.verbose = False
+    for qualified, signature in AOT_KERNELS.items():
+        cc.export(export_name(qualified), signature)(_kernel(qualified).py_func)
+    cc.compile()
+    built = current_build(out)
+    for old in out.glob("gpp_sim_aot_*"):
+        if old != built:
+            old.unlink()
+    return built
