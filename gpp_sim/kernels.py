@@ -234,10 +234,14 @@ def current_build(folder: str | os.PathLike | None = None) -> Path | None:
     return found[0] if found else None
 
 
+#: builds from other sources (other checkouts, older commits) kept beside the current one
+KEEP_BUILDS = 4
+
+
 def build(folder: str | os.PathLike | None = None) -> Path:
     """Compile :data:`AOT_KERNELS` with ``numba.pycc`` for this machine's CPU into ``folder``
-    (default :func:`aot_dir`) unless :func:`current_build` is there; builds from other sources
-    there go. Returns the extension's path. Needs numba and a C compiler (:func:`compiler_missing`)."""
+    (default :func:`aot_dir`) unless :func:`current_build` is there; of the builds from other
+    sources there, the newest :data:`KEEP_BUILDS` stay. Returns the extension's path. Needs numba and a C compiler (:func:`compiler_missing`)."""
     out = Path(folder) if folder is not None else aot_dir()
     done = current_build(out)
     if done is not None:
@@ -257,7 +261,8 @@ def build(folder: str | os.PathLike | None = None) -> Path:
         cc.export(export_name(qualified), signature)(_kernel(qualified).py_func)
     cc.compile()
     built = current_build(out)
-    for old in out.glob("gpp_sim_aot_*"):
-        if old != built:
-            old.unlink()
+    # other checkouts (other keys) may share the folder: keep the newest few builds
+    others = sorted((p for p in out.glob("gpp_sim_aot_*") if p != built), key=lambda p: p.stat().st_mtime)
+    for old in others[:-KEEP_BUILDS]:
+        old.unlink()
     return built

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Time the whole ``gpp-sim plan`` process (warm numba cache) next to baselines run in the same rounds.
+"""Time the whole ``gpp-sim plan`` process (AOT build; JIT with a warm numba cache) next to baselines, same rounds.
 
     .venv/bin/python scripts/bench_cli.py                      # AWS hospital, 9 rounds
     .venv/bin/python scripts/bench_cli.py --runs 15 --baseline main --stages
@@ -8,7 +8,9 @@ Each round runs, one after the other in fresh processes: ``python -c pass``,
 ``python -c "import numpy"``, a numba floor (import numpy and numba, call one
 ``cache=True`` kernel loaded from its cache: what any process that runs a cached
 kernel pays, BLAS check and target set-up included), this tree's ``gpp-sim plan``
-and, with ``--baseline REV``, the ``gpp-sim plan`` of git revision REV (its
+with the ahead-of-time build of its kernels (``gpp-sim compile``, made first if it is
+missing; skipped with a line where no C compiler is found) and with ``GPP_SIM_AOT=0``
+(numba's JIT, cache warm), and, with ``--baseline REV``, the ``gpp-sim plan`` of git revision REV (its
 ``gpp_sim`` exported with ``git archive`` and put first on PYTHONPATH). Interleaving
 the commands makes the figures comparable on a loaded machine: read the plan's wall
 time against the floors, not alone. Every command runs once before the rounds so that
@@ -16,10 +18,11 @@ the numba and bytecode caches are warm (``PYTHONDONTWRITEBYTECODE`` is dropped f
 commands' environment: a normal install keeps ``__pycache__``).
 
 Printed: median, min and max wall time per command and the plan's excess over the
-numba floor; the ``planning_time_s`` the CLI reported (median) against a warm
-in-process plan of the same pair (same planner, cost map cached, ``--repeat`` plans in
-every round, median). ``--stages`` times each step of the plan command in one fresh process
-(imports, map, cost map, planner with its kernel warm-up, plan, JSON).
+numba floor; the ``planning_time_s`` each of this tree's plan commands reported (median)
+against a warm in-process plan of the same pair (same planner, JIT kernels, cost map
+cached, ``--repeat`` plans in every round, median). ``--stages`` times each step of the
+plan command (AOT build where there is one) in one fresh process (imports, map, cost map,
+planner with its kernel warm-up, plan, JSON).
 """
 
 from __future__ import annotations
@@ -38,7 +41,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+os.environ["GPP_SIM_AOT"] = "0"            # this process's warm plan: numba's JIT (the reference)
 
+from gpp_sim import kernels  # noqa: E402
 from gpp_sim.resources import aws_hospital_map  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -154,15 +159,28 @@ def run(argv, folders: list[Path]) -> int:
                  "--goal", *map(str, args.goal), "--planner", args.planner]
     # bytecode caches are written and read as in a normal install (an environment that sets
     # PYTHONDONTWRITEBYTECODE would otherwise compile every gpp_sim module in every run)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "GPP_SIM_AOT")}
+    tree = dict(env, PYTHONPATH=str(ROOT))
     commands = {
         "python -c pass": ([py, "-c", "pass"], env),
         "python -c 'import numpy'": ([py, "-c", "import numpy"], env),
         "numba floor (one cached kernel)": ([py, "-c", "import numpy, floor_kernel; floor_kernel.total(numpy.zeros(3))"],
                                             dict(env, PYTHONPATH=str(kernel_dir))),
-        "gpp-sim plan (this tree)": ([py, "-m", "gpp_sim", *plan_args, "--json", str(out / "plan.json")],
-                                     dict(env, PYTHONPATH=str(ROOT))),
     }
+    ours = {}                                           # this tree's plan commands -> their JSON
+    missing = kernels.compiler_missing()
+    if missing:
+        print(f"bench_cli: {missing}: no ahead-of-time build, the JIT plan only")
+    else:
+        if kernels.current_build() is None:
+            print(f"bench_cli: building the ahead-of-time kernels into {kernels.aot_dir()} (once, about 20 s)")
+        kernels.build()
+        ours["gpp-sim plan (this tree, AOT build)"] = out / "plan_aot.json"
+        commands["gpp-sim plan (this tree, AOT build)"] = ([py, "-m", "gpp_sim", *plan_args, "--json",
+                                                             str(out / "plan_aot.json")], dict(tree, GPP_SIM_AOT="1"))
+    ours["gpp-sim plan (this tree, JIT)"] = out / "plan_jit.json"
+    commands["gpp-sim plan (this tree, JIT)"] = ([py, "-m", "gpp_sim", *plan_args, "--json", str(out / "plan_jit.json")],
+                                                 dict(tree, GPP_SIM_AOT="0"))
     if args.baseline:
         base = export_revision(args.baseline, "bench_cli")
         folders.append(base)
@@ -172,34 +190,38 @@ def run(argv, folders: list[Path]) -> int:
         timed(cmd, e)
     times = {name: [] for name in commands}
     cpu = {name: [] for name in commands}
-    reported, warm = [], []
+    reported, warm = {name: [] for name in ours}, []
     warm_plan = warm_planner(args)
     for _ in range(args.runs):
         for name, (cmd, e) in commands.items():
             w, c = timed(cmd, e)
             times[name].append(w)
             cpu[name].append(c)
-        reported.append(json.loads((out / "plan.json").read_text())["planning_time_s"])
+        for name, doc in ours.items():
+            reported[name].append(json.loads(doc.read_text())["planning_time_s"])
         warm.extend(warm_plan() for _ in range(args.repeat))     # in the same round: the same load
     print(f"map {args.map}, {args.planner} from {tuple(args.start)} to {tuple(args.goal)}, {args.runs} rounds, "
           f"load {os.getloadavg()[0]:.2f} at the end; wall time, then CPU time (user + system)")
     floor = statistics.median(times["numba floor (one cached kernel)"])
     cpu_floor = statistics.median(cpu["numba floor (one cached kernel)"])
     for name, values in times.items():
-        extra = "" if "plan" not in name else (f"   floor + {statistics.median(values) - floor:.3f} s wall, "
-                                               f"+ {statistics.median(cpu[name]) - cpu_floor:.3f} s CPU")
-        print(f"  {name:34s} {spread(values)}   CPU {statistics.median(cpu[name]):.3f} s{extra}")
-    rep, hot = statistics.median(reported), statistics.median(warm)
-    print(f"  reported planning_time_s: median {rep * 1e3:.1f} ms (min {min(reported) * 1e3:.1f}, "
-          f"max {max(reported) * 1e3:.1f}); warm in-process plan (each round) {hot * 1e3:.1f} ms; "
-          f"ratio {rep / hot:.2f}")
+        extra = "" if "plan" not in name else (f"   vs floor {statistics.median(values) - floor:+.3f} s wall, "
+                                               f"{statistics.median(cpu[name]) - cpu_floor:+.3f} s CPU")
+        print(f"  {name:36s} {spread(values)}   CPU {statistics.median(cpu[name]):.3f} s{extra}")
+    hot = statistics.median(warm)
+    print(f"  warm in-process plan (JIT kernels, {args.repeat} in each round): median {hot * 1e3:.1f} ms "
+          f"(min {min(warm) * 1e3:.1f}, max {max(warm) * 1e3:.1f})")
+    for name, values in reported.items():
+        rep = statistics.median(values)
+        print(f"  reported planning_time_s, {name}: median {rep * 1e3:.1f} ms (min {min(values) * 1e3:.1f}, "
+              f"max {max(values) * 1e3:.1f}); ratio to the warm in-process plan {rep / hot:.2f}")
     if args.stages:
         stage_cmd = [py, "-c", STAGES, str(Path(args.map).resolve()), args.planner, *map(str, args.start), "0",
                      *map(str, args.goal), "0"]
-        done = subprocess.run(stage_cmd, env=dict(env, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
+        done = subprocess.run(stage_cmd, env=tree, capture_output=True, text=True,
                               check=True, cwd=tempfile.gettempdir())
         stages = json.loads(done.stdout.strip().splitlines()[-1])
-        print("  stages of one plan process (this tree): " +
+        print(f"  stages of one plan process (this tree, {'JIT' if missing else 'AOT build'}): " +
               ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in stages.items()))
     return 0
 
