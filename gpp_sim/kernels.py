@@ -7,9 +7,10 @@ module's :func:`njit` (in place of ``numba.njit``), which gives a :class:`Kernel
 * called from Python, a kernel listed in :data:`AOT_KERNELS` runs the function that
   :func:`build` (``gpp-sim compile``) exported, with numba's own ahead-of-time compiler
   ``numba.pycc``, into ``${XDG_CACHE_HOME:-~/.cache}/gpp_sim/aot`` — when that extension was
-  built from the current sources (its name carries a hash of every ``gpp_sim`` source file
-  and the numba, numpy and Python versions) and the arguments have exactly the exported
-  types (an extension called with other types would crash, so they are checked first);
+  built from the current sources on this CPU (its name carries a hash of every ``gpp_sim``
+  source file, the numba, llvmlite, numpy and Python versions and the CPU's model and flags)
+  and the arguments have exactly the exported types (an extension called with other types
+  would crash, so they are checked first);
 * otherwise, and always when another numba kernel calls it (numba types a kernel through
   ``_numba_type_``, i.e. as its JIT dispatcher), it is ``numba.njit(**options)`` of the same
   function, created — and numba imported — at first use, cached by numba as before.
@@ -79,15 +80,28 @@ def _version_file(package: str) -> bytes:
     return path.read_bytes() if path.is_file() else b""
 
 
+def _cpu_identity() -> bytes:
+    """The machine's CPU model and instruction-set flags (the build targets this CPU: a cache
+    folder shared with another machine must not hand it there)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        return os.uname().machine.encode()
+    first = text.split("\n\n", 1)[0].splitlines()
+    return "\n".join(line for line in first if line.split(":")[0].strip() in ("model name", "flags", "Features",
+                                                                           "CPU part")).encode()
+
+
 def sources_key(package: Path) -> str:
     """Hash of every source file under ``package`` (a kernel's globals and helpers can live in
-    any module) and of the numba, llvmlite, numpy and Python versions."""
+    any module), of the numba, llvmlite, numpy and Python versions and of the CPU."""
     h = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         h.update(str(path.relative_to(package)).encode())
         h.update(path.read_bytes())
     h.update(_version_file("numba") + _version_file("llvmlite"))
     h.update(f"{np.__version__} {sys.version} {sys.implementation.cache_tag}".encode())
+    h.update(_cpu_identity())
     return h.hexdigest()[:20]
 
 

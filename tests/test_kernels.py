@@ -2,9 +2,9 @@
 process without numba; stale builds and other argument types fall back to the JIT; numba
 kernels that call a listed kernel still get its JIT dispatcher.
 
-The extension is built once per test session (numba.pycc, about 15-20 s on 2 cores) into a
-temporary XDG_CACHE_HOME; each side runs in its own process so that the test process's own
-kernels stay on the JIT."""
+The extension is built once per test session (numba.pycc, about 20 s on 2 cores; copied
+instead where ``gpp-sim compile`` has made the current one) into a temporary XDG_CACHE_HOME;
+each side runs in its own process, so the test process's own kernels are not involved."""
 
 from __future__ import annotations
 
@@ -65,12 +65,20 @@ print(direct, caller(rows, cols, lethal))
 
 @pytest.fixture(scope="session")
 def aot_cache(tmp_path_factory) -> Path:
-    """An XDG_CACHE_HOME holding the build of the current sources."""
+    """An XDG_CACHE_HOME holding the build of the current sources: a copy of the user's
+    current build where ``gpp-sim compile`` made one (same key: same sources, versions and
+    CPU), else built here (CI)."""
     missing = kernels.compiler_missing()
     if missing:
         pytest.skip(missing)
     home = tmp_path_factory.mktemp("xdg_cache")
-    kernels.build(home / "gpp_sim" / "aot")
+    folder = home / "gpp_sim" / "aot"
+    mine = kernels.current_build()
+    if mine is not None:
+        folder.mkdir(parents=True)
+        shutil.copy(mine, folder / mine.name)
+    kernels.build(folder)
+    assert kernels.current_build(folder) is not None
     return home
 
 
