@@ -28,6 +28,7 @@ import os
 import re
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
@@ -192,7 +193,10 @@ class Kernel:
             signature = AOT_KERNELS.get(self.qualified)
             if signature is not None and os.environ.get("GPP_SIM_AOT", "1") != "0":
                 path = current_build()
-                fn = getattr(load_extension(str(path)), export_name(self.qualified), None) if path else None
+                try:
+                    fn = getattr(load_extension(str(path)), export_name(self.qualified), None) if path else None
+                except ImportError:    # an unloadable file under the current name: the JIT, as without one
+                    fn = None
                 if fn is not None:
                     self._aot = (fn, _argument_checks(signature))
         return self._aot or None
@@ -268,12 +272,20 @@ def build(folder: str | os.PathLike | None = None) -> Path:
 
     out.mkdir(parents=True, exist_ok=True)
     cc = CC(module_name())
-    cc.output_dir = str(out)
-    cc.target_cpu = "host"          # as the JIT does: the build serves this machine only
-    cc.verbose = False
-    for qualified, signature in AOT_KERNELS.items():
-        cc.export(export_name(qualified), signature)(_kernel(qualified).py_func)
-    cc.compile()
+    # linked in a private folder and moved into place whole: a process starting meanwhile
+    # finds the previous state, never a half-written extension
+    work = Path(tempfile.mkdtemp(prefix=".building-", dir=out))
+    try:
+        cc.output_dir = str(work)
+        cc.target_cpu = "host"          # as the JIT does: the build serves this machine only
+        cc.verbose = False
+        for qualified, signature in AOT_KERNELS.items():
+            cc.export(export_name(qualified), signature)(_kernel(qualified).py_func)
+        cc.compile()
+        made = current_build(work)
+        os.replace(made, out / made.name)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     built = current_build(out)
     # other checkouts (other keys) may share the folder: keep the newest few builds
     others = sorted((p for p in out.glob("gpp_sim_aot_*") if p != built), key=lambda p: p.stat().st_mtime)

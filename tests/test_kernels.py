@@ -163,6 +163,15 @@ def test_stale_or_missing_build_falls_back_to_the_jit(aot_cache, tmp_path, monke
     lethal[3, 3] = True
     assert k(rows, cols, lethal) == 8.0
     assert k._dispatcher is not None and len(k.dispatcher.signatures) == 1   # the JIT ran it
+    # a file under the current name that does not load (a broken copy): the JIT as well
+    broken = tmp_path / "broken"
+    (broken / "gpp_sim" / "aot").mkdir(parents=True)
+    (broken / "gpp_sim" / "aot" / built.name).write_bytes(b"not an extension")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(broken))
+    k2 = kernels.Kernel(pl._path_min_clearance.py_func, {"cache": True})
+    k2.qualified = k.qualified
+    assert kernels.current_build() is not None and k2.aot_function() is None
+    assert k2(rows, cols, lethal) == 8.0
 
 
 def test_source_key_follows_every_source_file(tmp_path):
