@@ -123,7 +123,8 @@ def test_aot_plans_equal_jit_plans_bit_for_bit(aot_cache, hospital_pairs, tmp_pa
 
     for qualified, signature in kernels.AOT_KERNELS.items():
         args, _ = normalize_signature(signature)
-        assert jit["jit_signatures"][qualified] == [str(tuple(args))], qualified
+        assert jit["jit_signatures"][qualified] == [str(tuple(args))], (
+            f"{qualified}: the callers pass {jit['jit_signatures'][qualified]}; update gpp_sim.kernels.AOT_KERNELS")
 
 
 def test_plan_command_runs_without_numba(aot_cache, extmaps, tmp_path):
