@@ -37,8 +37,11 @@ import numpy as np
 #: the kernels the planners and the cost map call from Python, with the exact types their
 #: callers pass (C-contiguous arrays: ``[::1]``); ``module:function`` -> numba signature
 AOT_KERNELS: dict[str, str] = {
-    "gpp_sim.costmap:_lower_envelope": "u1[:, ::1](b1[:, ::1], u1[::1], i8)",
-    "gpp_sim.planner.plan:_path_min_clearance": "f8(i8[::1], i8[::1], b1[:, ::1])",
+    "gpp_sim.costmap:_lower_envelope": "u1[:, ::1](u1[:, ::1], u1[::1], i8)",
+    "gpp_sim.costmap:_edge_cells": "UniTuple(i8[::1], 2)(u1[:, ::1])",
+    "gpp_sim.costmap:_stamp": "u1[:, ::1](u1[:, ::1], i8[::1], i8[::1], u1[:, ::1], b1[:, ::1])",
+    "gpp_sim.costmap:_combine": "u1[:, ::1](u1[:, ::1], u1[:, ::1], i8)",
+    "gpp_sim.planner.plan:_path_min_clearance": "f8(i8[::1], i8[::1], u1[:, ::1])",
     "gpp_sim.planner.expanders:bidirectional_search":
         "i8(f4[::1], i8, i8, i8, b1, i8, f8, i8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], f8[::1], "
         "u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, f8[::1])",
@@ -133,8 +136,15 @@ def load_extension(path: str):
 
 
 def _argument_checks(signature: str) -> tuple[tuple[str, Any, int], ...]:
-    """(kind, type, ndim) per argument of a signature in this module's notation."""
-    inside = signature[signature.index("(") + 1:-1]
+    """(kind, type, ndim) per argument of a signature in this module's notation (the return
+    type may hold parentheses itself: ``UniTuple(i8[::1], 2)(...)``)."""
+    depth, k = 0, len(signature) - 1
+    while True:                     # the "(" matching the final ")": the argument list
+        depth += {")": 1, "(": -1}.get(signature[k], 0)
+        if depth == 0:
+            break
+        k -= 1
+    inside = signature[k + 1:-1]
     checks = []
     for code, dims in re.findall(r"(\w+)(\[[^\]]*\])?", inside):
         if dims:

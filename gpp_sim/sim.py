@@ -26,13 +26,13 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-from numba import njit
 
 from .control import make_controller
 from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
 from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
 from .footprint import footprint_fill_cells, footprint_hits
+from .kernels import njit
 from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
                      ObstacleLayerParams, params_from_mapping)
 from .lidar import Lidar, LidarParams

@@ -34,6 +34,9 @@ config = load_config(None)
 cm = Costmap.from_occupancy(OccupancyMap.load(mapfile), config.global_costmap)
 report = {"numba_after": {}}
 arrays = {"cost": cm.cost}
+few = np.zeros((40, 40), np.int8)
+few[[5, 20, 33], [7, 20, 30]] = 100                  # few lethal cells: inflated by the stamp
+arrays["few"] = Costmap.from_occupancy(few, config.global_costmap).cost
 for name in ["gpp", *[p for p in PLANNERS if p != "gpp"]]:
     planner = make_planner(name, config.planner.params)
     for k, (s, g) in enumerate(pairs):
@@ -53,13 +56,13 @@ import numpy as np
 from gpp_sim import kernels
 from gpp_sim.planner import plan as pl
 rows, cols = np.array([2, 3], np.int64), np.array([2, 4], np.int64)
-lethal = np.zeros((8, 8), bool)
-lethal[5, 5] = True
-direct = pl._path_min_clearance(rows, cols, lethal)
+cost = np.zeros((8, 8), np.uint8)
+cost[5, 5] = 254
+direct = pl._path_min_clearance(rows, cols, cost)
 assert pl._path_min_clearance.aot_function() is not None, "the AOT build is not in use"
 assert "numba" not in sys.modules
 caller = kernels.njit(lambda r, c, m: pl._path_min_clearance(r, c, m) + 0.0)
-print(direct, caller(rows, cols, lethal))
+print(direct, caller(rows, cols, cost))
 """
 
 
@@ -114,7 +117,7 @@ def test_aot_plans_equal_jit_plans_bit_for_bit(aot_cache, hospital_pairs, tmp_pa
     # no planner needed numba with the build present (the report imports it afterwards)
     assert not any(aot["numba_after"].values()), aot["numba_after"]
     a, j = np.load(tmp_path / "aot.npz"), np.load(tmp_path / "jit.npz")
-    assert sorted(a.files) == sorted(j.files) and len(a.files) == 1 + len(pairs) * len(aot["numba_after"])
+    assert sorted(a.files) == sorted(j.files) and len(a.files) == 2 + len(pairs) * len(aot["numba_after"])
     for name in a.files:
         assert a[name].shape == j[name].shape and a[name].size > 0, name
         assert a[name].tobytes() == j[name].tobytes(), name
@@ -160,8 +163,8 @@ def test_stale_or_missing_build_falls_back_to_the_jit(aot_cache, tmp_path, monke
     k.qualified = "gpp_sim.planner.plan:_path_min_clearance"
     assert k.aot_function() is None
     rows, cols = np.array([1], np.int64), np.array([1], np.int64)
-    lethal = np.zeros((4, 4), bool)
-    lethal[3, 3] = True
+    lethal = np.zeros((4, 4), np.uint8)
+    lethal[3, 3] = 254
     assert k(rows, cols, lethal) == 8.0
     assert k._dispatcher is not None and len(k.dispatcher.signatures) == 1   # the JIT ran it
     # a file under the current name that does not load (a broken copy): the JIT as well
@@ -188,11 +191,12 @@ def test_source_key_follows_every_source_file(tmp_path):
 def test_other_argument_types_go_to_the_jit(aot_cache):
     """An extension called with other types would crash; the checks send such calls to the JIT."""
     checks = kernels._argument_checks(kernels.AOT_KERNELS["gpp_sim.planner.plan:_path_min_clearance"])
-    rows, lethal = np.array([1, 2], np.int64), np.zeros((4, 4), bool)
+    rows, lethal = np.array([1, 2], np.int64), np.zeros((4, 4), np.uint8)
     assert kernels.arguments_match(checks, (rows, rows, lethal))
     assert not kernels.arguments_match(checks, (rows.astype(np.int32), rows, lethal))     # dtype
     assert not kernels.arguments_match(checks, (np.arange(4)[::2], rows, lethal))        # not contiguous
-    assert not kernels.arguments_match(checks, (rows, rows, np.asfortranarray(np.zeros((4, 3), bool))))
+    assert not kernels.arguments_match(checks, (rows, rows, np.asfortranarray(np.zeros((4, 3), np.uint8))))
+    assert not kernels.arguments_match(checks, (rows, rows, np.zeros((4, 4), bool)))                # dtype
     ro = rows.copy()
     ro.flags.writeable = False
     assert not kernels.arguments_match(checks, (ro, rows, lethal))                        # read-only
