@@ -449,3 +449,73 @@ def test_a_changed_cost_map_is_planned_on_as_if_new(name, wall_map):
     assert got.path_length_m > 1.2 * first.path_length_m   # round by the lower gap now
     again = planner.plan(wall_map, start, goal)            # and back
     np.testing.assert_array_equal(again.poses, make_planner(name).plan(wall_map, start, goal).poses)
+
+
+def test_descent_from_a_cell_centre_next_to_a_blocked_cell_steps_along_the_gradient():
+    """At a cell centre (where gpp's two descents start, and where every grid step lands)
+    the bilinear gradient is that cell's own: a blocked neighbour of interpolation weight 0
+    must not force a grid step. (It did, and near a wall end a chain of such grid steps went
+    to the lowest 8-neighbour along the wall: seed 104 of the cluttered set, 1.027 x the
+    exact path's cost.) Oracle: a cone potential, whose descent is the straight line."""
+    from gpp_sim.planner.traceback import gradient_descent
+
+    h, w = 30, 30
+    stride = w
+    rr, cc = np.mgrid[0:h, 0:w]
+    target = (5, 12)
+    pot = (50.0 * np.hypot(rr - target[0], cc - target[1])).ravel()
+    cost = np.full(h * w, 50.0, np.float32)
+    start = (20, 20)
+    for r, c in ((21, 20), (21, 21), (20, 21)):      # the three weight-0 cells of the start centre
+        pot[r * stride + c] = np.inf
+        cost[r * stride + c] = np.inf
+    out = np.empty((400, 2))
+    x0, y0 = start[1] + 0.5, start[0] + 0.5
+    n = gradient_descent(pot, cost, stride, x0, y0, target[0] * stride + target[1], 0.5, out, False)
+    assert n > 2
+    first = out[1] - out[0]
+    want = np.array([target[1] - start[1], target[0] - start[0]], float)
+    assert np.hypot(*first) == pytest.approx(0.5)               # a gradient step, not a grid step
+    assert first @ want / (0.5 * np.hypot(*want)) > 0.999        # along the straight line
+    pts = out[:n - 1]
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    assert np.allclose(seg, 0.5)                                 # gradient steps all the way
+    # every point within 0.1 cell of the straight line (central differences bend it near the apex)
+    d = want / np.hypot(*want)
+    rel = pts - pts[0]
+    assert np.max(np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])) < 0.1
+
+
+@pytest.mark.parametrize("heuristic, weight", [("euclidean", 1.0), ("manhattan", 2.0)])
+def test_reopen_plans_on_small_maps(heuristic, weight):
+    """``reopen: true`` on 300 small random maps (2-24 cells a side, scattered obstacles, with and
+    without inflation): a plan exactly where the cells are connected (oracle: scipy's
+    4-connected labelling of the passable cells), clear of blocked cells, ending at the goal;
+    never a queue failure (re-opening cascades; its pool once grew past its limit)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(12)
+    planner = make_planner("gpp", reopen=True, heuristic=heuristic, heuristic_weight=weight)
+    planned = 0
+    for _ in range(300):
+        h, w = int(rng.integers(2, 25)), int(rng.integers(2, 25))
+        occ = np.where(rng.random((h, w)) < rng.uniform(0.0, 0.4), 100, 0).astype(np.int8)
+        params = POINT if rng.random() < 0.5 else CostmapParams(
+            robot_radius=0.1, inflation_radius=float(rng.uniform(0.2, 1.0)), cost_scaling_factor=float(rng.uniform(1, 10)))
+        cm = grid_costmap(occ, params, 0.1)
+        passable = np.isfinite(traversal_cost(cm.cost))
+        free = np.argwhere(passable)
+        if len(free) < 2:
+            continue
+        a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+        labels, _ = ndimage.label(passable)
+        s, g = centre(cm, *a), centre(cm, *b)
+        if labels[tuple(a)] != labels[tuple(b)]:
+            with pytest.raises(NoPathError):
+                planner.plan(cm, s, g)
+            continue
+        plan = planner.plan(cm, s, g)
+        planned += 1
+        assert np.allclose(plan.poses[-1, :2], g) and np.allclose(plan.poses[0, :2], s)
+        assert_path_clear(cm, plan.poses)
+    assert planned > 150

@@ -13,9 +13,6 @@ from gpp_sim.grid import GridFrame
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 
-#: seed 104 (120 x 160): gpp's A*-order potentials give a path of traversal cost 1.027x the
-#: exact one (length 1.004x) -- the unsound stop the issue reports, not fixed yet
-KNOWN_BAD = {104: "issue 12: gpp path costs 1.027x the exact-potential path on this map (docs/planner.md)"}
 CASES = [(100 + k, 120, 160) for k in range(8)] + [(112, 300, 400)]
 
 
@@ -35,8 +32,7 @@ def test_cluttered_maps_have_walls_and_reachable_pairs():
         assert exact.plan(cm, s, g).ok
 
 
-@pytest.mark.parametrize("seed, h, w", [pytest.param(*c, marks=pytest.mark.xfail(strict=True, reason=KNOWN_BAD[c[0]]))
-                                        if c[0] in KNOWN_BAD else c for c in CASES])
+@pytest.mark.parametrize("seed, h, w", CASES)
 def test_gpp_within_bounds_of_exact_potential_path(seed, h, w):
     cm, hf, pairs = case_map(seed, h, w)
     exact, gpp = make_planner("gpp", heuristic="none"), make_planner("gpp")

@@ -12,8 +12,10 @@ neighbour has no potential). The known navfn failure modes are handled by
 falling back to one *grid step* (to the 8-neighbour with the lowest potential,
 no corner cutting) whenever
 
-- one of the four cells around the point has no potential (near obstacles or
-  unexplored cells: the interpolated gradient is meaningless there),
+- one of the four cells around the point that has a positive interpolation
+  weight has no potential (near obstacles or unexplored cells: the interpolated
+  gradient is meaningless there; a cell of weight 0, as when the point is on a line
+  through cell centres, is not needed),
 - the gradient vanishes,
 - the step would land in a cell without potential or squeeze diagonally
   between two blocked cells, or
@@ -133,24 +135,27 @@ def gradient_descent(pot, cost, stride, x0, y0, target, step, out, grid_only):
         ny = y
         ni = ci
         if not use_grid:
-            # bilinear interpolation of the gradients at the 4 surrounding centres
+            # bilinear interpolation of the gradients at the 4 surrounding centres; a centre of
+            # weight 0 (the point on a line through centres: after a grid step, at the meeting
+            # cell) does not enter it, so it need not have a potential
             c0 = int(math.floor(x - 0.5))
             r0 = int(math.floor(y - 0.5))
             fx = x - 0.5 - c0
             fy = y - 0.5 - r0
             i00 = r0 * stride + c0
-            i01 = i00 + 1
-            i10 = i00 + stride
-            i11 = i10 + 1
-            if pot[i00] == INF or pot[i01] == INF or pot[i10] == INF or pot[i11] == INF:
-                use_grid = True
-            else:
-                g00x, g00y = _grad(pot, i00, stride)
-                g01x, g01y = _grad(pot, i01, stride)
-                g10x, g10y = _grad(pot, i10, stride)
-                g11x, g11y = _grad(pot, i11, stride)
-                gx = (1 - fy) * ((1 - fx) * g00x + fx * g01x) + fy * ((1 - fx) * g10x + fx * g11x)
-                gy = (1 - fy) * ((1 - fx) * g00y + fx * g01y) + fy * ((1 - fx) * g10y + fx * g11y)
+            gx = 0.0
+            gy = 0.0
+            for q in range(4):
+                wq = (fx if q & 1 else 1.0 - fx) * (fy if q >> 1 else 1.0 - fy)
+                if wq > 0.0:
+                    iq = i00 + (q >> 1) * stride + (q & 1)
+                    if pot[iq] == INF:
+                        use_grid = True
+                        break
+                    qx, qy = _grad(pot, iq, stride)
+                    gx += wq * qx
+                    gy += wq * qy
+            if not use_grid:
                 norm = math.sqrt(gx * gx + gy * gy)
                 if not norm > 1e-12:
                     use_grid = True
