@@ -63,6 +63,7 @@ def test_plan_exit_codes(map_yaml, tmp_path, capsys):
 @pytest.mark.parametrize("line, names", [
     ("heuristic: bogus", ("heuristic", "euclidean, manhattan, none", "bogus")),
     ("stop_rule: fast", ("stop_rule", "proof", "fast")),
+    ("stop_rule: meet", ("stop_rule", "proof", "meet")),      # gone in issue 12 (its window had no unit)
     ("stop_tolerance: -0.5", ("stop_tolerance", "[0, 100]", "-0.5")),
 ])
 def test_bad_planner_parameters_exit_2(map_yaml, tmp_path, capsys, line, names):

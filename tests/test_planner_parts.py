@@ -519,3 +519,26 @@ def test_reopen_plans_on_small_maps(heuristic, weight):
         assert np.allclose(plan.poses[-1, :2], g) and np.allclose(plan.poses[0, :2], s)
         assert_path_clear(cm, plan.poses)
     assert planned > 150
+
+
+def test_grid_step_takes_the_steepest_drop_per_unit_distance():
+    """The grid step goes where the potential falls fastest per cell of distance (the discrete
+    gradient), not to the lowest 8-neighbour, which prefers the sqrt 2 longer diagonal steps and
+    made walks of grid steps hug walls diagonally through their inflation."""
+    from gpp_sim.planner.traceback import _grid_step
+
+    stride = 5
+    pot = np.full(25, 200.0)
+    cost = np.full(25, 50.0, np.float32)
+    i = 2 * stride + 2
+    pot[i] = 100.0
+    pot[i + 1] = 60.0                  # east: drop 40 per cell
+    pot[i + stride + 1] = 50.0         # north-east: the lowest, but drop 50 / sqrt 2 = 35.4 per cell
+    assert _grid_step(pot, cost, i, stride) == i + 1
+    pot[i + stride + 1] = 40.0         # drop 60 / sqrt 2 = 42.4 per cell: now the diagonal
+    assert _grid_step(pot, cost, i, stride) == i + stride + 1
+    cost[i + stride] = np.inf          # ... unless it squeezes past a blocked cell
+    assert _grid_step(pot, cost, i, stride) == i + 1
+    pot[:] = 200.0
+    pot[i] = 100.0
+    assert _grid_step(pot, cost, i, stride) == -1      # no lower neighbour

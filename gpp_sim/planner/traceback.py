@@ -9,8 +9,8 @@ normalised, bilinearly interpolated gradient of the potential, until the point
 is within half a cell of the target cell's centre. The gradient at a cell
 centre is the central difference of its 4-neighbours (one-sided where a
 neighbour has no potential). The known navfn failure modes are handled by
-falling back to one *grid step* (to the 8-neighbour with the lowest potential,
-no corner cutting) whenever
+falling back to one *grid step* (to the 8-neighbour with the steepest potential
+drop per unit distance, no corner cutting) whenever
 
 - one of the four cells around the point that has a positive interpolation
   weight has no potential (near obstacles or unexplored cells: the interpolated
@@ -26,6 +26,11 @@ Every reached cell except the source has a 4-neighbour with a strictly lower
 potential (the quadratic update exceeds the neighbour it uses), so grid steps
 always make progress and the walk ends; there is no step cap that makes long
 paths fail (the output buffer grows instead: ``BUFFER_FULL``).
+
+The grid step takes the steepest drop, not navfn's lowest neighbour: the lowest
+neighbour favours diagonal steps (they are sqrt 2 long), so a walk of grid steps
+along a wall hugs it diagonally through its inflation; the drop per unit distance is
+the discrete gradient's direction.
 """
 
 from __future__ import annotations
@@ -84,8 +89,9 @@ def _diag_ok(cost, a, b, stride):
 
 @njit(cache=True)
 def _grid_step(pot, cost, i, stride):
-    """8-neighbour of i with the lowest potential below pot[i], no corner cutting; -1 if none."""
-    best = pot[i]
+    """8-neighbour of i with the steepest potential drop per unit distance, no corner cutting; -1 if none."""
+    p0 = pot[i]
+    best = 0.0
     bi = -1
     for dr in range(-1, 2):
         for dc in range(-1, 2):
@@ -93,12 +99,15 @@ def _grid_step(pot, cost, i, stride):
                 continue
             n = i + dr * stride + dc
             pn = pot[n]
-            if pn < best and cost[n] < INF:
+            if pn < p0 and cost[n] < INF:
+                drop = p0 - pn
                 if dr != 0 and dc != 0:
                     if cost[i + dc] == INF or cost[i + dr * stride] == INF:
                         continue
-                best = pn
-                bi = n
+                    drop *= 0.7071067811865476
+                if drop > best:
+                    best = drop
+                    bi = n
     return bi
 
 
