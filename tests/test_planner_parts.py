@@ -542,3 +542,31 @@ def test_grid_step_takes_the_steepest_drop_per_unit_distance():
     pot[:] = 200.0
     pot[i] = 100.0
     assert _grid_step(pot, cost, i, stride) == -1      # no lower neighbour
+
+
+def test_meeting_routes_are_one_per_side_of_an_obstacle():
+    """``meeting_routes``: the meeting cell first, then candidates within the limit in increasing
+    sum, each taken only if no cell already taken sees it along a straight line clear of blocked
+    cells; so two candidates in one open room are one route, and one behind a wall is another."""
+    from gpp_sim.planner.planners import meeting_routes
+
+    h, w = 12, 20
+    stride = w
+    cost = np.full(h * w, 50.0, np.float32)
+    for r in range(0, 9):
+        cost[r * stride + 10] = np.inf                    # a wall at column 10 from row 0 to 8
+    pot_f = np.full(h * w, 100.0)
+    pot_b = np.full(h * w, 100.0)
+    idx = lambda r, c: r * stride + c                      # noqa: E731
+    meet, same_room, behind, beyond = idx(4, 7), idx(2, 5), idx(4, 13), idx(5, 16)
+    pot_f[behind] += 1.0
+    pot_f[beyond] += 50.0                                  # sum 250: above the limit
+    cand = np.array([behind, same_room, meet, behind, beyond, same_room], np.int32)
+    routes = np.empty(4, np.int64)
+    n = meeting_routes(cand, len(cand), pot_f, pot_b, 204.0, cost, stride, meet, routes)
+    assert routes[:n].tolist() == [meet, behind]
+    n = meeting_routes(cand, len(cand), pot_f, pot_b, 300.0, cost, stride, meet, routes)
+    assert routes[:n].tolist() == [meet, behind]          # 'beyond' sees 'behind': the same route
+    cost[:] = 50.0                                         # no wall: one route
+    assert meeting_routes(cand, len(cand), pot_f, pot_b, 300.0, cost, stride, meet, routes) == 1
+    assert meeting_routes(cand, 0, pot_f, pot_b, 300.0, cost, stride, meet, routes) == 1

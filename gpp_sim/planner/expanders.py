@@ -58,7 +58,11 @@ STOP_PROOF = 0
 STOP_CODES = {"proof": STOP_PROOF}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
-D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED = range(7)
+D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED, D_NCAND = range(8)
+#: meeting candidates: cells whose sum ``Pf + Pb`` came within this fraction of the current
+#: ``mu`` (the A*-order potentials are off by a few per cent, so they cannot rank routes closer
+#: than that; the planner compares the paths through them, see ``GppPlanner``)
+MEET_RANGE = 0.02
 
 
 # ----------------------------------------------------------------------------- heap
@@ -127,7 +131,7 @@ def _dist(i, stride, tr, tc, hmode):
 # ``pnext`` next entry), filled from 0 on every call. A cell has at most one
 # live entry: ``state`` 1 = queued, 2 = expanded; an entry whose cell is not in
 # state 1 is stale and skipped. Counters of one side live in ``ctr`` (int64):
-C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
+C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET, C_NCAND = range(9)
 #: a decrease smaller than this (relative) does not re-open an expanded cell
 REOPEN_TOL = 1e-9
 #: the same under A* order (``reopen: true``): there every correction of a settled cell ripples
@@ -171,14 +175,16 @@ def _hdist(r, c, tr, tc, hmode):
 # 0.97 x the time with numba's default Python error model, same plans)
 @njit(cache=True, error_model="numpy")
 def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc):
+           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc, cand):
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
     ``H_NONE``: the potential). ``reopen`` (>= 0): an expanded cell whose potential
     drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
-    its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
+    its cell ``ctr[C_MEET]``, and append every cell whose sum comes within ``MEET_RANGE``
+    of it to ``cand`` (``ctr[C_NCAND]`` entries, repeats possible; appending stops when
+    full); touched cells are those new to both sides.
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
@@ -192,6 +198,9 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     reexp = ctr[C_REEXP]
     nt = ctr[C_NT]
     meet = ctr[C_MEET]
+    ncand = ctr[C_NCAND]
+    ccap = cand.shape[0]
+    crange = 1.0 + MEET_RANGE
     mu = acc[0]
     status = OK
     # unsigned cell indices: numba then emits no negative-index wraparound check per access (the
@@ -299,9 +308,14 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 pushes += 1
             if two_sided:
                 q = other_pot[n]
-                if q < INF and p + q < mu:
-                    mu = p + q
-                    meet = np.int64(n)
+                if q < INF:
+                    sm = p + q
+                    if sm < mu:
+                        mu = sm
+                        meet = np.int64(n)
+                    if sm <= crange * mu and ncand < ccap:
+                        cand[ncand] = np.int32(n)
+                        ncand += 1
         if status == OVERFLOW:
             break
     ctr[C_QN] = qn
@@ -311,6 +325,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ctr[C_REEXP] = reexp
     ctr[C_NT] = nt
     ctr[C_MEET] = meet
+    ctr[C_NCAND] = ncand
     acc[0] = mu
     return status
 
@@ -383,8 +398,9 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
     """
     _reset_cells(touched, ntouched_prev, pot, state)
     inv_w = 1.0 / width
-    ctr = np.zeros(8, np.int64)
+    ctr = np.zeros(9, np.int64)
     acc = np.full(1, INF)
+    nocand = np.empty(0, np.int32)
     tr = 0
     tcol = 0
     if dst >= 0:
@@ -405,7 +421,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
         if ctr[C_CUR] * width > stop_key:
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
-                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc)
+                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc, nocand)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -426,7 +442,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
                          potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
-                         touched, ntouched_prev, out):
+                         touched, ntouched_prev, cand, out):
     """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
     Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
@@ -438,7 +454,8 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
 
     Meeting: whenever a cell's potential drops in one direction and it has a
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
-    and ``meet`` its cell.
+    and ``meet`` its cell. Cells whose sum came within ``MEET_RANGE`` of ``mu``
+    are listed in ``cand`` (``out[D_NCAND]`` entries, see ``_sweep``).
 
     Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
     ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
@@ -449,8 +466,8 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     _reset_cells(touched, ntouched_prev, potF, stF)
     _reset_cells(touched, ntouched_prev, potB, stB)
     inv_w = 1.0 / width
-    ctrF = np.zeros(8, np.int64)
-    ctrB = np.zeros(8, np.int64)
+    ctrF = np.zeros(9, np.int64)
+    ctrB = np.zeros(9, np.int64)
     acc = np.full(1, INF)
     sr = s // stride
     sc = s - sr * stride
@@ -474,6 +491,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         acc[0] = 0.0
         meet = s
     ctrF[C_MEET] = meet
+    ncand = 0
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
@@ -485,17 +503,21 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
+            ctrF[C_NCAND] = ncand
             status = _sweep(cost, stride, quadratic, reopen, hmode, half, gr, gc, half, sr, sc, inv_w,
-                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc)
+                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc, cand)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
+            ncand = ctrF[C_NCAND]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
+            ctrB[C_NCAND] = ncand
             status = _sweep(cost, stride, quadratic, reopen, hmode, half, sr, sc, half, gr, gc, inv_w,
-                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc)
+                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc, cand)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
+            ncand = ctrB[C_NCAND]
     out[:] = 0.0
     out[D_EXPANDED_F] = ctrF[C_EXP]
     out[D_EXPANDED_B] = ctrB[C_EXP]
@@ -504,6 +526,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     out[D_MU] = acc[0]
     out[D_PUSHES] = ctrF[C_PUSH] + ctrB[C_PUSH]
     out[D_REEXPANDED] = ctrF[C_REEXP] + ctrB[C_REEXP]
+    out[D_NCAND] = ncand
     if status == OVERFLOW:
         return OVERFLOW
     if meet < 0:

@@ -26,8 +26,17 @@ from . import navfn as nv
 from .costs import PaddedGrid
 from .orientation import apply_orientation
 from .params import PlannerParams
-from .plan import Plan, lethal_distance, path_min_clearance
+from .plan import Plan, lethal_distance, path_min_clearance, traversal_cost_of_path
 from .traceback import descend, parent_path, BUFFER_FULL
+
+
+#: meeting candidates a search records at most, and routes through them a plan compares at most
+MEET_CANDIDATES = 4096
+MEET_ROUTES = 4
+#: the path through another meeting route replaces the one through the meeting cell only when
+#: its integrated cost is lower by more than this (the potentials' own error; a cheaper but much
+#: longer route within it would trade length for noise)
+ROUTE_GAIN = 0.02
 
 
 class _Buffers:
@@ -57,6 +66,8 @@ class _Buffers:
             self.heads_b = np.full(buckets, -1, np.int32)
             self.pcell_b = np.empty(n, np.int32)
             self.pnext_b = np.empty(n, np.int32)
+            self.cand = np.empty(MEET_CANDIDATES, np.int32)
+            self.routes = np.empty(MEET_ROUTES, np.int64)
         if parents:
             self.parent = np.full(n, -1, np.int32)
         self.path = np.empty((4096, 2))
@@ -247,7 +258,17 @@ class Planner:
 
 
 class GppPlanner(Planner):
-    """The paper's planner: Bidirectional A* over the quadratic potential, gradient path, orientation."""
+    """The paper's planner: Bidirectional A* over the quadratic potential, gradient path, orientation.
+
+    The path goes through the meeting cell (smallest ``Pf + Pb``), unless the search met on
+    other routes too: cells whose sum is within ``expanders.MEET_RANGE`` (2 %) of ``mu`` and
+    that no cell already taken sees in a straight line (an obstacle between them; at most
+    ``MEET_ROUTES`` in all). The A*-order potentials are a few per cent above the exact ones,
+    so they cannot rank such routes; the plan then descends through each and takes the path
+    of least integrated traversal cost if it is more than ``ROUTE_GAIN`` (2 %) below that
+    through the meeting cell (``diagnostics["meeting_routes"]`` says how many were compared;
+    one on most plans, which then cost nothing extra).
+    """
 
     name = "gpp"
     two_sided = True
@@ -262,27 +283,47 @@ class GppPlanner(Planner):
             grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
             ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE),
             b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-            b.touched, b.ntouched, b.out))
+            b.touched, b.ntouched, b.cand, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
-        meet = int(b.out[ex.D_MEET])
-        mr, mc = divmod(meet, grid.stride)
-        mxy = (mc + 0.5, mr + 0.5)
-        fwd = descend(b.pot, grid.cost, grid.stride, mxy, si, step=p.path_step, grid_only=p.use_grid_path,
-                      buffer=b.path)
-        bwd = descend(b.pot_b, grid.cost, grid.stride, mxy, gi, step=p.path_step, grid_only=p.use_grid_path,
-                      buffer=b.path)
-        path = np.concatenate([fwd[::-1], bwd[1:]])
+        nroutes = meeting_routes(b.cand, min(int(b.out[ex.D_NCAND]), b.cand.shape[0]), b.pot, b.pot_b,
+                                 float(b.out[ex.D_MU]) * (1.0 + ex.MEET_RANGE), grid.cost, grid.stride,
+                                 int(b.out[ex.D_MEET]), b.routes)
+        tried = []
+        for meet in b.routes[:nroutes]:
+            mr, mc = divmod(int(meet), grid.stride)
+            mxy = (mc + 0.5, mr + 0.5)
+            fwd = descend(b.pot, grid.cost, grid.stride, mxy, si, step=p.path_step, grid_only=p.use_grid_path,
+                          buffer=b.path)
+            bwd = descend(b.pot_b, grid.cost, grid.stride, mxy, gi, step=p.path_step, grid_only=p.use_grid_path,
+                          buffer=b.path)
+            path = np.concatenate([fwd[::-1], bwd[1:]])
+            tried.append((path, mr, mc, len(fwd) - 1))
+        pick = 0
+        if nroutes > 1:         # another route only when its path is clearly cheaper
+            costs = [self._path_cost(costmap, grid, t[0], sxy, gxy) for t in tried]
+            k = int(np.argmin(costs))
+            if costs[0] > (1.0 + ROUTE_GAIN) * costs[k]:
+                pick = k
+        path, mr, mc, meeting_index = tried[pick]
         diagnostics = {
             "expanded_forward": int(b.out[ex.D_EXPANDED_F]),
             "expanded_backward": int(b.out[ex.D_EXPANDED_B]),
             "meeting_cell": [mr - 1, mc - 1],
-            "meeting_index": len(fwd) - 1,
+            "meeting_index": meeting_index,
+            "meeting_routes": nroutes,
             "cost": float(b.out[ex.D_MU]),
             "touched": b.ntouched,
             "reexpanded": int(b.out[ex.D_REEXPANDED]),
         }
         return path, diagnostics
+
+    def _path_cost(self, costmap, grid, path, sxy, gxy) -> float:
+        """Integrated traversal cost of a padded-grid path with the plan's pinned ends."""
+        xy = self._to_world(path, costmap)
+        xy[0] = sxy
+        xy[-1] = gxy
+        return traversal_cost_of_path(xy, grid.unpad(grid.cost), costmap.frame)
 
 
     def last_potentials(self) -> dict[str, np.ndarray]:
@@ -564,11 +605,11 @@ from numba import njit  # noqa: E402
 
 
 @njit(cache=True)
-def segment_free(passable, stride, a, b):
-    """True if the straight segment between the centres of cells a and b crosses only
-    passable cells; where it passes exactly through a cell corner, both cells beside
-    the corner must be passable (no squeezing between blocked cells). Exact integer
-    grid traversal (Amanatides & Woo)."""
+def segment_free(grid, stride, a, b, blocked):
+    """True if the straight segment between the centres of cells a and b crosses no cell
+    whose ``grid`` value is ``blocked``; where it passes exactly through a cell corner, both
+    cells beside the corner must be unblocked (no squeezing between blocked cells). Exact
+    integer grid traversal (Amanatides & Woo)."""
     ra = a // stride
     ca = a - ra * stride
     rb = b // stride
@@ -597,13 +638,13 @@ def segment_free(passable, stride, a, b):
             r += sr
             ty += 2 * adc if adc > 0 else 2
         else:
-            if passable[r * stride + c + sc] == 0 or passable[(r + sr) * stride + c] == 0:
+            if grid[r * stride + c + sc] == blocked or grid[(r + sr) * stride + c] == blocked:
                 return False
             c += sc
             r += sr
             tx += 2 * adr
             ty += 2 * adc
-        if passable[r * stride + c] == 0:
+        if grid[r * stride + c] == blocked:
             return False
     return True
 
@@ -618,9 +659,42 @@ def shortcut(passable, stride, cells, keep):
     i = 0
     while i < n - 1:
         j = i + 1
-        while j + 1 < n and segment_free(passable, stride, cells[i], cells[j + 1]):
+        while j + 1 < n and segment_free(passable, stride, cells[i], cells[j + 1], 0):
             j += 1
         keep[k] = j
         k += 1
         i = j
     return k
+
+
+@njit(cache=True)
+def meeting_routes(cand, ncand, pot_f, pot_b, limit, cost, stride, meet, routes):
+    """Meeting cells of distinct routes: ``meet`` first, then, in increasing ``pot_f + pot_b``
+    (at most ``limit``), each candidate that no cell already taken sees along a straight
+    segment free of blocked cells (``cost`` inf), until ``routes`` is full; returns the count."""
+    n = 0
+    keys = np.empty(ncand)
+    cells = np.empty(ncand, np.int64)
+    for k in range(ncand):
+        c = cand[k]
+        sm = pot_f[c] + pot_b[c]
+        if sm <= limit and c != meet:
+            keys[n] = sm
+            cells[n] = c
+            n += 1
+    order = np.argsort(keys[:n])
+    routes[0] = meet
+    nr = 1
+    for k in range(n):
+        if nr >= routes.shape[0]:
+            break
+        c = cells[order[k]]
+        seen = False
+        for j in range(nr):
+            if routes[j] == c or segment_free(cost, stride, c, routes[j], np.inf):
+                seen = True
+                break
+        if not seen:
+            routes[nr] = c
+            nr += 1
+    return nr
