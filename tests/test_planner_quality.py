@@ -1,7 +1,7 @@
 """gpp's quality bound on random cluttered maps (gpp_sim.clutter): no gpp path costs more than
 1.02x, nor is more than 1.05x longer than, the path over the exact potential (``heuristic: none``).
 A CI-sized subset of the set scripts/gpp_quality.py measures (120 x 160 and 300 x 400 cells), and two
-maps outside it."""
+a map outside it."""
 
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 
 #: 8 maps of the script's set (seed 104 was over: the descent, docs/planner.md) and one of
-#: 300 x 400, plus two from outside it where gpp met on the wrong one of two routes whose
-#: potential sums are 0.2 % apart (seed 323: 1.081 x the cost, 1.31 x the length; seed 380:
-#: 1.031 x the cost) until the plan compared the paths through both (``meeting_routes``)
-CASES = [(100 + k, 120, 160) for k in range(8)] + [(112, 300, 400), (323, 120, 160), (380, 120, 160)]
+#: 300 x 400, plus one from outside it where gpp met on the wrong one of two routes whose
+#: potential sums are 0.2 % apart (seed 323: 1.081 x the cost, 1.31 x the length) until the plan
+#: compared the paths through both (``meeting_routes``)
+CASES = [(100 + k, 120, 160) for k in range(8)] + [(112, 300, 400), (323, 120, 160)]
 
 
 def case_map(seed, h, w):

@@ -59,10 +59,14 @@ STOP_CODES = {"proof": STOP_PROOF}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
 D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED, D_NCAND = range(8)
-#: meeting candidates: cells whose sum ``Pf + Pb`` came within this fraction of the current
-#: ``mu`` (the A*-order potentials are off by a few per cent, so they cannot rank routes closer
-#: than that; the planner compares the paths through them, see ``GppPlanner``)
+#: meeting candidates whose sum ``Pf + Pb`` is within this fraction of ``mu``: the A*-order
+#: potentials are off by a few per cent, so they cannot rank routes closer than that; the planner
+#: compares the paths through them (see ``GppPlanner``)
 MEET_RANGE = 0.02
+#: at most this many candidates are listed (the best meeting cell after each bucket sweep; a list
+#: of every cell within MEET_RANGE, kept per lowered neighbour in ``_sweep``, made the kernel
+#: 7-12 % slower, even as a store in a rare branch)
+MEET_CANDIDATES = 4096
 
 
 # ----------------------------------------------------------------------------- heap
@@ -131,7 +135,7 @@ def _dist(i, stride, tr, tc, hmode):
 # ``pnext`` next entry), filled from 0 on every call. A cell has at most one
 # live entry: ``state`` 1 = queued, 2 = expanded; an entry whose cell is not in
 # state 1 is stale and skipped. Counters of one side live in ``ctr`` (int64):
-C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET, C_NCAND = range(9)
+C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
 #: a decrease smaller than this (relative) does not re-open an expanded cell
 REOPEN_TOL = 1e-9
 #: the same under A* order (``reopen: true``): there every correction of a settled cell ripples
@@ -175,16 +179,14 @@ def _hdist(r, c, tr, tc, hmode):
 # 0.97 x the time with numba's default Python error model, same plans)
 @njit(cache=True, error_model="numpy")
 def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc, cand):
+           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc):
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
     ``H_NONE``: the potential). ``reopen`` (>= 0): an expanded cell whose potential
     drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
-    its cell ``ctr[C_MEET]``, and append every cell whose sum comes within ``MEET_RANGE``
-    of it to ``cand`` (``ctr[C_NCAND]`` entries, repeats possible; appending stops when
-    full); touched cells are those new to both sides.
+    its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
@@ -198,9 +200,6 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     reexp = ctr[C_REEXP]
     nt = ctr[C_NT]
     meet = ctr[C_MEET]
-    ncand = ctr[C_NCAND]
-    ccap = cand.shape[0]
-    crange = 1.0 + MEET_RANGE
     mu = acc[0]
     status = OK
     # unsigned cell indices: numba then emits no negative-index wraparound check per access (the
@@ -308,14 +307,9 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 pushes += 1
             if two_sided:
                 q = other_pot[n]
-                if q < INF:
-                    sm = p + q
-                    if sm < mu:
-                        mu = sm
-                        meet = np.int64(n)
-                    if sm <= crange * mu and ncand < ccap:
-                        cand[ncand] = np.int32(n)
-                        ncand += 1
+                if q < INF and p + q < mu:
+                    mu = p + q
+                    meet = np.int64(n)
         if status == OVERFLOW:
             break
     ctr[C_QN] = qn
@@ -325,7 +319,6 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ctr[C_REEXP] = reexp
     ctr[C_NT] = nt
     ctr[C_MEET] = meet
-    ctr[C_NCAND] = ncand
     acc[0] = mu
     return status
 
@@ -398,9 +391,8 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
     """
     _reset_cells(touched, ntouched_prev, pot, state)
     inv_w = 1.0 / width
-    ctr = np.zeros(9, np.int64)
+    ctr = np.zeros(8, np.int64)
     acc = np.full(1, INF)
-    nocand = np.empty(0, np.int32)
     tr = 0
     tcol = 0
     if dst >= 0:
@@ -421,7 +413,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
         if ctr[C_CUR] * width > stop_key:
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
-                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc, nocand)
+                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -442,7 +434,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
                          potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
-                         touched, ntouched_prev, cand, out):
+                         touched, ntouched_prev, out):
     """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
     Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
@@ -454,8 +446,10 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
 
     Meeting: whenever a cell's potential drops in one direction and it has a
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
-    and ``meet`` its cell. Cells whose sum came within ``MEET_RANGE`` of ``mu``
-    are listed in ``cand`` (``out[D_NCAND]`` entries, see ``_sweep``).
+    and ``meet`` its cell. Every cell that was ``meet`` after some bucket sweep is
+    listed, backwards from the end of ``touched`` (``out[D_NCAND]`` entries, at most
+    ``MEET_CANDIDATES``, never over the touched cells): the meeting cells of the routes
+    the search ranked first on its way (see ``GppPlanner``).
 
     Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
     ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
@@ -466,8 +460,8 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     _reset_cells(touched, ntouched_prev, potF, stF)
     _reset_cells(touched, ntouched_prev, potB, stB)
     inv_w = 1.0 / width
-    ctrF = np.zeros(9, np.int64)
-    ctrB = np.zeros(9, np.int64)
+    ctrF = np.zeros(8, np.int64)
+    ctrB = np.zeros(8, np.int64)
     acc = np.full(1, INF)
     sr = s // stride
     sc = s - sr * stride
@@ -492,6 +486,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         meet = s
     ctrF[C_MEET] = meet
     ncand = 0
+    last = meet
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
@@ -503,21 +498,21 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
-            ctrF[C_NCAND] = ncand
             status = _sweep(cost, stride, quadratic, reopen, hmode, half, gr, gc, half, sr, sc, inv_w,
-                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc, cand)
+                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
-            ncand = ctrF[C_NCAND]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
-            ctrB[C_NCAND] = ncand
             status = _sweep(cost, stride, quadratic, reopen, hmode, half, sr, sc, half, gr, gc, inv_w,
-                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc, cand)
+                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
-            ncand = ctrB[C_NCAND]
+        if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
+            touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
+            ncand += 1
+            last = meet
     out[:] = 0.0
     out[D_EXPANDED_F] = ctrF[C_EXP]
     out[D_EXPANDED_B] = ctrB[C_EXP]

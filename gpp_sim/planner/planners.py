@@ -30,8 +30,7 @@ from .plan import Plan, lethal_distance, path_min_clearance, traversal_cost_of_p
 from .traceback import descend, parent_path, BUFFER_FULL
 
 
-#: meeting candidates a search records at most, and routes through them a plan compares at most
-MEET_CANDIDATES = 4096
+#: routes through meeting candidates that a plan compares at most
 MEET_ROUTES = 4
 #: the path through another meeting route replaces the one through the meeting cell only when
 #: its integrated cost is lower by more than this (the potentials' own error; a cheaper but much
@@ -66,7 +65,6 @@ class _Buffers:
             self.heads_b = np.full(buckets, -1, np.int32)
             self.pcell_b = np.empty(n, np.int32)
             self.pnext_b = np.empty(n, np.int32)
-            self.cand = np.empty(MEET_CANDIDATES, np.int32)
             self.routes = np.empty(MEET_ROUTES, np.int64)
         if parents:
             self.parent = np.full(n, -1, np.int32)
@@ -261,9 +259,9 @@ class GppPlanner(Planner):
     """The paper's planner: Bidirectional A* over the quadratic potential, gradient path, orientation.
 
     The path goes through the meeting cell (smallest ``Pf + Pb``), unless the search met on
-    other routes too: cells whose sum is within ``expanders.MEET_RANGE`` (2 %) of ``mu`` and
-    that no cell already taken sees in a straight line (an obstacle between them; at most
-    ``MEET_ROUTES`` in all). The A*-order potentials are a few per cent above the exact ones,
+    other routes too: among the cells that were the best meeting cell after some bucket sweep,
+    those whose sum is within ``expanders.MEET_RANGE`` (2 %) of ``mu`` and that no cell already
+    taken sees in a straight line (an obstacle between them; at most ``MEET_ROUTES`` in all). The A*-order potentials are a few per cent above the exact ones,
     so they cannot rank such routes; the plan then descends through each and takes the path
     of least integrated traversal cost if it is more than ``ROUTE_GAIN`` (2 %) below that
     through the meeting cell (``diagnostics["meeting_routes"]`` says how many were compared;
@@ -283,10 +281,11 @@ class GppPlanner(Planner):
             grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
             ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE),
             b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-            b.touched, b.ntouched, b.cand, b.out))
+            b.touched, b.ntouched, b.out))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
-        nroutes = meeting_routes(b.cand, min(int(b.out[ex.D_NCAND]), b.cand.shape[0]), b.pot, b.pot_b,
+        ncand = int(b.out[ex.D_NCAND])            # listed backwards at the end of ``touched``
+        nroutes = meeting_routes(b.touched[b.touched.shape[0] - ncand:], ncand, b.pot, b.pot_b,
                                  float(b.out[ex.D_MU]) * (1.0 + ex.MEET_RANGE), grid.cost, grid.stride,
                                  int(b.out[ex.D_MEET]), b.routes)
         tried = []
