@@ -58,7 +58,15 @@ STOP_PROOF = 0
 STOP_CODES = {"proof": STOP_PROOF}
 
 #: diagnostics written to ``out`` (float64[8]) by the potential kernels
-D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED = range(7)
+D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED, D_NCAND = range(8)
+#: meeting candidates whose sum ``Pf + Pb`` is within this fraction of ``mu``: the A*-order
+#: potentials are off by a few per cent, so they cannot rank routes closer than that; the planner
+#: compares the paths through them (see ``GppPlanner``)
+MEET_RANGE = 0.02
+#: at most this many candidates are listed (the best meeting cell after each bucket sweep; a list
+#: of every cell within MEET_RANGE, kept per lowered neighbour in ``_sweep``, made the kernel
+#: 7-12 % slower, even as a store in a rare branch)
+MEET_CANDIDATES = 4096
 
 
 # ----------------------------------------------------------------------------- heap
@@ -438,7 +446,10 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
 
     Meeting: whenever a cell's potential drops in one direction and it has a
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
-    and ``meet`` its cell.
+    and ``meet`` its cell. Every cell that was ``meet`` after some bucket sweep is
+    listed, backwards from the end of ``touched`` (``out[D_NCAND]`` entries, at most
+    ``MEET_CANDIDATES``, never over the touched cells): the meeting cells of the routes
+    the search ranked first on its way (see ``GppPlanner``).
 
     Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
     ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
@@ -474,6 +485,8 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         acc[0] = 0.0
         meet = s
     ctrF[C_MEET] = meet
+    ncand = 0
+    last = meet
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
@@ -496,6 +509,10 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
                             potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
+        if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
+            touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
+            ncand += 1
+            last = meet
     out[:] = 0.0
     out[D_EXPANDED_F] = ctrF[C_EXP]
     out[D_EXPANDED_B] = ctrB[C_EXP]
@@ -504,6 +521,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     out[D_MU] = acc[0]
     out[D_PUSHES] = ctrF[C_PUSH] + ctrB[C_PUSH]
     out[D_REEXPANDED] = ctrF[C_REEXP] + ctrB[C_REEXP]
+    out[D_NCAND] = ncand
     if status == OVERFLOW:
         return OVERFLOW
     if meet < 0:

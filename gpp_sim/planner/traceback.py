@@ -9,11 +9,13 @@ normalised, bilinearly interpolated gradient of the potential, until the point
 is within half a cell of the target cell's centre. The gradient at a cell
 centre is the central difference of its 4-neighbours (one-sided where a
 neighbour has no potential). The known navfn failure modes are handled by
-falling back to one *grid step* (to the 8-neighbour with the lowest potential,
-no corner cutting) whenever
+falling back to one *grid step* (to the 8-neighbour with the steepest potential
+drop per unit distance, no corner cutting) whenever
 
-- one of the four cells around the point has no potential (near obstacles or
-  unexplored cells: the interpolated gradient is meaningless there),
+- one of the four cells around the point that has a positive interpolation
+  weight has no potential (near obstacles or unexplored cells: the interpolated
+  gradient is meaningless there; a cell of weight 0, as when the point is on a line
+  through cell centres, is not needed),
 - the gradient vanishes,
 - the step would land in a cell without potential or squeeze diagonally
   between two blocked cells, or
@@ -24,6 +26,11 @@ Every reached cell except the source has a 4-neighbour with a strictly lower
 potential (the quadratic update exceeds the neighbour it uses), so grid steps
 always make progress and the walk ends; there is no step cap that makes long
 paths fail (the output buffer grows instead: ``BUFFER_FULL``).
+
+The grid step takes the steepest drop, not navfn's lowest neighbour: the lowest
+neighbour favours diagonal steps (they are sqrt 2 long), so a walk of grid steps
+along a wall hugs it diagonally through its inflation; the drop per unit distance is
+the discrete gradient's direction.
 """
 
 from __future__ import annotations
@@ -82,8 +89,9 @@ def _diag_ok(cost, a, b, stride):
 
 @njit(cache=True)
 def _grid_step(pot, cost, i, stride):
-    """8-neighbour of i with the lowest potential below pot[i], no corner cutting; -1 if none."""
-    best = pot[i]
+    """8-neighbour of i with the steepest potential drop per unit distance, no corner cutting; -1 if none."""
+    p0 = pot[i]
+    best = 0.0
     bi = -1
     for dr in range(-1, 2):
         for dc in range(-1, 2):
@@ -91,12 +99,15 @@ def _grid_step(pot, cost, i, stride):
                 continue
             n = i + dr * stride + dc
             pn = pot[n]
-            if pn < best and cost[n] < INF:
+            if pn < p0 and cost[n] < INF:
+                drop = p0 - pn
                 if dr != 0 and dc != 0:
                     if cost[i + dc] == INF or cost[i + dr * stride] == INF:
                         continue
-                best = pn
-                bi = n
+                    drop *= 0.7071067811865476
+                if drop > best:
+                    best = drop
+                    bi = n
     return bi
 
 
@@ -133,24 +144,27 @@ def gradient_descent(pot, cost, stride, x0, y0, target, step, out, grid_only):
         ny = y
         ni = ci
         if not use_grid:
-            # bilinear interpolation of the gradients at the 4 surrounding centres
+            # bilinear interpolation of the gradients at the 4 surrounding centres; a centre of
+            # weight 0 (the point on a line through centres: after a grid step, at the meeting
+            # cell) does not enter it, so it need not have a potential
             c0 = int(math.floor(x - 0.5))
             r0 = int(math.floor(y - 0.5))
             fx = x - 0.5 - c0
             fy = y - 0.5 - r0
             i00 = r0 * stride + c0
-            i01 = i00 + 1
-            i10 = i00 + stride
-            i11 = i10 + 1
-            if pot[i00] == INF or pot[i01] == INF or pot[i10] == INF or pot[i11] == INF:
-                use_grid = True
-            else:
-                g00x, g00y = _grad(pot, i00, stride)
-                g01x, g01y = _grad(pot, i01, stride)
-                g10x, g10y = _grad(pot, i10, stride)
-                g11x, g11y = _grad(pot, i11, stride)
-                gx = (1 - fy) * ((1 - fx) * g00x + fx * g01x) + fy * ((1 - fx) * g10x + fx * g11x)
-                gy = (1 - fy) * ((1 - fx) * g00y + fx * g01y) + fy * ((1 - fx) * g10y + fx * g11y)
+            gx = 0.0
+            gy = 0.0
+            for q in range(4):
+                wq = (fx if q & 1 else 1.0 - fx) * (fy if q >> 1 else 1.0 - fy)
+                if wq > 0.0:
+                    iq = i00 + (q >> 1) * stride + (q & 1)
+                    if pot[iq] == INF:
+                        use_grid = True
+                        break
+                    qx, qy = _grad(pot, iq, stride)
+                    gx += wq * qx
+                    gy += wq * qy
+            if not use_grid:
                 norm = math.sqrt(gx * gx + gy * gy)
                 if not norm > 1e-12:
                     use_grid = True
