@@ -53,6 +53,7 @@ AOT_KERNELS: dict[str, str] = {
     "gpp_sim.planner.traceback:gradient_descent": "i8(f8[::1], f4[::1], i8, f8, f8, i8, f8, f8[:, ::1], b1)",
     "gpp_sim.planner.traceback:parent_path": "i8(i4[::1], i8, i8[::1])",
     "gpp_sim.planner.planners:shortcut": "i8(u1[::1], i8, i8[::1], i8[::1])",
+    "gpp_sim.planner.planners:meeting_routes": "i8(i4[::1], i8, f8[::1], f8[::1], f8, f4[::1], i8, i8, i8[::1])",
     "gpp_sim.planner.navfn:propagate":
         "b1(u1[::1], i8, i8, i8, f4[::1], f4[::1], i8[::1], f4[::1], i8[::1], i8, i8, f8, b1, f4[::1], b1[::1], "
         "i4[::1], i4[::1], i4[::1], i4[::1], i8, i8[::1])",
