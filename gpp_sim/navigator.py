@@ -100,10 +100,8 @@ def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time:
     if abs(v) < 0.01:
         if abs(w) <= 0.01 or footprint is None:
             return False
-        r_max = float(np.max(np.hypot(footprint[:, 0], footprint[:, 1])))
-        dt = 2.0 * math.sin(0.5 * f.resolution / r_max) / abs(w)
         return _turn_collides(local.cost, f.origin_x, f.origin_y, f.resolution, footprint, float(pose[0]),
-                              float(pose[1]), float(pose[2]), float(w), dt, float(max_time))
+                              float(pose[1]), float(pose[2]), float(w), float(max_time))
     return _collision_ahead(local.cost, f.origin_x, f.origin_y, f.resolution, float(pose[0]), float(pose[1]),
                             float(pose[2]), float(v), float(w), float(horizon_m), float(max_time))
 
@@ -142,7 +140,11 @@ def _edges_on_lethal(cost, ox, oy, res, poly, x, y, th):
 
 
 @njit(cache=True)
-def _turn_collides(cost, ox, oy, res, poly, x, y, th, w, dt, max_time):
+def _turn_collides(cost, ox, oy, res, poly, x, y, th, w, max_time):
+    r_max = 0.0
+    for k in range(poly.shape[0]):
+        r_max = max(r_max, math.hypot(poly[k, 0], poly[k, 1]))
+    dt = 2.0 * math.sin(0.5 * res / r_max) / abs(w)
     i = 1
     while i * dt < max_time:
         i += 1

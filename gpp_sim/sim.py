@@ -255,9 +255,8 @@ class SimWorld:
         name = lambda prefix, k: int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{prefix}{k}"))
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
-        self.actor_mocap = np.array([m.body_mocapid[m.geom_bodyid[g]] for g in self.actor_geoms], dtype=np.int32)
+        self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
-        self._actor_mocap_list = self.actor_mocap.tolist()
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
         walls = self.wall_ids if self.pool is None else np.zeros(0, np.int32)
@@ -279,7 +278,7 @@ class SimWorld:
     def place_actors(self, data, positions) -> None:
         """Move the actors' mocap bodies to ``positions`` ((x, y) per actor)."""
         mocap = data.mocap_pos
-        for b, (x, y) in zip(self._actor_mocap_list, positions):
+        for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
             mocap[b, 1] = y
 
@@ -601,6 +600,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
     reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
     actor_reach = guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * dt_ctrl
+    above_guard, above_actor_reach = math.nextafter(guard, math.inf), math.nextafter(actor_reach, math.inf)
     lidar_params = LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)
     world.prepare_pool(dt_ctrl, ray_cutoff=lidar_params.cutoff if params.lidar else None)
     h = world.handles
@@ -703,11 +703,10 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         traj.append((t, *true_pose))
         travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
         last_xy = true_pose[:2]
-        # values at or above the smallest so far and above the guard change nothing below
-        clear = world.clearance(data, reach=reach, floor=max(min_clear, math.nextafter(guard, math.inf)))
+        # distances at or above the smallest so far and above the guard change nothing below
+        clear = world.clearance(data, reach=reach, floor=max(min_clear, above_guard))
         min_clear = min(min_clear, clear)
-        # values at or above the smallest so far and above the guard change nothing below
-        actor_d = world.actor_distance(data, floor=max(min_actor, math.nextafter(actor_reach, math.inf)))
+        actor_d = world.actor_distance(data, floor=max(min_actor, above_actor_reach))
         min_actor = min(min_actor, actor_d)
 
         scan = None
