@@ -55,6 +55,7 @@ from gpp_sim.errors import NoPathError  # noqa: E402
 from gpp_sim.maps import OccupancyMap  # noqa: E402
 from gpp_sim.planner import anchor, make_planner  # noqa: E402
 from gpp_sim.planner.costs import traversal_cost  # noqa: E402
+from gpp_sim.planner.params import HEURISTICS  # noqa: E402
 from gpp_sim.resources import extmaps_dir  # noqa: E402
 
 MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0)}
@@ -112,6 +113,8 @@ def run_map(name: str, args, binary: Path) -> dict:
     folder = Path(tempfile.mkdtemp(prefix=f"bench_vs_ros_{name}_"))
     anchor.write_inputs(folder, cm, pairs)
     planners = {n: make_planner(n) for n in PROJECT}
+    if args.gpp_heuristic:
+        planners["gpp"] = make_planner("gpp", heuristic=args.gpp_heuristic)
     if args.baseline:
         planners[BASE] = baseline_planner(args.baseline)
     for p in planners.values():
@@ -233,6 +236,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--baseline", metavar="REV", help="also time gpp at this git revision (same run)")
+    ap.add_argument("--gpp-heuristic", choices=HEURISTICS, help="gpp's heuristic (default: PlannerParams'); "
+                    "the gpp columns and --baseline's 'today' then use it")
     args = ap.parse_args(argv)
     reason = anchor.missing_reason()
     if reason:

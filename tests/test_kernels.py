@@ -37,8 +37,11 @@ arrays = {"cost": cm.cost}
 few = np.zeros((40, 40), np.int8)
 few[[5, 20, 33], [7, 20, 30]] = 100                  # few lethal cells: inflated by the stamp
 arrays["few"] = Costmap.from_occupancy(few, config.global_costmap).cost
-for name in ["gpp", *[p for p in PLANNERS if p != "gpp"]]:
-    planner = make_planner(name, config.planner.params)
+for name in ["gpp", "gpp-coarse", *[p for p in PLANNERS if p != "gpp"]]:
+    if name == "gpp-coarse":
+        planner = make_planner("gpp", config.planner.params, heuristic="coarse")
+    else:
+        planner = make_planner(name, config.planner.params)
     for k, (s, g) in enumerate(pairs):
         arrays[f"{name}_{k}"] = planner.plan(cm, tuple(s), tuple(g)).poses
     report["numba_after"][name] = "numba" in sys.modules

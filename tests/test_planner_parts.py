@@ -364,18 +364,21 @@ def test_one_way_dijkstra_potential_equals_full_dijkstra():
     assert np.max(np.abs(pots["potential"][settled] - oracle[settled])) <= 1e-6
 
 
-def test_astar_ordering_potential_error_is_bounded():
+@pytest.mark.parametrize("heuristic, bound", [("euclidean", 0.05), ("coarse", 0.08)])
+def test_astar_ordering_potential_error_is_bounded(heuristic, bound):
     """With a heuristic the A* order can settle a cell before a neighbour on its second
-    axis; the quadratic update then misses that neighbour. Measured bound: a few percent."""
+    axis; the quadratic update then misses that neighbour. Measured bound: a few percent
+    (more with the better-informed coarse estimate, whose order departs further from
+    Dijkstra's: 7 % here; the paths' own bound is tests/test_planner_quality.py's)."""
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
-    planner = make_planner("gpp")
+    planner = make_planner("gpp", heuristic=heuristic)
     planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
     pots = planner.last_potentials()
     oracle = fmm_oracle(hf, (5, 5))
     settled = pots["forward_settled"]
     rel = np.abs(pots["forward"][settled] - oracle[settled]) / np.maximum(oracle[settled], 1.0)
-    assert rel.max() <= 0.05
+    assert rel.max() <= bound
 
 
 @pytest.mark.parametrize("name", [n for n in NAMES if n not in ROS_DESCENTS])   # ROS ports: fixed buffers

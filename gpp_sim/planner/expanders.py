@@ -52,7 +52,10 @@ OVERFLOW = -1
 H_NONE = 0
 H_EUCLIDEAN = 1
 H_MANHATTAN = 2
-HEURISTIC_CODES = {"none": H_NONE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
+H_COARSE = 3
+HEURISTIC_CODES = {"none": H_NONE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN, "coarse": H_COARSE}
+#: the tables argument of the kernels when ``hmode`` is not ``H_COARSE``
+NO_TABLE = np.zeros(1)
 
 STOP_PROOF = 0
 STOP_CODES = {"proof": STOP_PROOF}
@@ -175,15 +178,56 @@ def _hdist(r, c, tr, tc, hmode):
     return abs(dr) + abs(dc)
 
 
+@njit(cache=True)
+def _hval(r, c, tr, tc, hmode, tab, cs, off, inv):
+    """The heuristic term of cell (r, c) (padded row / column): the distance to (tr, tc) for the
+    distance modes; for ``H_COARSE`` the table ``tab`` of ``lower_bound`` (values at block
+    centres, coarse stride ``cs``; ``off = (block - 1) / 2``, ``inv = 1 / block``) interpolated
+    bilinearly."""
+    if hmode != H_COARSE:
+        return _hdist(r, c, tr, tc, hmode)
+    fr = (r - off) * inv + 1.0         # coarse padded coordinates, > 0: int() is floor()
+    fc = (c - off) * inv + 1.0
+    i = int(fr)
+    j = int(fc)
+    u = fr - i
+    v = fc - j
+    q = i * cs + j
+    top = tab[q] + v * (tab[q + 1] - tab[q])
+    bot = tab[q + cs] + v * (tab[q + cs + 1] - tab[q + cs])
+    return top + u * (bot - top)
+
+
+@njit(cache=True, error_model="numpy")
+def update(pl, pr, pd, pu, hf, quadratic):
+    """The potential of a cell of cost ``hf`` from its four neighbours' (left, right, down, up):
+    global_planner's QuadraticCalculator (``quadratic``) or the simple ``lowest + hf``."""
+    tc = pl if pl < pr else pr
+    ta = pd if pd < pu else pu
+    if tc < ta:
+        ta, tc = tc, ta
+    if not quadratic:
+        return ta + hf
+    dc = tc - ta
+    if dc >= hf:
+        return ta + hf
+    x = dc / hf
+    v = (-0.2301 * x + 0.5307) * x + 0.7040
+    return ta + hf * (v if v < 1.0 else 1.0)
+
+
 # error_model='numpy': no zero-divisor test before ``dc / hf`` (hf >= neutral_cost >= 1; measured
 # 0.97 x the time with numba's default Python error model, same plans)
 @njit(cache=True, error_model="numpy")
 def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc):
+           pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc,
+           tab, cs, blk):
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
-    ``H_NONE``: the potential). ``reopen`` (>= 0): an expanded cell whose potential
+    ``H_NONE``: the potential; ``H_COARSE``: ``a * tab(n)``, the table interpolated, see ``_hval``;
+    ``b`` is then 0). A key more buckets ahead than the circular array holds goes
+    to its last bucket (expanded early: only a heuristic jump across a wall does that). ``reopen`` (>= 0): an expanded cell whose potential
     drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
@@ -209,6 +253,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ust = np.uintp(stride)
     inv_stride = 1.0 / stride
     useh = hmode != H_NONE
+    off = 0.5 * (blk - 1)
+    inv = 1.0 / blk
     while True:
         e = heads[slot]
         if e < 0:
@@ -249,25 +295,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             sn = state[n]
             if sn == 2 and reopen < 0.0:
                 continue
-            # quadratic (or simple) update, inlined
-            pl = pot[n - one]
-            pr = pot[n + one]
-            pd = pot[n - ust]
-            pu = pot[n + ust]
-            tc = pl if pl < pr else pr
-            ta = pd if pd < pu else pu
-            if tc < ta:
-                ta, tc = tc, ta
-            if quadratic:
-                dc = tc - ta
-                if dc >= hf:
-                    p = ta + hf
-                else:
-                    x = dc / hf
-                    v = (-0.2301 * x + 0.5307) * x + 0.7040
-                    p = ta + hf * (v if v < 1.0 else 1.0)
-            else:
-                p = ta + hf
+            p = update(pot[n - one], pot[n + one], pot[n - ust], pot[n + ust], hf, quadratic)
             if not p < old:
                 continue
             if sn == 2:
@@ -276,17 +304,21 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 reexp += 1
             h = 0.0
             if useh:
-                h = a * _hdist(r, c, t1r, t1c, hmode)
+                h = a * _hval(r, c, t1r, t1c, hmode, tab, cs, off, inv)
                 if b != 0.0:
-                    h -= b * _hdist(r, c, t2r, t2c, hmode)
+                    h -= b * _hval(r, c, t2r, t2c, hmode, tab, cs, off, inv)
             bn = int((p + h) * inv_w)
             if bn < cur:
                 bn = cur
+            elif bn > cur + mask:
+                bn = cur + mask
             push = True
             if sn == 1:
                 bo = int((old + h) * inv_w)
                 if bo < cur:
                     bo = cur
+                elif bo > cur + mask:
+                    bo = cur + mask
                 push = bo != bn
             elif sn == 0:
                 if other_state[n] == 0:
@@ -413,7 +445,8 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
         if ctr[C_CUR] * width > stop_key:
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
-                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc)
+                        pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc,
+                        acc, 0, 1)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -434,14 +467,17 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
                          potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
-                         touched, ntouched_prev, out):
+                         touched, ntouched_prev, out, tab, cs, blk):
     """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
     Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
     (``Pb``, ``Pb(g) = 0``). Keys use the *average* potential of Ikeda et al. /
     Goldberg & Harrelson, ``p(v) = w (d(v, g) - d(v, s)) / 2`` (``w = hweight``;
     zero for ``H_NONE``): forward key ``Pf + p``, backward key ``Pb - p``; the
-    two are consistent with each other. Each step sweeps the whole current
+    two are consistent with each other. With ``H_COARSE``, ``p(v)`` is ``hweight`` times the
+    table ``tab`` interpolated (``lower_bound.CoarseBound.table``: half the difference of the
+    coarse potentials from the goal and from the start, in cost units; coarse stride ``cs``,
+    ``blk`` cells per block). Each step sweeps the whole current
     bucket of the side whose bucket lower bound ``lb`` is smaller.
 
     Meeting: whenever a cell's potential drops in one direction and it has a
@@ -468,12 +504,21 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     gr = g // stride
     gc = g - gr * stride
     half = 0.5 * hweight
+    a_f = a_b = b_f = b_b = half        # forward key Pf + a_f d(v, g) - b_f d(v, s); backward mirrored
+    if hmode == H_COARSE:
+        a_f = hweight
+        a_b = -hweight
+        b_f = b_b = 0.0
+    off = 0.5 * (blk - 1)
+    inv = 1.0 / blk
     key0 = 0.0
+    key1 = 0.0
     if hmode != H_NONE:
-        key0 = half * _hdist(sr, sc, gr, gc, hmode)
+        key0 = a_f * _hval(sr, sc, gr, gc, hmode, tab, cs, off, inv)
+        key1 = a_b * _hval(gr, gc, sr, sc, hmode, tab, cs, off, inv)
     status = _start_side(s, key0, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF)
     if status == OK:
-        status = _start_side(g, key0, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
+        status = _start_side(g, key1, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
     touched[0] = s
     nt = 1
     if g != s:
@@ -498,15 +543,17 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
-            status = _sweep(cost, stride, quadratic, reopen, hmode, half, gr, gc, half, sr, sc, inv_w,
-                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc)
+            status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
+                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
+                            tab, cs, blk)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
-            status = _sweep(cost, stride, quadratic, reopen, hmode, half, sr, sc, half, gr, gc, inv_w,
-                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc)
+            status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
+                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
+                            tab, cs, blk)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:

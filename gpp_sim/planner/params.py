@@ -8,7 +8,7 @@ from typing import Any, Mapping
 
 from ..errors import ConfigError
 
-HEURISTICS = ("euclidean", "manhattan", "none")
+HEURISTICS = ("euclidean", "manhattan", "none", "coarse")
 ORIENTATION_MODES = ("none", "forward", "interpolate", "forward_then_interpolate",
                      "backward", "leftward", "rightward")
 #: ROS global_planner's integer codes for ``orientation_mode``.
@@ -26,7 +26,11 @@ class PlannerParams:
     ``allow_unknown``; anything else is never entered.
 
     ``heuristic`` / ``heuristic_weight`` set the A* key ``P + weight *
-    neutral_cost * distance`` (cells; ``manhattan`` is the paper's choice).
+    neutral_cost * distance`` (cells; ``manhattan`` is the paper's choice), or for
+    ``coarse`` (gpp only) ``P + weight * estimate``, the estimate being the
+    potential solved first on a grid of 8 x 8-cell blocks (:mod:`.lower_bound`:
+    it knows the walls, so inflated aisles cost it little; not the default, as
+    it misses gpp's quality bound on some small cluttered maps).
     ``stop_rule`` and ``stop_tolerance`` set when the bidirectional search
     stops (see ``expanders.bidirectional_search``). Searches in Dijkstra
     order (``heuristic: none``, navfn) re-expand cells whose potential dropped

@@ -19,11 +19,12 @@ import numpy as np
 
 from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
 from ..grid import GridFrame
-from ..errors import GppSimError, InvalidPoseError, JobFailedError, NoPathError
+from ..errors import ConfigError, GppSimError, InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
 from . import global_planner as gpl
 from . import navfn as nv
 from .costs import PaddedGrid
+from .lower_bound import CoarseBound
 from .orientation import apply_orientation
 from .params import PlannerParams
 from .plan import Plan, lethal_distance, path_min_clearance, traversal_cost_of_path
@@ -277,11 +278,20 @@ class GppPlanner(Planner):
         b = self._buf
         si, gi = grid.index(*s), grid.index(*g)
         hmode = ex.HEURISTIC_CODES[p.heuristic]
+        tab, cs, blk, weight = ex.NO_TABLE, 0, 1, p.heuristic_weight * p.neutral_cost
+        if hmode == ex.H_COARSE:
+            bound = self._extra.get("coarse")
+            if bound is None:
+                bound = self._extra["coarse"] = CoarseBound(grid)
+            tab = bound.table(gi, si, p.neutral_cost)
+            if tab is None:                     # not even the coarse grid joins them
+                raise self._no_path(costmap, sxy, gxy)
+            cs, blk, weight = bound.cs, bound.block, p.heuristic_weight
         status = self._until_fits(lambda b: ex.bidirectional_search(
-            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, p.heuristic_weight * p.neutral_cost,
+            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, weight,
             ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE),
             b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-            b.touched, b.ntouched, b.out))
+            b.touched, b.ntouched, b.out, tab, cs, blk))
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         ncand = int(b.out[ex.D_NCAND])            # listed backwards at the end of ``touched``
@@ -479,6 +489,10 @@ class AstarPFPlanner(Planner):
     def __init__(self, params: PlannerParams | None = None, **overrides: Any):
         overrides.setdefault("heuristic", "manhattan")
         overrides.setdefault("heuristic_weight", 1.0)
+        if overrides["heuristic"] == "coarse" or (params is not None and params.heuristic == "coarse"
+                                                  and "heuristic" not in overrides):
+            raise ConfigError("astar-pf: heuristic 'coarse' is gpp's (bidirectional) only; use one of "
+                              "euclidean, manhattan, none")
         super().__init__(params, **overrides)
 
     def _search(self, costmap, grid, s, g, sxy, gxy):
