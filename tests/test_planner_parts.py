@@ -296,13 +296,18 @@ def test_reset_between_calls_both_ways(name):
 
 
 # ------------------------------------------------------ potential vs oracle
-def fmm_oracle(hf: np.ndarray, src: tuple[int, int]) -> np.ndarray:
-    """Independent pure-Python Dijkstra of the quadratic potential (label-setting)."""
+def fmm_oracle(hf: np.ndarray, src: tuple[int, int], seeds: dict | None = None) -> np.ndarray:
+    """Independent pure-Python Dijkstra of the quadratic potential (label-setting), from
+    ``src`` at 0 or from the cells of ``seeds`` at their values."""
     h, w = hf.shape
     pot = np.full((h, w), np.inf)
     done = np.zeros((h, w), bool)
-    pot[src] = 0.0
-    heap = [(0.0, src)]
+    seeds = seeds or {src: 0.0}
+    heap = []
+    for cell, value in seeds.items():
+        pot[cell] = value
+        heap.append((value, cell))
+    heapq.heapify(heap)
 
     def get(r, c):
         return pot[r, c] if 0 <= r < h and 0 <= c < w else math.inf

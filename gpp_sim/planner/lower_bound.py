@@ -11,17 +11,25 @@ about 1 ms), and the fine search then uses it as its estimate of the remaining c
   other across their common edge, so a wall at least a block thick (after inflation: on the
   project's maps, walls with the Burger's inscribed band) cannot be crossed by the coarse
   potential either;
+* the coarse potential starts from the source block and its eight neighbours, each at 0.98 x
+  the cheapest cost x the straight distance from the source cell to its centre (a lower bound
+  of the fine potential there; from the source block's centre at 0 instead, cells beside the
+  source were overestimated up to 2 x);
 * a cell's estimate is the coarse potential interpolated bilinearly between the four nearest
   block centres, less ``block / 2`` cells at the cheapest cost (the way from a cell to its
   block's centre), never below 0.
 
 It is an estimate, not a proven bound. A wall thinner than a block, crossed diagonally inside
 one block, lets the coarse potential through (the estimate is then lower: time, not quality).
-Where clutter closes most block edges, the coarse potential must go block by block without the
-quadratic update's diagonal, and then overestimates (up to 1.3 x on the project's 120 x 160
-cluttered maps): there 2 of 120 pairs of the quality set miss gpp's bound, so this is an option
-(``heuristic: coarse``), not gpp's default (docs/benchmarks.md). The per-map part (pooling, edge masks) is built once per cost map, the two coarse
-potentials (from the goal's and from the start's block) once per plan.
+Where clutter closes a block's edges, the coarse potential goes block by block without the
+quadratic update's diagonal, and beside a wall the interpolation mixes in the block beyond it:
+both overestimate locally. And the thin band the estimate makes the fine search settle leaves
+the fine quadratic update without its second-axis neighbour along diagonal routes, so their
+potentials come out a few per cent high and gpp can take the worse of two routes that close:
+on one of 120 small cluttered-map pairs it misses gpp's quality bound. So this is an option
+(``heuristic: coarse``), not gpp's default (docs/planner.md, docs/benchmarks.md). The per-map
+part (pooling, edge masks) is built once per cost map, the two coarse potentials (from the
+goal's and from the start's neighbourhood) once per plan.
 """
 
 from __future__ import annotations
@@ -34,6 +42,9 @@ from .costs import PaddedGrid
 
 #: cells per block side of the coarse grid (8 x 8 cells; at 0.05 m, 0.4 m blocks)
 BLOCK = 8
+#: the seeds' lower bound of the quadratic potential per cell of straight distance at the
+#: cheapest cost (the quadratic update gives 0.996 along a diagonal, 1 along an axis)
+SEED_FACTOR = 0.98
 #: coarse cells joined to each other: their common edge is open (see module docstring)
 _OPEN_RIGHT, _OPEN_DOWN = 1, 2
 
@@ -69,8 +80,10 @@ def pool(cost, stride, rows, k, ccost, opened):
 
 
 @njit(cache=True, error_model="numpy")
-def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcell, pnext):
-    """The quadratic potential over the coarse grid from coarse cell ``src``, through open
+def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcell, pnext, src_r, src_c, k,
+                     neutral):
+    """The quadratic potential over the coarse grid from fine cell (``src_r``, ``src_c``) (padded
+    row and column; in coarse cell ``src``; ``k`` cells per block), through open
     edges only, in Dijkstra order on a bucket queue of ``width`` (label-correcting like the fine
     kernels: exact). It stops once every bucket below ``pot[dst] + 2 x`` (the largest cell cost)
     is swept (the cells a search between the two blocks expands stay below that), and every
@@ -89,14 +102,30 @@ def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcel
     for j in range(n):
         if ccost[j] < np.inf and ccost[j] > top:
             top = ccost[j]
-    pot[src] = 0.0
-    state[src] = 1
-    pcell[0] = src
-    pnext[0] = -1
-    heads[0] = 0
-    npool = 1
-    queued = 1
+    # seeds: the source block and its eight neighbours start at a lower bound of their centre's
+    # potential from the source cell itself (not from its block's centre, which may be up to
+    # 0.7 blocks away): ``SEED_FACTOR`` x the cheapest cost x the straight distance
+    npool = 0
+    queued = 0
     cur = 0
+    for dr in range(-1, 2):
+        for dc in range(-1, 2):
+            j = src + dr * cs + dc
+            if not ccost[j] < np.inf:
+                continue
+            jr = j // cs
+            jc = j - jr * cs
+            yr = (jr - 1) * k + 0.5 * (k - 1) - src_r
+            yc = (jc - 1) * k + 0.5 * (k - 1) - src_c
+            seed = SEED_FACTOR * neutral * np.sqrt(yr * yr + yc * yc)
+            pot[j] = seed
+            state[j] = 1
+            sl = int(seed * inv_w) & mask
+            pcell[npool] = j
+            pnext[npool] = heads[sl]
+            heads[sl] = npool
+            npool += 1
+            queued += 1
     stop = np.inf
     status = ex.NOT_FOUND
     while queued > 0:
@@ -188,9 +217,10 @@ def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcel
 class CoarseBound:
     """The coarse grid of one padded fine grid, and buffers for its potentials."""
 
-    def __init__(self, grid: PaddedGrid, block: int = BLOCK):
+    def __init__(self, grid: PaddedGrid, neutral_cost: float, block: int = BLOCK):
         rows = grid.height + 2
         self.block = block
+        self.neutral = float(neutral_cost)
         self.stride = grid.stride
         hc = (rows + block - 1) // block
         wc = (grid.stride + block - 1) // block
@@ -212,7 +242,7 @@ class CoarseBound:
         r, c = divmod(int(fine_index), self.stride)
         return (r // self.block + 1) * self.cs + c // self.block + 1
 
-    def table(self, goal_index: int, start_index: int, neutral_cost: float) -> np.ndarray | None:
+    def table(self, goal_index: int, start_index: int) -> np.ndarray | None:
         """The bidirectional search's table: at each block centre, half the difference of the
         estimates to the goal and to the start (``bidirectional_search``'s ``p(v)``, ``H_COARSE``);
         None when the coarse grid does not join the start's block to the goal's (then no fine
@@ -221,7 +251,7 @@ class CoarseBound:
         if to_goal is None:
             return None
         to_start = self.field(start_index, goal_index)
-        slack = 0.5 * self.block * neutral_cost       # a cell to its block's centre, at the cheapest cost
+        slack = 0.5 * self.block * self.neutral       # a cell to its block's centre, at the cheapest cost
         np.subtract(to_goal, slack, out=to_goal)
         np.maximum(to_goal, 0.0, out=to_goal)
         np.subtract(to_start, slack, out=to_start)
@@ -238,9 +268,10 @@ class CoarseBound:
         block of ``other_index`` needs it (new array); None when it does not reach that block."""
         pot = np.empty(self.cost.shape[0])
         while True:
+            r, c = divmod(int(fine_index), self.stride)
             status = coarse_potential(self.cost, self.opened, self.cs, self.coarse_cell(fine_index),
                                       self.coarse_cell(other_index), self.width, pot, self._state, self._heads,
-                                      self._pcell, self._pnext)
+                                      self._pcell, self._pnext, float(r), float(c), self.block, self.neutral)
             if status != ex.OVERFLOW:
                 return pot if status == ex.OK else None
             self._pcell = np.empty(2 * self._pcell.shape[0], np.int32)     # re-opened cells filled it

@@ -282,8 +282,8 @@ class GppPlanner(Planner):
         if hmode == ex.H_COARSE:
             bound = self._extra.get("coarse")
             if bound is None:
-                bound = self._extra["coarse"] = CoarseBound(grid)
-            tab = bound.table(gi, si, p.neutral_cost)
+                bound = self._extra["coarse"] = CoarseBound(grid, p.neutral_cost)
+            tab = bound.table(gi, si)
             if tab is None:                     # not even the coarse grid joins them
                 raise self._no_path(costmap, sxy, gxy)
             cs, blk, weight = bound.cs, bound.block, p.heuristic_weight
