@@ -179,13 +179,10 @@ def _hdist(r, c, tr, tc, hmode):
 
 
 @njit(cache=True)
-def _hval(r, c, tr, tc, hmode, tab, cs, off, inv):
-    """The heuristic term of cell (r, c) (padded row / column): the distance to (tr, tc) for the
-    distance modes; for ``H_COARSE`` the table ``tab`` of ``lower_bound`` (values at block
-    centres, coarse stride ``cs``; ``off = (block - 1) / 2``, ``inv = 1 / block``) interpolated
-    bilinearly."""
-    if hmode != H_COARSE:
-        return _hdist(r, c, tr, tc, hmode)
+def _htab(r, c, tab, cs, off, inv):
+    """``H_COARSE``'s heuristic term of cell (r, c) (padded row / column): the table ``tab`` of
+    ``lower_bound`` (values at block centres, coarse stride ``cs``; ``off = (block - 1) / 2``,
+    ``inv = 1 / block``) interpolated bilinearly."""
     fr = (r - off) * inv + 1.0         # coarse padded coordinates, > 0: int() is floor()
     fc = (c - off) * inv + 1.0
     i = int(fr)
@@ -225,8 +222,9 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
-    ``H_NONE``: the potential; ``H_COARSE``: ``a * tab(n)``, the table interpolated, see ``_hval``;
-    ``b`` is then 0). A key more buckets ahead than the circular array holds goes
+    ``H_NONE``: the potential). ``tab`` not None (``H_COARSE``): ``a * tab(n)``, the table
+    interpolated (``_htab``; ``b`` unused); numba compiles the kernel apart for ``tab=None``, so
+    the distance modes run without the table's code. A key more buckets ahead than the circular array holds goes
     to its last bucket (expanded early: only a heuristic jump across a wall does that). ``reopen`` (>= 0): an expanded cell whose potential
     drops by more than this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
@@ -303,22 +301,26 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                     continue
                 reexp += 1
             h = 0.0
-            if useh:
-                h = a * _hval(r, c, t1r, t1c, hmode, tab, cs, off, inv)
+            if tab is not None:
+                h = a * _htab(r, c, tab, cs, off, inv)
+            elif useh:
+                h = a * _hdist(r, c, t1r, t1c, hmode)
                 if b != 0.0:
-                    h -= b * _hval(r, c, t2r, t2c, hmode, tab, cs, off, inv)
+                    h -= b * _hdist(r, c, t2r, t2c, hmode)
             bn = int((p + h) * inv_w)
             if bn < cur:
                 bn = cur
-            elif bn > cur + mask:
-                bn = cur + mask
+            if tab is not None:
+                if bn > cur + mask:
+                    bn = cur + mask
             push = True
             if sn == 1:
                 bo = int((old + h) * inv_w)
                 if bo < cur:
                     bo = cur
-                elif bo > cur + mask:
-                    bo = cur + mask
+                if tab is not None:
+                    if bo > cur + mask:
+                        bo = cur + mask
                 push = bo != bn
             elif sn == 0:
                 if other_state[n] == 0:
@@ -446,7 +448,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
                         pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc,
-                        acc, 0, 1)
+                        None, 0, 1)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -514,8 +516,12 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     key0 = 0.0
     key1 = 0.0
     if hmode != H_NONE:
-        key0 = a_f * _hval(sr, sc, gr, gc, hmode, tab, cs, off, inv)
-        key1 = a_b * _hval(gr, gc, sr, sc, hmode, tab, cs, off, inv)
+        if hmode == H_COARSE:
+            key0 = a_f * _htab(sr, sc, tab, cs, off, inv)
+            key1 = a_b * _htab(gr, gc, tab, cs, off, inv)
+        else:
+            key0 = a_f * _hdist(sr, sc, gr, gc, hmode)
+            key1 = a_b * _hdist(gr, gc, sr, sc, hmode)
     status = _start_side(s, key0, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF)
     if status == OK:
         status = _start_side(g, key1, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
@@ -543,17 +549,27 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
-            status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
-                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
-                            tab, cs, blk)
+            if hmode == H_COARSE:
+                status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
+                                potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
+                                tab, cs, blk)
+            else:
+                status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
+                                potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
+                                None, cs, blk)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
-            status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
-                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
-                            tab, cs, blk)
+            if hmode == H_COARSE:
+                status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
+                                potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
+                                tab, cs, blk)
+            else:
+                status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
+                                potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
+                                None, cs, blk)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
