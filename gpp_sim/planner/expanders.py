@@ -358,6 +358,20 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
 
 
 @njit(cache=True)
+def _sweep_side(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
+                pot, state, heads, pcell, pnext, ctr, other_pot, other_state, touched, acc, tab, cs, blk):
+    """One side's ``_sweep`` of the bidirectional search: with the table for ``H_COARSE``, else
+    the sweep compiled without it."""
+    if hmode == H_COARSE:
+        return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
+                      pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
+                      tab, cs, blk)
+    return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
+                  pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
+                  None, cs, blk)
+
+
+@njit(cache=True)
 def _reset_cells(touched, ntouched_prev, pot, state):
     """Give the cells of the previous call back their initial values (``inf`` / 0).
 
@@ -549,27 +563,15 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         if lbF <= lbB:
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
-            if hmode == H_COARSE:
-                status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
-                                potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
-                                tab, cs, blk)
-            else:
-                status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
-                                potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc,
-                                None, cs, blk)
+            status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
+                                 potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, touched, acc, tab, cs, blk)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
-            if hmode == H_COARSE:
-                status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
-                                potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
-                                tab, cs, blk)
-            else:
-                status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
-                                potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc,
-                                None, cs, blk)
+            status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
+                                 potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, touched, acc, tab, cs, blk)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
