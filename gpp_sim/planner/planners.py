@@ -489,8 +489,7 @@ class AstarPFPlanner(Planner):
     def __init__(self, params: PlannerParams | None = None, **overrides: Any):
         overrides.setdefault("heuristic", "manhattan")
         overrides.setdefault("heuristic_weight", 1.0)
-        if overrides["heuristic"] == "coarse" or (params is not None and params.heuristic == "coarse"
-                                                  and "heuristic" not in overrides):
+        if overrides["heuristic"] == "coarse":
             raise ConfigError("astar-pf: heuristic 'coarse' is gpp's (bidirectional) only; use one of "
                               "euclidean, manhattan, none")
         super().__init__(params, **overrides)
