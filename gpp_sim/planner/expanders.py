@@ -223,10 +223,11 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
     ``H_NONE``: the potential). ``tab`` not None (``H_COARSE``): ``a * tab(n)``, the table
-    interpolated (``_htab``; ``b`` unused); numba compiles the kernel apart for ``tab=None``, so
-    the distance modes run without the table's code. A key more buckets ahead than the circular array holds goes
-    to its last bucket (expanded early: only a heuristic jump across a wall does that). ``reopen`` (>= 0): an expanded cell whose potential
-    drops by more than this (relative) is queued again (label-correcting); < 0: never.
+    interpolated (``_htab``; ``b`` unused), and a key more buckets ahead than the circular array
+    holds goes to its last bucket (expanded early: only the table's jump across a wall does
+    that); numba compiles the kernel apart for ``tab=None``, so the distance modes run without
+    the table's code. ``reopen`` (>= 0): an expanded cell whose potential drops by more than
+    this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
     Returns OK or OVERFLOW (pool full).

@@ -80,13 +80,13 @@ def pool(cost, stride, rows, k, ccost, opened):
 
 
 @njit(cache=True, error_model="numpy")
-def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcell, pnext, src_r, src_c, k,
+def coarse_potential(ccost, opened, cs, src, dst, width, top, pot, state, heads, pcell, pnext, src_r, src_c, k,
                      neutral):
     """The quadratic potential over the coarse grid from fine cell (``src_r``, ``src_c``) (padded
     row and column; in coarse cell ``src``; ``k`` cells per block), through open
     edges only, in Dijkstra order on a bucket queue of ``width`` (label-correcting like the fine
-    kernels: exact). It stops once every bucket below ``pot[dst] + 2 x`` (the largest cell cost)
-    is swept (the cells a search between the two blocks expands stay below that), and every
+    kernels: exact). It stops once every bucket below ``pot[dst] + 2 top`` (``top``: the largest
+    cell cost) is swept (the cells a search between the two blocks expands stay below that), and every
     passable cell not settled by then gets that bound (a lower bound of its potential). Then every cell left at
     inf (blocked or unreached) takes the least value of its eight neighbours, so that the
     interpolation beside a blocked block stays finite. Returns OK, NOT_FOUND (``dst`` not
@@ -98,10 +98,6 @@ def coarse_potential(ccost, opened, cs, src, dst, width, pot, state, heads, pcel
     mask = heads.shape[0] - 1
     cap = pcell.shape[0]
     inv_w = 1.0 / width
-    top = 0.0
-    for j in range(n):
-        if ccost[j] < np.inf and ccost[j] > top:
-            top = ccost[j]
     # seeds: the source block and its eight neighbours start at a lower bound of their centre's
     # potential from the source cell itself (not from its block's centre, which may be up to
     # 0.7 blocks away): ``SEED_FACTOR`` x the cheapest cost x the straight distance
@@ -230,10 +226,10 @@ class CoarseBound:
         self.cs = int(pool(grid.cost, grid.stride, rows, block, self.cost, self.opened))
         self._state = np.zeros(n, np.uint8)
         finite = self.cost[np.isfinite(self.cost)]
-        top = float(finite.max()) if finite.size else 1.0
+        self.top = float(finite.max()) if finite.size else 1.0     # the dearest block
         # Dijkstra order over the coarse costs: buckets as the fine search's, ``block`` times wider
         self.width = ex.bucket_width(float(finite.min()) / block if finite.size else 1.0) * block
-        self._heads = np.full(ex.bucket_count(self.width, top), -1, np.int32)
+        self._heads = np.full(ex.bucket_count(self.width, self.top), -1, np.int32)
         # entries: a cell per queueing (grown when re-opened cells need more)
         self._pcell = np.empty(5 * n + 1, np.int32)
         self._pnext = np.empty(5 * n + 1, np.int32)
@@ -267,11 +263,12 @@ class CoarseBound:
         """The coarse potential from the block of padded fine cell ``fine_index``, as far as the
         block of ``other_index`` needs it (new array); None when it does not reach that block."""
         pot = np.empty(self.cost.shape[0])
+        r, c = divmod(int(fine_index), self.stride)
+        src, dst = self.coarse_cell(fine_index), self.coarse_cell(other_index)
         while True:
-            r, c = divmod(int(fine_index), self.stride)
-            status = coarse_potential(self.cost, self.opened, self.cs, self.coarse_cell(fine_index),
-                                      self.coarse_cell(other_index), self.width, pot, self._state, self._heads,
-                                      self._pcell, self._pnext, float(r), float(c), self.block, self.neutral)
+            status = coarse_potential(self.cost, self.opened, self.cs, src, dst, self.width, self.top, pot,
+                                      self._state, self._heads, self._pcell, self._pnext, float(r), float(c),
+                                      self.block, self.neutral)
             if status != ex.OVERFLOW:
                 return pot if status == ex.OK else None
             self._pcell = np.empty(2 * self._pcell.shape[0], np.int32)     # re-opened cells filled it
