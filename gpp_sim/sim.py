@@ -20,24 +20,21 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .control import make_controller
-from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
+from .checkers import angle_diff
 from .costmap import LETHAL, CostmapParams
-from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
+from .errors import ConfigError, InvalidPoseError, MapError
 from .footprint import footprint_fill_cells, footprint_hits
 from .kernels import njit
 from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
                      ObstacleLayerParams, params_from_mapping)
-from .lidar import Lidar, LidarParams
-from .navigator import Navigator, NavigatorParams
-from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
+from .navigator import NavigatorParams
+from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .maps import OccupancyMap
 from .physics_pool import CollisionPool, PoolParams
 from .robot import DiffDriveSpec, RobotHandles
@@ -239,6 +236,13 @@ class SimWorld:
         other = copy.copy(self)
         other.obstacles, other.actors = obstacles, actors
         other._bind(self._build(obstacles, actors))
+        return other
+
+    def replica(self) -> "SimWorld":
+        """The same world in a MuJoCo model of its own (cost map and walls shared): for episodes
+        run side by side, since a run changes its model's collision-pool slots."""
+        other = copy.copy(self)
+        other._bind(self._build(self.obstacles, self.actors))
         return other
 
     def _bind(self, model) -> None:
@@ -566,271 +570,27 @@ class Costmaps:
 
 def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         planner_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
-        logger=None, video=None, on_progress: Callable[[float, float], None] | None = None) -> RunResult:
-    """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened.
+        logger=None, video=None, on_progress: Callable[[float, float], None] | None = None,
+        observers: Sequence[Any] = ()) -> RunResult:
+    """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened: one
+    :class:`gpp_sim.episode.Episode` from reset to its end.
 
     The world's obstacles and actors (:meth:`SimWorld.with_scene`) are in the physics and seen
-    by the lidar, never in the map. ``logger`` (a ``RerunLogger``) and ``video`` (a
-    ``VideoRecorder``, finished here with the final state) only read the state;
-    ``on_progress(sim_time, remaining_m)`` is called at the control rate.
+    by the lidar, never in the map. ``logger`` (a ``RerunLogger``), ``video`` (a
+    ``VideoRecorder``, finished here with the final state) and ``on_progress(sim_time,
+    remaining_m)`` become observers (:mod:`gpp_sim.observers`) after ``observers``; they only read.
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
     """
-    import mujoco
+    from .episode import Episode
+    from .observers import ProgressObserver, RerunObserver, VideoObserver
 
-    from .planner import PlannerParams, make_planner
-
-    wall0 = time.perf_counter()
-    start = tuple(float(v) for v in start)
-    goal = tuple(float(v) for v in goal)
-    check_pose_on_map(world, start, "start")
-    check_pose_on_map(world, goal, "goal")
-    m = world.model
-    dt_phys = float(m.opt.timestep)
-    if params.physics_timestep is not None and abs(params.physics_timestep - dt_phys) > 1e-12:
-        raise ConfigError(f"physics_timestep {params.physics_timestep:g} s differs from the world's {dt_phys:g} s; "
-                          "build the SimWorld with physics_timestep= (it owns the model)")
-    ratio = 1.0 / (params.controller_frequency * dt_phys)
-    n_sub = int(round(ratio))
-    if n_sub < 1 or abs(ratio - n_sub) > 1e-6:
-        raise ConfigError(f"control period 1/{params.controller_frequency:g} s is not a whole number of physics "
-                          f"steps of {dt_phys:g} s ({ratio:.4f}); choose controller_frequency so that "
-                          "1 / (frequency x timestep) is an integer")
-    dt_ctrl = n_sub * dt_phys
-    guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
-    reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
-    actor_reach = guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * dt_ctrl
-    above_guard, above_actor_reach = math.nextafter(guard, math.inf), math.nextafter(actor_reach, math.inf)
-    lidar_params = LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)
-    world.prepare_pool(dt_ctrl, ray_cutoff=lidar_params.cutoff if params.lidar else None)
-    h = world.handles
-    drive = world.drive
-    if isinstance(planner_params, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
-        planner = make_planner(params.planner, planner_params)
-    else:
-        names = {f.name for f in fields(PlannerParams)}
-        pp = {k: v for k, v in (planner_params or {}).items() if k in names}
-        planner = make_planner(params.planner, **pp)
-    if controller_params is not None and not isinstance(controller_params, Mapping):
-        controller = make_controller(params.controller, controller_params)   # the controller's params object
-    else:
-        ctrl_params = dict(controller_params or {})
-        ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
-        ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
-        ctrl_params.setdefault("controller_frequency", params.controller_frequency)
-        controller = make_controller(params.controller, ctrl_params)
-
-    data = mujoco.MjData(m)
-    walkers = ActorDriver(world.actors, world.reach_m)
-    walkers.period(0.0, start[:2])
-    world.place_actors(data, walkers.positions(0.0))
-    h.set_pose(m, data, *start)
-    lidar = Lidar(m, lidar_params, scene=world.ray_scene) if params.lidar else None
-    nav_p = params.navigator
-    costmaps = Costmaps(world, params) if nav_p.perception else None
-
-    result = RunResult(status="no_plan")
-    events: list = result.events
-
-    def on_event(t: float, kind: str, text: str) -> None:
-        events.append([round(t, 6), kind, text])
-        if logger is not None:
-            level = "ERROR" if kind == "aborted" else "WARN" if kind != "replan" or not nav_p.perception else "INFO"
-            logger.log_event(t, text, level=level)
-
-    navigator = Navigator(planner=planner, controller=controller, goal=goal, params=nav_p,
-                          global_costmap=costmaps.global_cm if costmaps else None,
-                          local=costmaps.local if costmaps else None, static_costmap=world.costmap,
-                          progress=ProgressChecker(start[:2], radius=params.required_movement_radius,
-                                                   allowance=params.movement_time_allowance),
-                          replan_distance=params.replan_distance, max_replans=params.max_replans,
-                          reach_m=world.reach_m, on_event=on_event,
-                          footprint=costmaps.footprint if costmaps else None)
-    next_scan = 0.0
-    if costmaps is not None:  # the cost maps run before navigation starts: see the start pose first
-        scan = lidar.scan(data)
-        next_scan += lidar.params.period
-        costmaps.add_scan(scan)
-        costmaps.update(0.0, start)
-    try:
-        plan = navigator.start(0.0, start)
-    except NoPathError as exc:
-        result.message = str(exc)
-        result.wall_time_s = time.perf_counter() - wall0
-        if logger is not None:
-            logger.log_event(0.0, f"no plan: {exc}", level="ERROR")
-        return result
-    result.planning_time_s = float(plan.planning_time_s)
-    result.path_length_m = float(plan.path_length_m)
-    result.plan_poses = navigator.poses
+    obs = list(observers)
     if logger is not None:
-        logger.log_static(world.occ, world.costmap, drive.footprint)
-        logger.log_event(0.0, f"start ({start[0]:.2f}, {start[1]:.2f}) -> goal ({goal[0]:.2f}, {goal[1]:.2f}), "
-                              f"plan {len(navigator.poses)} poses, {result.path_length_m:.2f} m")
-        logger.log_plan(0.0, navigator.poses, replan_index=0)
-        if hasattr(logger, "log_scene"):
-            logger.log_scene(world.obstacles)
-
-    speed = float(getattr(controller.params, "desired_linear_vel", drive.max_linear_speed))
-    # with perception, detours round what the map does not hold and recoveries take time too
-    max_time = params.max_time or ((3.0 * result.path_length_m / speed + 120.0) if nav_p.perception
-                                   else (2.0 * result.path_length_m / speed + 30.0))
-    enc_pos = h.encoder_pos_adr
-    enc_vel = h.encoder_vel_adr
-    odom = _Odometry(start, [data.sensordata[a] for a in enc_pos], drive) if params.localization == "odometry" else None
-    goal_check = GoalChecker(goal, xy_tolerance=params.xy_goal_tolerance, yaw_tolerance=params.yaw_goal_tolerance,
-                             settle_timeout=params.goal_settle_timeout, settle_time=params.settle_time)
-    collision_check = CollisionChecker(world)
-
-    traj: list[tuple[float, float, float, float]] = []
-    collisions = 0
-    min_clear = math.inf
-    min_actor = math.inf
-    travelled = 0.0
-    last_xy = start[:2]
-    status = None
-    steps = 0
-    plan_seen = navigator.plan
-    trail: list[tuple[float, float]] = [start[:2]]
-
-    while status is None:
-        t = float(data.time)
-        true_pose = h.pose(data)
-        pose = odom.update([data.sensordata[a] for a in enc_pos]) if odom is not None else true_pose
-        sensors = data.sensordata
-        left, right = float(sensors[enc_vel[0]]), float(sensors[enc_vel[1]])
-        meas = drive.twist(left, right)
-        traj.append((t, *true_pose))
-        travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
-        last_xy = true_pose[:2]
-        # distances at or above the smallest so far and above the guard change nothing below
-        clear = world.clearance(data, reach=reach, floor=max(min_clear, above_guard))
-        min_clear = min(min_clear, clear)
-        actor_d = world.actor_distance(data, floor=max(min_actor, above_actor_reach))
-        min_actor = min(min_actor, actor_d)
-
-        scan = None
-        if lidar is not None and t >= next_scan - 1e-9:
-            scan = lidar.scan(data)
-            next_scan += lidar.params.period
-            if costmaps is not None:
-                costmaps.add_scan(scan)
-        if costmaps is not None:
-            costmaps.update(t, pose)
-
-        if goal_check.arrived_at is not None:
-            cmd = (0.0, 0.0)
-            if goal_check.settled(t):
-                status = "arrived"
-                break
-        else:
-            dxy, dyaw = goal_check.errors(pose)
-            # Within tolerance the controller may still be closing in and stopping;
-            # the run is "arrived" once it has, or after goal_settle_timeout.
-            if goal_check.update(t, pose, controller.goal_reached):
-                controller.notify_goal_reached()
-                cmd = (0.0, 0.0)
-                if logger is not None:
-                    logger.log_event(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg")
-            else:
-                cmd = navigator.command(t, pose, meas, dxy)
-                if navigator.status is not None:
-                    status = navigator.status
-                    result.message = navigator.message
-                    break
-            if t >= max_time:
-                status = "timeout"
-                result.message = f"not at the goal after {max_time:.1f} s of simulated time"
-                break
-
-        lw, rw = drive.wheel_speeds(*cmd)
-        ctrl = data.ctrl
-        ctrl[h.wheel_actuators[0]] = lw
-        ctrl[h.wheel_actuators[1]] = rw
-
-        if logger is not None:
-            if navigator.plan is not plan_seen:
-                plan_seen = navigator.plan
-                logger.log_plan(t, navigator.poses, replan_index=navigator.replans)
-            carrot = getattr(controller, "carrot", None)
-            logger.log_state(t, pose=true_pose, cmd=cmd, meas=meas,
-                             cross_track_error=float(controller.cross_track_error), clearance=clear, carrot=carrot)
-            if scan is not None:
-                logger.log_scan(t, pose=true_pose, angles=scan.angles, ranges=scan.ranges)
-            if hasattr(logger, "log_actors") and world.actors:
-                logger.log_actors(t, walkers.positions(t), [a.radius for a in world.actors])
-            if costmaps is not None and scan is not None and hasattr(logger, "log_costmaps"):
-                logger.log_costmaps(t, costmaps.global_cm, costmaps.local)
-        if video is not None and video.due(t):
-            if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
-                trail.append(true_pose[:2])
-            try:
-                video.capture(world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail))
-            except InputError as exc:  # a failing video must not cost the run: report it after
-                result.output_errors.append(exc)
-                video = None
-        if on_progress is not None:
-            on_progress(t, float(getattr(controller, "remaining_m", 0.0)))
-
-        # Farther than the guard from every wall and obstacle (and from every actor by its
-        # travel too) no point of the robot can touch one within a control period, so the
-        # period is stepped in one call and contacts are checked at its end (tipping onto
-        # the floor persists and is seen there); nearer, every step is checked, and actors
-        # are moved every step.
-        hit = None
-        walkers.period(t, true_pose[:2])
-        if world.pool is not None:
-            world.pool.update(data)  # slots hold every wall reachable before the next control step
-        if clear > guard and actor_d > actor_reach:
-            mujoco.mj_step(m, data, n_sub)
-            steps += n_sub
-            hit = collision_check.check(data)
-        else:
-            for _ in range(n_sub):
-                world.place_actors(data, walkers.positions(float(data.time)))
-                mujoco.mj_step(m, data)
-                steps += 1
-                hit = collision_check.check(data)
-                if hit is not None:
-                    break
-        world.place_actors(data, walkers.positions(float(data.time)))
-        if hit is not None:
-            collisions += hit.count
-            status = "collision"
-            p = h.pose(data)
-            result.collision_part, result.collision_geom, result.collided_with = hit.part, hit.geom, hit.kind
-            result.message = (f"robot {hit.part} touched {hit.geom} at ({p[0]:.2f}, {p[1]:.2f}), "
-                              f"t = {data.time:.2f} s")
-            if logger is not None:
-                logger.log_event(float(data.time), result.message, level="ERROR")
-
-    final = h.pose(data)
-    traj.append((float(data.time), *final))
-    if video is not None:  # the last frames are due up to the final state, which lives here
-        try:
-            video.close(final_data=world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
-        except InputError as exc:
-            result.output_errors.append(exc)
-    result.status = status
-    result.collisions = collisions
-    result.sim_time_s = float(data.time)
-    result.physics_steps = steps
-    result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
-    result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
-    result.final_yaw_error_rad = abs(angle_diff(goal[2], final[2]))
-    result.min_clearance_m = float(min_clear) if min_clear < reach else math.nan
-    result.min_actor_distance_m = float(min_actor) if world.actors else math.nan
-    result.replans = navigator.replans
-    result.recoveries = len(navigator.recoveries)
-    result.recovery_kinds = {k: navigator.recoveries.count(k) for k in sorted(set(navigator.recoveries))}
-    cte = navigator.cross_track
-    result.cross_track = np.asarray(cte)
-    if cte:
-        result.cross_track_error_median_m = float(np.median(cte))
-        result.cross_track_error_p95_m = float(np.percentile(cte, 95))
-    result.trajectory = np.asarray(traj)
-    result.wall_time_s = time.perf_counter() - wall0
-    result.real_time_factor = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
-    if logger is not None and status != "collision":
-        logger.log_event(result.sim_time_s, f"run ended: {status}", level="INFO" if status == "arrived" else "WARN")
-    return result
+        obs.append(RerunObserver(logger))
+    if video is not None:
+        obs.append(VideoObserver(video))
+    if on_progress is not None:
+        obs.append(ProgressObserver(on_progress))
+    return Episode(world, params=params, planner_params=planner_params, controller_params=controller_params,
+                   observers=obs).run(start, goal)

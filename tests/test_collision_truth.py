@@ -146,7 +146,7 @@ def test_only_a_wheel_touching_a_wall_is_a_collision_named_by_part(small, monkey
     reaches the wall before the 0.070 m wide body box does."""
     face = _wall_face_x(small, 1.0)
     x = face - 0.115
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.1, -0.3))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.1, -0.3))
     result = run(small, (x, 1.0, math.pi / 2), (1.0, 4.0, 0.0), params=SimParams(replan_distance=100.0, navigator=GROUND_TRUTH))
     assert result.status == "collision"
     assert result.collision_part == "right_wheel"
@@ -233,7 +233,7 @@ def test_a_low_control_rate_detects_contact_at_the_same_physics_step(monkeypatch
     must still be seen at the step it happens, exactly as at 20 Hz. (The collision pool
     must cover the longer period's travel: radius 0.5 m, the smallest safe being 0.49 m.)"""
     world = SimWorld.from_map(SMALL, {"collision_pool_radius": 0.5})
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     out = {}
     for hz in (20.0, 2.0):
         r = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),

@@ -245,7 +245,7 @@ def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
 
     from gpp_sim.navigator import NavigatorParams
 
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.0, 0.0))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.0, 0.0))
     w = SimWorld(_room(4.0, 3.0))
     params = SimParams(movement_time_allowance=8.0, navigator=NavigatorParams(perception=False))
     out = {}

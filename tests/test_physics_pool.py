@@ -164,7 +164,7 @@ def test_pooled_runs_match_the_full_wall_world_bit_for_bit(worlds, sid):
 def test_collision_against_a_pooled_wall_matches_the_full_wall_world(worlds, monkeypatch):
     """Driving into a wall: the contact with the slot gives the same stop as with the wall itself,
     reported with the scene's wall name (not the slot's)."""
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     out = []
     for pooled in (True, False):
         r = run(worlds("small", pooled), (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),

@@ -100,7 +100,7 @@ def test_start_in_a_wall_or_off_the_map_is_rejected(worlds):
 
 def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.22, 0.0))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     # facing the dividing wall at x = 4 from 1 m away; the goal is behind it
     result = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0), params=SimParams(replan_distance=100.0, navigator=GROUND_TRUTH))
     assert result.status == "collision"
@@ -111,7 +111,7 @@ def test_driving_into_a_wall_ends_as_collision(worlds, monkeypatch):
 
 def test_a_robot_that_does_not_move_is_stuck(worlds, monkeypatch):
     world = worlds(str(maps_dir() / "small.yaml"))
-    monkeypatch.setattr("gpp_sim.sim.make_controller", lambda name, params: ConstantController(0.0, 0.0))
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.0, 0.0))
     result = run(world, (1.0, 1.0, 0.0), (2.0, 3.0, 0.0), params=SimParams(movement_time_allowance=2.0, navigator=GROUND_TRUTH))
     assert result.status == "stuck" and 2.0 < result.sim_time_s < 2.2
 

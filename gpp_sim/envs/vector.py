@@ -1,0 +1,92 @@
+"""``gymnasium.make_vec("gpp_sim/Nav-v0", num_envs=N)``: N episodes of one scenario in one process.
+
+Each episode has a MuJoCo model of its own (:meth:`gpp_sim.sim.SimWorld.replica`: the cost
+map, the walls and the compiled world are built once and shared), so the robots neither see
+nor touch each other. Autoreset follows Gymnasium's default (next step): the step after an
+episode ended resets it, ignores its action and returns its first observation with reward 0.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+
+from .nav import NavEnv
+
+
+class NavVectorEnv(VectorEnv):
+    """N :class:`~gpp_sim.envs.nav.NavEnv` episodes stepped together (same keyword arguments)."""
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        kwargs.pop("vectorization_mode", None)
+        first = NavEnv(**kwargs)
+        kwargs.pop("world", None)
+        self.envs = [first] + [NavEnv(**kwargs, world=first.setup.world.replica()) for _ in range(num_envs - 1)]
+        self.num_envs = num_envs
+        self.render_mode = first.render_mode
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._obs = create_empty_array(self.single_observation_space, n=num_envs, fn=np.zeros)
+        self._ended = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        if seed is None or isinstance(seed, int):
+            seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"reset got {len(seeds)} seeds for {self.num_envs} environments")
+        self._ended[:] = False
+        obs, infos = [], {}
+        for i, env in enumerate(self.envs):
+            o, info = env.reset(seed=seeds[i], options=options)
+            obs.append(o)
+            infos = self._add_info(infos, info, i)
+        self._obs = concatenate(self.single_observation_space, obs, self._obs)
+        return self._obs, infos
+
+    def step(self, actions):
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+        if len(bad):
+            i = int(bad[0])
+            raise ValueError(f"action {a[i].tolist()} of episode {i} is not finite (NaN or inf)")
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        obs, infos = [], {}
+        for i, env in enumerate(self.envs):
+            if self._ended[i]:
+                o, info = env.reset()
+                self._ended[i] = False
+            else:
+                o, rewards[i], terminated[i], truncated[i], info = env.step(a[i])
+                self._ended[i] = terminated[i] or truncated[i]
+            obs.append(o)
+            infos = self._add_info(infos, info, i)
+        self._obs = concatenate(self.single_observation_space, obs, self._obs)
+        return self._obs, rewards, terminated, truncated, infos
+
+    def expert_actions(self) -> np.ndarray:
+        """Each running episode's navigator command (zeros for one that resets next step)."""
+        return np.stack([np.zeros(2, np.float32) if self._ended[i] else env.expert_action()
+                         for i, env in enumerate(self.envs)])
+
+    def render(self):
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()

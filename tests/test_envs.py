@@ -1,0 +1,148 @@
+"""The Gymnasium environment gpp_sim/Nav-v0 and its batched form, on the project's small map."""
+
+import math
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import gpp_sim  # noqa: E402,F401  (registers gpp_sim/Nav-v0)
+from gpp_sim.envs.nav import NavEnv  # noqa: E402
+
+SCENARIO = "small-across-the-door"
+
+
+@pytest.fixture(scope="module")
+def base():
+    """One environment whose world the others replicate (building a world is the slow part)."""
+    return NavEnv(SCENARIO)
+
+
+def make(base, **kw):
+    return NavEnv(SCENARIO, world=base.setup.world.replica(), **kw)
+
+
+def test_registered_and_passes_gymnasiums_checker(base):
+    from gymnasium.utils.env_checker import check_env
+
+    assert "gpp_sim/Nav-v0" in gym.registry
+    env = make(base, observations=("scan", "goal", "velocity", "costmap", "plan"), render_mode="rgb_array")
+    check_env(env, skip_render_check=False)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
+
+
+def test_the_expert_arrives_without_contact(base):
+    env = make(base)
+    obs, info = env.reset(seed=1)
+    total, steps = 0.0, 0
+    first_remaining = info["remaining_m"]
+    while True:
+        obs, r, term, trunc, info = env.step(env.expert_action())
+        total += r
+        steps += 1
+        if term or trunc:
+            break
+    res = info["result"]
+    assert term and not trunc and info["status"] == "arrived" and res["collisions"] == 0
+    assert res["final_position_error_m"] <= 0.05
+    # the documented reward: progress along the first plan, time, arrival
+    assert total == pytest.approx(first_remaining - 0.01 * steps + 10.0, abs=1e-6)
+    goal = obs["goal"]
+    assert math.hypot(goal[0], goal[1]) <= 0.05
+
+
+def _rollout(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, _ = env.step(a)
+        out.append((obs, r))
+        if term or trunc:
+            break
+    return out
+
+
+def test_seeded_episodes_are_identical(base):
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (40, 2)) * [0.22, 2.84]
+    a = _rollout(make(base), 7, actions)
+    b = _rollout(make(base), 7, actions)
+    c = _rollout(make(base), 8, actions)
+    same = lambda x, y: all(np.array_equal(x[0][k], y[0][k]) for k in x[0]) and x[1] == y[1]
+    assert all(same(x, y) for x, y in zip(a[1:], b[1:]))
+    assert not all(np.array_equal(x[0]["scan"], y[0]["scan"]) for x, y in zip(a[1:], c[1:]))  # noise seeded
+
+
+def test_actions_are_clipped_to_the_robots_limits_and_nan_refused(base):
+    env1, env2 = make(base), make(base)
+    r1 = _rollout(env1, 3, [np.array([5.0, -40.0])] * 10)
+    r2 = _rollout(env2, 3, [np.array([0.22, -2.84])] * 10)
+    assert all(np.array_equal(x[0]["velocity"], y[0]["velocity"]) for x, y in zip(r1[1:], r2[1:]))
+    with pytest.raises(ValueError, match="not finite"):
+        env1.step(np.array([np.nan, 0.0]))
+
+
+def test_a_ray_with_no_return_reads_range_max(base):
+    env = make(base)
+    obs, _ = env.reset(seed=0)
+    scan = obs["scan"]
+    space = env.observation_space["scan"]
+    assert space.contains(scan)
+    ranges = env.episode.last_scan.ranges
+    assert np.isinf(ranges).any()          # the small map has open directions beyond 3.5 m
+    assert (scan[np.isinf(ranges)] == env.range_max).all()
+
+
+def test_collision_terminates_and_timeout_truncates(base):
+    env = make(base)
+    env.reset(seed=0, options={"start": (3.0, 1.0, 0.0)})   # 1 m from the dividing wall at x = 4
+    total = 0.0
+    for _ in range(200):
+        _, r, term, trunc, info = env.step(np.array([0.22, 0.0]))
+        total += r
+        if term or trunc:
+            break
+    assert term and not trunc and info["status"] == "collision" and r < -9.0
+    env = make(base, params={"max_time": 1.0})
+    env.reset(seed=0)
+    for _ in range(100):
+        _, r, term, trunc, info = env.step(np.zeros(2))
+        if term or trunc:
+            break
+    assert trunc and not term and info["status"] == "timeout"
+
+
+def test_bad_input_names_the_value(base):
+    with pytest.raises(ValueError, match="no-such-scenario"):
+        NavEnv("no-such-scenario")
+    with pytest.raises(ValueError, match="unknown observation option 'lidar'"):
+        make(base, observations=("scan", "lidar"))
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1, got 0"):
+        gym.make_vec("gpp_sim/Nav-v0", num_envs=0, scenario=SCENARIO, vectorization_mode="vector_entry_point")
+
+
+def test_vector_env_batches_and_autoresets_next_step(base):
+    from gpp_sim.envs.vector import NavVectorEnv
+
+    v = NavVectorEnv(3, scenario=SCENARIO, world=base.setup.world.replica(), params={"max_time": 0.5})
+    obs, _ = v.reset(seed=10)
+    assert obs["scan"].shape == (3, 360) and v.observation_space.contains(obs)
+    single = make(base, params={"max_time": 0.5})
+    o1, _ = single.reset(seed=11)
+    assert np.array_equal(obs["scan"][1], o1["scan"])           # env i is seeded seed + i
+    ended = None
+    for k in range(40):
+        obs, r, term, trunc, info = v.step(np.zeros((3, 2)))
+        if (term | trunc).any():
+            ended = k
+            assert trunc.all() and info["status"].tolist() == ["timeout"] * 3
+            break
+    assert ended is not None
+    obs, r, term, trunc, info = v.step(np.full((3, 2), 0.2))   # next step: reset, action ignored
+    assert (r == 0).all() and not term.any() and not trunc.any()
+    assert (obs["velocity"] == 0).all() and (info["sim_time_s"] == 0).all()
+    with pytest.raises(ValueError, match="episode 2"):
+        v.step(np.array([[0, 0], [0, 0], [np.nan, 0]]))
