@@ -61,6 +61,8 @@ class Observer(Protocol):
     episode's MjData) and the result. A failing output raises ``InputError``: the episode
     drops that observer and reports the error after the run."""
 
+    wants_scans: bool   # whether it reads ``Snapshot.scan`` (scans are taken only when something does)
+
     def start(self, episode: "Episode") -> None: ...
 
     def period(self, snap: Snapshot) -> None: ...
@@ -75,16 +77,21 @@ class Episode:
 
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys
-    are taken.
+    are taken. ``scans``: take lidar scans (None: when something reads them: perception or an
+    observer).
     """
 
     def __init__(self, world, *, params=None, planner_params: Mapping[str, Any] | Any = None,
-                 controller_params: Mapping[str, Any] | Any = None, observers: Sequence[Observer] = ()):
+                 controller_params: Mapping[str, Any] | Any = None, observers: Sequence[Observer] = (),
+                 scans: bool | None = None):
         from .sim import SimParams, contact_guard, CLEARANCE_REACH_M
 
         self.world = world
         self.params = p = params if params is not None else SimParams()
         self.observers = list(observers)
+        # nothing computed that nothing reads: without perception only observers (or an agent) use scans
+        self.scans = (p.navigator.perception or any(getattr(o, "wants_scans", True) for o in self.observers)
+                      if scans is None else bool(scans))
         m = world.model
         dt_phys = float(m.opt.timestep)
         if p.physics_timestep is not None and abs(p.physics_timestep - dt_phys) > 1e-12:
@@ -257,7 +264,7 @@ class Episode:
         actor_d = w.actor_distance(data, floor=max(self.min_actor, self._above_actor_reach))
         self.min_actor = min(self.min_actor, actor_d)
         scan = None
-        if self.lidar is not None and t >= self._next_scan - 1e-9:
+        if self.lidar is not None and self.scans and t >= self._next_scan - 1e-9:
             scan = self.lidar.scan(data)
             self.last_scan = scan
             self._next_scan += self.lidar.params.period
@@ -442,11 +449,11 @@ class Setup:
     world: Any
     goal: tuple[float, float, float]
 
-    def episode(self, *, observers: Sequence[Observer] = (), params=None) -> Episode:
+    def episode(self, *, observers: Sequence[Observer] = (), params=None, scans: bool | None = None) -> Episode:
         c = self.config
         return Episode(self.world, params=params if params is not None else c.sim,
                        planner_params=c.closed_loop_planner_params(), controller_params=c.controller.params,
-                       observers=observers)
+                       observers=observers, scans=scans)
 
 
 def setup(scenario, config, *, world=None, resolution: float | None = None, on_stage=None) -> Setup:

@@ -14,6 +14,8 @@ from .episode import Episode, Snapshot
 class RerunObserver:
     """Logs an episode to a :class:`gpp_sim.rerun_log.RerunLogger` (the caller closes it)."""
 
+    wants_scans = True
+
     def __init__(self, logger):
         self.logger = logger
 
@@ -52,6 +54,8 @@ class VideoObserver:
     """Feeds a :class:`gpp_sim.video.VideoRecorder` at its frame times and finishes it with the
     final state (frames due before it that no period reached are rendered from it)."""
 
+    wants_scans = False
+
     def __init__(self, video, *, trail_step_m: float = 0.02):
         self.video = video
         self.trail_step_m = trail_step_m
@@ -80,6 +84,8 @@ class VideoObserver:
 
 class ProgressObserver:
     """Calls ``on_progress(sim_time, remaining_m)`` once per control period."""
+
+    wants_scans = False
 
     def __init__(self, on_progress: Callable[[float, float], None]):
         self.on_progress = on_progress

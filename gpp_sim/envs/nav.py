@@ -172,7 +172,7 @@ class NavEnv(gym.Env):
         goal = tuple(float(v) for v in options.get("goal", st.goal))
         noise_seed = int(self.np_random.integers(0, 2**31 - 1))
         params = replace(st.config.sim, seed=noise_seed)
-        self.episode = ep = st.episode(params=params)
+        self.episode = ep = st.episode(params=params, scans="scan" in self.observation_keys or None)
         try:
             res = ep.reset(start, goal)
         except Exception as exc:  # InvalidPoseError and kin: the pose, not the physics
