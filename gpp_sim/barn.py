@@ -40,6 +40,8 @@ GOAL_RADIUS = 1.0
 START_RADIUS = 0.1
 POLL_S = 0.1
 BURGER_MAX_SPEED = 0.22
+#: The first ten shared worlds (../shared/extmaps/barn/SOURCES.md's table): the committed scenario sets.
+FIRST_SET = (0, 20, 50, 100, 115, 150, 200, 250, 268, 299)
 
 
 def goal_position() -> tuple[float, float]:
@@ -122,10 +124,20 @@ class BarnMetric:
         return {"name": "barn", "success": False, "status": status, "time_s": None,
                 "optimal_time_s": self.optimal_time_s, "score": 0.0}
 
+    def challenge_own(self) -> "BarnMetric":
+        """The metric with run.py's own numbers: the Jackal's 2 m/s in the optimal time and the 100 s
+        timeout. With the Burger's 0.22 m/s optimum a success always takes less than 2 x it and
+        scores 1/2 (saturated: it counts successes only); against the Jackal's optimum its time
+        falls between 2 and 8 x, so this score ranks how fast the robot got there."""
+        return BarnMetric(self.path_length, JACKAL_MAX_SPEED, self.goal_radius, self.start_radius, JACKAL_TIMEOUT_S)
+
     def of_run(self, result, start, goal) -> dict[str, Any]:
-        """:meth:`evaluate` on a :class:`gpp_sim.sim.RunResult` (a run ends at its first collision)."""
-        return self.evaluate(result.trajectory, start, goal,
-                             result.sim_time_s if result.status == "collision" else None)
+        """:meth:`evaluate` on a :class:`gpp_sim.sim.RunResult` (a run ends at its first collision),
+        with run.py's own score beside it as ``run_py`` (:meth:`challenge_own`)."""
+        collided = result.sim_time_s if result.status == "collision" else None
+        out = self.evaluate(result.trajectory, start, goal, collided)
+        out["run_py"] = self.challenge_own().evaluate(result.trajectory, start, goal, collided)
+        return out
 
     def evaluate(self, trajectory: np.ndarray, start, goal, collision_time: float | None) -> dict[str, Any]:
         """run.py's episode on a simulated trajectory (rows t, x, y, ...): the clock starts at the

@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import statistics
 import sys
@@ -61,11 +62,14 @@ MOVER_SPEED = (0.1, 1.0)   # its --min_speed / --max_speed defaults (m/s, for th
 MOVER_COUNT = (2, 6)       # its --min_object / --max_object (numpy randint: 2..5)
 SPEED_SCALE = barn.BURGER_MAX_SPEED / barn.JACKAL_MAX_SPEED
 SEED = 11                  # its --seed default
+FIRST_SET = barn.FIRST_SET  # the committed sets; ``--sweep`` writes every world of the folder
 
 
-def worlds(folder: Path) -> list[int]:
+def worlds(folder: Path, subset: tuple[int, ...] | None = FIRST_SET) -> list[int]:
+    """The worlds of ``folder`` with their grid, path and map files; those of ``subset`` only, unless None."""
     ids = sorted(int(m.group(1)) for p in folder.glob("grid_*.npy") if (m := re.fullmatch(r"grid_(\d+)\.npy", p.name)))
-    return [i for i in ids if (folder / f"path_{i}.npy").exists() and (folder / f"barn_{i}.yaml").exists()]
+    ids = [i for i in ids if (folder / f"path_{i}.npy").exists() and (folder / f"barn_{i}.yaml").exists()]
+    return ids if subset is None else [i for i in ids if i in subset]
 
 
 def movers(world: int, seed: int = SEED) -> list[dict]:
@@ -123,7 +127,7 @@ def make_mapped(folder: Path, out: Path) -> int:
     return len(ids)
 
 
-def _scenario_lines(i: int, planner: str, folder: Path, *, dynamic: bool) -> list[str]:
+def _scenario_lines(i: int, planner: str, folder: Path, *, dynamic: bool, rel: str = REL) -> list[str]:
     path = np.load(folder / f"path_{i}.npy")
     length = barn.challenge_path_length(path)
     metric = barn.BarnMetric(length)
@@ -131,7 +135,7 @@ def _scenario_lines(i: int, planner: str, folder: Path, *, dynamic: bool) -> lis
     gx, gy = barn.goal_position()
     anchor = f"w{i}"
     lines = [f"  - id: {'dynabarn' if dynamic else 'barn-challenge'}-{i}-{planner}",
-             f"    map: {REL}/barn_{i}.yaml",
+             f"    map: {rel}/barn_{i}.yaml",
              f"    map_edit: {{pad: {_box(PAD)}, blank: true, resolution: {RESOLUTION}}}",
              f"    start: [{sx}, {sy}, {syaw}]",
              f"    goal: [{gx}, {gy}, {math.pi / 2:.6f}]",
@@ -157,9 +161,11 @@ def _scenario_lines(i: int, planner: str, folder: Path, *, dynamic: bool) -> lis
     return lines
 
 
-def make(folder: Path, out: Path, *, dynamic: bool) -> int:
-    """Write one scenario file; returns the number of worlds."""
-    ids = worlds(folder)
+def make(folder: Path, out: Path, *, dynamic: bool, subset: tuple[int, ...] | None = FIRST_SET,
+         rel: str = REL) -> int:
+    """Write one scenario file (the worlds of ``subset``, or every world); returns the number of worlds.
+    ``rel``: the BARN folder as the file names it (relative to the file)."""
+    ids = worlds(folder, subset)
     timeout = barn.BarnMetric(1.0).timeout
     head = [f"# {'DynaBARN-style' if dynamic else 'BARN challenge'} scenarios, made by "
             "scripts/make_barn_challenge_scenarios.py from ../shared/extmaps/barn (SOURCES.md there).",
@@ -177,28 +183,39 @@ def make(folder: Path, out: Path, *, dynamic: bool) -> int:
     lines = head + ["scenarios:"]
     for i in ids:
         for planner in PLANNERS:
-            lines += _scenario_lines(i, planner, folder, dynamic=dynamic)
+            lines += _scenario_lines(i, planner, folder, dynamic=dynamic, rel=rel)
     out.write_text("\n".join(lines) + "\n")
     return len(ids)
 
 
 def score_table(results: Path) -> str:
-    """Per-world challenge outcome, time, score, and the mean score per planner, from batch rows."""
+    """Per-world challenge outcome, time, score (0.22 m/s) and run.py's own score (2 m/s, 100 s), and
+    the means per planner, from batch rows."""
     rows = [json.loads(x) for x in results.read_text().splitlines()[1:] if x.strip()]
     num = lambda r: int(re.search(r"-(\d+)-", r["scenario_id"]).group(1))
     f = lambda v, d: "-" if v is None else f"{v:.{d}f}"
-    out = ["| planner | world | sim status | challenge | time s | optimal s | score | collided with | replans |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    own = lambda m: m.get("run_py") or {}
+    out = ["| planner | world | sim status | challenge | time s | optimal s | score | run.py status | run.py score "
+           "| collided with | replans |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (r["planner"], num(r))):
         m = r.get("metric") or {}
         out.append(f"| {r['planner']} | {num(r)} | {r['status']} | {m.get('status', '-')} | {f(m.get('time_s'), 1)} | "
-                   f"{f(m.get('optimal_time_s'), 1)} | {f(m.get('score', 0.0), 4)} | {r.get('collided_with') or '-'} | "
-                   f"{r.get('replans', '-')} |")
-    out += ["", "| planner | worlds | challenge success | mean score |", "|---|---|---|---|"]
+                   f"{f(m.get('optimal_time_s'), 1)} | {f(m.get('score', 0.0), 4)} | {own(m).get('status', '-')} | "
+                   f"{f(own(m).get('score', 0.0), 4)} | {r.get('collided_with') or '-'} | {r.get('replans', '-')} |")
+    out += ["", "| planner | worlds | challenge success | mean score (0.22 m/s) | run.py: success | run.py: mean score |",
+            "|---|---|---|---|---|---|"]
     for p in sorted({r["planner"] for r in rows}):
         ms = [r.get("metric") or {} for r in rows if r["planner"] == p]
         out.append(f"| {p} | {len(ms)} | {sum(bool(m.get('success')) for m in ms)}/{len(ms)} | "
-                   f"{statistics.fmean(m.get('score', 0.0) for m in ms):.4f} |")
+                   f"{statistics.fmean(m.get('score', 0.0) for m in ms):.4f} | "
+                   f"{sum(bool(own(m).get('success')) for m in ms)}/{len(ms)} | "
+                   f"{statistics.fmean(own(m).get('score', 0.0) for m in ms):.4f} |")
+    out += ["", "A success scores optimal / clip(time, 2 optimal, 8 optimal). With the Burger's 0.22 m/s optimum "
+            "its time is always under 2x that optimum, so that score is 1/2 for every arrival: it counts "
+            "successes and cannot rank them. run.py's own score (the Jackal's 2 m/s optimum, 100 s timeout) puts "
+            "the Burger's times between 2x and 8x, so it ranks how fast each arrival was (at most 1/2, at "
+            "least 1/8 for an arrival within 8x)."]
     return "\n".join(out) + "\n"
 
 
@@ -207,7 +224,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--barn", type=Path, default=BARN, help="BARN folder (default ../shared/extmaps/barn)")
     ap.add_argument("--score", type=Path, metavar="RESULTS", help="print the challenge scores of a batch JSONL")
     ap.add_argument("--markdown", type=Path, help="with --score: write the tables here too")
+    ap.add_argument("--sweep", type=Path, metavar="OUT",
+                    help="write the challenge set of EVERY world in the BARN folder here (the 252-world sweep)")
     a = ap.parse_args(argv)
+    if a.sweep:
+        a.sweep.parent.mkdir(parents=True, exist_ok=True)
+        rel = os.path.relpath(a.barn.resolve(), a.sweep.resolve().parent)
+        n = make(a.barn, a.sweep, dynamic=False, subset=None, rel=Path(rel).as_posix())
+        print(f"wrote {a.sweep} ({n} worlds x {len(PLANNERS)} planners)")
+        return 0
     if a.score:
         text = score_table(a.score)
         print(text)

@@ -207,12 +207,29 @@ def test_mapped_variant_holds_the_grid_and_the_containment_walls_in_its_padded_m
             assert occ.data[rr, cc] == FREE
 
 
-def test_challenge_worlds_geometry_against_the_grids_and_run_py(extmaps):
-    scenarios = load_scenarios(CHALLENGE)
+def test_the_sweep_holds_every_world_and_the_committed_set_is_its_first_ten(extmaps, tmp_path):
+    mod = _script()
     folder = extmaps / "barn"
-    ids = sorted({int(s.id.split("-")[2]) for s in scenarios})
-    assert ids == sorted(int(p.stem.split("_")[1]) for p in folder.glob("path_*.npy"))
-    assert {s.planner for s in scenarios} == {"gpp", "navfn"} and len(scenarios) == 2 * len(ids)
+    sweep = tmp_path / "sweep" / "barn_all.yaml"
+    assert mod.main(["--sweep", str(sweep)]) == 0
+    everything = load_scenarios(sweep)
+    ids = sorted({int(s.id.split("-")[2]) for s in everything})
+    assert ids == sorted(int(p.stem.split("_")[1]) for p in folder.glob("path_*.npy")) and len(ids) == 252
+    assert {s.planner for s in everything} == {"gpp", "navfn"} and len(everything) == 2 * len(ids)
+    committed = load_scenarios(CHALLENGE)
+    assert sorted({int(s.id.split("-")[2]) for s in committed}) == list(mod.FIRST_SET)
+    by_id = {s.id: s for s in everything}
+    for s in committed:
+        t = by_id[s.id]
+        assert (Path(t.map).resolve(), t.start, t.goal, t.obstacles, t.metric, t.map_edit, t.params) == (
+            Path(s.map).resolve(), s.start, s.goal, s.obstacles, s.metric, s.map_edit, s.params)
+
+
+def test_challenge_worlds_geometry_against_the_grids_and_run_py(extmaps, tmp_path):
+    folder = extmaps / "barn"
+    sweep = tmp_path / "barn_all.yaml"
+    _script().main(["--sweep", str(sweep)])
+    scenarios = load_scenarios(sweep)      # every shared world
     reach = max(math.hypot(x, y) for x, y in TB3_BURGER_FOOTPRINT)
     for s in scenarios[::2]:
         n = int(s.id.split("-")[2])
@@ -261,6 +278,7 @@ def test_challenge_worlds_geometry_against_the_grids_and_run_py(extmaps):
             assert np.hypot(*(c - pose[:2]).T).min() > reach + 0.075
     w0 = next(s for s in scenarios if s.id == "barn-challenge-0-gpp")
     assert len(w0.obstacles) == 209        # world_0.world holds unit_cylinder_0 .. unit_cylinder_208
+    assert len(scenarios) == 504
 
 
 def test_dynabarn_movers_are_generate_dynamic_barn_s(extmaps):
@@ -298,6 +316,13 @@ def test_closed_loop_barn_world_arrives_without_contact_and_scores(extmaps, sid)
     assert m["status"] == "succeeded" and m["success"] and 0.0 < m["time_s"] < row["sim_time_s"]
     assert m["score"] == pytest.approx(barn.barn_score(True, m["time_s"], s.metric.path_length / 0.22))
     assert row["collided_with"] is None
+    # run.py's own score: the Jackal's 2 m/s optimum and 100 s timeout
+    own = m["run_py"]
+    assert own["status"] == "succeeded" and own["time_s"] == m["time_s"]
+    assert own["optimal_time_s"] == pytest.approx(s.metric.path_length / 2.0)
+    assert own["score"] == pytest.approx(barn.barn_score(True, m["time_s"], s.metric.path_length / 2.0))
+    assert 0.125 < own["score"] < 0.5 and m["score"] == 0.5   # the 0.22 m/s version saturates; run.py's does not
+
     # the batch summary carries the challenge's mean score, counting a run that errored as 0
     from gpp_sim.batch import error_row, summarize_rows, summary_markdown
 
@@ -307,3 +332,17 @@ def test_closed_loop_barn_world_arrives_without_contact_and_scores(extmaps, sid)
     assert summary["overall"]["barn_score"]["mean"] == pytest.approx(m["score"] / 2)
     assert f"| {m['score'] / 2:.4f} |" in summary_markdown(summary)
     assert "BARN score" not in summary_markdown(summarize_rows([{k: v for k, v in row.items() if k != "metric"}]))
+
+def test_run_py_own_score_uses_the_jackals_speed_and_timeout():
+    m = barn.BarnMetric(path_length=12.0)                    # 0.22 m/s: optimal 54.5 s
+    own = m.challenge_own()
+    assert (own.max_speed, own.timeout, own.optimal_time_s) == (2.0, 100.0, 6.0)
+    tr = _straight(1.0, 0.2, t_end=150.0)                    # 9 m (to within 1 m of the goal) at 0.2 m/s: 45 s
+    a = m.evaluate(tr, (-2.25, 3.0), (-2.25, 13.0), None)
+    b = own.evaluate(tr, (-2.25, 3.0), (-2.25, 13.0), None)
+    assert a["success"] and b["success"] and a["time_s"] == b["time_s"]
+    assert a["score"] == pytest.approx(0.5)                                    # clipped at 2 x optimal
+    assert b["score"] == pytest.approx(6.0 / b["time_s"]) and 0.125 < b["score"] < 0.5   # within 2x-8x: it ranks time
+    slow = _straight(1.0, 0.05, t_end=400.0)                 # 9 m (within 1 m of the goal) at 0.05 m/s: 180 s
+    assert m.evaluate(slow, (-2.25, 3.0), (-2.25, 13.0), None)["success"]
+    assert own.evaluate(slow, (-2.25, 3.0), (-2.25, 13.0), None)["status"] == "timeout"   # run.py's 100 s

@@ -282,7 +282,7 @@ def test_barn_scenarios_are_in_step_with_their_script_and_start_and_goal_on_the_
     mod.make(extmaps / "barn", fresh)
     assert fresh.read_text() == (ROOT / "maps" / "barn_scenarios.yaml").read_text()
     scenarios = load_scenarios(ROOT / "maps" / "barn_scenarios.yaml")
-    assert len(scenarios) == 2 * len(list((extmaps / "barn").glob("path_*.npy")))
+    assert len(scenarios) == 2 * len(mod.FIRST_SET)
     for s in scenarios:
         n = int(Path(s.map).stem.split("_")[1])
         assert Path(s.map).resolve() == (extmaps / "barn" / f"barn_{n}.yaml").resolve()
