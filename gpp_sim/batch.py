@@ -153,6 +153,7 @@ def error_row(s: Scenario, error: str, error_type: str, *, planner: str | None =
     """A row for a scenario that did not produce a run result."""
     row = _base_row(s, planner or str(s.params.get("planner") or s.planner))
     row.update({k: None for k in RUN_KEYS})
+    row.update(config=None, parameter_warnings=None)      # the parameters may be what failed
     row["status"] = "error"
     row["message"] = error
     if s.metric is not None:  # a run that did not happen scores 0 in the challenge
@@ -165,7 +166,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     """Run one scenario in this process and return its row; every failure becomes an error row.
 
     Parameters map to the simulator as in ``gpp-sim run``: the scenario's
-    ``params`` are read once (``nav2_params.config_from_mapping``) into the typed
+    ``params`` are read once (``param_tree.config_from_mapping``) into the typed
     objects of the cost map, world, SimParams, planner and controller;
     ``params.planner`` overrides ``planner``.
     """
@@ -175,7 +176,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     params = dict(s.params)
     planner = str(params.pop("planner", None) or s.planner)
     try:
-        from .nav2_params import config_from_mapping
+        from .param_tree import config_from_mapping
         from .sim import run
 
         config = config_from_mapping({"planner": planner, **params}, source=f"scenario {s.id} params")
@@ -218,6 +219,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     row["planned_goal"] = list(goal)
     res = result.to_json()
     row.update({k: res.get(k) for k in RUN_KEYS})
+    row.update(config=dict(config.config), parameter_warnings=list(config.parameter_warnings))
     if s.metric is not None:  # the challenge's own episode and score, from the trajectory
         row["metric"] = s.metric.of_run(result, s.start, s.goal)
     row.update(error=None, error_type=None)

@@ -1,8 +1,7 @@
-"""Parameter files and output paths: YAML reading, ``load_params`` (a flat view), output checks.
+"""Parameter files and output paths: YAML reading, the parameter warning class, output checks.
 
-Parameter files are read by :mod:`gpp_sim.nav2_params` (Nav2 node and plugin
-namespaces, or a flat mapping); :func:`load_params` gives the flat ``name: value``
-view of one for code whose components each take the keys they know.
+Parameter files are read by :mod:`gpp_sim.param_tree` (Nav2 node and plugin namespaces, or a
+flat mapping); this module sits below it and imports nothing of the project but its errors.
 """
 
 from __future__ import annotations
@@ -34,13 +33,6 @@ def read_yaml(path: str | os.PathLike, *, what: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{p}: invalid YAML{at}") from None
-
-
-def load_params(path: str | os.PathLike | None) -> dict[str, Any]:
-    """Read a parameter YAML (Nav2 or flat) into a flat dict; ``None`` gives an empty dict."""
-    from .nav2_params import flat_values
-
-    return flat_values(path)
 
 
 def check_output_file(path: str | os.PathLike, *, suffixes: tuple[str, ...] | None = None,

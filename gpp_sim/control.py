@@ -53,6 +53,7 @@ import numpy as np
 from .kernels import njit
 
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION
+from .param_reader import read_dataclass
 from .errors import ConfigError, InvalidPoseError
 
 __all__ = [
@@ -212,11 +213,7 @@ class RegulatedPurePursuitParams:
         if strict and unknown:
             raise ConfigError(f"{source}: unknown controller parameter {unknown[0]!r} "
                               f"(known: {', '.join(sorted(names))})")
-        kwargs = {k: v for k, v in values.items() if k in names}
-        try:
-            return cls(**kwargs)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+        return read_dataclass(cls, values, source=source)
 
 
 # --------------------------------------------------------------------------- path geometry

@@ -22,6 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 from .kernels import njit
 
+from .param_reader import read_dataclass
 from .errors import ConfigError
 from .grid import GridFrame
 
@@ -91,29 +92,8 @@ class CostmapParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "CostmapParams":
-        """Build from a dict (e.g. YAML), ignoring keys that belong to other components."""
-        names = {f.name for f in fields(cls)}
-        kwargs = {}
-        for key, value in values.items():
-            if key not in names:
-                continue
-            try:
-                if key == "footprint":
-                    kwargs[key] = None if value in (None, "", "[]") else value
-                elif key in ("inflate_unknown", "track_unknown_space", "solid_cells"):
-                    if not isinstance(value, bool):
-                        raise TypeError
-                    kwargs[key] = value
-                elif key == "lethal_cost_threshold":
-                    kwargs[key] = int(value)
-                else:
-                    kwargs[key] = float(value)
-            except (TypeError, ValueError):
-                raise ConfigError(f"{source}: {key} has invalid value {value!r}") from None
-        try:
-            return cls(**kwargs)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+        """Build from a flat dict (e.g. YAML), ignoring keys of other components (types and ranges checked)."""
+        return read_dataclass(cls, values, source=source)
 
 
 def cost_of_distance(d_m, inscribed: float, inflation_radius: float, scaling: float):

@@ -32,6 +32,7 @@ from .kernels import njit
 
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel, inflate
 from .errors import ConfigError
+from .param_reader import read_dataclass
 from .grid import GridFrame
 
 
@@ -43,7 +44,11 @@ def _positive(owner: str, name: str, v: Any, *, allow_zero: bool = False) -> Non
 
 @dataclass(frozen=True)
 class ObstacleLayerParams:
-    """Nav2 ObstacleLayer parameters (per observation source, here the one scan)."""
+    """Nav2 ObstacleLayer parameters (layer keys and its one observation source, the scan).
+
+    ``enabled`` false: the layer neither marks nor clears. ``clearing`` / ``marking``:
+    the source's flags. ``combination_method``: 1 maximum (Nav2's default), 2 maximum
+    without overwriting cells the static layer has as unknown."""
 
     enabled: bool = True
     obstacle_max_range: float = 2.5
@@ -51,44 +56,71 @@ class ObstacleLayerParams:
     raytrace_max_range: float = 3.0
     raytrace_min_range: float = 0.0
     footprint_clearing_enabled: bool = True
-    combination_method: int = 1        # 1: maximum (Nav2's default, the one simulated)
+    combination_method: int = 1
     observation_persistence: float = 0.0   # s a scan stays in the buffer; 0: only the newest one
+    clearing: bool = True
+    marking: bool = True
 
     def __post_init__(self) -> None:
         for f in ("obstacle_max_range", "raytrace_max_range"):
             _positive("obstacle layer", f, getattr(self, f))
         for f in ("obstacle_min_range", "raytrace_min_range", "observation_persistence"):
             _positive("obstacle layer", f, getattr(self, f), allow_zero=True)
-        if self.combination_method != 1:
-            raise ConfigError(f"combination_method {self.combination_method!r} is not simulated; use 1 (maximum)")
+        if self.combination_method not in COMBINATION_METHODS:
+            raise ConfigError(f"combination_method must be one of {sorted(COMBINATION_METHODS)} "
+                              f"({', '.join(COMBINATION_METHODS.values())}), got {self.combination_method!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "ObstacleLayerParams":
+        return read_dataclass(cls, values, source=source)
+
+
+#: costmap_2d's CombinationMethod values simulated here (0, Overwrite, is not).
+COMBINATION_METHODS = {1: "maximum", 2: "maximum without overwriting unknown"}
+#: The layer kinds a cost map can run, by Nav2 plugin class.
+LAYER_KINDS = {"StaticLayer": "static", "ObstacleLayer": "obstacle", "VoxelLayer": "obstacle",
+               "InflationLayer": "inflation"}
 
 
 @dataclass(frozen=True)
 class LayeredCostmapParams:
-    """Update rate and, for a rolling window, its size (Nav2 names; local defaults 3 x 3 m, 0.05 m, 5 Hz)."""
+    """One cost map: update rate, rolling-window size (Nav2 names; local defaults 3 x 3 m, 0.05 m,
+    5 Hz), the layers its ``plugins`` list loads (kinds of :data:`LAYER_KINDS`, in order) and
+    its own obstacle layer's parameters."""
 
     update_frequency: float = 1.0
     rolling_window: bool = False
     width: float = 3.0
     height: float = 3.0
     resolution: float = 0.05
+    layers: tuple[str, ...] = ("static", "obstacle", "inflation")
+    obstacle_layer: ObstacleLayerParams = ObstacleLayerParams()
 
     def __post_init__(self) -> None:
         for f in ("update_frequency", "width", "height", "resolution"):
             _positive("cost map", f, getattr(self, f))
+        bad = [k for k in self.layers if k not in LAYER_KINDS.values()]
+        if bad:
+            raise ConfigError(f"layers must be among {sorted(set(LAYER_KINDS.values()))}, got {bad[0]!r}")
+
+    def runs(self, kind: str) -> bool:
+        """Whether the layer of ``kind`` is loaded (and, for the obstacle layer, enabled)."""
+        return kind in self.layers and (kind != "obstacle" or self.obstacle_layer.enabled)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters",
+                     base: "LayeredCostmapParams | None" = None) -> "LayeredCostmapParams":
+        """Update settings from ``values`` over ``base``; the obstacle layer's keys from the same mapping."""
+        base = base or cls()
+        fixed = {"layers": base.layers,
+                 "obstacle_layer": read_dataclass(ObstacleLayerParams, {**base.obstacle_layer.__dict__, **values},
+                                                  source=source)}
+        return read_dataclass(cls, {**{k: v for k, v in base.__dict__.items() if k not in fixed}, **values},
+                              source=source, fixed=fixed)
 
 
 GLOBAL_COSTMAP = LayeredCostmapParams(update_frequency=1.0)
-LOCAL_COSTMAP = LayeredCostmapParams(update_frequency=5.0, rolling_window=True)
-
-
-def params_from_mapping(cls, values: Mapping[str, Any], *, source: str):
-    """A frozen parameter dataclass from the keys of ``values`` that it knows."""
-    names = {f.name for f in fields(cls)}
-    try:
-        return cls(**{k: v for k, v in values.items() if k in names})
-    except (ConfigError, TypeError) as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+LOCAL_COSTMAP = LayeredCostmapParams(update_frequency=5.0, rolling_window=True, layers=("obstacle", "inflation"))
 
 
 @njit(cache=True)
@@ -102,10 +134,13 @@ def _grow(bbox, r, c):
 
 @njit(cache=True)
 def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max, clear_min, mark_max, mark_min,
-           mark_depth, bbox):
+           mark_depth, do_clear, do_mark, bbox):
     """One scan: clear along every ray with a return, then mark the hits; grow ``bbox``
     (r0, c0, r1, c1) over changed cells. A hit is the reading along its ray in the sensor
-    frame (``rot``: sensor to world), taken to the floor plane."""
+    frame (``rot``: sensor to world), taken to the floor plane. Clearing runs from
+    ``clear_min`` to ``clear_max`` along the ray (a hit nearer than ``clear_min`` clears
+    nothing), marking takes hits in [``mark_min``, ``mark_max``), as costmap_2d's
+    raytraceLine and ObstacleLayer do; a hit at the sensor itself marks the sensor's cell."""
     h, w = grid.shape
     ox, oy = origin[0], origin[1]
     oc = int(math.floor((ox - frame_x0) / res))
@@ -119,18 +154,19 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
         ex[i] = ox + (lx * rot[0, 0] + ly * rot[0, 1])
         ey[i] = oy + (lx * rot[1, 0] + ly * rot[1, 1])
     for i in range(n):
-        if not math.isfinite(ranges[i]):
+        if not do_clear or not math.isfinite(ranges[i]):
             continue
         dx, dy = ex[i] - ox, ey[i] - oy
         d = math.hypot(dx, dy)
-        if d <= clear_min:
+        if d <= clear_min or d <= 0:
             continue
-        s = min(1.0, clear_max / d) if d > 0 else 1.0
+        s = min(1.0, clear_max / d)
         tx, ty = ox + dx * s, oy + dy * s
         c1 = int(math.floor((tx - frame_x0) / res))
         r1 = int(math.floor((ty - frame_y0) / res))
-        # Bresenham from the sensor cell to the clipped end cell, end cell included
-        c, r = oc, orow
+        # Bresenham from the cell clear_min along the ray to the clipped end cell, end cell included
+        c = int(math.floor((ox + dx * (clear_min / d) - frame_x0) / res)) if clear_min > 0 else oc
+        r = int(math.floor((oy + dy * (clear_min / d) - frame_y0) / res)) if clear_min > 0 else orow
         dc, dr = abs(c1 - c), abs(r1 - r)
         sc = 1 if c1 >= c else -1
         sr = 1 if r1 >= r else -1
@@ -149,13 +185,13 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
                 err += dc
                 r += sr
     for i in range(n):
-        if not math.isfinite(ranges[i]):
+        if not do_mark or not math.isfinite(ranges[i]):
             continue
         d = math.hypot(ex[i] - ox, ey[i] - oy)
-        if d >= mark_max or d < mark_min or d <= 0:
+        if d >= mark_max or d < mark_min:
             continue
-        # the cell the ray enters at the hit: half a cell past the hit point
-        f = 1.0 + mark_depth / d
+        # the cell the ray enters at the hit: half a cell past the hit point (the sensor's own cell at d = 0)
+        f = 1.0 + mark_depth / d if d > 0 else 1.0
         c = int(math.floor((ox + (ex[i] - ox) * f - frame_x0) / res))
         r = int(math.floor((oy + (ey[i] - oy) * f - frame_y0) / res))
         if 0 <= r < h and 0 <= c < w and grid[r, c] != LETHAL:
@@ -192,10 +228,12 @@ class ObstacleLayer:
         """Apply scans (and footprint clearing); the changed cells' bounds ``(r0, c0, r1, c1)`` or None."""
         f, p = self.frame, self.params
         bbox = np.array([f.height, f.width, 0, 0], dtype=np.int64)
+        if not p.enabled:
+            return None
         for scan in scans:
             _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, scan.angles,
                    scan.ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
-                   p.obstacle_min_range, 0.5 * f.resolution, bbox)
+                   p.obstacle_min_range, 0.5 * f.resolution, p.clearing, p.marking, bbox)
         if footprint_cells is not None and p.footprint_clearing_enabled:
             _clear_cells(self.grid, footprint_cells[0], footprint_cells[1], bbox)
         if bbox[0] >= bbox[2]:
@@ -227,17 +265,21 @@ def _inflation_cells(params: CostmapParams, resolution: float) -> int:
 
 
 class GlobalCostmap:
-    """Static + obstacle + inflation layers on the map's frame; ``costmap`` is the latest snapshot."""
+    """Static + obstacle + inflation layers on the map's frame; ``costmap`` is the latest snapshot.
+
+    The obstacle layer runs only when ``update`` loads it (its ``layers``) and it is enabled;
+    the static and inflation layers are the map's own cost map (the MuJoCo world is built
+    from it), so they always run here."""
 
     def __init__(self, static: np.ndarray, frame: GridFrame, params: CostmapParams,
-                 layer: ObstacleLayerParams = ObstacleLayerParams(),
                  update: LayeredCostmapParams = GLOBAL_COSTMAP, *, inflated: np.ndarray | None = None):
         """``inflated``: ``static`` already inflated with ``params`` (saves inflating the map again)."""
         self.static = static
         self.frame = frame
         self.params = params
         self.update_params = update
-        self.obstacles = ObstacleLayer(frame, layer)
+        self.obstacles = ObstacleLayer(frame, update.obstacle_layer)
+        self._marks_run = update.runs("obstacle")
         self.cost = (inflate(static, frame.resolution, params) if inflated is None
                      else np.array(inflated, dtype=np.uint8, copy=True))
         self._base = self.cost.copy()  # static + inflation: what clearing the layer returns to
@@ -259,7 +301,10 @@ class GlobalCostmap:
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
         base = self._base[i0:i1, j0:j1]
         # a mark on a static lethal cell adds nothing to the static layer's own inflation
-        marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (self.static[a0:a1, b0:b1] != LETHAL)
+        static = self.static[a0:a1, b0:b1]
+        marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (static != LETHAL)
+        if self.obstacles.params.combination_method == 2:     # MaxWithoutUnknownOverwrite
+            marks &= static != NO_INFORMATION
         if not marks.any():
             self.cost[i0:i1, j0:j1] = base
             return
@@ -274,7 +319,7 @@ class GlobalCostmap:
     def update(self, scans, footprint_cells=None) -> bool:
         """Fold ``scans`` in and publish a new snapshot; whether any cost changed."""
         self.updates += 1
-        bbox = self.obstacles.update(scans, footprint_cells)
+        bbox = self.obstacles.update(scans, footprint_cells) if self._marks_run else None
         if bbox is None:
             return False
         self._reinflate(bbox)
@@ -289,12 +334,13 @@ class GlobalCostmap:
 
 
 class LocalCostmap:
-    """Rolling window round the robot: obstacle + inflation layers (Nav2's default local cost map)."""
+    """Rolling window round the robot: obstacle + inflation layers (Nav2's default local cost map),
+    each run only when ``update`` loads it (a static layer is never run here)."""
 
-    def __init__(self, params: CostmapParams, layer: ObstacleLayerParams = ObstacleLayerParams(),
-                 update: LayeredCostmapParams = LOCAL_COSTMAP):
+    def __init__(self, params: CostmapParams, update: LayeredCostmapParams = LOCAL_COSTMAP):
         self.params = replace(params, solid_cells=False)
         self.update_params = update
+        layer = update.obstacle_layer if update.runs("obstacle") else replace(update.obstacle_layer, enabled=False)
         res = update.resolution
         self._w = max(int(round(update.width / res)), 1)
         self._h = max(int(round(update.height / res)), 1)
@@ -319,7 +365,8 @@ class LocalCostmap:
         self.obstacles.shift_to(self._frame_at(pose[0], pose[1]))
         cells = footprint_cells_fn(self.frame) if footprint_cells_fn is not None else None
         self.obstacles.update(scans, cells)
-        self.cost = inflate(self.obstacles.grid, self.frame.resolution, self.params, kernel=self._kernel)
+        self.cost = (inflate(self.obstacles.grid, self.frame.resolution, self.params, kernel=self._kernel)
+                     if self.update_params.runs("inflation") else self.obstacles.grid.copy())
 
     def clear(self) -> None:
         self.obstacles.reset()

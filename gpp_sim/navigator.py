@@ -41,6 +41,7 @@ from .kernels import njit
 
 from .checkers import ProgressChecker, angle_diff
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
+from .param_reader import read_dataclass
 from .errors import ConfigError, InvalidPoseError, NoPathError
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
@@ -82,9 +83,8 @@ class NavigatorParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "NavigatorParams":
-        from .layers import params_from_mapping
-
-        return params_from_mapping(cls, values, source=source)
+        """Build from a flat dict (e.g. YAML), ignoring keys of other components (types and ranges checked)."""
+        return read_dataclass(cls, values, source=source)
 
 
 def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float,

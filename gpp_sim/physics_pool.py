@@ -50,6 +50,7 @@ from typing import Any, Mapping
 import numpy as np
 from .kernels import njit
 
+from .param_reader import read_dataclass
 from .errors import ConfigError
 
 POOL_GROUP = 4                  # contact slots: not drawn by default, not seen by the lidar (groups 0-1)
@@ -90,20 +91,8 @@ class PoolParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "PoolParams":
-        kwargs = {}
-        for f in fields(cls):
-            if f.name not in values:
-                continue
-            v = values[f.name]
-            if f.name.endswith("_radius") and isinstance(v, int) and not isinstance(v, bool):
-                v = float(v)
-            if f.name.endswith("_size") and isinstance(v, float) and v.is_integer():
-                v = int(v)
-            kwargs[f.name] = v
-        try:
-            return cls(**kwargs)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+        """Build from a flat dict (e.g. YAML), ignoring keys of other components (types and ranges checked)."""
+        return read_dataclass(cls, values, source=source)
 
 
 # ---------------------------------------------------------------- wall index

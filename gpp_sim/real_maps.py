@@ -87,15 +87,18 @@ def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int
 
 def run_chunk(jobs: list[Job]) -> list[dict]:
     """Run jobs of one map (its SimWorld built once); each row is the run JSON plus the job's identity."""
-    from .sim import SimParams, SimWorld, run
+    from .param_tree import config_from_mapping
+    from .sim import SimWorld, run
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     world = SimWorld.from_map(jobs[0].map)
     rows = []
     for job in jobs:
-        params = SimParams.from_mapping({**dict(job.params), "planner": job.planner}, source=job.key)
-        r = run(world.with_scene(job.obstacles, job.actors), job.start, job.goal, params=params)
+        config = config_from_mapping({**dict(job.params), "planner": job.planner}, source=job.key)
+        r = run(world.with_scene(job.obstacles, job.actors), job.start, job.goal, params=config.sim,
+                planner_params=config.closed_loop_planner_params(), controller_params=config.controller.params)
         row = r.to_json()
+        row.update(config=dict(config.config), parameter_warnings=list(config.parameter_warnings))
         row.update(key=job.key, map=job.map, planner=job.planner, index=job.index,
                    start=list(job.start), goal=list(job.goal))
         rows.append(row)

@@ -33,8 +33,8 @@ from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
 from .footprint import footprint_fill_cells, footprint_hits
 from .kernels import njit
-from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
-                     ObstacleLayerParams, params_from_mapping)
+from .layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
+from .param_reader import read_dataclass
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator, NavigatorParams
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
@@ -71,7 +71,6 @@ class SimParams:
     settle_time: float = 0.3                   # zero command after arrival, then final errors
     goal_settle_timeout: float = 2.0           # within tolerance this long counts as arrived
     navigator: NavigatorParams = NavigatorParams()
-    obstacle_layer: ObstacleLayerParams = ObstacleLayerParams()
     global_costmap: LayeredCostmapParams = GLOBAL_COSTMAP
     local_costmap: LayeredCostmapParams = LOCAL_COSTMAP
     local_costmap_costs: CostmapParams | None = None   # the local cost map's inflation; None: the global one's
@@ -100,24 +99,19 @@ class SimParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
-        """Flat keys for the loop, the navigator and the obstacle layer; ``global_costmap`` /
-        ``local_costmap`` may be mappings of their update settings."""
-        nested = {"navigator", "obstacle_layer", "global_costmap", "local_costmap", "local_costmap_costs"}
-        names = {f.name for f in fields(cls)} - nested
-        kwargs: dict[str, Any] = {k: v for k, v in values.items() if k in names}
-        kwargs["navigator"] = NavigatorParams.from_mapping(values, source=source)
-        kwargs["obstacle_layer"] = params_from_mapping(ObstacleLayerParams, values, source=source)
+        """Flat keys for the loop, the navigator and both cost maps' obstacle layers; ``global_costmap``
+        / ``local_costmap`` may be mappings of their update settings."""
+        fixed: dict[str, Any] = {"navigator": NavigatorParams.from_mapping(values, source=source)}
         for key, base in (("global_costmap", GLOBAL_COSTMAP), ("local_costmap", LOCAL_COSTMAP)):
-            sub = values.get(key)
-            if sub is not None:
-                if not isinstance(sub, Mapping):
-                    raise ConfigError(f"{source}: {key} must be a mapping of its settings")
-                kwargs[key] = params_from_mapping(LayeredCostmapParams, {**base.__dict__, **sub},
-                                                  source=f"{source}: {key}")
-        try:
-            return cls(**kwargs)
-        except (ConfigError, TypeError) as exc:
-            raise ConfigError(f"{source}: {exc}") from None
+            sub = values.get(key, {})
+            if not isinstance(sub, Mapping):
+                raise ConfigError(f"{source}: {key} must be a mapping of its settings")
+            flat = {k: v for k, v in values.items() if not isinstance(v, Mapping)}
+            fixed[key] = LayeredCostmapParams.from_mapping({**{k: v for k, v in flat.items() if k not in
+                                                               ("update_frequency", "width", "height", "resolution",
+                                                                "rolling_window")}, **sub},
+                                                           source=f"{source}: {key}", base=base)
+        return read_dataclass(cls, values, source=source, fixed=fixed)
 
 
 @dataclass
@@ -537,11 +531,11 @@ class Costmaps:
     def __init__(self, world: SimWorld, params: SimParams):
         static = world.costmap
         self.footprint = np.asarray(static.params.footprint or world.drive.footprint, dtype=np.float64)
-        self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.obstacle_layer,
-                                       params.global_costmap, inflated=static.cost)
-        self.local = LocalCostmap(params.local_costmap_costs or static.params, params.obstacle_layer,
-                                  params.local_costmap)
-        self.persistence = params.obstacle_layer.observation_persistence
+        self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.global_costmap,
+                                       inflated=static.cost)
+        self.local = LocalCostmap(params.local_costmap_costs or static.params, params.local_costmap)
+        self.persistence = max(params.global_costmap.obstacle_layer.observation_persistence,
+                               params.local_costmap.obstacle_layer.observation_persistence)
         self.observations: list = []       # the buffer, oldest first
         self._next_global = 0.0
         self._next_local = 0.0
@@ -557,11 +551,19 @@ class Costmaps:
         fp = lambda frame: footprint_fill_cells(frame, self.footprint, pose)
         if t >= self._next_local - 1e-9:
             self._next_local = t + 1.0 / self.local.update_params.update_frequency
-            self.local.update(self.observations, pose, fp)
+            self.local.update(self._buffer(self.local), pose, fp)
         if t >= self._next_global - 1e-9:
             self._next_global = t + 1.0 / self.global_cm.update_params.update_frequency
-            changed = self.global_cm.update(self.observations, fp(self.global_cm.frame))
+            changed = self.global_cm.update(self._buffer(self.global_cm), fp(self.global_cm.frame))
         return changed
+
+    def _buffer(self, costmap) -> list:
+        """The scans ``costmap``'s own obstacle layer keeps: the newest, or those within its persistence."""
+        keep = costmap.update_params.obstacle_layer.observation_persistence
+        if not self.observations:
+            return []
+        newest = self.observations[-1].time
+        return [s for s in self.observations if newest - s.time <= keep] if keep > 0 else self.observations[-1:]
 
 
 def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),

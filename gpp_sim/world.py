@@ -29,12 +29,13 @@ import math
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 from .kernels import njit
 
 from .costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams, static_layer
+from .param_reader import read_dataclass
 from .errors import ConfigError, MapError
 from .robot import BASE_BODY, MODEL_FILENAME, yaw_to_quat
 
@@ -105,27 +106,9 @@ class WorldParams:
 
 
     @classmethod
-    def from_mapping(cls, values, *, source: str = "parameters") -> "WorldParams":
-        """Build from a dict (e.g. a parameter YAML), ignoring keys of other components."""
-        kwargs = {}
-        for f in fields(cls):
-            if f.name not in values:
-                continue
-            v = values[f.name]
-            try:
-                if f.name == "unknown":
-                    kwargs[f.name] = str(v)
-                elif f.name in ("image_width", "image_height"):
-                    if isinstance(v, bool) or float(v) != int(v):
-                        raise ValueError
-                    kwargs[f.name] = int(v)
-                else:
-                    if isinstance(v, bool):
-                        raise TypeError
-                    kwargs[f.name] = float(v)
-            except (TypeError, ValueError):
-                raise ConfigError(f"{source}: {f.name} has invalid value {v!r}") from None
-        return cls(**kwargs)
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "WorldParams":
+        """Build from a flat dict (e.g. YAML), ignoring keys of other components (types and ranges checked)."""
+        return read_dataclass(cls, values, source=source)
 
 
 # ---------------------------------------------------------------- wall cells -> boxes

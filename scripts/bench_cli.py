@@ -111,7 +111,7 @@ def warm_planner(args):
     """A function timing the same plan in this process, kernels and cost map warm."""
     from gpp_sim.costmap import Costmap
     from gpp_sim.maps import OccupancyMap
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.param_tree import load_config
     from gpp_sim.planner import make_planner
 
     config = load_config(None)

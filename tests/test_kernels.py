@@ -28,7 +28,7 @@ mapfile, pairs, out = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
 from gpp_sim import kernels
 from gpp_sim.costmap import Costmap
 from gpp_sim.maps import OccupancyMap
-from gpp_sim.nav2_params import load_config
+from gpp_sim.param_tree import load_config
 from gpp_sim.planner import PLANNERS, make_planner
 config = load_config(None)
 cm = Costmap.from_occupancy(OccupancyMap.load(mapfile), config.global_costmap)

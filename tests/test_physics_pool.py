@@ -324,7 +324,7 @@ def test_sweeps_cache_worlds_by_pool_settings_too():
 
 
 def test_pool_settings_are_read_from_flat_and_nav2_parameter_files():
-    from gpp_sim.nav2_params import config_from_mapping
+    from gpp_sim.param_tree import config_from_mapping
 
     assert config_from_mapping({"collision_pool_radius": 0.5}).pool == PoolParams(collision_pool_radius=0.5)
     nav2 = {"gpp_sim": {"ros__parameters": {"collision_pool": False, "lidar_pool_size": 300}}}

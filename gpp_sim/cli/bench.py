@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..bench import (DEFAULT_PLANNERS, default_costmap_values, json_ready, plot_paths, run_benchmark, split_params,
                      text_summary, to_markdown)
-from ..config import load_params
+from ..param_tree import flat_values
 from ..costmap import CostmapParams
 from ..errors import ConfigError
 from ..maps import OccupancyMap
@@ -161,7 +161,7 @@ def execute(args) -> int:
     unknown = sorted(set(sets) - set(cm_sets) - set(pl_sets))
     if unknown:
         raise ConfigError(f"--set {unknown[0]}: not a cost map or planner parameter")
-    params = {**load_params(args.params), **sets}
+    params = {**flat_values(args.params), **sets}
     where = " / ".join(x for x in (args.params, "--set" if sets else None) if x) or "defaults"
     cm_values, planner_overrides = split_params(params)
     CostmapParams.from_mapping(cm_values, source=where)        # type and range checks, exit 2

@@ -1,8 +1,8 @@
 """What every sub-command does the same way: read the parameters once, check outputs first, print.
 
 * :func:`load_cli_config` reads ``--params`` (Nav2 or flat) and scenario overrides into
-  one :class:`~gpp_sim.nav2_params.SimConfig`; its warnings reach stderr as one line each
-  (``main`` formats :class:`~gpp_sim.nav2_params.ParameterWarning`).
+  one :class:`~gpp_sim.param_tree.SimConfig`; its warnings reach stderr as one line each
+  (``main`` formats :class:`~gpp_sim.config.ParameterWarning`).
 * :func:`output_path` checks an output option before any work starts.
 * :func:`say` prints a human line to stdout, or to stderr when stdout carries ``--json -``.
 """
@@ -19,7 +19,7 @@ from ..errors import ConfigError
 
 def load_cli_config(params_path: str | None, *, defaults: Mapping[str, Any] | None = None,
                     overrides: Mapping[str, Any] | None = None):
-    from ..nav2_params import load_config
+    from ..param_tree import load_config
 
     return load_config(params_path, defaults=defaults, overrides=overrides)
 
@@ -33,7 +33,7 @@ def output_path(value: str | None, option: str, *, suffixes: tuple[str, ...] | N
 
 
 def check_planner_name(name: str, option: str = "--planner") -> str:
-    from ..nav2_params import did_you_mean
+    from ..param_tree import did_you_mean
     from ..planner import PLANNERS
 
     if name not in PLANNERS:
@@ -50,7 +50,7 @@ def say(text: str, *, json_to_stdout: bool) -> None:
 def one_of(value: str, choices: Iterable[str], option: str) -> str:
     choices = list(choices)
     if value not in choices:
-        from ..nav2_params import did_you_mean
+        from ..param_tree import did_you_mean
 
         raise ConfigError(f"{option} {value}: {did_you_mean(option.lstrip('-'), value, choices)}")
     return value

@@ -15,7 +15,8 @@ HELP = "describe a map: size, resolution, origin, free / occupied / unknown frac
 def add_parser(sub) -> None:
     p = sub.add_parser("info", help=HELP, description=HELP)
     p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
-    p.add_argument("--params", help="parameter YAML for the global cost map: Nav2 (global_costmap) or flat")
+    p.add_argument("--params", help="parameter YAML (Nav2 or flat): prints every parameter used, by its path in "
+                                    "the file, with the value used, and every key reported with the reason")
     p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(execute=execute)
@@ -45,6 +46,8 @@ def execute(args) -> int:
     path = resolve_map_arg(args.map)
     occ = OccupancyMap.load(path, resolution=args.resolution)
     info = describe(occ, point_robot_if_movingai(path, config))
+    info.update(footprints=config.footprints(), config=dict(config.config),
+                parameter_warnings=list(config.parameter_warnings))
     if args.json:
         json.dump(info, sys.stdout, indent=2)
         print()
@@ -59,4 +62,12 @@ def execute(args) -> int:
           f"free {c['free']:.4f}  no-information {c['no_information']:.4f}")
     print(f"radii       inscribed {c['inscribed_radius_m']:.3f} m, circumscribed {c['circumscribed_radius_m']:.3f} m "
           f"(cost {c['circumscribed_cost']})")
+    print(f"planner     {info['footprints']['planner']}")
+    print(f"controller  {info['footprints']['controller']}")
+    print(f"parameters  {len(info['config'])} used, {len(info['parameter_warnings'])} reported "
+          f"({args.params or 'no file: the defaults, under the paths of Nav2 bringup nav2_params.yaml'})")
+    for path, value in info["config"].items():
+        print(f"  {path}: {json.dumps(value)}")
+    for w in info["parameter_warnings"]:
+        print(f"  ! {w['path']}: {w['message']}")
     return 0

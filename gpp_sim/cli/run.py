@@ -198,7 +198,8 @@ def execute(args) -> int:
 
     doc = {"scenario_id": scenario.id, "map": scenario.map, "planner": planner,
            "start": list(scenario.start), "goal": list(scenario.goal), "planned_goal": list(goal),
-           **result.to_json()}
+           **result.to_json(), "config": dict(config.config),
+           "parameter_warnings": list(config.parameter_warnings)}
     if scenario.metric is not None:
         doc["metric"] = scenario.metric.of_run(result, scenario.start, scenario.goal)
     text = json.dumps(doc, indent=2)

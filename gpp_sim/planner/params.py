@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any, Mapping
 
+from ..param_reader import read_dataclass
 from ..errors import ConfigError
 
 HEURISTICS = ("euclidean", "manhattan", "none", "coarse")
@@ -48,7 +49,7 @@ class PlannerParams:
     stop_rule: str = "proof"
     stop_tolerance: float = 0.0
     reopen: bool = False
-    orientation_mode: str = "interpolate"
+    orientation_mode: str | int = "interpolate"   # a name, or ROS global_planner's integer code
     orientation_window_size: int = 1
     path_step: float = 0.5
     # navfn: navfn_ros's calcPath(nx * 4) step limit (long plans truncated, as ROS ships it)
@@ -95,32 +96,5 @@ class PlannerParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "PlannerParams":
-        """Build from a flat dict (e.g. a YAML file), ignoring keys of other components."""
-        kinds = {f.name: f.type for f in fields(cls)}
-        kwargs: dict[str, Any] = {}
-        for key, value in values.items():
-            if key not in kinds:
-                continue
-            kind = kinds[key]
-            try:
-                if kind == "bool":
-                    if not isinstance(value, bool):
-                        raise TypeError
-                    kwargs[key] = value
-                elif kind == "int":
-                    if isinstance(value, bool) or float(value) != int(value):
-                        raise TypeError
-                    kwargs[key] = int(value)
-                elif kind == "float":
-                    kwargs[key] = float(value)
-                elif kind == "float | None":
-                    kwargs[key] = None if value is None else float(value)
-                elif key == "orientation_mode" and isinstance(value, int) and not isinstance(value, bool):
-                    kwargs[key] = value
-                else:
-                    if not isinstance(value, str):
-                        raise TypeError
-                    kwargs[key] = value
-            except (TypeError, ValueError):
-                raise ConfigError(f"{source}: {key} has invalid value {value!r}") from None
-        return cls(**kwargs)
+        """Build from a flat dict (e.g. YAML), ignoring keys of other components (types and ranges checked)."""
+        return read_dataclass(cls, values, source=source)
