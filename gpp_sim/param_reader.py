@@ -11,6 +11,7 @@ line. Fields whose type is another dataclass are not read here: the caller passe
 
 from __future__ import annotations
 
+import re
 from dataclasses import fields
 from typing import Any, Mapping
 
@@ -115,10 +116,12 @@ def read_dataclass(cls, values: Mapping[str, Any], *, source: str, paths: Mappin
     kwargs.update(fixed or {})
     try:
         return cls(**kwargs)
-    except ConfigError as exc:     # a range check: its message starts with the field's name
+    except ConfigError as exc:     # a range check: its message names the field first
         text = str(exc)
-        key = text.split(" ", 1)[0].rstrip(":")
-        where = paths.get(key, key if key in kinds else None)
-        raise ConfigError(f"{source}: {where}: {text}" if where and where != key else f"{source}: {text}") from None
+        named = [(m.start(), k) for k in kinds for m in [re.search(rf"\b{re.escape(k)}\b", text)] if m]
+        key = min(named)[1] if named else None
+        where = paths.get(key, key) if key else None
+        raise ConfigError(f"{source}: {where}: {text}" if where and not text.startswith(where)
+                          else f"{source}: {text}") from None
     except TypeError as exc:
         raise ConfigError(f"{source}: {exc}") from None

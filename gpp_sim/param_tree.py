@@ -710,8 +710,7 @@ class _Reader:
         built: dict[str, Any] = {}
         config: dict[str, Any] = {}
         for part in self.parts:
-            built[part.key] = self._build_part(part, config)
-        config.update(self.used_leaves)
+            built[part.key] = self._build_part(part)
         gname, gmatch = self._registry("planner", "planner", SimParams.planner)
         cname, cmatch = self._registry("controller", "controller", SimParams.controller)
         g_layers = self.layers.get("global_costmap", GLOBAL_COSTMAP.layers)
@@ -734,8 +733,14 @@ class _Reader:
                                 plugin=gmatch)
         controller = ControllerConfig(name=cname, params=rpp, plugin=cmatch)
         explicit = frozenset(f"{_ALIAS.get(p, p)}.{k}" for p, vals in self.values.items() for k in vals)
-        built["sim"] = sim
-        built["controller"] = rpp
+        built.update(sim=sim, controller=rpp, global_update=g_update, local_update=l_update)
+        for part in self.parts:       # the values used, after the parts' objects are put together
+            obj, vals = built[part.key], self.values[part.key]
+            for name, src in part.field_sources().items():
+                value = getattr(obj, name)
+                config[vals[name][2] if name in vals else src.canonical(name)] = \
+                    [list(p) for p in value] if name == "footprint" and value else value
+        config.update(self.used_leaves)
         msgs = tuple({"path": p, "message": m} for _, p, m in self.warned)
         texts = tuple(f"{s}: {p}: {m}" if p else f"{s}: {m}" for s, p, m in self.warned)
         return SimConfig(global_costmap=built["global_costmap"], local_costmap=built["local_costmap"],
@@ -761,9 +766,8 @@ class _Reader:
             return value, None
         return default, None
 
-    def _build_part(self, part: Part, config: dict[str, Any]):
+    def _build_part(self, part: Part):
         vals = self.values[part.key]
-        fs = part.field_sources()
         raw = {k: v[0] for k, v in vals.items()}
         paths = {k: v[1] for k, v in vals.items()}
         sources = {v[3] for v in vals.values()}
@@ -787,12 +791,7 @@ class _Reader:
                 if out is not None:
                     raw[rule.field] = out[0]
                     self.warned.append((vals[rule.field][3], paths[rule.field], out[1]))
-        obj = read_dataclass(part.cls, raw, source=source, paths=paths, fixed=fixed)
-        for name, src in fs.items():
-            path = vals[name][2] if name in vals else src.canonical(name)
-            value = getattr(obj, name)
-            config[path] = [list(p) for p in value] if name == "footprint" and value else value
-        return obj
+        return read_dataclass(part.cls, raw, source=source, paths=paths, fixed=fixed)
 
 
 #: Part keys as the former ``SimConfig.given`` components.
