@@ -132,6 +132,11 @@ def _grow(bbox, r, c):
     bbox[3] = max(bbox[3], c + 1)
 
 
+#: Cells a point is snapped by before flooring: a hit rebuilt from (angle, range) lies some 1e-16 m
+#: off where it was, which moves a point on a cell boundary into the cell before it.
+_SNAP = 1e-9
+
+
 @njit(cache=True)
 def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max, clear_min, mark_max, mark_min,
            mark_depth, do_clear, do_mark, bbox):
@@ -162,8 +167,8 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
             continue
         s = min(1.0, clear_max / d)
         tx, ty = ox + dx * s, oy + dy * s
-        c1 = int(math.floor((tx - frame_x0) / res))
-        r1 = int(math.floor((ty - frame_y0) / res))
+        c1 = int(math.floor((tx - frame_x0) / res + _SNAP))
+        r1 = int(math.floor((ty - frame_y0) / res + _SNAP))
         # Bresenham from the cell clear_min along the ray to the clipped end cell, end cell included
         c = int(math.floor((ox + dx * (clear_min / d) - frame_x0) / res)) if clear_min > 0 else oc
         r = int(math.floor((oy + dy * (clear_min / d) - frame_y0) / res)) if clear_min > 0 else orow
@@ -192,8 +197,8 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
             continue
         # the cell the ray enters at the hit: half a cell past the hit point (the sensor's own cell at d = 0)
         f = 1.0 + mark_depth / d if d > 0 else 1.0
-        c = int(math.floor((ox + (ex[i] - ox) * f - frame_x0) / res))
-        r = int(math.floor((oy + (ey[i] - oy) * f - frame_y0) / res))
+        c = int(math.floor((ox + (ex[i] - ox) * f - frame_x0) / res + _SNAP))
+        r = int(math.floor((oy + (ey[i] - oy) * f - frame_y0) / res + _SNAP))
         if 0 <= r < h and 0 <= c < w and grid[r, c] != LETHAL:
             grid[r, c] = LETHAL
             _grow(bbox, r, c)

@@ -427,3 +427,39 @@ def test_did_you_mean_for_planner_and_map_names(capsys):
     assert main(["plan", "--map", "hospitl", "--start", "1", "1", "--goal", "6.5", "4"]) == 2
     err = capsys.readouterr().err
     assert "map file not found" in err and "did you mean hospital?" in err
+
+
+def _split_map(tmp_path):
+    from gpp_sim.maps import OccupancyMap
+
+    data = np.zeros((60, 100), np.int8)
+    data[:, 48:52] = 100                  # a wall across: no plan, so the run ends at once
+    return OccupancyMap.from_array(data, resolution=0.05).save(tmp_path / "split.yaml")
+
+
+def test_run_json_and_batch_rows_carry_config_and_parameter_warnings(tmp_path, capsys):
+    from gpp_sim.batch import run_scenario
+    from gpp_sim.scenarios import Scenario
+
+    split = _split_map(tmp_path)
+    params = _write(tmp_path, """
+        global_costmap:
+          global_costmap:
+            ros__parameters:
+              update_frequency: 2.0
+              not_a_key: 1
+    """)
+    out = tmp_path / "r.json"
+    assert main(["run", "--map", str(split), "--start", "1", "1.5", "0", "--goal", "4", "1.5", "0",
+                 "--params", str(params), "--json", str(out)]) == 1
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "no_plan"
+    assert doc["config"]["global_costmap.global_costmap.ros__parameters.update_frequency"] == 2.0
+    assert doc["parameter_warnings"] == [{"path": "global_costmap.global_costmap.ros__parameters.not_a_key",
+                                          "message": "unknown parameter, ignored"}]
+    with pytest.warns(ParameterWarning, match="not_a_key"):
+        row = run_scenario(Scenario("s", str(split), (1.0, 1.5, 0.0), (4.0, 1.5, 0.0), "gpp",
+                                    {"update_frequency": 2.0, "not_a_key": 1}))
+    assert row["status"] == "no_plan"
+    assert row["config"]["global_costmap.global_costmap.ros__parameters.update_frequency"] == 2.0
+    assert row["parameter_warnings"] == [{"path": "not_a_key", "message": "unknown parameter, ignored"}]
