@@ -16,7 +16,7 @@ as solid squares needs INSCRIBED wherever the inscribed circle would reach into 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np

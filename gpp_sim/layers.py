@@ -24,7 +24,7 @@ about as much as the scans' ray tracing; the local cost map is a small rolling w
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any, Iterable, Mapping
 
 import numpy as np

@@ -24,7 +24,7 @@ from __future__ import annotations
 import difflib
 import os
 import warnings
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import PurePosixPath
 from typing import Any, Callable, Iterable, Mapping
 
@@ -34,7 +34,7 @@ from .costmap import CostmapParams
 from .errors import ConfigError
 from .layers import GLOBAL_COSTMAP, LAYER_KINDS, LOCAL_COSTMAP, LayeredCostmapParams, ObstacleLayerParams
 from .navigator import NavigatorParams
-from .param_reader import kind_of, read_dataclass, readable_fields
+from .param_reader import coerce, kind_of, read_dataclass, readable_fields
 from .physics_pool import PoolParams
 from .planner.params import PlannerParams
 from .robot import BURGER
@@ -185,7 +185,6 @@ def _astar_check(v):
 
 
 _RPP = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
-_GC, _PC = "controller_server", "controller_server"
 _RPP_COLLISION = ("use_collision_detection", "max_allowed_time_to_collision_up_to_carrot")
 _SCAN = ("obstacle_max_range", "obstacle_min_range", "raytrace_max_range", "raytrace_min_range",
          "observation_persistence", "clearing", "marking")
@@ -247,11 +246,11 @@ def parts() -> tuple[Part, ...]:
                  ("max_angular_vel", BURGER.max_angular_speed, "rad/s"),
                  ("rotate_to_heading_angular_vel", BURGER.max_angular_speed, "rad/s")))),
         Part("goal_checker", GoalCheckerParams,
-             (Source(_GC, "general_goal_checker", ("goal_checker_plugins", "goal_checker_plugin"),
+             (Source("controller_server", "general_goal_checker", ("goal_checker_plugins", "goal_checker_plugin"),
                      {"SimpleGoalChecker": "simple", "StoppedGoalChecker": "stopped"},
                      fallback="nav2_controller::SimpleGoalChecker"),)),
         Part("progress_checker", ProgressCheckerParams,
-             (Source(_PC, "progress_checker", ("progress_checker_plugins", "progress_checker_plugin"),
+             (Source("controller_server", "progress_checker", ("progress_checker_plugins", "progress_checker_plugin"),
                      {"SimpleProgressChecker": "simple", "PoseProgressChecker": "pose"},
                      fallback="nav2_controller::SimpleProgressChecker"),)),
         Part("navigator", NavigatorParams,
@@ -414,13 +413,12 @@ class SimConfig:
                 return (f"{where} footprint polygon {[list(p) for p in cm.footprint]} (inscribed "
                         f"{cm.inscribed_radius:.3f} m, circumscribed {cm.circumscribed_radius:.3f} m)")
             return (f"{where} robot_radius {cm.robot_radius:g} m (a circle; the Burger's own radius is "
-                    f"{BURGER_RADIUS:g} m)")
+                    f"{CostmapParams().robot_radius:g} m)")
+        turning = ("the global cost map's footprint polygon" if self.global_costmap.footprint is not None
+                   else "the robot model's own footprint polygon")
         return {"planner": one(self.global_costmap, "global cost map"),
-                "controller": one(self.local_costmap, "local cost map") + "; turning in place is checked with the "
-                "footprint polygon " + ("above" if self.local_costmap.footprint else "of the Burger's ROS footprint")}
-
-
-BURGER_RADIUS = 0.105
+                "controller": one(self.local_costmap, "local cost map") + f"; turning in place and footprint "
+                f"clearing use {turning}"}
 
 
 # --------------------------------------------------------------------------- reader
@@ -438,7 +436,6 @@ class _Reader:
         self.matched: dict[str, tuple[str, str]] = {}           # part key -> (plugin type, registry name)
         self.layers: dict[str, tuple[str, ...]] = {}            # cost map node -> layer kinds loaded
         self._sources = [(p, s) for p in self.parts for s in p.sources]
-        self._flat_fields = {p.key: set(p.field_sources()) for p in self.parts if p.flat}
 
     # ---- messages
     def warn(self, path: str, text: str) -> None:
@@ -451,10 +448,9 @@ class _Reader:
         close = difflib.get_close_matches(key, sorted(set(known)), n=1, cutoff=0.7)
         self.warn(path, "unknown parameter, ignored" + (f" (did you mean {close[0]}?)" if close else ""))
 
-    def not_used(self, path: str, key: str, known: Iterable[str], extra: Mapping[str, str] = {}) -> None:
-        if key in extra:
-            self.warn(path, extra[key])
-        elif key in NOTES:
+    def not_used(self, path: str, key: str, known: Iterable[str]) -> None:
+        """Report a key no part reads: why, or that it is unknown (with the closest known name)."""
+        if key in NOTES:
             self.warn(path, NOTES[key])
         else:
             self.unknown(path, key, set(known) | set(NOTES))
@@ -468,7 +464,7 @@ class _Reader:
 
     # ---- flat
     def read_flat(self, mapping: Mapping[str, Any], prefix: str = "") -> None:
-        every = {k for keys in self._flat_fields.values() for k in keys}
+        every = {k for part in self.parts if part.flat for k in part.field_sources()}
         for key, value in mapping.items():
             path = f"{prefix}{key}"
             if not isinstance(key, str):
@@ -716,7 +712,6 @@ class _Reader:
         g_layers = self.layers.get("global_costmap", GLOBAL_COSTMAP.layers)
         l_layers = self.layers.get("local_costmap", LOCAL_COSTMAP.layers)
         g_update = replace(built["global_update"], layers=g_layers, obstacle_layer=built["global_obstacle_layer"])
-        local = built["local_update"]
         l_update = replace(built["local_update"], layers=l_layers, obstacle_layer=built["local_obstacle_layer"])
         gc, pc, rp = built["goal_checker"], built["progress_checker"], built["replan"]
         sim = replace(built["sim"], planner=gname, controller=cname, xy_goal_tolerance=gc.xy_goal_tolerance,
@@ -781,8 +776,6 @@ class _Reader:
             fixed = {"navigator": NavigatorParams(), "global_costmap": GLOBAL_COSTMAP, "local_costmap": LOCAL_COSTMAP}
         for rule in part.rules:
             if rule.field in raw:
-                from .param_reader import coerce
-
                 try:
                     value = coerce(raw[rule.field], readable_fields(part.cls)[rule.field])
                 except ValueError:

@@ -44,7 +44,7 @@ radius of any free cell of the map (computed when the pool is built).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
