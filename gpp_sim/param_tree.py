@@ -17,6 +17,28 @@ A flat mapping (``inflation_radius: 0.3``, a scenario's ``params:``, the project
 ``gpp_sim`` node) sends each key to every part that has a field of that name; its values
 are recorded under the part's path in Nav2's bringup file. With no file, ``config`` holds
 every part's defaults under those paths.
+
+Declaring a part (one entry in :func:`parts`; nothing else to edit for the reader)::
+
+    # node-level keys of behavior_server: every readable field of the dataclass, clamped to the robot
+    Part("behavior_server", BehaviorServerParams, (Source("behavior_server"),),
+         rules=(clamp("max_rotational_vel", BURGER.max_angular_speed, "rad/s", "TurtleBot3 Burger"),))
+    # a plugin chosen by type among a list (behavior_plugins: [spin, backup, ...])
+    Part("backup", BackUpParams, (Source("behavior_server", "backup", ("behavior_plugins",),
+                                         {"BackUp": "backup"}, by_type=True),))
+    # the controller plugin: the first of controller_plugins; its registry name runs when it matches
+    Part("dwb", DWBParams, (Source("controller_server", "FollowPath", ("controller_plugins",),
+                                   {"DWBLocalPlanner": "dwb"}),), role="controller")
+
+The part's object is then ``SimConfig.parts[key]`` (with ``role="controller"`` also
+``SimConfig.controller.params`` when its plugin is the one loaded); its used keys land in
+``config``, the keys of its namespace it does not read in ``parameter_warnings``. ``Source``
+takes ``fields=`` to read only some fields there (the rest from a later source, e.g.
+``Source("gpp_sim")`` for project keys), ``scan_fields=`` for keys in an obstacle layer's
+observation source, ``nested=True`` for cost-map nodes; ``Rule(field, check)`` replaces a
+value with a message (``clamp`` is one); ``base=`` gives defaults other than the class's.
+Flat files and scenario ``params`` reach every field of a part by its name (``flat=False``
+opts out).
 """
 
 from __future__ import annotations
@@ -149,6 +171,7 @@ class Part:
     rules: tuple[Rule, ...] = ()
     flat: bool = True
     base: Any = None          # an instance whose values are the part's defaults (None: the class's)
+    role: str | None = None   # "planner" / "controller": a matched plugin makes its registry name the one that runs
 
     def field_sources(self) -> dict[str, Source]:
         """Each readable field -> the source that holds it (the first that names it)."""
@@ -231,7 +254,7 @@ def parts() -> tuple[Part, ...]:
         Part("local_obstacle_layer", ObstacleLayerParams, _obstacle_source("local_costmap", "voxel_layer")),
         Part("planner", PlannerParams,
              (Source("planner_server", "GridBased", ("planner_plugins",), _planner_types(),
-                     fallback=f"the project's default planner ({SimParams.planner})"),)),
+                     fallback=f"the project's default planner ({SimParams.planner})"),), role="planner"),
         Part("planner_server", PlannerServerParams,
              (Source("planner_server", "GridBased", ("planner_plugins",), _planner_types()),),
              rules=(Rule("use_astar", _astar_check),)),
@@ -244,7 +267,7 @@ def parts() -> tuple[Part, ...]:
                  ("regulated_linear_scaling_min_speed", BURGER.max_linear_speed, "m/s"),
                  ("min_approach_linear_velocity", BURGER.max_linear_speed, "m/s"),
                  ("max_angular_vel", BURGER.max_angular_speed, "rad/s"),
-                 ("rotate_to_heading_angular_vel", BURGER.max_angular_speed, "rad/s")))),
+                 ("rotate_to_heading_angular_vel", BURGER.max_angular_speed, "rad/s"))), role="controller"),
         Part("goal_checker", GoalCheckerParams,
              (Source("controller_server", "general_goal_checker", ("goal_checker_plugins", "goal_checker_plugin"),
                      {"SimpleGoalChecker": "simple", "StoppedGoalChecker": "stopped"},
@@ -270,6 +293,14 @@ def parts() -> tuple[Part, ...]:
 
 #: Nodes with no counterpart here: reported once each, never read.
 UNMODELLED_NODES = {
+    **{n: "a ROS helper node" for n in (
+        "bt_navigator_navigate_through_poses_rclcpp_node", "bt_navigator_navigate_to_pose_rclcpp_node",
+        "controller_server_rclcpp_node", "planner_server_rclcpp_node", "global_costmap_client",
+        "local_costmap_client")},
+    **{n: "costmap filters (keepout, speed) are not simulated" for n in (
+        "keepout_filter_mask_server", "keepout_costmap_filter_info_server", "speed_filter_mask_server",
+        "speed_costmap_filter_info_server", "costmap_filter_info_server", "filter_mask_server")},
+    "recoveries_server": "the older name of behavior_server; rename the node to have its keys read",
     "amcl": "localisation is the simulator's pose or wheel odometry (localization)",
     "map_server": "the map is the --map / scenario map", "map_saver": "no maps are saved",
     "smoother_server": "plans are followed as the planner gives them (no smoother)",
@@ -565,8 +596,11 @@ class _Reader:
                 names = list(_DEFAULT_PLUGINS.get(node, ())) if by_type else [fixed_ns or members[0][1].namespace]
             for n in names:
                 listed_all.setdefault(n, list_key or "")
-            if by_type:
+            if by_type and node in _DEFAULT_PLUGINS:
                 self._layers(node, path, names, members, params, claimed)
+                continue
+            if by_type:
+                self._typed(path, names, members, params, claimed)
                 continue
             if list_key is not None and len(names) > 1:
                 self.warn(f"{path}.{list_key}", f"{len(names)} plugins listed ({', '.join(names)}); the first, "
@@ -662,6 +696,23 @@ class _Reader:
             else:
                 self.not_used(kpath, key, set(fields_of) | set(scan_of))
 
+    def _typed(self, path: str, names: list[str], members, params, claimed) -> None:
+        """Each listed plugin read by the parts whose types include its class (behaviours and the like)."""
+        for ns in names:
+            if ns not in params:
+                continue
+            npath = f"{path}.{ns}"
+            plugin = self._plugin(params[ns], npath)
+            cls_name = _plugin_class(plugin)
+            readers = [(p, s) for p, s in members if cls_name in (s.types or {})]
+            claimed.add(ns)
+            if not readers:
+                self.warn(npath, f"plugin {plugin} is not modelled; not run")
+                continue
+            for part, src in readers:
+                self.matched[part.key] = (plugin, src.types[cls_name])
+            self._block(npath, params[ns], readers)
+
     def _layers(self, node: str, path: str, names: list[str], members, params, claimed) -> None:
         """A cost map's ``plugins``: each listed layer read by the part modelling its type."""
         kinds: list[str] = []
@@ -707,8 +758,8 @@ class _Reader:
         config: dict[str, Any] = {}
         for part in self.parts:
             built[part.key] = self._build_part(part)
-        gname, gmatch = self._registry("planner", "planner", SimParams.planner)
-        cname, cmatch = self._registry("controller", "controller", SimParams.controller)
+        gname, gmatch, _ = self._registry("planner", SimParams.planner)
+        cname, cmatch, ckey = self._registry("controller", SimParams.controller)
         g_layers = self.layers.get("global_costmap", GLOBAL_COSTMAP.layers)
         l_layers = self.layers.get("local_costmap", LOCAL_COSTMAP.layers)
         g_update = replace(built["global_update"], layers=g_layers, obstacle_layer=built["global_obstacle_layer"])
@@ -719,16 +770,16 @@ class _Reader:
                       movement_time_allowance=pc.movement_time_allowance, replan_distance=rp.replan_distance,
                       max_replans=rp.max_replans, navigator=built["navigator"], global_costmap=g_update,
                       local_costmap=l_update, local_costmap_costs=built["local_costmap"])
-        rpp = built["controller"]
-        given = self.values["controller"]
-        rpp = replace(rpp, controller_frequency=sim.controller_frequency,
+        given = self.values["controller"]     # RPP takes the goal checker's tolerances unless FollowPath sets them
+        rpp = replace(built["controller"], controller_frequency=sim.controller_frequency,
                       **{k: getattr(gc, k) for k in ("xy_goal_tolerance", "yaw_goal_tolerance") if k not in given})
+        built["controller"] = rpp
         ps = built["planner_server"]
         planner = PlannerConfig(name=gname, params=built["planner"], tolerance=ps.tolerance, use_astar=ps.use_astar,
                                 plugin=gmatch)
-        controller = ControllerConfig(name=cname, params=rpp, plugin=cmatch)
+        controller = ControllerConfig(name=cname, params=built[ckey], plugin=cmatch)
         explicit = frozenset(f"{_ALIAS.get(p, p)}.{k}" for p, vals in self.values.items() for k in vals)
-        built.update(sim=sim, controller=rpp, global_update=g_update, local_update=l_update)
+        built.update(sim=sim, global_update=g_update, local_update=l_update)
         for part in self.parts:       # the values used, after the parts' objects are put together
             obj, vals = built[part.key], self.values[part.key]
             for name, src in part.field_sources().items():
@@ -743,23 +794,28 @@ class _Reader:
                          sim=sim, world=built["world"], pool=built["pool"], parts=built, config=config,
                          parameter_warnings=msgs, warnings=texts, explicit=explicit)
 
-    def _registry(self, part: str, flat_key: str, default: str) -> tuple[str, str | None]:
-        """The registry name of ``part`` (planner / controller): a matched plugin's, else the flat key's."""
-        if part in self.matched:
-            plugin, name = self.matched[part]
-            return name, plugin
+    def _registry(self, role: str, default: str) -> tuple[str, str | None, str]:
+        """(registry name, plugin type, part key) of what runs as ``role``: the part whose plugin matched,
+        else the flat ``planner`` / ``controller`` key (its part: the one whose types name it), else the default."""
+        cast = [p for p in self.parts if p.role == role]
+        for part in cast:
+            if part.key in self.matched:
+                plugin, name = self.matched[part.key]
+                return name, plugin, part.key
+        name = default
         sim_vals = self.values["sim"]
-        if flat_key in sim_vals:
-            value, path, _, source = sim_vals[flat_key]
+        if role in sim_vals:
+            value, path, _, source = sim_vals[role]
             if not isinstance(value, str):
-                raise ConfigError(f"{source}: {path}: expected a string ({flat_key} name), got {kind_of(value)}")
-            if part == "planner":
+                raise ConfigError(f"{source}: {path}: expected a string ({role} name), got {kind_of(value)}")
+            if role == "planner":
                 from .planner import PLANNERS
 
                 if value not in PLANNERS:
                     raise ConfigError(f"{source}: {path}: {_unknown_name('planner', value, PLANNERS)}")
-            return value, None
-        return default, None
+            name = value
+        owner = next((p.key for p in cast for s in p.sources if name in (s.types or {}).values()), cast[0].key)
+        return name, None, owner
 
     def _build_part(self, part: Part):
         vals = self.values[part.key]
