@@ -222,12 +222,16 @@ def _planner_types() -> dict[str, str]:
     return {"NavfnPlanner": "navfn", **{name: name for name in PLANNERS}}
 
 
+#: The cost map node's own keys (costmap_2d reads track_unknown_space and lethal_cost_threshold there).
+_COSTMAP_NODE_KEYS = ("robot_radius", "footprint", "track_unknown_space", "lethal_cost_threshold")
+
+
 def _costmap_sources(node: str, node_fields: tuple[str, ...]) -> tuple[Source, ...]:
     return (Source(node, nested=True, fields=node_fields),
             Source(node, "inflation_layer", ("plugins",), {"InflationLayer": "inflation"}, by_type=True, nested=True,
                    fields=("inflation_radius", "cost_scaling_factor", "inflate_unknown")),
             Source(node, "static_layer", ("plugins",), {"StaticLayer": "static"}, by_type=True, nested=True,
-                   fields=("lethal_cost_threshold",)),
+                   fields=()),
             Source("gpp_sim", fields=("solid_cells",)))
 
 
@@ -241,12 +245,12 @@ def parts() -> tuple[Part, ...]:
     burger = "TurtleBot3 Burger"
     return (
         Part("global_costmap", CostmapParams,
-             _costmap_sources("global_costmap", ("robot_radius", "footprint", "track_unknown_space"))),
+             _costmap_sources("global_costmap", _COSTMAP_NODE_KEYS)),
         Part("global_update", LayeredCostmapParams,
              (Source("global_costmap", nested=True, fields=("update_frequency",)),), base=GLOBAL_COSTMAP),
         Part("global_obstacle_layer", ObstacleLayerParams, _obstacle_source("global_costmap", "obstacle_layer")),
         Part("local_costmap", CostmapParams,
-             _costmap_sources("local_costmap", ("robot_radius", "footprint", "track_unknown_space"))),
+             _costmap_sources("local_costmap", _COSTMAP_NODE_KEYS)),
         Part("local_update", LayeredCostmapParams,
              (Source("local_costmap", nested=True,
                      fields=("update_frequency", "width", "height", "resolution", "rolling_window")),),
@@ -349,6 +353,10 @@ NOTES.update({
     "navigators": "not modelled: one NavigateToPose per run",
     "filters": "not modelled: costmap filters (keepout, speed) are not simulated",
     "path_handler_plugins": "not modelled: the plan is followed as the planner gives it (no path handler)",
+    "restore_cleared_footprint": "not modelled: the footprint is cleared by the obstacle layer",
+    "trinary_costmap": "not modelled: map values are read trinary (map_server's rule)",
+    "unknown_cost_value": "not modelled: unknown map cells are map_server's -1",
+    "use_maximum": "not modelled: layers combine by maximum",
     "origin_x": "replaced by the map's origin", "origin_y": "replaced by the map's origin",
 })
 #: Plugin lists whose plugins the project runs its own way, and what happens to their blocks.
@@ -458,9 +466,9 @@ class SimConfig:
 class _Reader:
     """Collects each part's field values with their paths from one or more mappings."""
 
-    def __init__(self, source: str):
+    def __init__(self, source: str, extra_parts: tuple[Part, ...] = ()):
         self.source = source
-        self.parts = parts()
+        self.parts = parts() + tuple(extra_parts)
         self.values: dict[str, dict[str, tuple[Any, str, str, str]]] = {p.key: {} for p in self.parts}
         self.warned: list[tuple[str, str, str]] = []          # (source, path, message)
         self.used_leaves: dict[str, Any] = {}                   # selection keys (plugins lists, plugin types)
@@ -674,7 +682,7 @@ class _Reader:
                                                           "is the simulated lidar scan, the others are not read")
         for key, value in block.items():
             kpath = f"{npath}.{key}"
-            if key in ("plugin", "observation_sources"):
+            if key in ("plugin", "observation_sources") or f"{npath}.{key}" in self.used_leaves:
                 continue
             if key in fields_of:
                 for part in fields_of[key]:
@@ -742,6 +750,13 @@ class _Reader:
             if kind == "static" and node == "local_costmap":
                 self.warn(npath, "a static layer in the local cost map is not simulated; not run")
                 continue
+            if kind != "obstacle" and "enabled" in block:     # the obstacle layer's enabled is its own field
+                self.used_leaves[f"{npath}.enabled"] = block["enabled"]
+                if block["enabled"] is False:
+                    self.warn(npath, f"the {kind} layer is disabled (enabled: false): not run")
+                    continue
+                if block["enabled"] is not True:
+                    raise self.error(f"{npath}.enabled", f"expected true or false, got {kind_of(block['enabled'])}")
             kinds.append(kind)
             for part, _src in readers:
                 self.matched[part.key] = (plugin, kind)
@@ -749,7 +764,7 @@ class _Reader:
         self.layers[node] = tuple(k for k in kinds if k)
         for kind in ("static", "inflation"):
             if node == "global_costmap" and kind not in self.layers[node]:
-                self.warn(f"{path}.plugins", f"no {kind} layer listed: the global cost map is the map's inflated "
+                self.warn(f"{path}.plugins", f"no {kind} layer loaded: the global cost map is the map's inflated "
                                              f"cost map here (the MuJoCo world is built from it), so it runs anyway")
 
     # ---- build
@@ -883,11 +898,13 @@ def _read(doc: Any, reader: _Reader) -> None:
 
 
 def load_config(path: str | os.PathLike | None = None, *, overrides: Mapping[str, Any] | None = None,
-                defaults: Mapping[str, Any] | None = None, source: str | None = None) -> SimConfig:
+                defaults: Mapping[str, Any] | None = None, source: str | None = None,
+                extra_parts: tuple[Part, ...] = ()) -> SimConfig:
     """Read a parameter file (Nav2 or flat) into one SimConfig: ``defaults`` (flat, e.g. a
     scenario's ``params``) first, then the file, then ``overrides`` (flat, command-line options).
-    Each warning is also issued as a :class:`ParameterWarning` (the CLI prints one line each)."""
-    reader = _Reader("scenario params")
+    Each warning is also issued as a :class:`ParameterWarning` (the CLI prints one line each).
+    ``extra_parts``: parts read beside :func:`parts` (to try a declaration before adding it there)."""
+    reader = _Reader("scenario params", extra_parts)
     if defaults:
         _read(dict(defaults), reader)
     if path is not None:
@@ -900,9 +917,10 @@ def load_config(path: str | os.PathLike | None = None, *, overrides: Mapping[str
     return _built(reader)
 
 
-def config_from_mapping(values: Mapping[str, Any] | None, *, source: str = "parameters") -> SimConfig:
+def config_from_mapping(values: Mapping[str, Any] | None, *, source: str = "parameters",
+                        extra_parts: tuple[Part, ...] = ()) -> SimConfig:
     """The SimConfig of an in-memory mapping (Nav2 or flat), e.g. a scenario's ``params``."""
-    reader = _Reader(source)
+    reader = _Reader(source, extra_parts)
     _read(dict(values or {}), reader)
     return _built(reader)
 

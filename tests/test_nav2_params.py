@@ -463,3 +463,61 @@ def test_run_json_and_batch_rows_carry_config_and_parameter_warnings(tmp_path, c
     assert row["status"] == "no_plan"
     assert row["config"]["global_costmap.global_costmap.ros__parameters.update_frequency"] == 2.0
     assert row["parameter_warnings"] == [{"path": "not_a_key", "message": "unknown parameter, ignored"}]
+
+
+def test_a_part_declared_once_is_filled_recorded_and_its_other_keys_reported():
+    """The declaration contract other parts wire in by: a node-level source and a plugin chosen
+    by type from a list; the reader fills the dataclass, records used leaves, reports the rest."""
+    from dataclasses import dataclass
+
+    from gpp_sim.param_tree import Part, Source, clamp
+
+    @dataclass(frozen=True)
+    class Spinning:
+        cycle_frequency: float = 10.0
+        simulate_ahead_time: float = 2.0
+
+    @dataclass(frozen=True)
+    class Backing:
+        minimum_speed: float = 0.1
+        acceleration_limit: float = 2.5
+
+    extra = (Part("spinning", Spinning, (Source("behavior_server"),),
+                  rules=(clamp("cycle_frequency", 20.0, "Hz", "controller"),)),
+             Part("backing", Backing, (Source("behavior_server", "backup", ("behavior_plugins",),
+                                              {"BackUp": "backup"}, by_type=True),)))
+    doc = {"behavior_server": {"ros__parameters": {
+        "cycle_frequency": 50.0, "behavior_plugins": ["spin", "backup"],
+        "spin": {"plugin": "nav2_behaviors::Spin"},
+        "backup": {"plugin": "nav2_behaviors::BackUp", "minimum_speed": 0.05, "odd": 1}}}}
+    with pytest.warns(ParameterWarning):
+        c = config_from_mapping(doc, extra_parts=extra)
+    base = "behavior_server.ros__parameters"
+    assert c.parts["spinning"] == Spinning(cycle_frequency=20.0) and c.parts["backing"] == Backing(minimum_speed=0.05)
+    assert c.config[f"{base}.cycle_frequency"] == 20.0 and c.config[f"{base}.simulate_ahead_time"] == 2.0
+    assert c.config[f"{base}.backup.minimum_speed"] == 0.05 and c.config[f"{base}.backup.plugin"] == \
+        "nav2_behaviors::BackUp"
+    msgs = {w["path"]: w["message"] for w in c.parameter_warnings}
+    assert msgs[f"{base}.cycle_frequency"] == "50 Hz is beyond the controller's 20 Hz; clamped to 20"
+    assert msgs[f"{base}.backup.odd"] == "unknown parameter, ignored"
+    assert msgs[f"{base}.spin"] == "plugin nav2_behaviors::Spin is not modelled; not run"
+
+
+def test_a_disabled_inflation_layer_does_not_run_in_the_local_cost_map(tmp_path):
+    from gpp_sim.layers import LocalCostmap
+
+    path = _write(tmp_path, """
+        local_costmap:
+          local_costmap:
+            ros__parameters:
+              plugins: ["obstacle_layer", "inflation_layer"]
+              obstacle_layer: {plugin: "nav2_costmap_2d::ObstacleLayer"}
+              inflation_layer: {plugin: "nav2_costmap_2d::InflationLayer", enabled: false, inflation_radius: 0.4}
+    """)
+    with pytest.warns(ParameterWarning, match="inflation_layer: the inflation layer is disabled"):
+        c = load_config(path)
+    assert c.sim.local_costmap.layers == ("obstacle",)
+    local = LocalCostmap(c.local_costmap, c.sim.local_costmap)
+    local.update([LidarScan(0.0, np.array([0.0]), np.array([1.0]), np.array([1.0, 1.0, 0.18]), np.eye(3))],
+                 (1.0, 1.0, 0.0))
+    assert (local.cost == LETHAL).sum() == 1 and set(np.unique(local.cost)) == {0, LETHAL}
