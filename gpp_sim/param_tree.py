@@ -475,6 +475,7 @@ class _Reader:
         self.matched: dict[str, tuple[str, str]] = {}           # part key -> (plugin type, registry name)
         self.layers: dict[str, tuple[str, ...]] = {}            # cost map node -> layer kinds loaded
         self._sources = [(p, s) for p in self.parts for s in p.sources]
+        self._fields = {p.key: p.field_sources() for p in self.parts}
 
     # ---- messages
     def warn(self, path: str, text: str) -> None:
@@ -503,14 +504,14 @@ class _Reader:
 
     # ---- flat
     def read_flat(self, mapping: Mapping[str, Any], prefix: str = "") -> None:
-        every = {k for part in self.parts if part.flat for k in part.field_sources()}
+        every = {k for part in self.parts if part.flat for k in self._fields[part.key]}
         for key, value in mapping.items():
             path = f"{prefix}{key}"
             if not isinstance(key, str):
                 raise self.error(path, "parameter names must be strings")
             hit = False
             for part in self.parts:
-                fs = part.field_sources()
+                fs = self._fields[part.key]
                 if part.flat and key in fs:
                     self.put(part.key, key, value, path, path if prefix else fs[key].canonical(key))
                     hit = True
@@ -578,7 +579,7 @@ class _Reader:
         known: set[str] = set()
         # node-level fields
         for part, src in here:
-            fs = part.field_sources()
+            fs = self._fields[part.key]
             names = [k for k, s in fs.items() if s is src] if src.namespace is None else []
             known.update(names)
             for name in names:
@@ -668,7 +669,7 @@ class _Reader:
         fields_of = {}
         scan_of = {}
         for part, src in readers:
-            for name, s in part.field_sources().items():
+            for name, s in self._fields[part.key].items():
                 if s is src:
                     (scan_of if name in src.scan_fields else fields_of).setdefault(name, []).append(part)
         if "plugin" in block:
@@ -797,7 +798,7 @@ class _Reader:
         built.update(sim=sim, global_update=g_update, local_update=l_update)
         for part in self.parts:       # the values used, after the parts' objects are put together
             obj, vals = built[part.key], self.values[part.key]
-            for name, src in part.field_sources().items():
+            for name, src in self._fields[part.key].items():
                 value = getattr(obj, name)
                 config[vals[name][2] if name in vals else src.canonical(name)] = \
                     [list(p) for p in value] if name == "footprint" and value else value
