@@ -123,11 +123,15 @@ def test_bad_parameters_name_the_field(kwargs, field):
 
 
 def test_from_mapping_reads_nav2_names_and_rejects_bad_types():
-    p = CostmapParams.from_mapping({"inflation_radius": 0.3, "cost_scaling_factor": "4", "inflate_unknown": True,
+    p = CostmapParams.from_mapping({"inflation_radius": 0.3, "cost_scaling_factor": 4, "inflate_unknown": True,
                                     "desired_linear_vel": 0.5})
     assert (p.inflation_radius, p.cost_scaling_factor, p.inflate_unknown) == (0.3, 4.0, True)
+    assert isinstance(p.cost_scaling_factor, float)
     with pytest.raises(ConfigError, match="inflate_unknown"):
         CostmapParams.from_mapping({"inflate_unknown": "yes"}, source="p.yaml")
+    # a quoted number is a string, as ROS reads a parameter file (one reader for every part)
+    with pytest.raises(ConfigError, match=r"p.yaml: cost_scaling_factor: expected a number, got a string \('4'\)"):
+        CostmapParams.from_mapping({"cost_scaling_factor": "4"}, source="p.yaml")
 
 
 @pytest.mark.parametrize("solid", [False, True])
