@@ -25,8 +25,7 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from .errors import ConfigError
-from .nav2_plugin_params import PluginParams
+from .nav2_plugin_params import PluginParams, make_plugin
 
 __all__ = ["GOAL_CHECKERS", "SimpleGoalChecker", "SimpleGoalCheckerParams", "StoppedGoalChecker",
            "StoppedGoalCheckerParams", "make_goal_checker", "path_length", "shortest_angular_distance"]
@@ -165,8 +164,4 @@ GOAL_CHECKERS: Mapping[str, type] = {"SimpleGoalChecker": SimpleGoalChecker, "St
 def make_goal_checker(plugin: str = "SimpleGoalChecker", values: Mapping[str, Any] | None = None, *,
                       source: str = "goal_checker") -> SimpleGoalChecker:
     """The goal checker ``plugin`` (``nav2_controller::`` prefix optional) with ``values``' parameters."""
-    name = plugin.split("::")[-1]
-    cls = GOAL_CHECKERS.get(name)
-    if cls is None:
-        raise ConfigError(f"{source}: unknown goal checker plugin {plugin!r} (known: {', '.join(GOAL_CHECKERS)})")
-    return cls(cls.params_type.from_mapping(values or {}, source=source))
+    return make_plugin(GOAL_CHECKERS, plugin, values, kind="goal checker", source=source)

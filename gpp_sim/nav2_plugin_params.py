@@ -46,3 +46,13 @@ class PluginParams:
             return cls(**{k: v for k, v in values.items() if k in names})
         except (ConfigError, TypeError) as exc:
             raise ConfigError(f"{source}: {exc}") from None
+
+
+def make_plugin(registry: Mapping[str, type], plugin: str, values: Mapping[str, Any] | None, *, kind: str,
+                source: str):
+    """An instance of the class ``registry`` names ``plugin`` (a ``package::`` prefix is dropped), built
+    with its ``params_type`` from ``values``."""
+    cls = registry.get(plugin.split("::")[-1])
+    if cls is None:
+        raise ConfigError(f"{source}: unknown {kind} plugin {plugin!r} (known: {', '.join(registry)})")
+    return cls(cls.params_type.from_mapping(values or {}, source=source))

@@ -15,9 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, Mapping
 
-from .errors import ConfigError
 from .goal_checkers import shortest_angular_distance
-from .nav2_plugin_params import PluginParams
+from .nav2_plugin_params import PluginParams, make_plugin
 
 __all__ = ["PROGRESS_CHECKERS", "PoseProgressChecker", "PoseProgressCheckerParams", "SimpleProgressChecker",
            "SimpleProgressCheckerParams", "make_progress_checker"]
@@ -95,9 +94,4 @@ PROGRESS_CHECKERS: Mapping[str, type] = {"SimpleProgressChecker": SimpleProgress
 def make_progress_checker(plugin: str = "SimpleProgressChecker", values: Mapping[str, Any] | None = None, *,
                           source: str = "progress_checker") -> SimpleProgressChecker:
     """The progress checker ``plugin`` (``nav2_controller::`` prefix optional) with ``values``' parameters."""
-    name = plugin.split("::")[-1]
-    cls = PROGRESS_CHECKERS.get(name)
-    if cls is None:
-        raise ConfigError(f"{source}: unknown progress checker plugin {plugin!r} "
-                          f"(known: {', '.join(PROGRESS_CHECKERS)})")
-    return cls(cls.params_type.from_mapping(values or {}, source=source))
+    return make_plugin(PROGRESS_CHECKERS, plugin, values, kind="progress checker", source=source)
