@@ -10,11 +10,10 @@ Perception mode (the default):
   it was planned: from a point on the plan, the same cost map gives the same path again, one
   cheaper only under the plan keeps it the best, and planning a building-sized map every
   second would cost more than the physics;
-- FollowPath with RPP's collision detection: the command is projected ahead for up to
-  ``max_allowed_time_to_collision_up_to_carrot`` (and no farther than the carrot) on the
-  local cost map, a turn in place by RPP's angular step with the footprint polygon's
-  edges checked (its corners sweep past the radius the cost map inflates by); a
-  collision ahead holds the robot, and after the controller server's
+- FollowPath with RPP's collision detection (``gpp_sim.rpp_collision``): the current pose
+  and the command projected ahead for up to ``max_allowed_time_to_collision_up_to_carrot``
+  (and no farther than the carrot) on the local cost map, reversing and turning in place
+  included, the footprint's cost judged at every pose; a collision ahead holds the robot, and after the controller server's
   ``failure_tolerance`` FollowPath fails; so does the progress checker. A FollowPath
   failure clears the local cost map and retries once (RecoveryNode(1) with
   ClearLocalCostmap);
@@ -37,11 +36,11 @@ from dataclasses import dataclass, fields
 from typing import Any, Callable, Mapping
 
 import numpy as np
-from .kernels import njit
 
 from .checkers import ProgressChecker, angle_diff
-from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
+from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION, Costmap
 from .errors import ConfigError, InvalidPoseError, NoPathError
+from .rpp_collision import RppCollisionParams, is_collision_imminent
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
 
@@ -88,88 +87,13 @@ class NavigatorParams:
 
 
 def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float,
-                    footprint: np.ndarray | None = None) -> bool:
-    """RPP's isCollisionImminent on the local cost map: step the command (v, w) forward in
-    cell-sized steps for up to ``max_time`` seconds and ``horizon_m`` metres; a pose whose
-    cell is INSCRIBED or LETHAL (unknown and outside the window count as free) collides.
-    A turn in place (|v| < 0.01, |w| > 0.01) is stepped by the angle that moves the
-    ``footprint``'s farthest point by half a cell, and collides where an edge of the
-    footprint polygon (base frame, (n, 2)) crosses a LETHAL cell: the centre cell never
-    changes while turning, the corners do."""
-    f = local.frame
-    if abs(v) < 0.01:
-        if abs(w) <= 0.01 or footprint is None:
-            return False
-        return _turn_collides(local.cost, f.origin_x, f.origin_y, f.resolution, footprint, float(pose[0]),
-                              float(pose[1]), float(pose[2]), float(w), float(max_time))
-    return _collision_ahead(local.cost, f.origin_x, f.origin_y, f.resolution, float(pose[0]), float(pose[1]),
-                            float(pose[2]), float(v), float(w), float(horizon_m), float(max_time))
-
-
-@njit(cache=True)
-def _edges_on_lethal(cost, ox, oy, res, poly, x, y, th):
-    """Whether an edge of ``poly`` placed at (x, y, th) crosses a LETHAL cell (Bresenham between
-    the vertices' cells, as costmap_2d's footprint cost walks them; cells off the grid are free)."""
-    h, wd = cost.shape
-    n = poly.shape[0]
-    c, s = math.cos(th), math.sin(th)
-    for k in range(n):
-        ax, ay = poly[k, 0], poly[k, 1]
-        bx, by = poly[(k + 1) % n, 0], poly[(k + 1) % n, 1]
-        c0 = int(math.floor((x + c * ax - s * ay - ox) / res))
-        r0 = int(math.floor((y + s * ax + c * ay - oy) / res))
-        c1 = int(math.floor((x + c * bx - s * by - ox) / res))
-        r1 = int(math.floor((y + s * bx + c * by - oy) / res))
-        dc, dr = abs(c1 - c0), abs(r1 - r0)
-        sc = 1 if c1 >= c0 else -1
-        sr = 1 if r1 >= r0 else -1
-        err = dc - dr
-        while True:
-            if 0 <= r0 < h and 0 <= c0 < wd and cost[r0, c0] == LETHAL:
-                return True
-            if c0 == c1 and r0 == r1:
-                break
-            e2 = 2 * err
-            if e2 > -dr:
-                err -= dr
-                c0 += sc
-            if e2 < dc:
-                err += dc
-                r0 += sr
-    return False
-
-
-@njit(cache=True)
-def _turn_collides(cost, ox, oy, res, poly, x, y, th, w, max_time):
-    r_max = 0.0
-    for k in range(poly.shape[0]):
-        r_max = max(r_max, math.hypot(poly[k, 0], poly[k, 1]))
-    dt = 2.0 * math.sin(0.5 * res / r_max) / abs(w)
-    i = 1
-    while i * dt < max_time:
-        i += 1
-        th += dt * w
-        if _edges_on_lethal(cost, ox, oy, res, poly, x, y, th):
-            return True
-    return False
-
-
-@njit(cache=True)
-def _collision_ahead(cost, ox, oy, res, x, y, th, v, w, horizon_m, max_time):
-    h, wd = cost.shape
-    dt = res / abs(v)
-    t = 0.0
-    while True:
-        t += dt
-        if t > max_time or abs(v) * t > horizon_m + 1e-9:
-            return False
-        x += v * math.cos(th) * dt
-        y += v * math.sin(th) * dt
-        th += w * dt
-        c = int(math.floor((x - ox) / res))
-        r = int(math.floor((y - oy) / res))
-        if 0 <= r < h and 0 <= c < wd and INSCRIBED <= cost[r, c] < NO_INFORMATION:
-            return True
+                    footprint: np.ndarray | None = None, dist_to_path_end: float = math.inf) -> bool:
+    """RPP's isCollisionImminent on the local cost map (:mod:`gpp_sim.rpp_collision`): the current
+    pose, then the command (v, w) projected for up to ``max_time`` s and no farther than
+    ``horizon_m`` (the carrot), reversing and turning in place included, each pose judged by the
+    ``footprint`` polygon's cost (base frame, (n, 2); None: the cost map's own footprint)."""
+    params = RppCollisionParams(max_allowed_time_to_collision_up_to_carrot=max_time)
+    return is_collision_imminent(local, pose, v, w, horizon_m, dist_to_path_end, params, footprint)
 
 
 class _Behavior:
@@ -388,12 +312,11 @@ class Navigator:
         cmd = self.controller.command(pose, meas, t)
         self.cross_track.append(float(self.controller.cross_track_error))
         p = self.params
-        turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01 and self.footprint is not None
-        if p.use_collision_detection and self.local is not None and (cmd[0] > 0.0 or turning):
+        if p.use_collision_detection and self.local is not None:
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
-                               self.footprint):
+                               self.footprint, getattr(self.controller, "remaining_m", math.inf)):
                 if self._blocked_since is None:
                     self._blocked_since = t
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gpp_sim.cli import main
-from gpp_sim.costmap import INSCRIBED, LETHAL, CostmapParams
+from gpp_sim.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError
 from gpp_sim.grid import GridFrame
 from gpp_sim.layers import GlobalCostmap, LocalCostmap, ObstacleLayer, ObstacleLayerParams
@@ -420,12 +420,12 @@ def test_actor_distance_with_a_floor_is_exact_below_it():
 
 def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     """RPP projects a turn in place by the angle that moves the footprint's farthest point half
-    a cell and checks the polygon's edges: a lethal cell beyond the robot_radius circle (never
-    under the centre, never under the standing footprint's edges) holds a turn towards it,
-    not the opposite turn, and nothing holds it without a footprint (as before)."""
-    from types import SimpleNamespace
-
-    from gpp_sim.navigator import _edges_on_lethal, collision_ahead
+    a cell and checks the footprint's cost at each pose: a lethal cell beyond the robot_radius
+    circle (never under the centre, never under the standing footprint's edges) holds a turn
+    towards it, not the opposite turn; the cost map's own circular footprint (robot_radius, no
+    polygon) is judged on its centre cell, which a turn never moves."""
+    from gpp_sim.footprint_check import footprint_cost
+    from gpp_sim.navigator import collision_ahead
     from gpp_sim.robot import BURGER
 
     fp = np.asarray(BURGER.footprint, float)
@@ -433,10 +433,10 @@ def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     pose = (0.013, 0.021, 0.4)
     cost = np.zeros((60, 60), np.uint8)
     cost[29, 32] = LETHAL                                            # centre (0.125, -0.025)
-    local = SimpleNamespace(frame=f, cost=cost)
+    local = Costmap(cost, f, CostmapParams())
     cx, cy = f.cell_to_world(29, 32)
     assert math.hypot(cx - pose[0], cy - pose[1]) > CostmapParams().robot_radius
-    assert not _edges_on_lethal(cost, f.origin_x, f.origin_y, f.resolution, fp, *pose)
+    assert footprint_cost(local, pose, fp) < LETHAL
     assert collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, fp)       # counter-clockwise: the corner sweeps it
     assert not collision_ahead(local, pose, 0.0, -1.0, math.inf, 1.0, fp)  # clockwise: away from it
     assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, None)
