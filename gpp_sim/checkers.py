@@ -1,4 +1,6 @@
-"""Nav2's goal and progress checkers, and the collision checker that decides what a contact means.
+"""The closed loop's checkers: arrival (on Nav2's goal checker, :mod:`gpp_sim.goal_checkers`),
+progress (Nav2's progress checker, :mod:`gpp_sim.progress_checkers`), and the collision checker
+that decides what a contact means.
 
 Each is a small stateful object the closed loop ticks at the control rate; none reads
 MuJoCo state itself except the collision checker, which reads contacts and distances
@@ -11,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX
+from .progress_checkers import SimpleProgressChecker, SimpleProgressCheckerParams
 
 
 def angle_diff(a: float, b: float) -> float:
@@ -19,14 +22,16 @@ def angle_diff(a: float, b: float) -> float:
 
 
 class GoalChecker:
-    """SimpleGoalChecker with a settle phase: within ``xy``/``yaw`` tolerance the run is
-    arrived once the controller says it has stopped at the goal, or after ``settle_timeout``;
-    then the robot is held still for ``settle_time`` before the final errors are taken."""
+    """The run's arrival on top of the controller server's goal checker (``checker``, a
+    :class:`gpp_sim.goal_checkers.SimpleGoalChecker` or stopped one, the one owner of the goal
+    tolerances): once the checker accepts the pose, the measured velocity and the remaining plan,
+    the run is arrived when the controller says it has stopped at the goal, or after
+    ``settle_timeout``; then the robot is held still for ``settle_time`` before the final errors
+    are taken."""
 
-    def __init__(self, goal, *, xy_tolerance: float, yaw_tolerance: float, settle_timeout: float,
-                 settle_time: float):
+    def __init__(self, goal, checker, *, settle_timeout: float, settle_time: float):
         self.goal = goal
-        self.xy, self.yaw = xy_tolerance, yaw_tolerance
+        self.checker = checker
         self.settle_timeout, self.settle_time = settle_timeout, settle_time
         self.within_since: float | None = None
         self.arrived_at: float | None = None
@@ -35,10 +40,9 @@ class GoalChecker:
         g = self.goal
         return math.hypot(g[0] - pose[0], g[1] - pose[1]), abs(angle_diff(g[2], pose[2]))
 
-    def update(self, t: float, pose, controller_done: bool) -> bool:
+    def update(self, t: float, pose, controller_done: bool, velocity=(0.0, 0.0), remaining_m: float = 0.0) -> bool:
         """Whether the goal was reached at this tick (once)."""
-        dxy, dyaw = self.errors(pose)
-        within = dxy <= self.xy and dyaw <= self.yaw
+        within = self.checker.is_goal_reached(pose, self.goal, velocity, remaining_m)
         self.within_since = (self.within_since if self.within_since is not None else t) if within else None
         if within and (controller_done or t - self.within_since >= self.settle_timeout):
             self.arrived_at = t
@@ -50,22 +54,31 @@ class GoalChecker:
 
 
 class ProgressChecker:
-    """SimpleProgressChecker: fails when the robot moved less than ``radius`` in ``allowance``
-    seconds (away from the goal: the slow final approach is left to the timeout)."""
+    """The navigator's progress checker: Nav2's SimpleProgressChecker (:mod:`gpp_sim.progress_checkers`)
+    behind the loop's ``update`` / ``reset`` calls. It fails when the robot stayed within ``radius`` of
+    its baseline for more than ``allowance`` seconds, near the goal too, as Nav2's does."""
 
     def __init__(self, start_xy, *, radius: float, allowance: float):
-        self.radius, self.allowance = radius, allowance
+        self.checker = SimpleProgressChecker(SimpleProgressCheckerParams(required_movement_radius=radius,
+                                                                         movement_time_allowance=allowance))
         self.reset(start_xy, 0.0)
 
-    def reset(self, xy, t: float) -> None:
-        self.ref_xy, self.ref_t = (float(xy[0]), float(xy[1])), t
+    @property
+    def radius(self) -> float:
+        return self.checker.radius
 
-    def update(self, t: float, pose, dist_to_goal: float) -> bool:
-        """Whether progress failed at this tick."""
-        if math.hypot(pose[0] - self.ref_xy[0], pose[1] - self.ref_xy[1]) >= self.radius:
-            self.reset(pose[:2], t)
-            return False
-        return t - self.ref_t > self.allowance and dist_to_goal > self.radius
+    @property
+    def allowance(self) -> float:
+        return self.checker.allowance
+
+    def reset(self, xy, t: float) -> None:
+        """Nav2's reset (a new goal or plan): the baseline is the pose at ``t``."""
+        self.checker.reset()
+        self.checker.check((float(xy[0]), float(xy[1]), 0.0), t)
+
+    def update(self, t: float, pose, dist_to_goal: float | None = None) -> bool:
+        """Whether progress failed at this tick (``dist_to_goal`` is not consulted: Nav2 has no exemption)."""
+        return not self.checker.check(pose, t)
 
 
 def collided_with(geom_name: str) -> str:

@@ -17,7 +17,7 @@ Semantics follow nav2_regulated_pure_pursuit_controller:
 * curvature ``k = 2 y / d^2`` with the carrot at (x, y), d^2 = x^2 + y^2, in the
   robot frame;
 * rotate in place when the carrot's bearing exceeds ``rotate_to_heading_min_angle``;
-  once within ``xy_goal_tolerance`` of the path end, rotate to the goal yaw (the
+  once within the goal checker's ``xy_goal_tolerance`` of the path end, rotate to the goal yaw (the
   yaw of the last plan pose) and stop. With ``approach_goal_within_tolerance``
   (not in Nav2) the robot first keeps closing on the goal point while it lies ahead,
   so it stops near the goal rather than on the tolerance circle; the final rotation
@@ -52,8 +52,11 @@ from typing import Any, Mapping, Protocol
 import numpy as np
 from .kernels import njit
 
-from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION
+from .costmap import FREE_SPACE, NO_INFORMATION
 from .errors import ConfigError, InvalidPoseError
+from .goal_checkers import DEFAULT_GOAL_CHECKER, SimpleGoalChecker
+from .rpp_functions import (approach_scaling, approach_velocity_constraint, calculate_curvature, cost_constraint,
+                            curvature_constraint, lookahead_distance, rotate_to_heading, should_rotate_to_path)
 
 __all__ = [
     "CONTROLLERS",
@@ -121,8 +124,6 @@ _RANGES: Mapping[str, tuple[float, bool, float | None]] = MappingProxyType({
     "max_linear_accel": (0.0, False, None),
     "max_linear_decel": (0.0, False, None),
     "max_robot_pose_search_dist": (0.0, False, None),
-    "xy_goal_tolerance": (0.0, False, None),
-    "yaw_goal_tolerance": (0.0, False, math.pi),
     "controller_frequency": (0.0, False, None),
 })
 
@@ -138,9 +139,10 @@ class RegulatedPurePursuitParams:
     0.5 (Nav2 0.9) and regulated_linear_scaling_min_speed 0.05 (Nav2 0.25, which is
     above the Burger's top speed and would disable the regulation).
     ``inflation_cost_scaling_factor`` None takes the costmap's ``cost_scaling_factor``
-    (Nav2 asks users to keep the two equal). ``max_angular_vel``, the linear
-    acceleration limits and the goal tolerances are this project's additions
-    (Nav2 keeps them in the velocity smoother and the goal checker);
+    (Nav2 asks users to keep the two equal). ``max_angular_vel`` and the linear
+    acceleration limits are this project's additions (Nav2 keeps them in the
+    velocity smoother); the goal tolerances are the goal checker's (the controller's
+    ``goal_checker``), as in Nav2, and nowhere here;
     ``controller_frequency`` (the controller server's name) sets the period assumed
     for the first command after ``reset``. ``max_robot_pose_search_dist`` is the
     progress window (Nav2: the local costmap's half size). ``stateful`` latches the
@@ -173,8 +175,6 @@ class RegulatedPurePursuitParams:
     interpolate_curvature_after_goal: bool = False
     stateful: bool = True
     approach_goal_within_tolerance: bool = True
-    xy_goal_tolerance: float = 0.05
-    yaw_goal_tolerance: float = 0.1
     controller_frequency: float = 20.0
 
     def __post_init__(self) -> None:
@@ -335,10 +335,13 @@ class RegulatedPurePursuit:
     name = "regulated_pure_pursuit"
     params_type = RegulatedPurePursuitParams
 
-    def __init__(self, params: RegulatedPurePursuitParams | None = None) -> None:
+    def __init__(self, params: RegulatedPurePursuitParams | None = None, goal_checker=None) -> None:
+        """``goal_checker``: the controller server's goal checker, whose tolerances the controller uses
+        (None: a SimpleGoalChecker with the project's defaults, :data:`gpp_sim.goal_checkers.DEFAULT_GOAL_CHECKER`)."""
         self.params = params if params is not None else RegulatedPurePursuitParams()
         if not isinstance(self.params, RegulatedPurePursuitParams):
             raise ConfigError(f"params must be RegulatedPurePursuitParams, got {type(self.params).__name__}")
+        self.goal_checker = goal_checker if goal_checker is not None else SimpleGoalChecker(DEFAULT_GOAL_CHECKER)
         self._path: _Polyline | None = None
         self._costmap = None
         self._clear_state()
@@ -394,6 +397,7 @@ class RegulatedPurePursuit:
                                         poses[-1, 0] - poses[max(0, len(poses) - 2), 0])
         self._path = _Polyline(poses[:, :2], self._goal_yaw)
         self._costmap = costmap
+        self.goal_checker.reset()      # a new plan: the controller server resets its goal checker
         self._clear_state()
 
     def notify_goal_reached(self) -> None:
@@ -435,7 +439,8 @@ class RegulatedPurePursuit:
 
         # The end must also lie within the search window ahead, so that a loop
         # (goal at the start) is followed rather than taken as already done.
-        near_end = dist_to_goal <= p.xy_goal_tolerance and self.remaining_m <= p.max_robot_pose_search_dist
+        xy_tol, yaw_tol = self.goal_checker.xy_goal_tolerance, self.goal_checker.yaw_goal_tolerance
+        near_end = dist_to_goal <= xy_tol and self.remaining_m <= p.max_robot_pose_search_dist
         cos_y, sin_y = math.cos(yaw), math.sin(yaw)
         if near_end and not self._at_goal_xy and p.stateful and p.approach_goal_within_tolerance:
             # Keep closing on the goal point while it lies ahead (more than one step),
@@ -461,16 +466,14 @@ class RegulatedPurePursuit:
             stopped = at_rest and abs(v0) <= v_stop and abs(w0) <= w_stop
             # Settle well inside the yaw tolerance; accept the tolerance itself after a
             # second at rest there (a robot that does not respond to the last small turn).
-            self._settle_cycles = self._settle_cycles + 1 if at_rest and abs(err) <= p.yaw_goal_tolerance else 0
-            if ((stopped and abs(err) <= _FINAL_YAW_SETTLE * p.yaw_goal_tolerance)
+            self._settle_cycles = self._settle_cycles + 1 if at_rest and abs(err) <= yaw_tol else 0
+            if ((stopped and abs(err) <= _FINAL_YAW_SETTLE * yaw_tol)
                     or self._settle_cycles > p.controller_frequency):
                 self.notify_goal_reached()
                 return 0.0, 0.0
             return self._set(*self._rotate(err, v0, w0, dt))
 
-        lookahead = p.lookahead_dist
-        if p.use_velocity_scaled_lookahead_dist:
-            lookahead = _clamp(abs(v_meas) * p.lookahead_time, p.min_lookahead_dist, p.max_lookahead_dist)
+        lookahead = lookahead_distance(p, v_meas)
         self.lookahead = lookahead
         cx, cy, c_arc, at_end = path.carrot(x, y, self._seg, self._u, lookahead)
         self.carrot, self.carrot_arc_m = (cx, cy), c_arc
@@ -486,12 +489,11 @@ class RegulatedPurePursuit:
                 self.carrot = (cx, cy)
         dx, dy = cx - x, cy - y
         xr, yr = cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy
-        d2 = xr * xr + yr * yr
-        curvature = 2.0 * yr / d2 if d2 > 0.001 else 0.0
+        curvature = calculate_curvature(xr, yr)
         self.curvature = curvature
-        angle = math.atan2(yr, xr)
+        rotate, angle = should_rotate_to_path(p, (xr, yr))
 
-        if p.use_rotate_to_heading and abs(angle) > p.rotate_to_heading_min_angle:
+        if rotate:
             self.mode = "rotate_to_path"
             return self._set(*self._rotate(angle, v0, w0, dt))
 
@@ -508,39 +510,24 @@ class RegulatedPurePursuit:
         p = self.params
         v = p.desired_linear_vel
         curvature_vel = cost_vel = v
-        if p.use_regulated_linear_velocity_scaling and curvature != 0.0:
-            radius = abs(1.0 / curvature)
-            if radius < p.regulated_linear_scaling_min_radius:
-                curvature_vel = v * radius / p.regulated_linear_scaling_min_radius
+        if p.use_regulated_linear_velocity_scaling:
+            curvature_vel = curvature_constraint(v, curvature, p.regulated_linear_scaling_min_radius)
         self.obstacle_distance_m = None
         if p.use_cost_regulated_linear_velocity_scaling and self._costmap is not None:
-            d = self._obstacle_distance(x, y)
-            self.obstacle_distance_m = d
-            if d is not None and d < p.cost_scaling_dist:
-                cost_vel = v * p.cost_scaling_gain * d / p.cost_scaling_dist
+            cm = self._costmap
+            row, col = cm.frame.world_to_cell(x, y)
+            cost = float(cm.cost[row, col]) if cm.frame.contains(row, col) else float(FREE_SPACE)
+            factor = p.inflation_cost_scaling_factor
+            if factor is None:
+                factor = cm.params.cost_scaling_factor
+            cost_vel = cost_constraint(v, cost, cm.params.inscribed_radius, p, factor)
+            if cost not in (float(FREE_SPACE), float(NO_INFORMATION)):
+                self.obstacle_distance_m = cm.params.inscribed_radius + (math.log(253.0) - math.log(cost)) / factor
         v = max(min(curvature_vel, cost_vel), p.regulated_linear_scaling_min_speed)
-        if self.remaining_m < p.approach_velocity_scaling_dist:
-            scaling = dist_to_goal / p.approach_velocity_scaling_dist
-            approach = v * scaling
-            if approach < p.min_approach_linear_velocity:
-                approach = p.min_approach_linear_velocity
-            v = min(v, approach)
+        v = approach_velocity_constraint(v, None, p.min_approach_linear_velocity, p.approach_velocity_scaling_dist,
+                                         scaling=approach_scaling(self.remaining_m, dist_to_goal,
+                                                                  p.approach_velocity_scaling_dist))
         return _clamp(v, 0.0, p.desired_linear_vel)
-
-    def _obstacle_distance(self, x: float, y: float) -> float | None:
-        """Distance to the nearest lethal cell implied by the cost under (x, y) (Nav2's inversion)."""
-        cm = self._costmap
-        row, col = cm.frame.world_to_cell(x, y)
-        if not cm.frame.contains(row, col):
-            return None
-        cost = int(cm.cost[row, col])
-        if cost in (FREE_SPACE, NO_INFORMATION):
-            return None
-        factor = self.params.inflation_cost_scaling_factor
-        if factor is None:
-            factor = cm.params.cost_scaling_factor
-        inscribed = cm.params.inscribed_radius
-        return max(0.0, (-1.0 / factor) * math.log(cost / (INSCRIBED - 1)) + inscribed)
 
     def _windows(self, v0: float, w0: float, dt: float) -> tuple[float, float, float, float]:
         p = self.params
@@ -553,13 +540,13 @@ class RegulatedPurePursuit:
         return v_lo, v_hi, w_lo, w_hi
 
     def _rotate(self, err: float, v0: float, w0: float, dt: float) -> tuple[float, float]:
-        """Rotate in place towards ``err`` (rad), decelerating so as not to overshoot."""
-        p = self.params
+        """Rotate in place towards ``err`` (rad): Nav2's rotateToHeading from the previous command, then
+        no farther than ``err`` in one period and inside the feasible window."""
         v_lo, v_hi, w_lo, w_hi = self._windows(v0, w0, dt)
-        speed = min(p.rotate_to_heading_angular_vel, math.sqrt(2.0 * p.max_angular_accel * abs(err)))
-        if dt > 0.0:
-            speed = min(speed, abs(err) / dt)
-        w = _clamp(math.copysign(speed, err), w_lo, w_hi)
+        _, w = rotate_to_heading(self.params, err, w0, dt)
+        if dt > 0.0 and abs(w) > abs(err) / dt:
+            w = math.copysign(abs(err) / dt, w)
+        w = _clamp(w, w_lo, w_hi)
         v = _clamp(0.0, v_lo, v_hi)
         return v, w
 

@@ -14,7 +14,8 @@ tolerances live here and nowhere else.
   measured speed within ``trans_stopped_velocity`` (``hypot(vx, vy)``) and ``|wz|`` within
   ``rot_stopped_velocity``.
 
-Velocities are (vx, wz) or (vx, vy, wz); plans are (N, >= 2) arrays of positions.
+Velocities are (vx, wz) or (vx, vy, wz); plans are (N, >= 2) arrays of positions, or the remaining
+plan's length in metres where the caller tracks it.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import numpy as np
 
 from .nav2_plugin_params import PluginParams, make_plugin
 
-__all__ = ["GOAL_CHECKERS", "SimpleGoalChecker", "SimpleGoalCheckerParams", "StoppedGoalChecker",
+__all__ = ["DEFAULT_GOAL_CHECKER", "GOAL_CHECKERS", "SimpleGoalChecker", "SimpleGoalCheckerParams", "StoppedGoalChecker",
            "StoppedGoalCheckerParams", "make_goal_checker", "path_length", "shortest_angular_distance"]
 
 _NONNEG = (0.0, True, None)
@@ -84,6 +85,11 @@ class StoppedGoalCheckerParams(SimpleGoalCheckerParams):
                          "trans_stopped_velocity": _NONNEG}
 
 
+#: The closed loop's goal checker when neither file nor caller says otherwise: the project's
+#: tolerances (5 cm, 0.1 rad; tighter than Nav2's 0.25 / 0.25, so runs end at the goal).
+DEFAULT_GOAL_CHECKER = SimpleGoalCheckerParams(xy_goal_tolerance=0.05, yaw_goal_tolerance=0.1)
+
+
 class SimpleGoalChecker:
     """Position within ``xy_goal_tolerance`` (latched when stateful) and yaw within ``yaw_goal_tolerance``."""
 
@@ -110,7 +116,8 @@ class SimpleGoalChecker:
 
     def is_goal_xy_reached(self, pose, goal, velocity=(0.0, 0.0), transformed_plan=()) -> bool:
         p = self.params
-        if path_length(transformed_plan) > p.path_length_tolerance:
+        remaining = transformed_plan if isinstance(transformed_plan, (int, float)) else path_length(transformed_plan)
+        if remaining > p.path_length_tolerance:
             return False
         dx, dy = float(pose[0]) - float(goal[0]), float(pose[1]) - float(goal[1])
         if self.check_xy:

@@ -504,9 +504,7 @@ class _Reader:
                                                width=lcm.width, height=lcm.height, resolution=lcm.resolution),
             local_costmap_costs=local_cm)
         sim = typed(SimParams, "sim", planner=pname, controller=cname, **sim_kwargs)
-        ctrl_fixed = {"xy_goal_tolerance": goal_checker.xy_goal_tolerance,
-                      "yaw_goal_tolerance": goal_checker.yaw_goal_tolerance,
-                      "controller_frequency": sim.controller_frequency}
+        ctrl_fixed = {"controller_frequency": sim.controller_frequency}   # tolerances: the goal checker's
         for key in list(ctrl_fixed):   # a value set on FollowPath itself wins
             if key in self.values["controller"] and key != "controller_frequency":
                 ctrl_fixed.pop(key)

@@ -32,6 +32,7 @@ from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
 from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InputError, InvalidPoseError, MapError, NoPathError
 from .footprint import footprint_fill_cells, footprint_hits
+from .goal_checkers import DEFAULT_GOAL_CHECKER, SimpleGoalChecker, SimpleGoalCheckerParams
 from .kernels import njit
 from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
                      ObstacleLayerParams, params_from_mapping)
@@ -41,6 +42,7 @@ from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstac
 from .maps import OccupancyMap
 from .physics_pool import CollisionPool, PoolParams
 from .robot import DiffDriveSpec, RobotHandles
+from .velocity_smoother import VelocitySmoother, VelocitySmootherParams
 from .world import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
                     rects_mask, sim_costmap, sim_static_layer, usable_cells, wall_geom_ids, wall_rects, world_spec)
 
@@ -58,8 +60,8 @@ class SimParams:
     controller_frequency: float = 20.0
     physics_timestep: float | None = None      # None: the model's own timestep
     max_time: float | None = None              # None: 2 x (plan length / desired speed) + 30 s (perception: 3 x + 120 s)
-    xy_goal_tolerance: float = 0.05
-    yaw_goal_tolerance: float = 0.1
+    xy_goal_tolerance: float = DEFAULT_GOAL_CHECKER.xy_goal_tolerance    # the goal checker's (its one owner)
+    yaw_goal_tolerance: float = DEFAULT_GOAL_CHECKER.yaw_goal_tolerance
     required_movement_radius: float = 0.5      # progress checker (SimpleProgressChecker)
     movement_time_allowance: float = 10.0
     replan_distance: float = 0.5               # replan when this far from the plan (m)
@@ -75,6 +77,7 @@ class SimParams:
     global_costmap: LayeredCostmapParams = GLOBAL_COSTMAP
     local_costmap: LayeredCostmapParams = LOCAL_COSTMAP
     local_costmap_costs: CostmapParams | None = None   # the local cost map's inflation; None: the global one's
+    velocity_smoother: VelocitySmootherParams = VelocitySmootherParams()   # between the controller and the wheels
 
     def __post_init__(self) -> None:
         for name in ("goal_settle_timeout", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
@@ -102,7 +105,8 @@ class SimParams:
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
         """Flat keys for the loop, the navigator and the obstacle layer; ``global_costmap`` /
         ``local_costmap`` may be mappings of their update settings."""
-        nested = {"navigator", "obstacle_layer", "global_costmap", "local_costmap", "local_costmap_costs"}
+        nested = {"navigator", "obstacle_layer", "global_costmap", "local_costmap", "local_costmap_costs",
+                  "velocity_smoother"}
         names = {f.name for f in fields(cls)} - nested
         kwargs: dict[str, Any] = {k: v for k, v in values.items() if k in names}
         kwargs["navigator"] = NavigatorParams.from_mapping(values, source=source)
@@ -114,6 +118,12 @@ class SimParams:
                     raise ConfigError(f"{source}: {key} must be a mapping of its settings")
                 kwargs[key] = params_from_mapping(LayeredCostmapParams, {**base.__dict__, **sub},
                                                   source=f"{source}: {key}")
+        smoother = values.get("velocity_smoother")
+        if smoother is not None:
+            if not isinstance(smoother, Mapping):
+                raise ConfigError(f"{source}: velocity_smoother must be a mapping of its settings")
+            kwargs["velocity_smoother"] = VelocitySmootherParams.from_mapping(smoother,
+                                                                              source=f"{source}: velocity_smoother")
         try:
             return cls(**kwargs)
         except (ConfigError, TypeError) as exc:
@@ -615,10 +625,13 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         controller = make_controller(params.controller, controller_params)   # the controller's params object
     else:
         ctrl_params = dict(controller_params or {})
-        ctrl_params.setdefault("xy_goal_tolerance", params.xy_goal_tolerance)
-        ctrl_params.setdefault("yaw_goal_tolerance", params.yaw_goal_tolerance)
         ctrl_params.setdefault("controller_frequency", params.controller_frequency)
         controller = make_controller(params.controller, ctrl_params)
+    # the controller server's goal checker: the one owner of the goal tolerances, read by the controller
+    goal_checker = SimpleGoalChecker(SimpleGoalCheckerParams(xy_goal_tolerance=params.xy_goal_tolerance,
+                                                             yaw_goal_tolerance=params.yaw_goal_tolerance))
+    controller.goal_checker = goal_checker
+    smoother = VelocitySmoother(params.velocity_smoother)
 
     data = mujoco.MjData(m)
     walkers = ActorDriver(world.actors, world.reach_m)
@@ -678,8 +691,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     enc_pos = h.encoder_pos_adr
     enc_vel = h.encoder_vel_adr
     odom = _Odometry(start, [data.sensordata[a] for a in enc_pos], drive) if params.localization == "odometry" else None
-    goal_check = GoalChecker(goal, xy_tolerance=params.xy_goal_tolerance, yaw_tolerance=params.yaw_goal_tolerance,
-                             settle_timeout=params.goal_settle_timeout, settle_time=params.settle_time)
+    goal_check = GoalChecker(goal, goal_checker, settle_timeout=params.goal_settle_timeout,
+                             settle_time=params.settle_time)
     collision_check = CollisionChecker(world)
 
     traj: list[tuple[float, float, float, float]] = []
@@ -727,7 +740,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             dxy, dyaw = goal_check.errors(pose)
             # Within tolerance the controller may still be closing in and stopping;
             # the run is "arrived" once it has, or after goal_settle_timeout.
-            if goal_check.update(t, pose, controller.goal_reached):
+            if goal_check.update(t, pose, controller.goal_reached, meas, float(getattr(controller, "remaining_m", 0.0))):
                 controller.notify_goal_reached()
                 cmd = (0.0, 0.0)
                 if logger is not None:
@@ -743,6 +756,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                 result.message = f"not at the goal after {max_time:.1f} s of simulated time"
                 break
 
+        smoother.command(cmd, t)
+        vx, _, wz = smoother.update(t, meas)
+        cmd = (vx, wz)
         lw, rw = drive.wheel_speeds(*cmd)
         ctrl = data.ctrl
         ctrl[h.wheel_actuators[0]] = lw

@@ -172,10 +172,12 @@ class VelocitySmoother:
 
     def update(self, t: float, measured=None) -> tuple[float, float, float]:
         """Run every tick due by ``t`` (feeding ``measured`` as odometry first) and return the command
-        the wheels hold now: the last one published (zero before the first)."""
+        the wheels hold now: the last one published (zero before the first). A tick due within a
+        quarter period after ``t`` runs now, so a caller at the smoothing rate gets one tick per call
+        whatever its clock's rounding."""
         if measured is not None:
             self.odometry(measured, t)
-        while self._next_tick is not None and self._next_tick <= t + 1e-9:
+        while self._next_tick is not None and self._next_tick <= t + 0.25 * self.period:
             self.tick(self._next_tick)
             self._next_tick += self.period
         return self.output

@@ -459,7 +459,9 @@ def test_registry_and_params():
     ctrl = make_controller("regulated_pure_pursuit")
     assert isinstance(ctrl, RegulatedPurePursuit)
     p = ctrl.params
-    assert (p.desired_linear_vel, p.max_angular_vel, p.xy_goal_tolerance, p.yaw_goal_tolerance) == (0.22, 2.84, 0.05, 0.1)
+    assert (p.desired_linear_vel, p.max_angular_vel) == (0.22, 2.84)
+    # the tolerances are the goal checker's (the controller server's, shared with the run's arrival)
+    assert (ctrl.goal_checker.xy_goal_tolerance, ctrl.goal_checker.yaw_goal_tolerance) == (0.05, 0.1)
     ctrl = make_controller("regulated_pure_pursuit", {"lookahead_dist": 0.5, "inflation_radius": 0.55},
                            desired_linear_vel=0.1)
     assert ctrl.params.lookahead_dist == 0.5 and ctrl.params.desired_linear_vel == 0.1
@@ -478,7 +480,7 @@ def test_registry_and_params():
     ({"max_linear_accel": "fast"}, "max_linear_accel"),
     ({"min_lookahead_dist": 0.8, "max_lookahead_dist": 0.5}, "max_lookahead_dist"),
     ({"rotate_to_heading_angular_vel": 3.0}, "rotate_to_heading_angular_vel"),
-    ({"xy_goal_tolerance": 0.0}, "xy_goal_tolerance"),
+    ({"controller_frequency": 0.0}, "controller_frequency"),
 ])
 def test_param_validation_names_the_field(kwargs, field):
     with pytest.raises(ConfigError, match=field):

@@ -46,7 +46,8 @@ def test_humble_nav2_params_reach_each_component(nav2_dir):
     assert (c.sim.xy_goal_tolerance, c.sim.yaw_goal_tolerance) == (0.25, 0.25)
     rpp = c.controller.params
     assert rpp.desired_linear_vel == RegulatedPurePursuitParams().desired_linear_vel
-    assert (rpp.xy_goal_tolerance, rpp.yaw_goal_tolerance, rpp.controller_frequency) == (0.25, 0.25, 20.0)
+    assert rpp.controller_frequency == 20.0
+    assert not hasattr(rpp, "xy_goal_tolerance")     # the goal checker owns the tolerances
     texts = [str(w.message) for w in caught]
     assert len(texts) == 1 and "controller_server.ros__parameters.FollowPath.plugin" in texts[0]
     assert "dwb_core::DWBLocalPlanner" in texts[0] and "Regulated Pure Pursuit" in texts[0]
@@ -61,7 +62,7 @@ def test_rpp_readme_controller_server_is_read_and_clamped_to_the_burger(nav2_dir
     assert (rpp.lookahead_dist, rpp.min_lookahead_dist, rpp.max_lookahead_dist) == (0.6, 0.3, 0.9)
     assert (rpp.regulated_linear_scaling_min_radius, rpp.approach_velocity_scaling_dist) == (0.9, 1.0)
     assert (rpp.max_robot_pose_search_dist, rpp.inflation_cost_scaling_factor, rpp.cost_scaling_dist) == (10.0, 3.0, 0.3)
-    assert (rpp.xy_goal_tolerance, rpp.yaw_goal_tolerance) == (0.25, 0.25)      # from goal_checker
+    assert (c.goal_checker.xy_goal_tolerance, c.goal_checker.yaw_goal_tolerance) == (0.25, 0.25)
     texts = [str(w.message) for w in caught]
     assert any("FollowPath.desired_linear_vel" in t and "0.5" in t and "clamped to 0.22" in t for t in texts)
 
@@ -117,7 +118,7 @@ def test_flat_files_keep_working():
     c = load_config(None, defaults={"inflation_radius": 0.3, "desired_linear_vel": 0.2, "xy_goal_tolerance": 0.1,
                                     "planner": "wavefront", "wall_height": 0.7, "max_replans": 3})
     assert c.global_costmap.inflation_radius == 0.3 and c.local_costmap.costmap.inflation_radius == 0.3
-    assert c.controller.params.desired_linear_vel == 0.2 and c.controller.params.xy_goal_tolerance == 0.1
+    assert c.controller.params.desired_linear_vel == 0.2
     assert c.goal_checker.xy_goal_tolerance == 0.1 and c.sim.xy_goal_tolerance == 0.1
     assert c.planner.name == "wavefront" and c.sim.planner == "wavefront"
     assert c.world.wall_height == 0.7 and c.navigator.max_replans == 3 and c.sim.max_replans == 3
