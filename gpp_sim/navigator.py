@@ -40,6 +40,7 @@ import numpy as np
 from .checkers import ProgressChecker, angle_diff
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION, Costmap
 from .errors import ConfigError, InvalidPoseError, NoPathError
+from .controller_server import ControllerPatience
 from .rpp_collision import RppCollisionParams, is_collision_imminent
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
@@ -213,6 +214,7 @@ class Navigator:
         self._behavior: _Behavior | None = None
         self._round_robin = 0
         self._blocked_since: float | None = None
+        self.patience = ControllerPatience(params.failure_tolerance)
         self._follow_retried = False
         self._planner_failed = False
         self.status: str | None = None
@@ -320,11 +322,12 @@ class Navigator:
                 if self._blocked_since is None:
                     self._blocked_since = t
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")
-                if t - self._blocked_since > p.failure_tolerance:
+                if self.patience.exceeded(t):
                     self._blocked_since = None
                     return self._follow_failed(t, pose, "collision ahead")
                 return (0.0, 0.0)
         self._blocked_since = None
+        self.patience.valid(t)
         if self.progress.update(t, pose, dist_to_goal):
             return self._follow_failed(t, pose, f"no progress: moved less than {self.progress.radius} m in "
                                                 f"{self.progress.allowance} s")
@@ -347,6 +350,7 @@ class Navigator:
         self._restarted = True
         self._follow_retried = False
         self._blocked_since = None
+        self.patience.start(t)
         self._planner_failed = False
         self.progress.reset(pose[:2], t)
 
