@@ -41,7 +41,7 @@ from .checkers import ProgressChecker, angle_diff
 from .costmap import FREE_SPACE, INSCRIBED, NO_INFORMATION, Costmap
 from .errors import ConfigError, InvalidPoseError, NoPathError
 from .controller_server import ControllerPatience
-from .rpp_collision import RppCollisionParams, is_collision_imminent
+from .rpp_collision import projected_collision
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
 
@@ -88,13 +88,12 @@ class NavigatorParams:
 
 
 def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float,
-                    footprint: np.ndarray | None = None, dist_to_path_end: float = math.inf) -> bool:
+                    footprint: np.ndarray | None = None) -> bool:
     """RPP's isCollisionImminent on the local cost map (:mod:`gpp_sim.rpp_collision`): the current
     pose, then the command (v, w) projected for up to ``max_time`` s and no farther than
     ``horizon_m`` (the carrot), reversing and turning in place included, each pose judged by the
     ``footprint`` polygon's cost (base frame, (n, 2); None: the cost map's own footprint)."""
-    params = RppCollisionParams(max_allowed_time_to_collision_up_to_carrot=max_time)
-    return is_collision_imminent(local, pose, v, w, horizon_m, dist_to_path_end, params, footprint)
+    return projected_collision(local, pose, v, w, max_time, horizon_m, footprint)
 
 
 class _Behavior:
@@ -318,7 +317,7 @@ class Navigator:
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
-                               self.footprint, getattr(self.controller, "remaining_m", math.inf)):
+                               self.footprint):
                 if self._blocked_since is None:
                     self._blocked_since = t
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")

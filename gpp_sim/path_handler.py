@@ -32,6 +32,7 @@ import numpy as np
 
 from .errors import ConfigError, JobFailedError
 from .goal_checkers import shortest_angular_distance
+from .kernels import njit
 from .nav2_plugin_params import PluginParams
 
 __all__ = ["InvalidPathError", "PathHandler", "PathHandlerParams", "first_after_integrated_distance",
@@ -71,6 +72,11 @@ class PathHandlerParams(PluginParams):
 def first_after_integrated_distance(xy: np.ndarray, begin: int, end: int, dist: float) -> int:
     """geometry_utils first_after_integrated_distance: the index of the first pose in [begin, end)
     after which the path length from ``begin`` exceeds ``dist``; ``end`` if none does."""
+    return int(_first_after(np.ascontiguousarray(xy, dtype=np.float64), int(begin), int(end), float(dist)))
+
+
+@njit(cache=True)
+def _first_after(xy, begin, end, dist):
     if begin >= end:
         return end
     d = 0.0

@@ -32,7 +32,7 @@ from .footprint_check import pose_collides, robot_footprint
 from .kernels import njit
 from .nav2_plugin_params import PluginParams
 
-__all__ = ["RppCollisionParams", "is_collision_imminent", "simulation_limits"]
+__all__ = ["RppCollisionParams", "is_collision_imminent", "projected_collision", "simulation_limits"]
 
 
 @dataclass(frozen=True)
@@ -67,9 +67,15 @@ def simulation_limits(params: RppCollisionParams, v: float, carrot_dist: float,
 
 
 @njit(cache=True)
-def _imminent(cost, ox, oy, res, poly, r_max, x, y, th, v, w, max_time, limit, track_unknown):
+def _imminent(cost, ox, oy, res, poly, radius, x, y, th, v, w, max_time, limit, track_unknown):
+    """The check on raw arrays; ``radius`` is the circle's, the polygon's farthest vertex counts instead."""
     if pose_collides(cost, ox, oy, res, poly, x, y, th, track_unknown):
         return True
+    r_max = radius
+    if poly.shape[0]:
+        r_max = 0.0
+        for k in range(poly.shape[0]):
+            r_max = max(r_max, math.hypot(poly[k, 0], poly[k, 1]))
     if abs(v) < 0.01 and abs(w) > 0.01:
         dt = 2.0 * math.sin(0.5 * res / r_max) / abs(w)
     elif v != 0.0:
@@ -95,12 +101,16 @@ def is_collision_imminent(costmap, pose, v: float, w: float, carrot_dist: float,
     """Whether the command (v, w) from ``pose`` (x, y, yaw) collides on ``costmap`` (the local
     ``Costmap``) within RPP's horizon. ``polygon`` defaults to the cost map's own footprint
     (its ``footprint`` polygon, else the circle of ``robot_radius``)."""
-    poly = robot_footprint(costmap.params) if polygon is None else np.asarray(polygon, dtype=np.float64)
-    r_max = costmap.params.circumscribed_radius
-    if poly.shape[0]:
-        r_max = float(np.hypot(poly[:, 0], poly[:, 1]).max())
     max_time, limit = simulation_limits(params, v, carrot_dist, dist_to_path_end)
+    return projected_collision(costmap, pose, v, w, max_time, limit, polygon)
+
+
+def projected_collision(costmap, pose, v: float, w: float, max_time: float, limit: float, polygon=None) -> bool:
+    """The projection itself, for a horizon of ``max_time`` s and ``limit`` m already worked out;
+    ``polygon`` an (n, 2) float64 array (base frame) or None."""
+    cp = costmap.params
+    poly = robot_footprint(cp) if polygon is None else np.asarray(polygon, dtype=np.float64)
     f = costmap.frame
     return bool(_imminent(costmap.cost, float(f.origin_x), float(f.origin_y), float(f.resolution), poly,
-                          max(r_max, 1e-9), float(pose[0]), float(pose[1]), float(pose[2]), float(v), float(w),
-                          float(max_time), float(limit), bool(costmap.params.track_unknown_space)))
+                          max(cp.robot_radius, 1e-9), float(pose[0]), float(pose[1]), float(pose[2]), float(v),
+                          float(w), float(max_time), float(limit), bool(cp.track_unknown_space)))
