@@ -133,6 +133,7 @@ class PathHandler:
         self.plan = np.zeros((0, 3))
         self.plan_up_to_constraint = self.plan
         self.constraint_locale = 0
+        self.robot_pose: tuple[float, float, float] | None = None   # as of the last find_plan_segment
 
     @property
     def _constrained(self) -> bool:
@@ -191,7 +192,9 @@ class PathHandler:
 
     def transform_local_plan(self, closest: int, end: int, costmap=None) -> np.ndarray:
         """The poses [closest, end) up to the first one outside ``costmap`` (anything with a ``frame``;
-        None: no bound), and prune the passed poses."""
+        None: no bound), and prune the passed poses. Follows :meth:`find_plan_segment`."""
+        if self.robot_pose is None:
+            raise RuntimeError("PathHandler.transform_local_plan() called before find_plan_segment()")
         seg = self.plan_up_to_constraint[closest:end]
         if costmap is not None and len(seg):
             f = costmap.frame
