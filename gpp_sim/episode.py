@@ -27,9 +27,11 @@ import numpy as np
 from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
 from .control import make_controller
 from .errors import ConfigError, NoPathError
+from .goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator
 from .obstacles import ActorDriver
+from .velocity_smoother import VelocitySmoother
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,8 +130,6 @@ class Episode:
         if cp is not None and not isinstance(cp, Mapping):
             return make_controller(p.controller, cp)   # the controller's params object
         values = dict(cp or {})
-        values.setdefault("xy_goal_tolerance", p.xy_goal_tolerance)
-        values.setdefault("yaw_goal_tolerance", p.yaw_goal_tolerance)
         values.setdefault("controller_frequency", p.controller_frequency)
         return make_controller(p.controller, values)
 
@@ -151,6 +151,11 @@ class Episode:
         m, h = w.model, w.handles
         self.planner = self._make_planner()
         self.controller = controller = self._make_controller()
+        # the controller server's goal checker: the one owner of the goal tolerances, read by the controller
+        self.goal_checker = SimpleGoalChecker(SimpleGoalCheckerParams(xy_goal_tolerance=p.xy_goal_tolerance,
+                                                                      yaw_goal_tolerance=p.yaw_goal_tolerance))
+        controller.goal_checker = self.goal_checker
+        self.smoother = VelocitySmoother(p.velocity_smoother)
         self.data = data = mujoco.MjData(m)
         self.walkers = ActorDriver(w.actors, w.reach_m)
         self.walkers.period(0.0, start[:2])
@@ -196,8 +201,8 @@ class Episode:
         self._enc_pos, self._enc_vel = h.encoder_pos_adr, h.encoder_vel_adr
         self.odom = (_Odometry(start, [data.sensordata[a] for a in self._enc_pos], w.drive)
                      if p.localization == "odometry" else None)
-        self.goal_check = GoalChecker(goal, xy_tolerance=p.xy_goal_tolerance, yaw_tolerance=p.yaw_goal_tolerance,
-                                      settle_timeout=p.goal_settle_timeout, settle_time=p.settle_time)
+        self.goal_check = GoalChecker(goal, self.goal_checker, settle_timeout=p.goal_settle_timeout,
+                                      settle_time=p.settle_time)
         self.collision_check = CollisionChecker(w)
         self.traj: list[tuple[float, float, float, float]] = []
         self.collisions = 0
@@ -230,7 +235,14 @@ class Episode:
         import mujoco
 
         t, true_pose, pose, meas, clear, actor_d, scan = self._now
-        cmd = self._decide(t, pose, meas) if command is None else self._external(t, pose, command)
+        if command is None:
+            cmd = self._decide(t, pose, meas)
+            if self._status is None:   # Nav2's command path: controller -> velocity smoother -> wheels
+                self.smoother.command(cmd, t)
+                vx, _, wz = self.smoother.update(t, meas)
+                cmd = (vx, wz)
+        else:
+            cmd = self._external(t, pose, meas, command)
         if self._status is not None:
             return self._finish()
         w, data, h = self.world, self.data, self.world.handles
@@ -281,12 +293,14 @@ class Episode:
         return self._now
 
     def expert_command(self) -> tuple[float, float]:
-        """The navigator's command for the current period (Nav2's tree, the planner and the
-        controller), for :meth:`step` ``(command=...)``: imitation and baselines. Call it at most
+        """The navigator's command for the current period (Nav2's tree, the planner, the controller
+        and the velocity smoother), for :meth:`step` ``(command=...)``: imitation and baselines. Call it at most
         once per period: the navigator's state advances."""
         t, _, pose, meas, _, _, _ = self._now
         dxy, _ = self.goal_check.errors(pose)
-        return self.navigator.command(t, pose, meas, dxy)
+        self.smoother.command(self.navigator.command(t, pose, meas, dxy), t)
+        vx, _, wz = self.smoother.update(t, meas)
+        return vx, wz
 
     def run(self, start, goal):
         """``reset`` then ``step`` until the end; the result."""
@@ -309,7 +323,7 @@ class Episode:
         dxy, dyaw = gc.errors(pose)
         # Within tolerance the controller may still be closing in and stopping;
         # the run is "arrived" once it has, or after goal_settle_timeout.
-        if gc.update(t, pose, self.controller.goal_reached):
+        if gc.update(t, pose, self.controller.goal_reached, meas, float(getattr(self.controller, "remaining_m", 0.0))):
             self.controller.notify_goal_reached()
             cmd = (0.0, 0.0)
             self._emit(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg", "INFO")
@@ -324,10 +338,10 @@ class Episode:
             self._result.message = f"not at the goal after {self.max_time:.1f} s of simulated time"
         return cmd
 
-    def _external(self, t: float, pose, command) -> tuple[float, float]:
-        """An outside command: arrival as soon as the goal checker holds, no progress ends the
-        episode as ``stuck``, and the time limit."""
-        if self.goal_check.update(t, pose, True):
+    def _external(self, t: float, pose, meas, command) -> tuple[float, float]:
+        """An outside command (sent to the wheels as it is): arrival as soon as the goal checker
+        holds, no progress ends the episode as ``stuck``, and the time limit."""
+        if self.goal_check.update(t, pose, True, meas, 0.0):
             self._status = "arrived"
         elif self._progress.update(t, pose, self.goal_check.errors(pose)[0]):
             self._status = "stuck"

@@ -786,10 +786,8 @@ class _Reader:
                       movement_time_allowance=pc.movement_time_allowance, replan_distance=rp.replan_distance,
                       max_replans=rp.max_replans, navigator=built["navigator"], global_costmap=g_update,
                       local_costmap=l_update, local_costmap_costs=built["local_costmap"])
-        given = self.values["controller"]     # RPP takes the goal checker's tolerances unless FollowPath sets them
-        rpp = replace(built["controller"], controller_frequency=sim.controller_frequency,
-                      **{k: getattr(gc, k) for k in ("xy_goal_tolerance", "yaw_goal_tolerance") if k not in given})
-        built["controller"] = rpp
+        # the goal checker owns the tolerances; the controller reads them from it at run time
+        built["controller"] = replace(built["controller"], controller_frequency=sim.controller_frequency)
         ps = built["planner_server"]
         planner = PlannerConfig(name=gname, params=built["planner"], tolerance=ps.tolerance, use_astar=ps.use_astar,
                                 plugin=gmatch)

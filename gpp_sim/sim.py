@@ -30,6 +30,7 @@ from .checkers import angle_diff
 from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InvalidPoseError, MapError
 from .footprint import footprint_fill_cells, footprint_hits
+from .goal_checkers import DEFAULT_GOAL_CHECKER
 from .kernels import njit
 from .layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
 from .param_reader import read_dataclass
@@ -38,6 +39,7 @@ from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .maps import OccupancyMap
 from .physics_pool import CollisionPool, PoolParams
 from .robot import DiffDriveSpec, RobotHandles
+from .velocity_smoother import VelocitySmootherParams
 from .world import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
                     rects_mask, sim_costmap, sim_static_layer, usable_cells, wall_geom_ids, wall_rects, world_spec)
 
@@ -55,8 +57,8 @@ class SimParams:
     controller_frequency: float = 20.0
     physics_timestep: float | None = None      # None: the model's own timestep
     max_time: float | None = None              # None: 2 x (plan length / desired speed) + 30 s (perception: 3 x + 120 s)
-    xy_goal_tolerance: float = 0.05
-    yaw_goal_tolerance: float = 0.1
+    xy_goal_tolerance: float = DEFAULT_GOAL_CHECKER.xy_goal_tolerance    # the goal checker's (its one owner)
+    yaw_goal_tolerance: float = DEFAULT_GOAL_CHECKER.yaw_goal_tolerance
     required_movement_radius: float = 0.5      # progress checker (SimpleProgressChecker)
     movement_time_allowance: float = 10.0
     replan_distance: float = 0.5               # replan when this far from the plan (m)
@@ -71,6 +73,7 @@ class SimParams:
     global_costmap: LayeredCostmapParams = GLOBAL_COSTMAP
     local_costmap: LayeredCostmapParams = LOCAL_COSTMAP
     local_costmap_costs: CostmapParams | None = None   # the local cost map's inflation; None: the global one's
+    velocity_smoother: VelocitySmootherParams = VelocitySmootherParams()   # between the controller and the wheels
 
     def __post_init__(self) -> None:
         for name in ("goal_settle_timeout", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",
@@ -97,7 +100,8 @@ class SimParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":
         """Flat keys for the loop, the navigator and both cost maps' obstacle layers; ``global_costmap``
-        / ``local_costmap`` may be mappings of their update settings."""
+        / ``local_costmap`` may be mappings of their update settings, ``velocity_smoother`` of the
+        smoother's."""
         fixed: dict[str, Any] = {"navigator": NavigatorParams.from_mapping(values, source=source)}
         for key, base in (("global_costmap", GLOBAL_COSTMAP), ("local_costmap", LOCAL_COSTMAP)):
             sub = values.get(key, {})
@@ -108,6 +112,12 @@ class SimParams:
                                                                ("update_frequency", "width", "height", "resolution",
                                                                 "rolling_window")}, **sub},
                                                            source=f"{source}: {key}", base=base)
+        smoother = values.get("velocity_smoother")
+        if smoother is not None:
+            if not isinstance(smoother, Mapping):
+                raise ConfigError(f"{source}: velocity_smoother must be a mapping of its settings")
+            fixed["velocity_smoother"] = VelocitySmootherParams.from_mapping(smoother,
+                                                                             source=f"{source}: velocity_smoother")
         return read_dataclass(cls, values, source=source, fixed=fixed)
 
 

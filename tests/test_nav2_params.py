@@ -83,8 +83,8 @@ def test_every_leaf_of_the_humble_file_is_used_or_reported(nav2_dir):
     assert cfg["planner_server.ros__parameters.GridBased.tolerance"] == 0.5
     assert cfg["behavior_server.ros__parameters.max_rotational_vel"] == 1.0
     assert c.planner.name == "navfn" and c.planner.tolerance == 0.5
-    assert (c.goal_checker.xy_goal_tolerance, c.sim.xy_goal_tolerance, c.controller.params.xy_goal_tolerance) == \
-        (0.25, 0.25, 0.25)
+    assert (c.goal_checker.xy_goal_tolerance, c.sim.xy_goal_tolerance) == (0.25, 0.25)
+    assert not hasattr(c.controller.params, "xy_goal_tolerance")    # the goal checker owns the tolerances
     # nodes the project does not model: one warning each, by the node's own path
     paths = [w["path"] for w in c.parameter_warnings]
     for node in ("amcl", "map_server", "smoother_server", "waypoint_follower", "velocity_smoother"):
@@ -396,7 +396,7 @@ def test_flat_keys_reach_every_part_that_has_them_and_are_recorded_by_path():
                                     "planner": "wavefront", "wall_height": 0.7, "max_replans": 3,
                                     "obstacle_max_range": 2.0})
     assert c.global_costmap.inflation_radius == 0.3 and c.local_costmap.inflation_radius == 0.3
-    assert c.controller.params.desired_linear_vel == 0.2 and c.controller.params.xy_goal_tolerance == 0.1
+    assert c.controller.params.desired_linear_vel == 0.2
     assert c.goal_checker.xy_goal_tolerance == 0.1 and c.sim.xy_goal_tolerance == 0.1
     assert c.planner.name == "wavefront" and c.sim.planner == "wavefront"
     assert c.world.wall_height == 0.7 and c.replan.max_replans == 3 and c.sim.max_replans == 3
