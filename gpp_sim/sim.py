@@ -36,6 +36,7 @@ from .kernels import njit
 from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap,
                      ObstacleLayerParams, params_from_mapping)
 from .lidar import Lidar, LidarParams
+from .metrics import MetricsParams, MetricsRecorder
 from .navigator import Navigator, NavigatorParams
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
 from .maps import OccupancyMap
@@ -150,6 +151,7 @@ class RunResult:
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)  # t, x, y, yaw
     plan_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
     cross_track: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # per control step (m)
+    metrics: dict = field(default_factory=dict)   # crowd-navigation metrics (gpp_sim.metrics.compute_metrics)
     output_errors: list = field(default_factory=list, repr=False)  # video/log failures, reported after the run
 
     @property
@@ -164,6 +166,8 @@ class RunResult:
                 continue
             if isinstance(v, float) and not math.isfinite(v):
                 v = None
+            elif k == "metrics":
+                v = {mk: None if isinstance(mv, float) and not math.isfinite(mv) else mv for mk, mv in v.items()}
             out[k] = v
         return out
 
@@ -256,6 +260,7 @@ class SimWorld:
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
+        self._actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
@@ -281,6 +286,15 @@ class SimWorld:
         for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
             mocap[b, 1] = y
+
+    def actor_positions(self, data) -> np.ndarray:
+        """The actors' x, y now (an (A, 2) copy of their mocap positions)."""
+        return data.mocap_pos[self._actor_mocap_ids, :2]
+
+    @property
+    def footprint(self) -> np.ndarray:
+        """The robot polygon the cost maps use (base frame): the cost map's ``footprint``, else the drive's."""
+        return np.asarray(self.costmap.params.footprint or self.drive.footprint, dtype=np.float64)
 
     def actor_distance(self, data, *, exact_within: float = 1.0, floor: float = math.inf) -> float:
         """Robot body to the nearest actor (m): exact (``mj_geomDistance``) within ``exact_within``,
@@ -536,7 +550,7 @@ class Costmaps:
 
     def __init__(self, world: SimWorld, params: SimParams):
         static = world.costmap
-        self.footprint = np.asarray(static.params.footprint or world.drive.footprint, dtype=np.float64)
+        self.footprint = world.footprint
         self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.obstacle_layer,
                                        params.global_costmap, inflated=static.cost)
         self.local = LocalCostmap(params.local_costmap_costs or static.params, params.obstacle_layer,
@@ -566,7 +580,8 @@ class Costmaps:
 
 def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         planner_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
-        logger=None, video=None, on_progress: Callable[[float, float], None] | None = None) -> RunResult:
+        logger=None, video=None, on_progress: Callable[[float, float], None] | None = None,
+        metrics_params: MetricsParams = MetricsParams()) -> RunResult:
     """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened.
 
     The world's obstacles and actors (:meth:`SimWorld.with_scene`) are in the physics and seen
@@ -575,6 +590,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     ``on_progress(sim_time, remaining_m)`` is called at the control rate.
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
+    ``RunResult.metrics``: :func:`gpp_sim.metrics.compute_metrics` of the states recorded at
+    each control period (``metrics_params``: its thresholds).
     """
     import mujoco
 
@@ -631,6 +648,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
 
     result = RunResult(status="no_plan")
     events: list = result.events
+    people = bool(world.actors)
+    recorder = MetricsRecorder([a.radius for a in world.actors], world.footprint, dt_ctrl, metrics_params)
 
     def on_event(t: float, kind: str, text: str) -> None:
         events.append([round(t, 6), kind, text])
@@ -656,6 +675,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         plan = navigator.start(0.0, start)
     except NoPathError as exc:
         result.message = str(exc)
+        recorder.finish(0.0, start, (0.0, 0.0), world.actor_positions(data) if people else None)
+        result.metrics = recorder.compute(status=result.status, plan_length_m=None)
         result.wall_time_s = time.perf_counter() - wall0
         if logger is not None:
             logger.log_event(0.0, f"no plan: {exc}", level="ERROR")
@@ -682,12 +703,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                              settle_timeout=params.goal_settle_timeout, settle_time=params.settle_time)
     collision_check = CollisionChecker(world)
 
-    traj: list[tuple[float, float, float, float]] = []
     collisions = 0
     min_clear = math.inf
     min_actor = math.inf
-    travelled = 0.0
-    last_xy = start[:2]
     status = None
     steps = 0
     plan_seen = navigator.plan
@@ -700,9 +718,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         sensors = data.sensordata
         left, right = float(sensors[enc_vel[0]]), float(sensors[enc_vel[1]])
         meas = drive.twist(left, right)
-        traj.append((t, *true_pose))
-        travelled += math.hypot(true_pose[0] - last_xy[0], true_pose[1] - last_xy[1])
-        last_xy = true_pose[:2]
+        recorder.record(t, true_pose, meas, world.actor_positions(data) if people else None)
         # distances at or above the smallest so far and above the guard change nothing below
         clear = world.clearance(data, reach=reach, floor=max(min_clear, above_guard))
         min_clear = min(min_clear, clear)
@@ -805,7 +821,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
                 logger.log_event(float(data.time), result.message, level="ERROR")
 
     final = h.pose(data)
-    traj.append((float(data.time), *final))
+    recorder.finish(float(data.time), final, drive.twist(float(data.sensordata[enc_vel[0]]),
+                                                         float(data.sensordata[enc_vel[1]])),
+                    world.actor_positions(data) if people else None)
     if video is not None:  # the last frames are due up to the final state, which lives here
         try:
             video.close(final_data=world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
@@ -815,7 +833,11 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.collisions = collisions
     result.sim_time_s = float(data.time)
     result.physics_steps = steps
-    result.travelled_m = travelled + math.hypot(final[0] - last_xy[0], final[1] - last_xy[1])
+    hit_actor = (int(result.collision_geom[len(ACTOR_PREFIX):])
+                 if status == "collision" and result.collided_with == "actor" else None)
+    result.metrics = recorder.compute(status=status, plan_length_m=result.path_length_m,
+                                      time_to_goal_s=goal_check.arrived_at, contact_actor=hit_actor)
+    result.travelled_m = result.metrics["travelled_m"]
     result.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
     result.final_yaw_error_rad = abs(angle_diff(goal[2], final[2]))
     result.min_clearance_m = float(min_clear) if min_clear < reach else math.nan
@@ -828,7 +850,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     if cte:
         result.cross_track_error_median_m = float(np.median(cte))
         result.cross_track_error_p95_m = float(np.percentile(cte, 95))
-    result.trajectory = np.asarray(traj)
+    result.trajectory = recorder.table()[:, :4]
     result.wall_time_s = time.perf_counter() - wall0
     result.real_time_factor = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
     if logger is not None and status != "collision":
