@@ -67,6 +67,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from .errors import ConfigError, GppSimError
+from .metrics import INTIMATE_SPACE_M, METRIC_NAMES, PERSONAL_SPACE_M
 from .scenarios import Scenario, scenario_set_key
 
 HEADER_KEY = "batch_header"
@@ -75,10 +76,13 @@ START_TOPIC = "gpp-sim-batch-start"
 #: Run keys copied from RunResult.to_json() into every row (null in error rows).
 RUN_KEYS = ("status", "collisions", "sim_time_s", "wall_time_s", "real_time_factor", "planning_time_s",
             "path_length_m", "travelled_m", "final_position_error_m", "final_yaw_error_rad", "min_clearance_m",
-            "replans", "recoveries", "collided_with", "min_actor_distance_m", "cross_track_error_median_m", "cross_track_error_p95_m", "physics_steps", "message")
+            "replans", "recoveries", "collided_with", "min_actor_distance_m", "cross_track_error_median_m", "cross_track_error_p95_m", "physics_steps", "message", "metrics")
 #: Keys whose values are wall-clock measurements (differ from run to run by nature).
 TIMING_KEYS = ("wall_time_s", "real_time_factor", "planning_time_s", "batch")
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck", "error")
+#: crowd-navigation metrics whose summary mean is over the successful runs only, as crowd-navigation
+#: tables report navigation time and path length; every other one is over the runs that ran
+SUCCESS_ONLY_METRICS = ("time_to_goal_s", "travelled_m")
 WORKER_CACHE_ATTR = "gpp_sim_world_cache"
 
 
@@ -665,6 +669,10 @@ def summarize_rows(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
 
     Traversal time (``sim_time_s``) and travelled distance are over arrived runs;
     path length and PT over runs that planned; clearance over runs that moved.
+    ``metrics``: per crowd-navigation metric (run.json ``metrics``) its mean, over the runs
+    that ran (rows with metrics; booleans count as 0 / 1, so a mean is a rate) or, for
+    :data:`SUCCESS_ONLY_METRICS`, over the successful ones; ``n`` runs had a value (person
+    metrics are null in runs without a person), ``over`` says which runs.
     """
     rows = list(rows)
 
@@ -685,6 +693,7 @@ def summarize_rows(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
             "planning_time_s": _stats(r.get("planning_time_s") for r in planned),
             # the BARN challenge's score, over the runs whose scenario has a metric (gpp_sim.barn)
             "barn_score": _stats(r["metric"]["score"] for r in rs if r.get("metric")),
+            "metrics": _metric_means([r["metrics"] for r in rs if isinstance(r.get("metrics"), Mapping)]),
         }
 
     def by(key: Callable[[Mapping[str, Any]], str]) -> dict[str, Any]:
@@ -696,6 +705,18 @@ def summarize_rows(rows: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     return {"overall": group(rows),
             "per_map": by(lambda r: Path(str(r.get("map"))).stem),
             "per_planner": by(lambda r: str(r.get("planner")))}
+
+
+def _metric_means(ran: list[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Mean of each crowd-navigation metric (see :func:`summarize_rows`)."""
+    wins = [m for m in ran if m.get("success")]
+    out = {}
+    for name in METRIC_NAMES:
+        over = "successes" if name in SUCCESS_ONLY_METRICS else "runs"
+        v = [float(m[name]) for m in (wins if over == "successes" else ran)
+             if m.get(name) is not None and math.isfinite(float(m[name]))]
+        out[name] = {"mean": statistics.fmean(v) if v else None, "n": len(v), "over": over}
+    return out
 
 
 _SCORE_COLUMN = ("BARN score (mean)", lambda g: _num(g["barn_score"]["mean"], 4))
@@ -714,6 +735,32 @@ _COLUMNS = (("n", lambda g: f"{g['n']}"),
                                               else 1e3 * g["planning_time_s"]["median"], 1)))
 
 
+def _metric(name: str, digits: int, *, pct: bool = False) -> Callable[[Mapping[str, Any]], str]:
+    def cell(g: Mapping[str, Any]) -> str:
+        v = g["metrics"][name]["mean"]
+        return _pct(v) if pct else _num(v, digits)
+    return cell
+
+
+#: the crowd-navigation table: (column, cell); * marks the success-only means
+_METRIC_COLUMNS = (("runs", lambda g: f"{g['metrics']['success']['n']}"),
+                   ("success", _metric("success", 0, pct=True)),
+                   ("collision", _metric("collision", 0, pct=True)),
+                   ("timeout", _metric("timeout", 0, pct=True)),
+                   ("time to goal s*", _metric("time_to_goal_s", 1)),
+                   ("travelled m*", _metric("travelled_m", 2)),
+                   ("SPL", _metric("spl", 3)),
+                   ("min person m", _metric("min_person_distance_m", 3)),
+                   ("mean person m", _metric("mean_person_distance_m", 3)),
+                   ("intimate time", _metric("intimate_space_time_fraction", 0, pct=True)),
+                   ("personal time", _metric("personal_space_time_fraction", 0, pct=True)),
+                   ("robot-on-person", _metric("robot_on_person_collisions", 0, pct=True)),
+                   ("person-on-robot", _metric("person_on_robot_collisions", 0, pct=True)),
+                   ("not moving s", _metric("time_not_moving_s", 1)),
+                   ("jerk lin m/s^3", _metric("jerk_linear_mean", 3)),
+                   ("jerk ang rad/s^3", _metric("jerk_angular_mean", 3)))
+
+
 def _pct(v: float | None) -> str:
     return "-" if v is None else f"{100 * v:.1f}%"
 
@@ -728,8 +775,8 @@ def _columns(summary: Mapping[str, Any]) -> tuple:
     return _COLUMNS + ((_SCORE_COLUMN,) if scored else ())
 
 
-def _table_rows(summary: Mapping[str, Any]) -> list[tuple[str, str, list[str]]]:
-    cols = _columns(summary)
+def _table_rows(summary: Mapping[str, Any], cols: tuple | None = None) -> list[tuple[str, str, list[str]]]:
+    cols = _columns(summary) if cols is None else cols
     out = [("all", "all", [fn(summary["overall"]) for _, fn in cols])]
     for kind, label in (("per_map", "map"), ("per_planner", "planner")):
         for name, g in summary[kind].items():
@@ -755,4 +802,14 @@ def summary_markdown(summary: Mapping[str, Any], *, title: str = "Batch summary"
     lines.append("")
     lines.append("Success = arrived; time, travelled over arrived runs; path length, clearance, PT over runs "
                  "that planned; error = the scenario raised, hung past --timeout or crashed its worker.")
+    if (summary["overall"].get("metrics") or {}).get("success", {}).get("n"):
+        head = ["group", "name"] + [c for c, _ in _METRIC_COLUMNS]
+        lines += ["", "#### Crowd-navigation metrics (means)", "", "| " + " | ".join(head) + " |",
+                  "|" + "---|" * len(head)]
+        for kind, name, cells in _table_rows(summary, _METRIC_COLUMNS):
+            lines.append("| " + " | ".join([kind, name, *cells]) + " |")
+        lines += ["", "Means over the runs that ran (rows with metrics; rates for success, collision, timeout "
+                      "and the two contact counts); * over successful runs only; person distances and time "
+                      f"fractions over runs with a person (disc to footprint; intimate < {INTIMATE_SPACE_M:g} m, "
+                      f"personal {INTIMATE_SPACE_M:g}-{PERSONAL_SPACE_M:g} m); definitions in gpp_sim/metrics.py."]
     return "\n".join(lines) + "\n"

@@ -274,3 +274,64 @@ def test_closed_loop_contacts_are_blamed_both_ways(room):
     assert r.status == "collision" and r.collision_geom == "actor_0", r.message
     assert (r.metrics["robot_on_person_collisions"], r.metrics["person_on_robot_collisions"]) == (1, 0)
 
+
+# ---------------------------------------------------------------- batch summary
+def _row(planner, status, **metric_values):
+    m = {k: None for k in METRIC_NAMES}
+    m.update(success=status == "arrived", collision=status == "collision", timeout=status == "timeout",
+             robot_on_person_collisions=0, person_on_robot_collisions=0)
+    m.update(metric_values)
+    return {"scenario_id": f"{planner}-{status}", "map": "/m/room.yaml", "planner": planner, "status": status,
+            "metrics": m}
+
+
+def test_batch_summary_means_metrics_over_runs_and_successes_as_stated():
+    from gpp_sim.batch import summarize_rows, summary_markdown
+
+    rows = [_row("gpp", "arrived", time_to_goal_s=10.0, travelled_m=2.0, spl=0.9, min_person_distance_m=0.3,
+                 time_not_moving_s=1.0),
+            _row("gpp", "arrived", time_to_goal_s=20.0, travelled_m=4.0, spl=0.7, time_not_moving_s=3.0),
+            _row("navfn", "collision", travelled_m=1.0, spl=0.0, min_person_distance_m=0.0, time_not_moving_s=2.0,
+                 person_on_robot_collisions=1),
+            {"scenario_id": "err", "map": "/m/room.yaml", "planner": "navfn", "status": "error", "metrics": None}]
+    s = summarize_rows(rows)
+    m = s["overall"]["metrics"]
+    assert m["success"] == {"mean": 2 / 3, "n": 3, "over": "runs"}            # the error row did not run
+    assert m["time_to_goal_s"] == {"mean": 15.0, "n": 2, "over": "successes"}
+    assert m["travelled_m"] == {"mean": 3.0, "n": 2, "over": "successes"}    # not (2 + 4 + 1) / 3
+    assert m["spl"]["mean"] == pytest.approx(1.6 / 3) and m["time_not_moving_s"]["mean"] == 2.0
+    assert m["min_person_distance_m"] == {"mean": 0.15, "n": 2, "over": "runs"}   # runs with a person
+    assert m["person_on_robot_collisions"]["mean"] == pytest.approx(1 / 3)
+    assert m["jerk_linear_mean"] == {"mean": None, "n": 0, "over": "runs"}
+    assert s["per_planner"]["navfn"]["metrics"]["collision"]["mean"] == 1.0
+    md = summary_markdown(s)
+    assert "#### Crowd-navigation metrics (means)" in md
+    assert "| all | all | 3 | 66.7% | 33.3% | 0.0% | 15.0 | 3.00 | 0.533 | 0.150 | - |" in md
+    assert "| planner | navfn | 1 | 0.0% | 100.0% |" in md
+    assert "Crowd-navigation" not in summary_markdown(summarize_rows([{"status": "error", "metrics": None}]))
+
+
+def test_a_tiny_batch_carries_the_metrics_into_rows_summary_and_markdown():
+    from gpp_sim.batch import WorldCache, error_row, run_scenario, summarize_rows, summary_markdown
+    from gpp_sim.resources import maps_dir
+    from gpp_sim.scenarios import Scenario
+
+    small = str(maps_dir() / "small.yaml")
+    person = Actor(radius=0.2, speed=0.0, waypoints=((1.75, 1.7),), mode="once")
+    cache = WorldCache(max_worlds=1)
+    cache.warmed.add("gpp")   # no warm-up plan: nothing here is timed
+    plain = Scenario("plain", small, (1.0, 1.0, 0.0), (2.5, 1.0, 0.0), params={"perception": False})
+    crowd = Scenario("crowd", small, (1.0, 1.0, 0.0), (2.5, 1.0, 0.0), params={"perception": False}, actors=(person,))
+    rows = [run_scenario(plain, cache=cache), run_scenario(crowd, cache=cache), error_row(plain, "x", "exception")]
+    assert [r["status"] for r in rows] == ["arrived", "arrived", "error"], [r["message"] for r in rows]
+    assert rows[2]["metrics"] is None
+    for r in rows[:2]:
+        assert list(r["metrics"]) == list(METRIC_NAMES) and r["metrics"]["travelled_m"] == r["travelled_m"]
+    assert rows[0]["metrics"]["min_person_distance_m"] is None and rows[1]["metrics"]["min_person_distance_m"] > 0
+    s = summarize_rows(rows)["overall"]["metrics"]
+    assert s["success"]["mean"] == 1.0 and s["success"]["n"] == 2
+    assert s["time_to_goal_s"]["mean"] == pytest.approx((rows[0]["metrics"]["time_to_goal_s"]
+                                                         + rows[1]["metrics"]["time_to_goal_s"]) / 2)
+    assert s["min_person_distance_m"] == {"mean": rows[1]["metrics"]["min_person_distance_m"], "n": 1, "over": "runs"}
+    json.dumps(rows[:2], allow_nan=False)
+    assert "| all | all | 2 | 100.0% | 0.0% | 0.0% |" in summary_markdown(summarize_rows(rows))
