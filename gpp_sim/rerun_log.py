@@ -22,6 +22,11 @@ Entity layout (constants below; tests and users' notebooks rely on it):
   pure-pursuit look-ahead point (empty when there is none).
 - ``plots/linear_velocity`` and ``plots/angular_velocity`` ([cmd, meas] per row),
   ``plots/cross_track_error``, ``plots/clearance``: time series.
+- ``world/actors``: the actors (points of their radius); ``world/actors/space``: round each,
+  the edges of its intimate and personal space (closed line strips, per actor first the
+  intimate ring, then the personal one): the points ``INTIMATE_SPACE_M`` (0.45 m) and
+  ``PERSONAL_SPACE_M`` (1.2 m) from its disc, as the run's metrics measure them
+  (:mod:`gpp_sim.metrics`), i.e. circles of radius + 0.45 m and radius + 1.2 m.
 - ``events``: text log (start, replan, collision, arrival).
 
 Why batching: a single ``rec.log`` costs 30-100 us, which at 10 Hz x 8 entities is
@@ -48,6 +53,7 @@ import numpy as np
 
 from .config import check_output_file
 from .errors import ConfigError
+from .metrics import INTIMATE_SPACE_M, PERSONAL_SPACE_M
 
 if TYPE_CHECKING:  # pragma: no cover
     from .costmap import Costmap
@@ -66,6 +72,7 @@ SCAN = "world/scan"
 CARROT = "world/carrot"
 OBSTACLES = "world/obstacles"
 ACTORS = "world/actors"
+ACTOR_SPACE = "world/actors/space"
 LOCAL_COSTMAP = "world/local_costmap"
 MARKS = "world/marks"
 LINEAR_VELOCITY = "plots/linear_velocity"
@@ -74,6 +81,8 @@ CROSS_TRACK_ERROR = "plots/cross_track_error"
 CLEARANCE = "plots/clearance"
 EVENTS = "events"
 TRAIL_RGB = (230, 50, 50)
+SPACE_RGB = ((230, 60, 60), (240, 180, 40))   # intimate, personal space rings
+RING_SEGMENTS = 48
 LEVELS = {"CRITICAL": "CRITICAL", "ERROR": "ERROR", "WARN": "WARN", "WARNING": "WARN",
           "INFO": "INFO", "DEBUG": "DEBUG", "TRACE": "TRACE"}
 
@@ -473,6 +482,12 @@ class RerunLogger:
         xy = np.asarray(positions, dtype=np.float32).reshape(-1, 2)
         self._rec.log(ACTORS, self._rr.Points3D(np.column_stack([xy, np.full(len(xy), 0.3)]),
                                                 radii=np.asarray(radii, dtype=np.float32), colors=[[40, 150, 230]]))
+        a = np.linspace(0.0, 2.0 * math.pi, RING_SEGMENTS + 1)
+        a[-1] = 0.0   # closed exactly
+        unit = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+        strips = [np.float32(unit * (r + zone) + (x, y, 0.01)) for (x, y), r in zip(xy.tolist(), radii)
+                  for zone in (INTIMATE_SPACE_M, PERSONAL_SPACE_M)]
+        self._rec.log(ACTOR_SPACE, self._rr.LineStrips3D(strips, colors=list(SPACE_RGB) * len(xy), radii=0.008))
 
     def log_costmaps(self, t: float, global_cm, local) -> None:
         """The local cost map (rolling window) and the scan marks of the global one, at

@@ -335,3 +335,29 @@ def test_a_tiny_batch_carries_the_metrics_into_rows_summary_and_markdown():
     assert s["min_person_distance_m"] == {"mean": rows[1]["metrics"]["min_person_distance_m"], "n": 1, "over": "runs"}
     json.dumps(rows[:2], allow_nan=False)
     assert "| all | all | 2 | 100.0% | 0.0% | 0.0% |" in summary_markdown(summarize_rows(rows))
+
+
+# ---------------------------------------------------------------- rerun
+def test_rerun_draws_each_persons_space_rings_following_it(tmp_path):
+    from rerun.chunk import RrdReader
+
+    from gpp_sim import rerun_log as rl
+
+    path = tmp_path / "rings.rrd"
+    radii = [0.25, 0.3]
+    walk = {0.0: [(1.0, 2.0), (3.0, 1.0)], 0.1: [(1.1, 2.0), (3.0, 1.1)]}
+    with rl.RerunLogger(rrd_path=path, params=rl.RerunParams(state_rate_hz=10.0)) as lg:
+        for t, xy in walk.items():
+            lg.log_actors(t, xy, radii)
+    rows = [r for c in RrdReader(path).store().stream().to_chunks() if str(c.entity_path) == f"/{rl.ACTOR_SPACE}"
+            for r in c.to_record_batch().to_pylist()]
+    assert sorted(r["sim_time"].total_seconds() for r in rows) == [0.0, 0.1]
+    rgba = [(r << 24) | (g << 16) | (b << 8) | 255 for r, g, b in rl.SPACE_RGB]
+    for row in rows:
+        strips = [np.asarray(s) for s in row["LineStrips3D:strips"]]
+        assert len(strips) == 4 and row["LineStrips3D:colors"] == rgba * 2
+        for k, strip in enumerate(strips):   # per actor: the intimate ring, then the personal one
+            (cx, cy), r = walk[row["sim_time"].total_seconds()][k // 2], radii[k // 2]
+            ring = r + (0.45, 1.2)[k % 2]
+            assert len(strip) == rl.RING_SEGMENTS + 1 and np.array_equal(strip[0], strip[-1])   # closed
+            assert np.hypot(strip[:, 0] - cx, strip[:, 1] - cy) == pytest.approx(np.full(len(strip), ring), abs=1e-5)
