@@ -22,6 +22,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .errors import ConfigError
+from .kernels import njit
 
 #: The run.json ``metrics`` keys, in the contract's order (DESIGN.md section 3).
 METRIC_NAMES = ("success", "collision", "timeout", "time_to_goal_s", "travelled_m", "plan_length_m", "spl",
@@ -69,36 +70,50 @@ def polyline_length(xy: np.ndarray) -> float:
 
 def footprint_distances(footprint, pose: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance (m) from each point to the footprint polygon placed at each pose, 0 inside it,
-    and the nearest polygon point (world frame).
+    and the nearest polygon point (world frame; the point itself inside).
 
     ``footprint`` (E, 2) in the base frame (any simple polygon, vertices in order);
-    ``pose`` (N, 3); ``points`` (N, A, 2). The points are moved into each pose's base frame and
-    measured against the polygon's edges one edge at a time (memory N x A), with the
-    even-odd rule for inside.
+    ``pose`` (N, 3); ``points`` (N, A, 2): (N, A) distances and (N, A, 2) points.
     """
-    poly = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
-    pose = np.asarray(pose, dtype=np.float64).reshape(-1, 3)
-    pts = np.asarray(points, dtype=np.float64).reshape(len(pose), -1, 2)
-    c, s = np.cos(pose[:, 2])[:, None], np.sin(pose[:, 2])[:, None]
-    rx, ry = pts[..., 0] - pose[:, None, 0], pts[..., 1] - pose[:, None, 1]
-    px, py = c * rx + s * ry, -s * rx + c * ry
-    best = np.full(px.shape, np.inf)
-    qx, qy = np.zeros(px.shape), np.zeros(px.shape)
-    inside = np.zeros(px.shape, dtype=bool)
-    for (ax, ay), (bx, by) in zip(poly, np.roll(poly, -1, axis=0)):
-        ex, ey = bx - ax, by - ay
-        f = np.clip(((px - ax) * ex + (py - ay) * ey) / max(ex * ex + ey * ey, 1e-300), 0.0, 1.0)
-        cx, cy = ax + f * ex, ay + f * ey
-        d2 = (px - cx) ** 2 + (py - cy) ** 2
-        nearer = d2 < best
-        best = np.where(nearer, d2, best)
-        qx, qy = np.where(nearer, cx, qx), np.where(nearer, cy, qy)
-        if ay != by:   # even-odd rule: a horizontal edge crosses no horizontal ray
-            inside ^= ((ay > py) != (by > py)) & (px < ax + (py - ay) * ex / ey)
-    dist = np.where(inside, 0.0, np.sqrt(best))
-    qx, qy = np.where(inside, px, qx), np.where(inside, py, qy)
-    near = np.stack([pose[:, None, 0] + c * qx - s * qy, pose[:, None, 1] + s * qx + c * qy], axis=-1)
+    poly = np.ascontiguousarray(footprint, dtype=np.float64).reshape(-1, 2)
+    pose = np.ascontiguousarray(pose, dtype=np.float64).reshape(-1, 3)
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(len(pose), -1, 2)
+    dist = np.empty(pts.shape[:2])
+    near = np.empty(pts.shape)
+    _polygon_distances(poly, pose, pts, dist, near)
     return dist, near
+
+
+@njit(cache=True)
+def _polygon_distances(poly, pose, pts, dist, near):
+    """Fill ``dist`` and ``near`` (see :func:`footprint_distances`): each point is moved into
+    its pose's base frame and measured against every edge; inside by the even-odd rule."""
+    n_edges = poly.shape[0]
+    for i in range(pts.shape[0]):
+        c, s = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+        for j in range(pts.shape[1]):
+            rx, ry = pts[i, j, 0] - pose[i, 0], pts[i, j, 1] - pose[i, 1]
+            px, py = c * rx + s * ry, -s * rx + c * ry
+            best, qx, qy, inside = math.inf, 0.0, 0.0, False
+            for e in range(n_edges):
+                ax, ay = poly[e, 0], poly[e, 1]
+                bx, by = poly[(e + 1) % n_edges, 0], poly[(e + 1) % n_edges, 1]
+                ex, ey = bx - ax, by - ay
+                length2 = ex * ex + ey * ey
+                f = ((px - ax) * ex + (py - ay) * ey) / length2 if length2 > 0.0 else 0.0
+                f = min(max(f, 0.0), 1.0)
+                cx, cy = ax + f * ex, ay + f * ey
+                d2 = (px - cx) ** 2 + (py - cy) ** 2
+                if d2 < best:
+                    best, qx, qy = d2, cx, cy
+                if (ay > py) != (by > py) and px < ax + (py - ay) * ex / ey:
+                    inside = not inside
+            if inside:
+                dist[i, j], qx, qy = 0.0, px, py
+            else:
+                dist[i, j] = math.sqrt(best)
+            near[i, j, 0] = pose[i, 0] + c * qx - s * qy
+            near[i, j, 1] = pose[i, 1] + s * qx + c * qy
 
 
 def actor_velocities(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -251,8 +266,12 @@ def compute_metrics(t, pose, twist, actor_xy, actor_radius, *, footprint, contro
             weight[(at >= params.intimate_space_m) & (at < params.personal_space_m)].sum())
         if collision and contact_actor is not None:
             k = int(contact_actor)
-            vel = actor_velocities(t, xy) if actor_velocity is None else np.asarray(actor_velocity, np.float64)
-            mine = contact_is_robot_on_person(pose[-1], twist[-1], near[-1, k], xy[-1, k], vel[-1, k])
+            if actor_velocity is None:   # the backward difference at the end state: from the last earlier row on
+                j = max(int(np.searchsorted(t, t[-1], side="left")) - 1, 0)
+                vel = actor_velocities(t[j:], xy[j:, k:k + 1])[-1, 0]
+            else:
+                vel = np.asarray(actor_velocity, np.float64)[-1, k]
+            mine = contact_is_robot_on_person(pose[-1], twist[-1], near[-1, k], xy[-1, k], vel)
             out["robot_on_person_collisions" if mine else "person_on_robot_collisions"] = 1
     return {k: out[k] for k in METRIC_NAMES}
 
@@ -261,13 +280,16 @@ class MetricsRecorder:
     """What the loop records per control period for :func:`compute_metrics`: list appends only.
 
     ``record`` at the start of each period (time, true pose, measured twist, the actors'
-    x, y as an (A, 2) array or None without actors), ``finish`` once with the end state;
-    ``compute`` stacks the rows and computes the metrics.
+    positions or None without actors), ``finish`` once with the end state; ``compute``
+    stacks the rows and computes the metrics. Actor positions are an array whose rows
+    ``actor_rows`` (default: all, in actor order) hold the actors' x, y in their first two
+    columns, so the loop can hand over a plain copy of ``MjData.mocap_pos``.
     """
 
     def __init__(self, actor_radius: Sequence[float], footprint, control_period_s: float,
-                 params: MetricsParams = MetricsParams()):
+                 params: MetricsParams = MetricsParams(), *, actor_rows: Sequence[int] | None = None):
         self.radius = np.asarray(actor_radius, dtype=np.float64).reshape(-1)
+        self.actor_rows = np.arange(len(self.radius)) if actor_rows is None else np.asarray(actor_rows, dtype=np.intp)
         self.footprint = np.asarray(footprint, dtype=np.float64)
         self.control_period_s = float(control_period_s)
         self.params = params
@@ -276,7 +298,7 @@ class MetricsRecorder:
         self.ended = False
 
     def record(self, t: float, pose, twist, actor_xy=None) -> None:
-        self.rows.append((t, pose[0], pose[1], pose[2], twist[0], twist[1]))
+        self.rows.append((t, *pose, *twist))
         if len(self.radius):
             self.actors.append(actor_xy)
 
@@ -294,7 +316,7 @@ class MetricsRecorder:
     def compute(self, *, status: str, plan_length_m: float | None, time_to_goal_s: float | None = None,
                 contact_actor: int | None = None) -> dict[str, Any]:
         tab = self.table()
-        xy = (np.asarray(self.actors, dtype=np.float64).reshape(len(tab), len(self.radius), 2) if len(self.radius)
+        xy = (np.asarray(self.actors, dtype=np.float64)[:, self.actor_rows, :2] if len(self.radius)
               else np.zeros((len(tab), 0, 2)))
         return compute_metrics(tab[:, 0], tab[:, 1:4], tab[:, 4:6], xy, self.radius, footprint=self.footprint,
                                control_period_s=self.control_period_s, status=status, plan_length_m=plan_length_m,

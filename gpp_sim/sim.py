@@ -260,7 +260,7 @@ class SimWorld:
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
-        self._actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)
+        self.actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)   # actor k's row of mocap_pos
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
@@ -286,10 +286,6 @@ class SimWorld:
         for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
             mocap[b, 1] = y
-
-    def actor_positions(self, data) -> np.ndarray:
-        """The actors' x, y now (an (A, 2) copy of their mocap positions)."""
-        return data.mocap_pos[self._actor_mocap_ids, :2]
 
     @property
     def footprint(self) -> np.ndarray:
@@ -649,7 +645,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result = RunResult(status="no_plan")
     events: list = result.events
     people = bool(world.actors)
-    recorder = MetricsRecorder([a.radius for a in world.actors], world.footprint, dt_ctrl, metrics_params)
+    recorder = MetricsRecorder([a.radius for a in world.actors], world.footprint, dt_ctrl, metrics_params,
+                               actor_rows=world.actor_mocap_ids)   # fed whole copies of mocap_pos (the cheapest read)
 
     def on_event(t: float, kind: str, text: str) -> None:
         events.append([round(t, 6), kind, text])
@@ -675,7 +672,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         plan = navigator.start(0.0, start)
     except NoPathError as exc:
         result.message = str(exc)
-        recorder.finish(0.0, start, (0.0, 0.0), world.actor_positions(data) if people else None)
+        recorder.finish(0.0, start, (0.0, 0.0), data.mocap_pos.copy() if people else None)
         result.metrics = recorder.compute(status=result.status, plan_length_m=None)
         result.wall_time_s = time.perf_counter() - wall0
         if logger is not None:
@@ -718,7 +715,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         sensors = data.sensordata
         left, right = float(sensors[enc_vel[0]]), float(sensors[enc_vel[1]])
         meas = drive.twist(left, right)
-        recorder.record(t, true_pose, meas, world.actor_positions(data) if people else None)
+        recorder.record(t, true_pose, meas, data.mocap_pos.copy() if people else None)
         # distances at or above the smallest so far and above the guard change nothing below
         clear = world.clearance(data, reach=reach, floor=max(min_clear, above_guard))
         min_clear = min(min_clear, clear)
@@ -823,7 +820,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     final = h.pose(data)
     recorder.finish(float(data.time), final, drive.twist(float(data.sensordata[enc_vel[0]]),
                                                          float(data.sensordata[enc_vel[1]])),
-                    world.actor_positions(data) if people else None)
+                    data.mocap_pos.copy() if people else None)
     if video is not None:  # the last frames are due up to the final state, which lives here
         try:
             video.close(final_data=world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail + [final[:2]]))
