@@ -847,7 +847,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     if cte:
         result.cross_track_error_median_m = float(np.median(cte))
         result.cross_track_error_p95_m = float(np.percentile(cte, 95))
-    result.trajectory = recorder.table()[:, :4]
+    result.trajectory = np.ascontiguousarray(recorder.table()[:, :4])
     result.wall_time_s = time.perf_counter() - wall0
     result.real_time_factor = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else 0.0
     if logger is not None and status != "collision":
