@@ -134,18 +134,6 @@ def actor_velocities(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
     ok = dt > 0
     out[ok] = (xy[b[ok]] - xy[a[ok]]) / dt[ok, None, None]
     return out
-    new = np.concatenate([[True], np.diff(t) > 0])
-    idx = np.flatnonzero(new)                      # the first row of each distinct time
-    prev = np.maximum(np.searchsorted(idx, np.arange(len(t)), side="right") - 2, 0)
-    base = idx[prev]                               # first row of the last earlier time (row 0 for the first)
-    later = (np.arange(len(t)) >= idx[1]) if len(idx) > 1 else np.zeros(len(t), bool)
-    base = np.where(later, base, 0)
-    head = idx[1] if len(idx) > 1 else 0           # rows before the second time: forward difference
-    ref_a = np.where(later, np.arange(len(t)), head)
-    dt = t[ref_a] - t[base]
-    ok = dt > 0
-    out[ok] = (xy[ref_a[ok]] - xy[base[ok]]) / dt[ok, None, None]
-    return out
 
 
 def contact_is_robot_on_person(robot_pose, twist, contact_point, person_xy, person_velocity) -> bool:
