@@ -30,7 +30,8 @@ from .errors import ConfigError, NoPathError
 from .goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator
-from .obstacles import ActorDriver
+from .metrics import MetricsParams, MetricsRecorder
+from .obstacles import ACTOR_PREFIX, ActorDriver
 from .velocity_smoother import VelocitySmoother
 
 
@@ -85,7 +86,7 @@ class Episode:
 
     def __init__(self, world, *, params=None, planner_params: Mapping[str, Any] | Any = None,
                  controller_params: Mapping[str, Any] | Any = None, observers: Sequence[Observer] = (),
-                 scans: bool | None = None):
+                 scans: bool | None = None, metrics_params=None):
         from .sim import SimParams, contact_guard, CLEARANCE_REACH_M
 
         self.world = world
@@ -113,6 +114,7 @@ class Episode:
         self._above_actor_reach = math.nextafter(self.actor_reach, math.inf)
         self.lidar_params = LidarParams(rate_hz=p.lidar_frequency, seed=p.seed)
         self._planner_params, self._controller_params = planner_params, controller_params
+        self.metrics_params = metrics_params if metrics_params is not None else MetricsParams()
         self.data = None
 
     # -- building the parts ------------------------------------------------------------------
@@ -166,6 +168,10 @@ class Episode:
         self.costmaps = costmaps = Costmaps(w, p) if nav_p.perception else None
         self._result = result = RunResult(status="no_plan")
         self._status: str | None = None
+        self._people = bool(w.actors)
+        # fed whole copies of mocap_pos each period (the cheapest read)
+        self.recorder = MetricsRecorder([a.radius for a in w.actors], w.footprint, self.dt_ctrl, self.metrics_params,
+                                        actor_rows=w.actor_mocap_ids)
         self.navigator = Navigator(planner=self.planner, controller=controller, goal=goal, params=nav_p,
                                    global_costmap=costmaps.global_cm if costmaps else None,
                                    local=costmaps.local if costmaps else None, static_costmap=w.costmap,
@@ -185,6 +191,8 @@ class Episode:
             plan = self.navigator.start(0.0, start)
         except NoPathError as exc:
             result.message = str(exc)
+            self.recorder.finish(0.0, start, (0.0, 0.0), data.mocap_pos.copy() if self._people else None)
+            result.metrics = self.recorder.compute(status=result.status, plan_length_m=None)
             result.wall_time_s = time.perf_counter() - self._wall0
             self._emit(0.0, f"no plan: {exc}", "ERROR")
             self._status = "no_plan"
@@ -204,12 +212,9 @@ class Episode:
         self.goal_check = GoalChecker(goal, self.goal_checker, settle_timeout=p.goal_settle_timeout,
                                       settle_time=p.settle_time)
         self.collision_check = CollisionChecker(w)
-        self.traj: list[tuple[float, float, float, float]] = []
         self.collisions = 0
         self.min_clear = math.inf
         self.min_actor = math.inf
-        self.travelled = 0.0
-        self.last_xy = start[:2]
         self.steps = 0
         self._plan_seen = self.navigator.plan
         self._progress = ProgressChecker(start[:2], radius=p.required_movement_radius,
@@ -267,9 +272,7 @@ class Episode:
         sensors = data.sensordata
         pose = self.odom.update([sensors[a] for a in self._enc_pos]) if self.odom is not None else true_pose
         meas = w.drive.twist(float(sensors[self._enc_vel[0]]), float(sensors[self._enc_vel[1]]))
-        self.traj.append((t, *true_pose))
-        self.travelled += math.hypot(true_pose[0] - self.last_xy[0], true_pose[1] - self.last_xy[1])
-        self.last_xy = true_pose[:2]
+        self.recorder.record(t, true_pose, meas, data.mocap_pos.copy() if self._people else None)
         # distances at or above the smallest so far and above the guard change nothing below
         clear = w.clearance(data, reach=self.reach, floor=max(self.min_clear, self._above_guard))
         self.min_clear = min(self.min_clear, clear)
@@ -423,12 +426,19 @@ class Episode:
     def _finish(self) -> bool:
         w, data, r, nav = self.world, self.data, self._result, self.navigator
         final = w.handles.pose(data)
-        self.traj.append((float(data.time), *final))
+        enc = self._enc_vel
+        self.recorder.finish(float(data.time), final, w.drive.twist(float(data.sensordata[enc[0]]),
+                                                                    float(data.sensordata[enc[1]])),
+                             data.mocap_pos.copy() if self._people else None)
         r.status = self._status
         r.collisions = self.collisions
         r.sim_time_s = float(data.time)
         r.physics_steps = self.steps
-        r.travelled_m = self.travelled + math.hypot(final[0] - self.last_xy[0], final[1] - self.last_xy[1])
+        hit_actor = (int(r.collision_geom[len(ACTOR_PREFIX):])
+                     if r.status == "collision" and r.collided_with == "actor" else None)
+        r.metrics = self.recorder.compute(status=r.status, plan_length_m=r.path_length_m,
+                                          time_to_goal_s=self.goal_check.arrived_at, contact_actor=hit_actor)
+        r.travelled_m = r.metrics["travelled_m"]
         goal = self.goal
         r.final_position_error_m = math.hypot(goal[0] - final[0], goal[1] - final[1])
         r.final_yaw_error_rad = abs(angle_diff(goal[2], final[2]))
@@ -442,7 +452,7 @@ class Episode:
         if cte:
             r.cross_track_error_median_m = float(np.median(cte))
             r.cross_track_error_p95_m = float(np.percentile(cte, 95))
-        r.trajectory = np.asarray(self.traj)
+        r.trajectory = np.ascontiguousarray(self.recorder.table()[:, :4])
         for o in list(self.observers):
             self._call(o, "finish", self, r)
         r.wall_time_s = time.perf_counter() - self._wall0

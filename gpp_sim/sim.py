@@ -34,6 +34,7 @@ from .goal_checkers import DEFAULT_GOAL_CHECKER
 from .kernels import njit
 from .layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
 from .param_reader import read_dataclass
+from .metrics import MetricsParams
 from .navigator import NavigatorParams
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .maps import OccupancyMap
@@ -151,6 +152,7 @@ class RunResult:
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)  # t, x, y, yaw
     plan_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
     cross_track: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # per control step (m)
+    metrics: dict = field(default_factory=dict)   # crowd-navigation metrics (gpp_sim.metrics.compute_metrics)
     output_errors: list = field(default_factory=list, repr=False)  # video/log failures, reported after the run
 
     @property
@@ -165,6 +167,8 @@ class RunResult:
                 continue
             if isinstance(v, float) and not math.isfinite(v):
                 v = None
+            elif k == "metrics":
+                v = {mk: None if isinstance(mv, float) and not math.isfinite(mv) else mv for mk, mv in v.items()}
             out[k] = v
         return out
 
@@ -264,6 +268,7 @@ class SimWorld:
         self.obstacle_ids = np.array([name(OBSTACLE_PREFIX, k) for k in range(len(self.obstacles))], dtype=np.int32)
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
+        self.actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)   # actor k's row of mocap_pos
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
@@ -289,6 +294,11 @@ class SimWorld:
         for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
             mocap[b, 1] = y
+
+    @property
+    def footprint(self) -> np.ndarray:
+        """The robot polygon the cost maps use (base frame): the cost map's ``footprint``, else the drive's."""
+        return np.asarray(self.costmap.params.footprint or self.drive.footprint, dtype=np.float64)
 
     def actor_distance(self, data, *, exact_within: float = 1.0, floor: float = math.inf) -> float:
         """Robot body to the nearest actor (m): exact (``mj_geomDistance``) within ``exact_within``,
@@ -544,7 +554,7 @@ class Costmaps:
 
     def __init__(self, world: SimWorld, params: SimParams):
         static = world.costmap
-        self.footprint = np.asarray(static.params.footprint or world.drive.footprint, dtype=np.float64)
+        self.footprint = world.footprint
         self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.global_costmap,
                                        inflated=static.cost)
         self.local = LocalCostmap(params.local_costmap_costs or static.params, params.local_costmap)
@@ -583,7 +593,7 @@ class Costmaps:
 def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         planner_params: Mapping[str, Any] | None = None, controller_params: Mapping[str, Any] | None = None,
         logger=None, video=None, on_progress: Callable[[float, float], None] | None = None,
-        observers: Sequence[Any] = ()) -> RunResult:
+        observers: Sequence[Any] = (), metrics_params: MetricsParams = MetricsParams()) -> RunResult:
     """Drive the robot from ``start`` to ``goal`` (x, y, yaw) and report what happened: one
     :class:`gpp_sim.episode.Episode` from reset to its end.
 
@@ -593,6 +603,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     remaining_m)`` become observers (:mod:`gpp_sim.observers`) after ``observers``; they only read.
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
+    ``RunResult.metrics``: :func:`gpp_sim.metrics.compute_metrics` of the states recorded at
+    each control period (``metrics_params``: its thresholds).
     """
     from .episode import Episode
     from .observers import ProgressObserver, RerunObserver, VideoObserver
@@ -605,4 +617,4 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     if on_progress is not None:
         obs.append(ProgressObserver(on_progress))
     return Episode(world, params=params, planner_params=planner_params, controller_params=controller_params,
-                   observers=obs).run(start, goal)
+                   observers=obs, metrics_params=metrics_params).run(start, goal)
