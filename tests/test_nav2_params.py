@@ -149,8 +149,9 @@ def _fake_world():
     from gpp_sim.costmap import inflate
 
     cm = Costmap(inflate(static, 0.05, params), frame, params)
-    return SimpleNamespace(costmap=cm, static_layer=static,
-                           drive=SimpleNamespace(footprint=((-0.1, -0.1), (-0.1, 0.1), (0.05, 0.1), (0.05, -0.1))))
+    fp = ((-0.1, -0.1), (-0.1, 0.1), (0.05, 0.1), (0.05, -0.1))
+    return SimpleNamespace(costmap=cm, static_layer=static, drive=SimpleNamespace(footprint=fp),
+                           footprint=np.asarray(fp, dtype=np.float64))
 
 
 @pytest.mark.parametrize("frequency,expected", [(1.0, 10), (2.0, 20), (0.5, 5)])
