@@ -26,6 +26,7 @@ import numpy as np
 
 from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
 from .control import make_controller
+from .collision_monitor import CollisionMonitor, monitor_footprint
 from .errors import ConfigError, NoPathError
 from .goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
 from .lidar import Lidar, LidarParams
@@ -33,6 +34,20 @@ from .navigator import Navigator
 from .metrics import MetricsParams, MetricsRecorder
 from .obstacles import ACTOR_PREFIX, ActorDriver
 from .velocity_smoother import VelocitySmoother
+
+
+def _seen_from(points_world: np.ndarray, true_pose, pose) -> np.ndarray:
+    """Scan points placed round the pose the robot believes (odometry): each point keeps its
+    offset from the robot as the sensor saw it."""
+    if pose is true_pose or tuple(pose) == tuple(true_pose):
+        return points_world
+    x, y, th = true_pose
+    c, s = math.cos(th), math.sin(th)
+    d = points_world - (x, y)
+    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+    ex, ey, eth = pose
+    c, s = math.cos(eth), math.sin(eth)
+    return np.column_stack([ex + c * local[:, 0] - s * local[:, 1], ey + s * local[:, 0] + c * local[:, 1]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,8 +108,8 @@ class Episode:
         self.params = p = params if params is not None else SimParams()
         self.observers = list(observers)
         # nothing computed that nothing reads: without perception only observers (or an agent) use scans
-        self.scans = (p.navigator.perception or any(getattr(o, "wants_scans", True) for o in self.observers)
-                      if scans is None else bool(scans))
+        self.scans = (p.navigator.perception or p.collision_monitor is not None
+                      or any(getattr(o, "wants_scans", True) for o in self.observers) if scans is None else bool(scans))
         m = world.model
         dt_phys = float(m.opt.timestep)
         if p.physics_timestep is not None and abs(p.physics_timestep - dt_phys) > 1e-12:
@@ -158,6 +173,10 @@ class Episode:
                                                                       yaw_goal_tolerance=p.yaw_goal_tolerance))
         controller.goal_checker = self.goal_checker
         self.smoother = VelocitySmoother(p.velocity_smoother)
+        cmp = p.local_costmap_costs or w.costmap.params    # the local cost map's footprint (approach zones)
+        self.monitor = (CollisionMonitor(p.collision_monitor, monitor_footprint(cmp.footprint, cmp.robot_radius))
+                        if p.collision_monitor is not None else None)
+        self._monitor_action = "none"
         self.data = data = mujoco.MjData(m)
         self.walkers = ActorDriver(w.actors, w.reach_m)
         self.walkers.period(0.0, start[:2])
@@ -242,10 +261,12 @@ class Episode:
         t, true_pose, pose, meas, clear, actor_d, scan = self._now
         if command is None:
             cmd = self._decide(t, pose, meas)
-            if self._status is None:   # Nav2's command path: controller -> velocity smoother -> wheels
+            if self._status is None:   # Nav2's command path: controller -> smoother -> collision monitor -> wheels
                 self.smoother.command(cmd, t)
                 vx, _, wz = self.smoother.update(t, meas)
                 cmd = (vx, wz)
+                if self.monitor is not None:
+                    cmd = self._monitor(t, pose, cmd)
         else:
             cmd = self._external(t, pose, meas, command)
         if self._status is not None:
@@ -285,6 +306,8 @@ class Episode:
             self._next_scan += self.lidar.params.period
             if self.costmaps is not None:
                 self.costmaps.add_scan(scan)
+            if self.monitor is not None:
+                self.monitor.add_scan(t, _seen_from(scan.points_world()[:, :2], true_pose, pose), pose)
         if self.costmaps is not None:
             self.costmaps.update(t, pose)
         self._now = (t, true_pose, pose, meas, clear, actor_d, scan)
@@ -340,6 +363,16 @@ class Episode:
             self._status = "timeout"
             self._result.message = f"not at the goal after {self.max_time:.1f} s of simulated time"
         return cmd
+
+    def _monitor(self, t: float, pose, cmd) -> tuple[float, float]:
+        a = self.monitor.process(t, pose, *cmd)
+        if a.action != self._monitor_action:    # Nav2 reports the monitor's state changes
+            self._monitor_action = a.action
+            text = (f"collision monitor: {a.action} ({a.zone.rsplit('.', 1)[-1]})" if a.action != "none"
+                    else "collision monitor: no action")
+            self._result.events.append([round(t, 6), "collision_monitor", text])
+            self._emit(t, text, "WARN" if a.action != "none" else "INFO")
+        return a.v, a.w
 
     def _external(self, t: float, pose, meas, command) -> tuple[float, float]:
         """An outside command (sent to the wheels as it is): arrival as soon as the goal checker

@@ -21,7 +21,8 @@ from .errors import ConfigError
 
 _SCALARS = ("float", "int", "bool", "str", "None")
 _EXPECTED = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
-             "None": "null", "polygon": "a polygon [[x, y], ...] in metres"}
+             "None": "null", "polygon": "a polygon [[x, y], ...] in metres",
+             "triple": "a list of 3 numbers [x, y, theta]", "names": "a list of names"}
 
 
 def kind_of(value: Any) -> str:
@@ -45,6 +46,10 @@ def _choices(annotation: str) -> tuple[str, ...] | None:
     """The scalar kinds a field annotation allows, or None when it is not a scalar field."""
     if annotation.startswith("tuple[tuple[float, float]"):
         return ("polygon",) + (("None",) if annotation.endswith("None") else ())
+    if annotation == "tuple[float, float, float]":
+        return ("triple",)
+    if annotation == "tuple[str, ...]":
+        return ("names",)
     parts = tuple(p.strip() for p in annotation.split("|"))
     return parts if all(p in _SCALARS for p in parts) else None
 
@@ -93,6 +98,11 @@ def coerce(value: Any, kinds: tuple[str, ...]) -> Any:
                 return _polygon(value)
             except ValueError:
                 continue
+        if k == "triple" and isinstance(value, (list, tuple)) and len(value) == 3 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            return tuple(float(v) for v in value)
+        if k == "names" and isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+            return tuple(value)
     raise ValueError(" or ".join(_EXPECTED[k] for k in kinds))
 
 

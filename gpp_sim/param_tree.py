@@ -60,7 +60,9 @@ from .param_reader import coerce, kind_of, read_dataclass, readable_fields
 from .physics_pool import PoolParams
 from .planner.params import PlannerParams
 from .robot import BURGER
+from .collision_monitor import CollisionMonitorParams, unmodelled as monitor_unmodelled
 from .sim import SimParams
+from .velocity_smoother import VelocitySmootherParams
 from .world import WorldParams
 
 ROS = "ros__parameters"
@@ -288,6 +290,7 @@ def parts() -> tuple[Part, ...]:
         Part("bt_navigator", BtNavigatorParams, (Source("bt_navigator"),),
              rules=(Rule("default_nav_to_pose_bt_xml", _bt_check),)),
         Part("replan", ReplanParams, (Source("gpp_sim"),)),
+        Part("velocity_smoother", VelocitySmootherParams, (Source("velocity_smoother"),)),
         Part("sim", SimParams, (Source("controller_server", fields=("controller_frequency",)),
                                 Source("gpp_sim", fields=readable_sim))),
         Part("world", WorldParams, (Source("gpp_sim"),)),
@@ -308,8 +311,7 @@ UNMODELLED_NODES = {
     "amcl": "localisation is the simulator's pose or wheel odometry (localization)",
     "map_server": "the map is the --map / scenario map", "map_saver": "no maps are saved",
     "smoother_server": "plans are followed as the planner gives them (no smoother)",
-    "waypoint_follower": "one goal per run", "velocity_smoother": "commands go to the wheels as the controller "
-    "gives them (its own acceleration limits)", "collision_monitor": "not modelled (RPP's collision check runs)",
+    "waypoint_follower": "one goal per run",
     "docking_server": "no docking", "route_server": "no route graph", "robot_state_publisher": "no tf tree",
     "loopback_simulator": "MuJoCo is the simulator", "lifecycle_manager": "no ROS lifecycle",
 }
@@ -359,6 +361,15 @@ NOTES.update({
     "use_maximum": "not modelled: layers combine by maximum",
     "origin_x": "replaced by the map's origin", "origin_y": "replaced by the map's origin",
 })
+#: The collision monitor's keys the port reads (node, zone, scan source) and its ROS plumbing.
+_MONITOR_NODE_KEYS = ("enabled", "source_timeout", "base_shift_correction", "polygons", "observation_sources")
+_MONITOR_ZONE_KEYS = ("type", "action_type", "points", "radius", "min_points", "max_points",
+                      "trigger_consecutive_points", "release_consecutive_points", "slowdown_ratio", "linear_limit",
+                      "angular_limit", "time_before_collision", "simulation_time_step", "enabled", "sources_names")
+_MONITOR_SCAN_KEYS = ("type", "enabled", "source_timeout")
+_MONITOR_PLUMBING = ("base_frame_id", "odom_frame_id", "cmd_vel_in_topic", "cmd_vel_out_topic", "state_topic",
+                     "stop_pub_timeout", "visualize", "polygon_pub_topic", "polygon_sub_topic", "footprint_topic",
+                     "polygon_subscribe_transient_local", "topic")
 #: Plugin lists whose plugins the project runs its own way, and what happens to their blocks.
 _LISTED_NOT_READ = {
     "behavior_plugins": "behaviour plugin block not read: spin, back up and wait run as the default tree asks, "
@@ -475,6 +486,7 @@ class _Reader:
         self.matched: dict[str, tuple[str, str]] = {}           # part key -> (plugin type, registry name)
         self.layers: dict[str, tuple[str, ...]] = {}            # cost map node -> layer kinds loaded
         self._sources = [(p, s) for p in self.parts for s in p.sources]
+        self.collision_monitor: CollisionMonitorParams | None = None   # runs only when a file enables it
         self._fields = {p.key: p.field_sources() for p in self.parts}
 
     # ---- messages
@@ -560,6 +572,8 @@ class _Reader:
             if node == "gpp_sim":
                 params, path = self._params_of(node, block)
                 self.read_flat(params, prefix=f"{path}.")
+            elif node == "collision_monitor":
+                self._collision_monitor(*self._params_of(node, block))
             elif node in modelled:
                 self._node(node, *self._params_of(node, block))
             elif node in UNMODELLED_NODES:
@@ -572,6 +586,40 @@ class _Reader:
                 flat[node] = block
         if flat:
             self.read_flat(flat)
+
+    def _collision_monitor(self, params: Mapping[str, Any], path: str) -> None:
+        """The collision monitor's node: its zones (those ``polygons`` lists) and scan sources are
+        read by :class:`CollisionMonitorParams`; every leaf is recorded or reported here."""
+        obj = CollisionMonitorParams.from_mapping(params, source=f"{self.source}: {path}")
+        self.collision_monitor = obj if obj.enabled else None
+        skipped = dict(monitor_unmodelled(params, source=path))
+        for p, why in skipped.items():
+            self.warn(p, why)
+        zones = [str(n) for n in params.get("polygons", ())]
+        sources = [str(n) for n in params.get("observation_sources", ("scan",))]
+        for key, value in params.items():
+            kp = f"{path}.{key}"
+            if key in _MONITOR_NODE_KEYS:
+                self.used_leaves[kp] = value
+            elif key in zones or key in sources:
+                if kp in skipped:
+                    continue
+                keys = _MONITOR_ZONE_KEYS if key in zones else _MONITOR_SCAN_KEYS
+                for k, v in (value.items() if isinstance(value, Mapping) else ()):
+                    if k in keys:
+                        self.used_leaves[f"{kp}.{k}"] = v
+                    elif key in sources and k in ("min_height", "max_height"):
+                        self.warn(f"{kp}.{k}", "not read by Nav2's scan source (a laser scan has no height filter)")
+                    elif k in _MONITOR_PLUMBING or k in NOTES:
+                        self.warn(f"{kp}.{k}", NOTES.get(k, _PLUMBING))
+                    else:
+                        self.unknown(f"{kp}.{k}", k, keys)
+            elif isinstance(value, Mapping):
+                self.warn(kp, "not listed in polygons or observation_sources: not loaded, as in Nav2")
+            elif key in _MONITOR_PLUMBING or key in NOTES:
+                self.warn(kp, NOTES.get(key, _PLUMBING))
+            else:
+                self.unknown(kp, key, _MONITOR_NODE_KEYS)
 
     def _node(self, node: str, params: Mapping[str, Any], path: str) -> None:
         here = [(p, s) for p, s in self._sources if s.node == node]
@@ -785,7 +833,8 @@ class _Reader:
                       yaw_goal_tolerance=gc.yaw_goal_tolerance, required_movement_radius=pc.required_movement_radius,
                       movement_time_allowance=pc.movement_time_allowance, replan_distance=rp.replan_distance,
                       max_replans=rp.max_replans, navigator=built["navigator"], global_costmap=g_update,
-                      local_costmap=l_update, local_costmap_costs=built["local_costmap"])
+                      local_costmap=l_update, local_costmap_costs=built["local_costmap"],
+                      velocity_smoother=built["velocity_smoother"], collision_monitor=self.collision_monitor)
         # the goal checker owns the tolerances; the controller reads them from it at run time
         built["controller"] = replace(built["controller"], controller_frequency=sim.controller_frequency)
         ps = built["planner_server"]
@@ -799,7 +848,8 @@ class _Reader:
             for name, src in self._fields[part.key].items():
                 value = getattr(obj, name)
                 config[vals[name][2] if name in vals else src.canonical(name)] = \
-                    [list(p) for p in value] if name == "footprint" and value else value
+                    [list(p) for p in value] if name == "footprint" and value else \
+                    list(value) if isinstance(value, tuple) else value
         config.update(self.used_leaves)
         msgs = tuple({"path": p, "message": m} for _, p, m in self.warned)
         texts = tuple(f"{s}: {p}: {m}" if p else f"{s}: {m}" for s, p, m in self.warned)

@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .checkers import angle_diff
+from .collision_monitor import CollisionMonitorParams
 from .costmap import LETHAL, CostmapParams
 from .errors import ConfigError, InvalidPoseError, MapError
 from .footprint import footprint_fill_cells, footprint_hits
@@ -75,6 +76,7 @@ class SimParams:
     local_costmap: LayeredCostmapParams = LOCAL_COSTMAP
     local_costmap_costs: CostmapParams | None = None   # the local cost map's inflation; None: the global one's
     velocity_smoother: VelocitySmootherParams = VelocitySmootherParams()   # between the controller and the wheels
+    collision_monitor: CollisionMonitorParams | None = None    # after the smoother, when a file enables it
 
     def __post_init__(self) -> None:
         for name in ("goal_settle_timeout", "controller_frequency", "xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius",

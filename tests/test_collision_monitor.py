@@ -221,3 +221,67 @@ def test_the_example_file_reads_listed_zones_and_reports_the_rest():
     paths = [path for path, _ in unmodelled(values)]
     assert paths == ["collision_monitor.ros__parameters.VelocityPolygonStop",
                      "collision_monitor.ros__parameters.pointcloud"]
+
+
+# --------------------------------------------------------------------------- in the closed loop
+
+def _box_ahead_run(monkeypatch, monitor):
+    from dataclasses import replace
+
+    from mujoco_checks import ConstantController
+
+    from gpp_sim.navigator import NavigatorParams
+    from gpp_sim.obstacles import Obstacle
+    from gpp_sim.resources import maps_dir
+    from gpp_sim.sim import SimParams, SimWorld, run
+
+    world = SimWorld.from_map(maps_dir() / "small.yaml")
+    box = Obstacle.from_entry({"shape": "box", "pos": [2.2, 1.0], "size": [0.3, 0.6]}, "test")
+    world = world.with_scene([box])
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.22, 0.0))
+    params = replace(SimParams(replan_distance=100.0, navigator=NavigatorParams(perception=False),
+                               movement_time_allowance=3.0), collision_monitor=monitor)
+    return run(world, (1.0, 1.0, 0.0), (3.0, 1.0, 0.0), params=params)
+
+
+def test_a_stop_zone_holds_the_robot_short_of_an_unmapped_box(monkeypatch):
+    """A blind constant command drives into a box the map does not hold; Nav2's stop zone (0.3 m
+    ahead of the base) on the scan keeps it off, so the run ends stuck, not in a collision."""
+    blind = _box_ahead_run(monkeypatch, None)
+    assert blind.status == "collision" and blind.collided_with == "obstacle"
+    zone = ZoneParams(name="collision_monitor.ros__parameters.PolygonStop", action_type="stop",
+                      points=((0.3, 0.3), (0.3, -0.3), (0.0, -0.3), (0.0, 0.3)), min_points=4)
+    r = _box_ahead_run(monkeypatch, CollisionMonitorParams(polygons=(zone,), source_timeout=1.0))
+    assert r.status == "stuck" and r.collisions == 0
+    x = r.trajectory[-1, 1]
+    assert 2.05 - 0.3 - 0.05 < x < 2.05 - 0.041      # stopped with the box face inside the zone, nose clear
+    assert any(kind == "collision_monitor" and "stop (PolygonStop)" in text for _, kind, text in r.events)
+
+
+def test_mains_approach_zone_keeps_time_to_the_box(monkeypatch):
+    """main's bringup zone (the footprint's approach at 1.2 s): the robot slows as it closes in and
+    never touches the box."""
+    values = _node(MAIN_FILE)
+    r = _box_ahead_run(monkeypatch, CollisionMonitorParams.from_mapping(values))
+    assert r.status == "stuck" and r.collisions == 0 and r.min_clearance_m > 0.0
+
+
+def test_the_reader_runs_the_monitor_only_when_the_file_enables_it(tmp_path):
+    from gpp_sim.nav2_params import load_config
+
+    _node(MAIN_FILE)
+    c = load_config(MAIN_FILE)
+    (z,) = c.sim.collision_monitor.polygons
+    assert z.action_type == "approach" and z.time_before_collision == 1.2
+    base = "collision_monitor.ros__parameters"
+    assert c.config[f"{base}.FootprintApproach.time_before_collision"] == 1.2
+    warned = {w["path"]: w["message"] for w in c.parameter_warnings}
+    assert "height filter" in warned[f"{base}.scan.min_height"]
+    assert load_config(None).sim.collision_monitor is None
+    f = tmp_path / "off.yaml"
+    f.write_text("collision_monitor:\n  ros__parameters:\n    enabled: false\n    polygons: []\n")
+    assert load_config(f).sim.collision_monitor is None
+    f.write_text("collision_monitor:\n  ros__parameters:\n    polygons: [Z]\n    Z: {action_type: slowdown, "
+                 "points: '[[0.3, 0.3], [0.3, -0.3], [0.0, -0.3], [0.0, 0.3]]', slowdown_ratio: 2.0}\n")
+    with pytest.raises(ConfigError, match=r"Z.slowdown_ratio.*2.0"):
+        load_config(f)

@@ -87,8 +87,13 @@ def test_every_leaf_of_the_humble_file_is_used_or_reported(nav2_dir):
     assert not hasattr(c.controller.params, "xy_goal_tolerance")    # the goal checker owns the tolerances
     # nodes the project does not model: one warning each, by the node's own path
     paths = [w["path"] for w in c.parameter_warnings]
-    for node in ("amcl", "map_server", "smoother_server", "waypoint_follower", "velocity_smoother"):
+    for node in ("amcl", "map_server", "smoother_server", "waypoint_follower"):
         assert paths.count(node) == 1 and not any(p.startswith(node + ".") for p in paths)
+    # the velocity smoother is modelled: the file's limits reach the loop
+    vs = c.sim.velocity_smoother
+    assert (vs.max_velocity, vs.min_velocity, vs.max_accel, vs.max_decel) == (
+        (0.26, 0.0, 1.0), (-0.26, 0.0, -1.0), (2.5, 0.0, 3.2), (-2.5, 0.0, -3.2))
+    assert vs.feedback == "OPEN_LOOP" and c.config["velocity_smoother.ros__parameters.max_velocity"] == [0.26, 0.0, 1.0]
     # the local cost map's static_layer is not in its plugins: not run, reported as such
     static = [w for w in c.parameter_warnings if w["path"] == "local_costmap.local_costmap.ros__parameters.static_layer"]
     assert len(static) == 1 and "not listed" in static[0]["message"]
