@@ -180,19 +180,20 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     params = dict(s.params)
     planner = str(params.pop("planner", None) or s.planner)
     try:
+        from .episode import setup
+        from .observers import ProgressObserver
         from .param_tree import config_from_mapping
-        from .sim import run
 
         config = config_from_mapping({"planner": planner, **params}, source=f"scenario {s.id} params")
-        sim_params = config.sim
         cache = cache if cache is not None else (worker_cache() or WorldCache(max_worlds=1))
-        world, hit = cache.get(s.map, params, sim_params.physics_timestep, s.map_edit)
-        world = world.with_scene(s.obstacles, s.actors)
+        base, hit = cache.get(s.map, params, config.sim.physics_timestep, s.map_edit)
         info["world_cached"] = hit
+        run_setup = setup(s, config, world=base)      # the scenario's things, poses checked, NavFn's goal
+        goal = run_setup.goal
         if planner not in cache.warmed:
-            _warm_up(planner, world, s)
+            _warm_up(planner, run_setup.world, s)
             cache.warmed.add(planner)
-        on_progress = None
+        observers = []
         if timeout is not None:  # counted from here: a world is built once per worker and map
             deadline = time.perf_counter() + float(timeout)
 
@@ -200,12 +201,9 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
                 if time.perf_counter() > deadline:
                     raise ScenarioTimeout(f"exceeded the per-scenario timeout of {timeout:g} s (wall clock)")
 
+            observers.append(ProgressObserver(on_progress))
         t_run, cpu_run = time.perf_counter(), time.process_time()
-        from .goal_tolerance import planner_goal
-
-        goal = planner_goal(world.costmap, config.planner, s.start, s.goal)   # NavFn's tolerance, as in run
-        result = run(world, s.start, goal, params=sim_params, planner_params=config.closed_loop_planner_params(),
-                     controller_params=config.controller.params, on_progress=on_progress)
+        result = run_setup.episode(observers=observers).run(s.start, goal)
         info["run_s"] = time.perf_counter() - t_run
         info["run_cpu_s"] = time.process_time() - cpu_run
     except ScenarioTimeout as exc:

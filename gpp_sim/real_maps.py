@@ -87,16 +87,20 @@ def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int
 
 def run_chunk(jobs: list[Job]) -> list[dict]:
     """Run jobs of one map (its SimWorld built once); each row is the run JSON plus the job's identity."""
+    from .episode import setup
     from .param_tree import config_from_mapping
-    from .sim import SimWorld, run
+    from .scenarios import Scenario
+    from .sim import SimWorld
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     world = SimWorld.from_map(jobs[0].map)
     rows = []
     for job in jobs:
         config = config_from_mapping({**dict(job.params), "planner": job.planner}, source=job.key)
-        r = run(world.with_scene(job.obstacles, job.actors), job.start, job.goal, params=config.sim,
-                planner_params=config.closed_loop_planner_params(), controller_params=config.controller.params)
+        s = Scenario(job.key, job.map, job.start, job.goal, job.planner, dict(job.params),
+                     obstacles=job.obstacles, actors=job.actors)
+        run_setup = setup(s, config, world=world)
+        r = run_setup.episode().run(job.start, run_setup.goal)
         row = r.to_json()
         row.update(config=dict(config.config), parameter_warnings=list(config.parameter_warnings))
         row.update(key=job.key, map=job.map, planner=job.planner, index=job.index,
