@@ -137,6 +137,8 @@ class NavEnv(gym.Env):
         self._n_rays = int(lp.samples)
         f = w.occ.frame
         span = float(math.hypot(*f.size_m)) + 1.0
+        self._span = span
+        self._scan_src, self._scan_obs = None, None
         obs: dict[str, spaces.Space] = {}
         for k in self.observation_keys:
             if k == "scan":
@@ -183,6 +185,7 @@ class NavEnv(gym.Env):
         seg = np.diff(self._route, axis=0)
         self._route_s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
         self._route_k = 0
+        self._scan_src = None
         self._remaining = self._remaining_now()
         self._trail = [start[:2]]
         return self._observation(), self._info()
@@ -242,11 +245,11 @@ class NavEnv(gym.Env):
 
     # -- parts -------------------------------------------------------------------------------
     def _remaining_now(self) -> float:
-        """Distance left along the first plan from its point nearest the robot (searched a
-        window ahead of the last one, so the route is not cut where it passes itself)."""
+        """Distance left along the first plan from the plan point nearest the robot among the 60
+        from the last one on (so the route is not cut where it passes close to itself)."""
         x, y = self.episode.now[1][:2]
         k0 = self._route_k
-        hi = min(len(self._route), k0 + 200)
+        hi = min(len(self._route), k0 + 60)     # 60 poses (3 m at 0.05 m) ahead: more than a period's travel
         d = np.hypot(self._route[k0:hi, 0] - x, self._route[k0:hi, 1] - y)
         self._route_k = k = k0 + int(np.argmin(d))
         return float(self._route_s[-1] - self._route_s[k])
@@ -260,17 +263,23 @@ class NavEnv(gym.Env):
         for k in self.observation_keys:
             if k == "scan":
                 scan = ep.last_scan
-                r = np.full(self._n_rays, self.range_max, np.float32) if scan is None else \
-                    np.minimum(np.nan_to_num(scan.ranges, posinf=self.range_max), self.range_max).astype(np.float32)
-                out[k] = r
+                if scan is not self._scan_src:     # a new scan (5 Hz): convert once, reuse between scans
+                    self._scan_src = scan
+                    r = np.full(self._n_rays, self.range_max, np.float32)
+                    if scan is not None:
+                        ok = np.isfinite(scan.ranges)
+                        r[ok] = np.minimum(scan.ranges[ok], self.range_max)
+                    self._scan_obs = r
+                out[k] = self._scan_obs.copy()
             elif k == "goal":
                 gx, gy, gyaw = ep.goal
                 dx, dy = gx - x, gy - y
-                out[k] = np.array([c * dx + s * dy, -s * dx + c * dy, angle_diff(gyaw, yaw)], np.float32)
-                out[k] = np.clip(out[k], self.observation_space[k].low, self.observation_space[k].high)
+                lim = self._span
+                out[k] = np.array([min(max(c * dx + s * dy, -lim), lim), min(max(-s * dx + c * dy, -lim), lim),
+                                   angle_diff(gyaw, yaw)], np.float32)
             elif k == "velocity":
-                hi = self.observation_space[k].high
-                out[k] = np.clip(np.asarray(meas, np.float32), -hi, hi)
+                vl, wl = 2.0 * self.v_max, 2.0 * self.w_max
+                out[k] = np.array([min(max(meas[0], -vl), vl), min(max(meas[1], -wl), wl)], np.float32)
             elif k == "costmap":
                 space = self.observation_space[k]
                 cost = ep.costmaps.local.cost

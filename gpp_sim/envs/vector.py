@@ -63,10 +63,13 @@ class NavVectorEnv(VectorEnv):
         if len(bad):
             i = int(bad[0])
             raise ValueError(f"action {a[i].tolist()} of episode {i} is not finite (NaN or inf)")
-        rewards = np.zeros(self.num_envs)
-        terminated = np.zeros(self.num_envs, dtype=bool)
-        truncated = np.zeros(self.num_envs, dtype=bool)
-        obs, infos = [], {}
+        n = self.num_envs
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        status = np.full(n, None, dtype=object)
+        sim_time, remaining = np.zeros(n), np.zeros(n)
+        results, obs = {}, []
         for i, env in enumerate(self.envs):
             if self._ended[i]:
                 o, info = env.reset()
@@ -75,8 +78,18 @@ class NavVectorEnv(VectorEnv):
                 o, rewards[i], terminated[i], truncated[i], info = env.step(a[i])
                 self._ended[i] = terminated[i] or truncated[i]
             obs.append(o)
-            infos = self._add_info(infos, info, i)
+            status[i], sim_time[i], remaining[i] = info["status"], info["sim_time_s"], info["remaining_m"]
+            if "result" in info:
+                results[i] = info["result"]
         self._obs = concatenate(self.single_observation_space, obs, self._obs)
+        every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
+        infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
+                 "remaining_m": remaining, "_remaining_m": every}
+        if results:
+            res = np.full(n, None, dtype=object)
+            for i, r in results.items():
+                res[i] = r
+            infos.update(result=res, _result=np.isin(np.arange(n), list(results)))
         return self._obs, rewards, terminated, truncated, infos
 
     def expert_actions(self) -> np.ndarray:
