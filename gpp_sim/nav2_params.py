@@ -47,6 +47,7 @@ from .planner.params import PlannerParams
 from .robot import BURGER
 from .layers import LayeredCostmapParams, ObstacleLayerParams
 from .navigator import NavigatorParams as NavigationParams
+from .behaviors import BehaviorServerParams, DriveOnHeadingParams
 from .sim import SimParams
 from .physics_pool import PoolParams
 from .world import WorldParams
@@ -174,7 +175,7 @@ _SIM_OWN = tuple(f.name for f in fields(SimParams)
                  | {f2.name for f2 in fields(ProgressCheckerParams)} | {f2.name for f2 in fields(NavigatorParams)}
                  | {"planner", "controller"} | _SIM_NESTED)
 #: bt_navigator / behavior_server / controller_server behaviour (navigator.NavigatorParams)
-_NAVIGATION = tuple(f.name for f in fields(NavigationParams))
+_NAVIGATION = tuple(f.name for f in fields(NavigationParams) if f.name != "behavior_server")
 _RPP_COLLISION = ("use_collision_detection", "max_allowed_time_to_collision_up_to_carrot")
 _LOCAL_OWN = ("width", "height", "resolution", "update_frequency", "rolling_window")
 _OBSTACLE = tuple(f.name for f in fields(ObstacleLayerParams))
@@ -193,7 +194,15 @@ FLAT_KEYS: Mapping[str, tuple[str, ...]] = {
     "sim": _SIM_OWN,
     "world": tuple(f.name for f in fields(WorldParams)),
     "pool": tuple(f.name for f in fields(PoolParams)),
+    # behavior_server: its own keys and the BackUp / DriveOnHeading plugins' (behaviors.py)
+    "behavior": tuple(f.name for f in fields(BehaviorServerParams) if f.name not in ("backup", "drive_on_heading")),
+    "behavior_backup": tuple(f.name for f in fields(DriveOnHeadingParams)),
+    "behavior_drive_on_heading": tuple(f.name for f in fields(DriveOnHeadingParams)),
 }
+#: behavior_server plumbing (topics and frames of its collision checkers)
+_BEHAVIOR_ROS = frozenset({"local_costmap_topic", "global_costmap_topic", "local_footprint_topic",
+                           "global_footprint_topic", "local_frame", "behavior_plugins"})
+_BEHAVIOR_PLUGINS = {"BackUp": "behavior_backup", "DriveOnHeading": "behavior_drive_on_heading"}
 
 #: Nav2 plumbing with no counterpart in a simulation on a static map: accepted silently.
 _ROS_ONLY = frozenset({
@@ -211,12 +220,13 @@ _ROS_ONLY = frozenset({
 #: Nodes a simulation of one robot on a static map has no use for.
 _OTHER_NODES = frozenset({
     "amcl", "map_server", "map_saver", "bt_navigator", "bt_navigator_navigate_through_poses_rclcpp_node",
-    "bt_navigator_navigate_to_pose_rclcpp_node", "smoother_server", "behavior_server", "recoveries_server",
+    "bt_navigator_navigate_to_pose_rclcpp_node", "smoother_server", "recoveries_server",
     "waypoint_follower", "velocity_smoother", "robot_state_publisher", "lifecycle_manager",
     "collision_monitor", "docking_server", "route_server", "controller_server_rclcpp_node",
     "planner_server_rclcpp_node", "global_costmap_client", "local_costmap_client",
 })
-_NODES = frozenset({"global_costmap", "local_costmap", "planner_server", "controller_server", "gpp_sim"})
+_NODES = frozenset({"global_costmap", "local_costmap", "planner_server", "controller_server", "gpp_sim",
+                    "behavior_server"})
 
 _PLANNER_PLUGINS = {"NavfnPlanner": "navfn"}
 _CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
@@ -332,6 +342,8 @@ class _Reader:
                 self._planner_server(*self._params_of(node, block))
             elif node == "controller_server":
                 self._controller_server(*self._params_of(node, block))
+            elif node == "behavior_server":
+                self._behavior_server(*self._params_of(node, block))
             elif node == "gpp_sim":
                 params, path = self._params_of(node, block)
                 self.read_flat(params, prefix=f"{path}.")
@@ -453,6 +465,21 @@ class _Reader:
             if names and names[0] in params:
                 self._checker(params[names[0]], f"{path}.{names[0]}", component, kinds, what)
 
+    def _behavior_server(self, params: Mapping[str, Any], path: str) -> None:
+        """The server's keys and those of its BackUp / DriveOnHeading plugin blocks; Spin and Wait
+        read the server's keys, AssistedTeleop has no counterpart here."""
+        names = self._names(params.get("behavior_plugins", []), f"{path}.behavior_plugins")
+        self._keys(params, path, "behavior", FLAT_KEYS["behavior"], skip=set(names) | _BEHAVIOR_ROS)
+        for name in names:
+            if name not in params:
+                continue
+            bpath = f"{path}.{name}"
+            component = _BEHAVIOR_PLUGINS.get(_plugin_class(self._plugin(params[name], bpath)))
+            if component is not None:
+                self._keys(params[name], bpath, component, FLAT_KEYS[component])
+            elif set(params[name]) - {"plugin"}:
+                self._keys(params[name], bpath, "behavior", ())
+
     def _checker(self, block: Any, path: str, component: str, kinds: tuple[str, ...], what: str) -> None:
         plugin = self._plugin(block, path)
         if _plugin_class(plugin) not in kinds:
@@ -498,7 +525,9 @@ class _Reader:
         sim_kwargs.update({f.name: getattr(navigator, f.name) for f in fields(NavigatorParams)})
         cname = self._name("controller", "controller", SimParams.controller)
         sim_kwargs.update(
-            navigator=typed(NavigationParams, "navigation"),
+            navigator=typed(NavigationParams, "navigation", behavior_server=typed(
+                BehaviorServerParams, "behavior", backup=typed(DriveOnHeadingParams, "behavior_backup"),
+                drive_on_heading=typed(DriveOnHeadingParams, "behavior_drive_on_heading"))),
             obstacle_layer=lcm.obstacle_layer,
             local_costmap=LayeredCostmapParams(update_frequency=lcm.update_frequency, rolling_window=lcm.rolling_window,
                                                width=lcm.width, height=lcm.height, resolution=lcm.resolution),

@@ -1,45 +1,45 @@
-"""The navigator: what Nav2's default behaviour tree (navigate_to_pose_w_replanning_and_recovery)
-does with a planner, a controller and the cost maps.
+"""The BT navigator: Nav2's default behaviour tree (navigate_to_pose_w_replanning_and_recovery,
+built in ``bt.py``) over the planner, controller and behaviour servers.
 
-Perception mode (the default):
+Perception mode (the default), Nav2 main's semantics, one tree tick per control period:
 
-- ComputePathToPose under a RateController at ``replan_frequency`` (1 Hz) on the latest
-  global cost map; a planning failure clears the global cost map and retries once
-  (RecoveryNode(1) with ClearGlobalCostmap). With ``replan_on_change_only`` (the default;
-  not in Nav2) a tick is skipped when no cell under the rest of the plan got costlier since
-  it was planned: from a point on the plan, the same cost map gives the same path again, one
-  cheaper only under the plan keeps it the best, and planning a building-sized map every
-  second would cost more than the physics;
-- FollowPath with RPP's collision detection: the command is projected ahead for up to
-  ``max_allowed_time_to_collision_up_to_carrot`` (and no farther than the carrot) on the
-  local cost map, a turn in place by RPP's angular step with the footprint polygon's
-  edges checked (its corners sweep past the radius the cost map inflates by); a
-  collision ahead holds the robot, and after the controller server's
-  ``failure_tolerance`` FollowPath fails; so does the progress checker. A FollowPath
-  failure clears the local cost map and retries once (RecoveryNode(1) with
-  ClearLocalCostmap);
-- when the pipeline fails, the recovery round robin runs its next behaviour: clear
-  both cost maps, Spin ``spin_dist`` (1.57 rad), Wait ``wait_duration`` (5 s), BackUp
-  ``backup_dist`` (0.30 m) at ``backup_speed`` (0.05 m/s); a behaviour whose collision
-  check fails gives way to the next. After ``number_of_retries`` (6) recoveries the next
-  failure aborts the run: ``no_plan`` if the planner failed since the last recovery,
-  ``stuck`` otherwise.
+- ComputePathToPose under a RateController at ``replan_frequency`` (1 Hz) on the latest global
+  cost map with the robot's cell cleared; skipped only while the goal is unchanged, the path
+  left is shorter than 4 m (IsGoalNearby) and valid on the cost map (ValidatePath). A failure
+  whose error code WouldAPlannerRecoveryHelp accepts clears the global cost map and retries once;
+- FollowPath: the controller with RPP's collision detection (the command projected ahead on
+  the local cost map by :func:`collision_ahead`); a collision ahead holds the robot and after
+  the controller server's ``failure_tolerance`` fails with NO_VALID_CONTROL, the progress
+  checker with FAILED_TO_MAKE_PROGRESS; WouldAControllerRecoveryHelp then clears the local cost
+  map and retries once;
+- when the pipeline fails with a code either condition accepts, the recovery round robin runs
+  its next child: clear both cost maps, Spin ``spin_dist``, Wait ``wait_duration``, BackUp
+  ``backup_dist`` at ``backup_speed`` (behaviours of ``behaviors.py``, with their own
+  look-ahead collision checks; one that fails hands on to the next). After
+  ``number_of_retries`` recoveries, or on a code no recovery helps with, the run ends:
+  ``no_plan`` when the planner failed last, ``stuck`` otherwise.
 
-Ground-truth mode (``perception: false``) is the planner-only loop: one plan on the
-static map, a replan when the robot strays ``replan_distance`` from it, and the
-progress checker ends the run as ``stuck``.
+Humble differs: its tree replans every second whatever the path, has no path handler and
+backs up at 0.05 m/s; Nav2 main's defaults are used here.
+
+Ground-truth mode (``perception: false``) is the planner-only loop: one plan on the static map,
+a replan when the robot strays ``replan_distance`` from it, and the progress checker ends the
+run as ``stuck``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Mapping
 
 import numpy as np
 from .kernels import njit
 
-from .checkers import ProgressChecker, angle_diff
+from . import bt
+from .behaviors import BehaviorServer, BehaviorServerParams, BehaviorStatus
+from .footprint_check import CIRCLE, footprint_cost
+from .checkers import ProgressChecker
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from .errors import ConfigError, InvalidPoseError, NoPathError
 
@@ -48,43 +48,50 @@ RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
 
 @dataclass(frozen=True)
 class NavigatorParams:
-    """bt_navigator / behavior_server / controller_server settings (Nav2 names and defaults)."""
+    """bt_navigator's tree (the XML's numbers), controller_server's collision hold and
+    ``behavior_server`` settings (Nav2 names, main's defaults)."""
 
     perception: bool = True
     replan_frequency: float = 1.0
-    replan_on_change_only: bool = True
     number_of_retries: int = 6
     use_collision_detection: bool = True
     max_allowed_time_to_collision_up_to_carrot: float = 1.0
     failure_tolerance: float = 0.3
     spin_dist: float = 1.57
-    max_rotational_vel: float = 1.0
-    min_rotational_vel: float = 0.4
     wait_duration: float = 5.0
     backup_dist: float = 0.30
-    backup_speed: float = 0.05
+    backup_speed: float = 0.15
     time_allowance: float = 10.0
+    behavior_server: BehaviorServerParams = field(default_factory=BehaviorServerParams)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.type in ("bool", bool):
+            if f.name == "behavior_server":
+                if not isinstance(v, BehaviorServerParams):
+                    raise ConfigError(f"behavior_server must be a mapping of its settings, got {v!r}")
+            elif f.type in ("bool", bool):
                 if not isinstance(v, bool):
                     raise ConfigError(f"{f.name} must be true or false, got {v!r}")
             elif f.name == "number_of_retries":
                 if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                     raise ConfigError(f"number_of_retries must be an integer >= 0, got {v!r}")
             elif isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (
-                    v == 0 and f.name not in ("failure_tolerance", "wait_duration")):
+                    v == 0 and f.name not in ("failure_tolerance", "wait_duration", "time_allowance")):
                 raise ConfigError(f"{f.name} must be a number > 0, got {v!r}")
-        if self.min_rotational_vel > self.max_rotational_vel:
-            raise ConfigError("min_rotational_vel must not exceed max_rotational_vel")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "NavigatorParams":
+        """Flat keys; the behaviour server's from the same mapping (flat) or a ``behavior_server``
+        mapping."""
         from .layers import params_from_mapping
 
-        return params_from_mapping(cls, values, source=source)
+        sub = values.get("behavior_server")
+        if sub is not None and not isinstance(sub, Mapping):
+            raise ConfigError(f"{source}: behavior_server must be a mapping of its settings")
+        behavior = BehaviorServerParams.from_mapping({**values, **(sub or {})}, source=source)
+        own = {k: v for k, v in values.items() if k != "behavior_server"}
+        return params_from_mapping(cls, {**own, "behavior_server": behavior}, source=source)
 
 
 def collision_ahead(local, pose, v: float, w: float, horizon_m: float, max_time: float,
@@ -172,219 +179,84 @@ def _collision_ahead(cost, ox, oy, res, x, y, th, v, w, horizon_m, max_time):
             return True
 
 
-class _Behavior:
-    """A recovery behaviour run at the control rate until done (Nav2's behavior_server)."""
+# --------------------------------------------------------------------------- servers
 
-    kind = ""
+class PlannerServer:
+    """ComputePathToPose and IsPathValid on the latest global cost map (``costmap()``)."""
 
-    def __init__(self, nav: "Navigator", t: float, pose):
-        self.nav, self.t0, self.pose0 = nav, t, pose
-
-    def feasible(self) -> bool:
-        return True
-
-    def step(self, t: float, pose) -> tuple[tuple[float, float], bool]:
-        """(command, finished)."""
-        raise NotImplementedError
-
-
-class _ClearCostmaps(_Behavior):
-    kind = "clear_costmaps"
-
-    def step(self, t, pose):
-        self.nav.clear_costmaps()
-        return (0.0, 0.0), True
-
-
-class _Spin(_Behavior):
-    kind = "spin"
-
-    def feasible(self):
-        """Refuse to spin where a lethal cell lies within the robot's reach (its corners would hit)."""
-        local, (x, y) = self.nav.local, self.pose0[:2]
-        if local is None:
-            return True
-        f = local.frame
-        rows, cols = np.nonzero(local.obstacles.grid >= 254)
-        if rows.size == 0:
-            return True
-        cx, cy = f.cell_to_world(rows, cols)
-        half = 0.5 * f.resolution * math.sqrt(2.0)
-        return bool(np.min(np.hypot(cx - x, cy - y)) - half > self.nav.reach_m)
-
-    def __init__(self, nav, t, pose):
-        super().__init__(nav, t, pose)
-        self._turned, self._last = 0.0, pose[2]
-
-    def step(self, t, pose):
-        p = self.nav.params
-        self._turned += abs(angle_diff(pose[2], self._last))
-        self._last = pose[2]
-        left = p.spin_dist - self._turned
-        if left <= 0.01 or t - self.t0 > p.time_allowance:
-            return (0.0, 0.0), True
-        return (0.0, min(max(2.0 * left, p.min_rotational_vel), p.max_rotational_vel)), False
-
-
-class _Wait(_Behavior):
-    kind = "wait"
-
-    def step(self, t, pose):
-        return (0.0, 0.0), t - self.t0 >= self.nav.params.wait_duration - 1e-9
-
-
-class _BackUp(_Behavior):
-    kind = "backup"
-
-    def feasible(self):
-        local = self.nav.local
-        if local is None:
-            return True
-        x, y, th = self.pose0
-        d, step = 0.0, local.frame.resolution
-        while d < self.nav.params.backup_dist + self.nav.reach_m:
-            d += step
-            if local.in_collision(x - d * math.cos(th), y - d * math.sin(th)):
-                return False
-        return True
-
-    def step(self, t, pose):
-        p = self.nav.params
-        moved = math.hypot(pose[0] - self.pose0[0], pose[1] - self.pose0[1])
-        if moved >= p.backup_dist or t - self.t0 > p.time_allowance:
-            return (0.0, 0.0), True
-        return (-p.backup_speed, 0.0), False
-
-
-_BEHAVIORS = {"clear_costmaps": _ClearCostmaps, "spin": _Spin, "wait": _Wait, "backup": _BackUp}
-
-
-class Navigator:
-    """Turns poses into commands with a planner and a controller; reports replans, recoveries
-    and the status that ends a run (``no_plan`` or ``stuck``), through ``on_event(t, kind, text)``."""
-
-    def __init__(self, *, planner, controller, goal, params: NavigatorParams, global_costmap, local=None,
-                 static_costmap=None, progress: ProgressChecker, replan_distance: float, max_replans: int,
-                 reach_m: float, on_event: Callable[[float, str, str], None], footprint=None):
-        """``footprint``: the robot's polygon (base frame, (n, 2)) for the collision check of
-        turns in place; None checks forward motion only."""
-        self.planner, self.controller, self.goal = planner, controller, goal
+    def __init__(self, planner, costmap: Callable[[], Costmap], footprint=None):
+        self.planner = planner
+        self.costmap = costmap
         self.footprint = None if footprint is None else np.asarray(footprint, dtype=np.float64)
-        self.params = params
-        self.global_cm = global_costmap   # GlobalCostmap (perception) or None
-        self.static_costmap = static_costmap
-        self.local = local
-        self.progress = progress
-        self.replan_distance, self.max_replans = replan_distance, max_replans
-        self.reach_m = reach_m
-        self.on_event = on_event
-        self.poses = np.zeros((0, 3))
-        self.plan = None
-        self.replans = 0
-        self.replans_skipped = 0
-        self._restarted = False
-        self.recoveries: list[str] = []
-        self.cross_track: list[float] = []
-        self._next_plan = math.inf
-        self._behavior: _Behavior | None = None
-        self._round_robin = 0
-        self._blocked_since: float | None = None
-        self._follow_retried = False
-        self._planner_failed = False
-        self.status: str | None = None
-        self.message = ""
+        self._last = None      # (t, pose, cost map, plan): the same request answered once
 
-    # ------------------------------------------------------------ planning
-    @property
-    def costmap(self):
-        return self.global_cm.costmap if self.global_cm is not None else self.static_costmap
+    def compute(self, t: float, pose, goal):
+        """(plan, error code, message): NavFn's clearRobotCell, then the planner; its errors as
+        nav2_msgs' ComputePathToPose codes."""
+        codes = bt.COMPUTE_PATH
+        cm = self.costmap()
+        key = (t, tuple(float(v) for v in pose), cm)
+        if self._last is not None and self._last[:3] == key:
+            return self._last[3], codes["NONE"], ""
+        try:
+            plan = self.planner.plan(robot_cell_cleared(cm, pose), start=pose, goal=goal)
+        except NoPathError as exc:
+            return None, codes["NO_VALID_PATH"], str(exc)
+        except InvalidPoseError as exc:
+            text = str(exc)
+            end = "GOAL" if text.startswith("goal") else "START"
+            what = "OUTSIDE_MAP" if "off the map" in text else "OCCUPIED"
+            return None, codes[f"{end}_{what}"], text
+        self._last = key + (plan,)
+        return plan, codes["NONE"], ""
 
-    def _set_plan(self, plan) -> None:
-        self.plan = plan
-        self.poses = np.asarray(plan.poses, dtype=np.float64)
-        self.controller.reset(self.poses, self.costmap)
-        f = self.costmap.frame
-        self._plan_cells = (np.clip(np.floor((self.poses[:, 1] - f.origin_y) / f.resolution).astype(np.int64), 0,
-                                    f.height - 1),
-                            np.clip(np.floor((self.poses[:, 0] - f.origin_x) / f.resolution).astype(np.int64), 0,
-                                    f.width - 1))
-        self._plan_costs = self.costmap.cost[self._plan_cells]
-        self._planned_on = self.costmap
-
-    def _plan_still_valid(self, pose) -> bool:
-        """No cell under the rest of the plan got costlier since it was planned. Cells that got
-        cheaper lower the plan's cost by at least as much as any other path's (they all lie on
-        it), so it stays the best one; an unknown cell counts as the dearest passable cost
-        (``lethal_cost - 1``), and one observed LETHAL or INSCRIBED got costlier."""
-        if self.costmap is self._planned_on:
-            return True
-        i = int(np.argmin(np.hypot(self.poses[:, 0] - pose[0], self.poses[:, 1] - pose[1])))
-        rows, cols = self._plan_cells
-        new, old = self.costmap.cost[rows[i:], cols[i:]], self._plan_costs[i:]
-        return not bool(np.any((new > old) | ((old == NO_INFORMATION) & (new >= INSCRIBED) & (new != old))))
-
-    def start(self, t: float, pose):
-        """The first plan (NoPathError propagates: the run is ``no_plan``)."""
-        plan = self.planner.plan(self.costmap, start=pose, goal=self.goal)
-        self._set_plan(plan)
-        self._next_plan = t + 1.0 / self.params.replan_frequency
-        return plan
-
-    def _robot_cell_cleared(self, pose):
-        """The cost map with the robot's own cell made free, as navfn_ros and global_planner do
-        (clearRobotCell) before they plan: scan marks may have reached into it."""
-        cm = self.costmap
-        r, c = cm.frame.world_to_cell(pose[0], pose[1])
-        if not cm.frame.contains(r, c) or cm.cost[r, c] < INSCRIBED or cm.cost[r, c] == NO_INFORMATION:
-            return cm
-        cost = cm.cost.copy()
-        cost[r, c] = FREE_SPACE
-        return Costmap(cost, cm.frame, cm.params)
-
-    def _compute_path(self, t: float, pose) -> bool:
-        """ComputePathToPose, with ClearGlobalCostmap and one retry on failure."""
-        for attempt in range(2):
-            try:
-                plan = self.planner.plan(self._robot_cell_cleared(pose), start=pose, goal=self.goal)
-            except (NoPathError, InvalidPoseError) as exc:
-                self._planner_failed = True
-                if attempt == 0:
-                    self.on_event(t, "planner_failed", f"planning failed ({exc}); clearing the global cost map")
-                    self.global_cm.clear()
-                    continue
-                self.message = str(exc)
+    def is_path_valid(self, path) -> bool:
+        """IsPathValid with its defaults (max_cost 254, unknown not an obstacle): no pose whose
+        footprint (the robot's polygon, else its centre cell) touches a LETHAL cell."""
+        cm = self.costmap()
+        polygon = CIRCLE if self.footprint is None else self.footprint
+        for pose in np.asarray(path, dtype=np.float64)[:, :3]:
+            if footprint_cost(cm, pose, polygon, unknown_is_valid=True) >= LETHAL:
                 return False
-            self.replans += 1
-            self._set_plan(plan)
-            self.on_event(t, "replan", f"replan {self.replans}: {len(self.poses)} poses, {plan.path_length_m:.2f} m")
-            return True
-        return False
+        return True
 
-    def clear_costmaps(self) -> None:
-        if self.global_cm is not None:
-            self.global_cm.clear()
-        if self.local is not None:
-            self.local.clear()
 
-    # ------------------------------------------------------------ ticking
-    def command(self, t: float, pose, meas, dist_to_goal: float) -> tuple[float, float]:
-        """The command for this control tick; sets ``status`` when the run must end."""
-        if not self.params.perception:
-            return self._ground_truth(t, pose, meas, dist_to_goal)
-        if self._behavior is not None:
-            cmd, done = self._behavior.step(t, pose)
-            if not done:
-                return cmd
-            self.on_event(t, "recovery_done", f"{self._behavior.kind} finished")
-            self._behavior = None
-            self._restart(t, pose)
-        if t >= self._next_plan - 1e-9:
-            self._next_plan = t + 1.0 / self.params.replan_frequency
-            if self.params.replan_on_change_only and self._plan_still_valid(pose) and not self._restarted:
-                self.replans_skipped += 1
-            elif not self._compute_path(t, pose):
-                return self._fail(t, pose, "planning")
-            self._restarted = False
+def robot_cell_cleared(cm: Costmap, pose) -> Costmap:
+    """The cost map with the robot's own cell made free, as navfn_ros and global_planner do
+    (clearRobotCell) before they plan: scan marks may have reached into it."""
+    r, c = cm.frame.world_to_cell(pose[0], pose[1])
+    if not cm.frame.contains(r, c) or cm.cost[r, c] < INSCRIBED or cm.cost[r, c] == NO_INFORMATION:
+        return cm
+    cost = cm.cost.copy()
+    cost[r, c] = FREE_SPACE
+    return Costmap(cost, cm.frame, cm.params)
+
+
+class ControllerServer:
+    """FollowPath: the controller's command with RPP's collision hold (``failure_tolerance``)
+    and the progress checker, failing with nav2_msgs' FollowPath codes."""
+
+    def __init__(self, controller, progress: ProgressChecker, params: NavigatorParams, local=None,
+                 footprint=None, on_event: Callable[[float, str, str], None] = lambda *a: None):
+        self.controller, self.progress, self.params = controller, progress, params
+        self.local, self.footprint, self.on_event = local, footprint, on_event
+        self._blocked_since: float | None = None
+        self.cross_track: list[float] = []
+
+    def start(self, t: float, pose) -> None:
+        """A new FollowPath goal: the progress checker starts over."""
+        self.progress.reset(pose[:2], t)
+        self._blocked_since = None
+
+    def set_path(self, poses, costmap) -> None:
+        self.controller.reset(poses, costmap)
+
+    def compute(self, t: float, pose, meas, dist_to_goal: float):
+        """(command, error code, message); code NONE while following."""
+        codes = bt.FOLLOW_PATH
+        if self.progress.update(t, pose, dist_to_goal):
+            return (0.0, 0.0), codes["FAILED_TO_MAKE_PROGRESS"], (
+                f"no progress: moved less than {self.progress.radius} m in {self.progress.allowance} s")
         cmd = self.controller.command(pose, meas, t)
         self.cross_track.append(float(self.controller.cross_track_error))
         p = self.params
@@ -399,56 +271,240 @@ class Navigator:
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")
                 if t - self._blocked_since > p.failure_tolerance:
                     self._blocked_since = None
-                    return self._follow_failed(t, pose, "collision ahead")
-                return (0.0, 0.0)
+                    return (0.0, 0.0), codes["NO_VALID_CONTROL"], "collision ahead"
+                return (0.0, 0.0), codes["NONE"], ""
         self._blocked_since = None
-        if self.progress.update(t, pose, dist_to_goal):
-            return self._follow_failed(t, pose, f"no progress: moved less than {self.progress.radius} m in "
-                                                f"{self.progress.allowance} s")
-        return cmd
+        return cmd, codes["NONE"], ""
 
-    def _follow_failed(self, t, pose, why: str) -> tuple[float, float]:
-        if not self._follow_retried:
-            self._follow_retried = True
-            self.on_event(t, "controller_failed", f"{why}; clearing the local cost map")
-            if self.local is not None:
-                self.local.clear()
-            self.progress.reset(pose[:2], t)
-            return (0.0, 0.0)
-        self.message = why
-        return self._fail(t, pose, "control")
 
-    def _restart(self, t, pose) -> None:
-        """The pipeline starts over after a recovery: plan now, retries of its parts reset."""
-        self._next_plan = t
-        self._restarted = True
-        self._follow_retried = False
-        self._blocked_since = None
-        self._planner_failed = False
-        self.progress.reset(pose[:2], t)
+# --------------------------------------------------------------------------- the tree's actions
 
-    def _fail(self, t, pose, what: str) -> tuple[float, float]:
-        if len(self.recoveries) >= self.params.number_of_retries:
-            self.status = "no_plan" if self._planner_failed else "stuck"
-            self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries "
-                                        f"({what} failed): {self.message}")
-            return (0.0, 0.0)
-        for _ in range(len(RECOVERIES)):
-            kind = RECOVERIES[self._round_robin % len(RECOVERIES)]
-            self._round_robin += 1
-            b = _BEHAVIORS[kind](self, t, pose)
-            if b.feasible():
-                break
-            self.on_event(t, "recovery_refused", f"{kind} refused: collision risk")
+class ComputePathToPose(bt.ActionNode):
+    def __init__(self, nav: "Navigator", name="", **ports):
+        super().__init__(name, **ports)
+        self.nav = nav
+
+    def on_running(self, bb):
+        nav = self.nav
+        plan, code, msg = nav.planner_server.compute(bb["clock"], bb["pose"], self.get(bb, "goal"))
+        self.set(bb, "error_code_id", code)
+        self.set(bb, "error_msg", msg)
+        if plan is None:
+            nav.message = msg
+            nav.on_event(bb["clock"], "planner_failed", f"planning failed (code {code}): {msg}")
+            return bt.FAILURE
+        nav.accept_plan(bb["clock"], plan)
+        self.set(bb, "path", nav.poses)
+        return bt.SUCCESS
+
+
+class FollowPath(bt.ActionNode):
+    def __init__(self, nav: "Navigator", name="", **ports):
+        super().__init__(name, **ports)
+        self.nav = nav
+        self.path = None
+
+    def on_start(self, bb):
+        self.nav.controller_server.start(bb["clock"], bb["pose"])
+        self.path = None
+        return bt.RUNNING
+
+    def on_running(self, bb):
+        nav = self.nav
+        path = self.get(bb, "path")
+        if path is not self.path:      # a new plan: the controller server's updateGlobalPath
+            self.path = path
+            nav.controller_server.set_path(path, nav.costmap)
+        cmd, code, msg = nav.controller_server.compute(bb["clock"], bb["pose"], bb["meas"], bb["dist_to_goal"])
+        bb["cmd_vel"] = cmd
+        if code != bt.FOLLOW_PATH["NONE"]:
+            self.set(bb, "error_code_id", code)
+            self.set(bb, "error_msg", msg)
+            nav.message = msg
+            nav.on_event(bb["clock"], "controller_failed", f"FollowPath failed (code {code}): {msg}")
+            return bt.FAILURE
+        return bt.RUNNING
+
+
+class ClearEntireCostmap(bt.ActionNode):
+    def __init__(self, nav: "Navigator", name="", **ports):
+        super().__init__(name, **ports)
+        self.nav = nav
+
+    def on_running(self, bb):
+        which = str(self.ports.get("service_name", ""))
+        cm = self.nav.global_cm if which.startswith("global") else self.nav.local
+        if cm is not None:
+            cm.clear()
+        return bt.SUCCESS
+
+
+class _BehaviorAction(bt.ActionNode):
+    """A behaviour server action: the goal from the ports, one server step per tick."""
+
+    behavior = ""
+
+    def __init__(self, nav: "Navigator", name="", **ports):
+        super().__init__(name, **ports)
+        self.nav = nav
+
+    def goal(self, bb) -> dict:
+        raise NotImplementedError
+
+    def on_start(self, bb):
+        result = self.nav.behavior_server.start(self.behavior, self.goal(bb), bb["clock"], bb["pose"])
+        if result.status is BehaviorStatus.FAILED:
+            return self._finish(bb, result)
+        return bt.RUNNING
+
+    def on_running(self, bb):
+        result, cmd = self.nav.behavior_server.step(bb["clock"], bb["pose"])
+        bb["cmd_vel"] = cmd
+        if result.status is BehaviorStatus.RUNNING:
+            return bt.RUNNING
+        return self._finish(bb, result)
+
+    def _finish(self, bb, result):
+        self.set(bb, "error_code_id", result.error_code)
+        self.set(bb, "error_msg", result.error_msg)
+        ok = result.status is BehaviorStatus.SUCCEEDED
+        self.nav.on_event(bb["clock"], "recovery_done" if ok else "recovery_failed",
+                          f"{self.behavior} {'finished' if ok else 'failed: ' + result.error_msg}")
+        return bt.SUCCESS if ok else bt.FAILURE
+
+    def on_halt(self):
+        self.nav.behavior_server.cancel()
+
+
+class Spin(_BehaviorAction):
+    behavior = "spin"
+
+    def goal(self, bb):
+        return {"target_yaw": float(self.get(bb, "spin_dist")), "time_allowance": self.nav.params.time_allowance}
+
+
+class Wait(_BehaviorAction):
+    behavior = "wait"
+
+    def goal(self, bb):
+        return {"time": float(self.get(bb, "wait_duration"))}
+
+
+class BackUp(_BehaviorAction):
+    behavior = "backup"
+
+    def goal(self, bb):
+        return {"target_x": float(self.get(bb, "backup_dist")), "speed": float(self.get(bb, "backup_speed")),
+                "time_allowance": self.nav.params.time_allowance}
+
+
+_ACTIONS = {c.__name__: c for c in (ComputePathToPose, FollowPath, ClearEntireCostmap, Spin, Wait, BackUp)}
+_RECOVERY_KIND = {"ClearingActions": "clear_costmaps", "Spin": "spin", "Wait": "wait", "BackUp": "backup"}
+
+
+class Navigator:
+    """Turns poses into commands by ticking the tree; reports replans, recoveries and the status
+    that ends a run (``no_plan`` or ``stuck``), through ``on_event(t, kind, text)``."""
+
+    def __init__(self, *, planner, controller, goal, params: NavigatorParams, global_costmap, local=None,
+                 static_costmap=None, progress: ProgressChecker, replan_distance: float, max_replans: int,
+                 reach_m: float, on_event: Callable[[float, str, str], None], footprint=None):
+        """``footprint``: the robot's polygon (base frame, (n, 2)) for the collision checks of turns
+        in place and of the behaviours; None checks forward motion only."""
+        self.planner, self.controller, self.goal = planner, controller, tuple(goal)
+        self.footprint = None if footprint is None else np.asarray(footprint, dtype=np.float64)
+        self.params = params
+        self.global_cm = global_costmap   # GlobalCostmap (perception) or None
+        self.static_costmap = static_costmap
+        self.local = local
+        self.progress = progress
+        self.replan_distance, self.max_replans = replan_distance, max_replans
+        self.reach_m = reach_m
+        self.on_event = on_event
+        self.poses = np.zeros((0, 3))
+        self.plan = None
+        self.replans = 0
+        self.plans = 0
+        self.planning_time_total_s = 0.0
+        self.recoveries: list[str] = []
+        self.status: str | None = None
+        self.message = ""
+        self.planner_server = PlannerServer(planner, lambda: self.costmap, self.footprint)
+        self.controller_server = ControllerServer(controller, progress, params, local, self.footprint, on_event)
+        self.behavior_server = BehaviorServer(params.behavior_server, local=local, footprint=self.footprint)
+        self.bb = bt.Blackboard(goal=self.goal, planner_server=self.planner_server, clock=0.0)
+        self.tree = bt.navigate_to_pose_w_replanning_and_recovery(
+            {tag: (lambda cls: lambda name="", **ports: cls(self, name, **ports))(cls) for tag, cls in _ACTIONS.items()},
+            number_of_retries=params.number_of_retries, replan_hz=params.replan_frequency,
+            spin_dist=params.spin_dist, wait_duration=params.wait_duration, backup_dist=params.backup_dist,
+            backup_speed=params.backup_speed, on_recovery=self._recovery_started)
+
+    @property
+    def costmap(self):
+        return self.global_cm.costmap if self.global_cm is not None else self.static_costmap
+
+    @property
+    def cross_track(self) -> list[float]:
+        return self.controller_server.cross_track
+
+    def accept_plan(self, t: float, plan) -> None:
+        """A plan from the planner server becomes the path (counted once, however often reused)."""
+        if plan is self.plan:
+            return
+        self.plans += 1
+        self.planning_time_total_s += float(plan.planning_time_s)
+        first = self.plan is None
+        self.plan = plan
+        self.poses = np.asarray(plan.poses, dtype=np.float64)
+        if not first:
+            self.replans += 1
+            self.on_event(t, "replan", f"replan {self.replans}: {len(self.poses)} poses, {plan.path_length_m:.2f} m")
+
+    def _recovery_started(self, node: bt.Node) -> None:
+        kind = _RECOVERY_KIND.get(node.name, node.name)
         self.recoveries.append(kind)
-        self._behavior = b
-        self.on_event(t, "recovery", f"recovery {len(self.recoveries)}: {kind} ({what} failed)")
-        cmd, done = b.step(t, pose)
-        if done:
-            self._behavior = None
-            self.on_event(t, "recovery_done", f"{kind} finished")
-            self._restart(t, pose)
-        return cmd
+        self.on_event(self.bb["clock"], "recovery", f"recovery {len(self.recoveries)}: {kind}")
+
+    def start(self, t: float, pose):
+        """The first plan (NoPathError propagates: the run is ``no_plan``); the tree's first tick
+        at the same instant and pose gets this plan from the planner server."""
+        if not self.params.perception:
+            plan = self.planner.plan(self.costmap, start=pose, goal=self.goal)
+            self._set_ground_truth_plan(plan)
+            self.plans, self.planning_time_total_s = 1, float(plan.planning_time_s)
+            return plan
+        plan, code, msg = self.planner_server.compute(t, pose, self.goal)
+        if plan is None:
+            raise NoPathError(msg) if code == bt.COMPUTE_PATH["NO_VALID_PATH"] else InvalidPoseError(msg)
+        self.accept_plan(t, plan)
+        return plan
+
+    def clear_costmaps(self) -> None:
+        if self.global_cm is not None:
+            self.global_cm.clear()
+        if self.local is not None:
+            self.local.clear()
+
+    def command(self, t: float, pose, meas, dist_to_goal: float) -> tuple[float, float]:
+        """The command for this control tick; sets ``status`` when the run must end."""
+        if not self.params.perception:
+            return self._ground_truth(t, pose, meas, dist_to_goal)
+        bb = self.bb
+        bb.update(clock=float(t), pose=tuple(float(v) for v in pose), meas=meas, dist_to_goal=float(dist_to_goal),
+                  cmd_vel=(0.0, 0.0))
+        s = self.tree.tick(bb)
+        if s is bt.FAILURE:
+            planner_failed = bb.get("compute_path_error_code", 0) != bt.COMPUTE_PATH["NONE"]
+            self.status = "no_plan" if planner_failed else "stuck"
+            self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries: {self.message}")
+            return (0.0, 0.0)
+        return bb["cmd_vel"]
+
+    # ------------------------------------------------------------ ground truth
+    def _set_ground_truth_plan(self, plan) -> None:
+        self.plan = plan
+        self.poses = np.asarray(plan.poses, dtype=np.float64)
+        self.controller.reset(self.poses, self.costmap)
 
     def _ground_truth(self, t, pose, meas, dist_to_goal) -> tuple[float, float]:
         cmd = self.controller.command(pose, meas, t)
@@ -461,7 +517,9 @@ class Navigator:
             except (NoPathError, InvalidPoseError) as exc:
                 self.on_event(t, "replan_failed", f"replan {self.replans} failed: {exc}")
             else:
-                self._set_plan(plan)
+                self._set_ground_truth_plan(plan)
+                self.plans += 1
+                self.planning_time_total_s += float(plan.planning_time_s)
                 cmd = self.controller.command(pose, meas, t)
                 self.on_event(t, "replan", f"replan {self.replans}: {err:.2f} m off the plan")
         if self.progress.update(t, pose, dist_to_goal):

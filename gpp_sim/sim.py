@@ -130,6 +130,8 @@ class RunResult:
     wall_time_s: float = 0.0
     real_time_factor: float = 0.0
     planning_time_s: float = 0.0
+    planning_time_total_s: float = 0.0         # every plan of the run, the first included
+    plans: int = 0                             # how many plans that is
     path_length_m: float = 0.0
     travelled_m: float = 0.0
     final_position_error_m: float = math.nan
@@ -821,6 +823,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     result.min_clearance_m = float(min_clear) if min_clear < reach else math.nan
     result.min_actor_distance_m = float(min_actor) if world.actors else math.nan
     result.replans = navigator.replans
+    result.plans = navigator.plans
+    result.planning_time_total_s = navigator.planning_time_total_s
     result.recoveries = len(navigator.recoveries)
     result.recovery_kinds = {k: navigator.recoveries.count(k) for k in sorted(set(navigator.recoveries))}
     cte = navigator.cross_track
