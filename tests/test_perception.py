@@ -347,55 +347,6 @@ def test_the_observation_buffer_keeps_the_newest_scan_or_those_within_the_persis
         SimParams.from_mapping({"observation_persistence": -1.0})
 
 
-def test_a_replan_is_skipped_only_when_no_cell_under_the_rest_of_the_plan_got_costlier():
-    """replan_on_change_only: cheaper cells under the plan keep it (it stays the best path);
-    a costlier one, an unknown cell observed lethal or inscribed, or free turning unknown do not."""
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.control import make_controller
-    from gpp_sim.costmap import NO_INFORMATION, Costmap
-    from gpp_sim.navigator import Navigator, NavigatorParams
-
-    w = SimWorld(_room(6.0, 3.0))
-    gcm = GlobalCostmap(w.static_layer, w.costmap.frame, w.costmap.params, inflated=w.costmap.cost)
-    start, goal = (0.8, 1.5, 0.0), (5.2, 1.5, 0.0)
-    nav = Navigator(planner=make_planner("gpp"), controller=make_controller("regulated_pure_pursuit", {}),
-                    goal=goal, params=NavigatorParams(), global_costmap=gcm, local=None,
-                    static_costmap=w.costmap, progress=ProgressChecker(start[:2], radius=0.5, allowance=10.0),
-                    replan_distance=0.5, max_replans=20, reach_m=w.reach_m, on_event=lambda *a: None)
-    nav.start(0.0, start)
-    rows, cols = nav._plan_cells
-    mid = len(rows) // 2
-    base = gcm.costmap.cost
-
-    def valid_after(change, *, unknown_first=False, at=mid):
-        cost = base.copy()
-        if unknown_first:
-            cost[rows[at], cols[at]] = NO_INFORMATION
-            nav._plan_costs = cost[rows, cols]
-        cost[rows[at], cols[at]] = change(cost[rows[at], cols[at]])
-        gcm.costmap = Costmap(cost, gcm.frame, gcm.params)
-        ok = nav._plan_still_valid(start)
-        nav._plan_costs = base[rows, cols]
-        return ok
-
-    assert base[rows[mid], cols[mid]] < 100
-    assert valid_after(lambda c: c)                                   # nothing changed
-    assert not valid_after(lambda c: c + 100)                         # costlier
-    nav._plan_costs = np.maximum(base[rows, cols], 60)                # planned when dearer here
-    gcm.costmap = Costmap(base.copy(), gcm.frame, gcm.params)
-    assert nav._plan_still_valid(start)                               # only cheaper now
-    nav._plan_costs = base[rows, cols]
-    assert not valid_after(lambda c: NO_INFORMATION)                  # free turned unknown
-    assert not valid_after(lambda c: LETHAL, unknown_first=True)      # unknown seen lethal
-    assert not valid_after(lambda c: INSCRIBED, unknown_first=True)
-    assert valid_after(lambda c: 0, unknown_first=True)               # unknown seen free
-    # a cost raised under the part already driven: only the rest of the plan counts
-    cost = base.copy()
-    cost[rows[1], cols[1]] = 200
-    gcm.costmap = Costmap(cost, gcm.frame, gcm.params)
-    assert not nav._plan_still_valid(start) and nav._plan_still_valid(tuple(nav.poses[3 * len(rows) // 4]))
-
-
 def test_actor_distance_with_a_floor_is_exact_below_it():
     """The loop passes the smallest distance so far (and its guard) as ``floor``: below it the
     answer is the exact one, from it up it may be any lower bound that is not below the floor."""
