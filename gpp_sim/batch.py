@@ -74,10 +74,11 @@ FORMAT_VERSION = 1
 START_TOPIC = "gpp-sim-batch-start"
 #: Run keys copied from RunResult.to_json() into every row (null in error rows).
 RUN_KEYS = ("status", "collisions", "sim_time_s", "wall_time_s", "real_time_factor", "planning_time_s",
+            "planning_time_total_s", "plans",
             "path_length_m", "travelled_m", "final_position_error_m", "final_yaw_error_rad", "min_clearance_m",
             "replans", "recoveries", "collided_with", "min_actor_distance_m", "cross_track_error_median_m", "cross_track_error_p95_m", "physics_steps", "message")
 #: Keys whose values are wall-clock measurements (differ from run to run by nature).
-TIMING_KEYS = ("wall_time_s", "real_time_factor", "planning_time_s", "batch")
+TIMING_KEYS = ("wall_time_s", "real_time_factor", "planning_time_s", "planning_time_total_s", "batch")
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck", "error")
 WORKER_CACHE_ATTR = "gpp_sim_world_cache"
 

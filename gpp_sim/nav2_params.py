@@ -201,7 +201,8 @@ FLAT_KEYS: Mapping[str, tuple[str, ...]] = {
 }
 #: behavior_server plumbing (topics and frames of its collision checkers)
 _BEHAVIOR_ROS = frozenset({"local_costmap_topic", "global_costmap_topic", "local_footprint_topic",
-                           "global_footprint_topic", "local_frame", "behavior_plugins"})
+                           "global_footprint_topic", "local_frame", "behavior_plugins", "costmap_topic",
+                           "footprint_topic"})
 _BEHAVIOR_PLUGINS = {"BackUp": "behavior_backup", "DriveOnHeading": "behavior_drive_on_heading"}
 
 #: Nav2 plumbing with no counterpart in a simulation on a static map: accepted silently.
@@ -219,14 +220,14 @@ _ROS_ONLY = frozenset({
 })
 #: Nodes a simulation of one robot on a static map has no use for.
 _OTHER_NODES = frozenset({
-    "amcl", "map_server", "map_saver", "bt_navigator", "bt_navigator_navigate_through_poses_rclcpp_node",
+    "amcl", "map_server", "map_saver", "bt_navigator_navigate_through_poses_rclcpp_node",
     "bt_navigator_navigate_to_pose_rclcpp_node", "smoother_server", "recoveries_server",
     "waypoint_follower", "velocity_smoother", "robot_state_publisher", "lifecycle_manager",
     "collision_monitor", "docking_server", "route_server", "controller_server_rclcpp_node",
     "planner_server_rclcpp_node", "global_costmap_client", "local_costmap_client",
 })
 _NODES = frozenset({"global_costmap", "local_costmap", "planner_server", "controller_server", "gpp_sim",
-                    "behavior_server"})
+                    "behavior_server", "bt_navigator"})
 
 _PLANNER_PLUGINS = {"NavfnPlanner": "navfn"}
 _CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
@@ -344,6 +345,8 @@ class _Reader:
                 self._controller_server(*self._params_of(node, block))
             elif node == "behavior_server":
                 self._behavior_server(*self._params_of(node, block))
+            elif node == "bt_navigator":
+                self._bt_navigator(*self._params_of(node, block))
             elif node == "gpp_sim":
                 params, path = self._params_of(node, block)
                 self.read_flat(params, prefix=f"{path}.")
@@ -479,6 +482,15 @@ class _Reader:
                 self._keys(params[name], bpath, component, FLAT_KEYS[component])
             elif set(params[name]) - {"plugin"}:
                 self._keys(params[name], bpath, "behavior", ())
+
+    def _bt_navigator(self, params: Mapping[str, Any], path: str) -> None:
+        """Its keys are ROS plumbing here (the tree is ticked once per control period), except the
+        tree file: only Nav2's default tree is built (navigator.py), so another one is reported."""
+        for key in ("default_nav_to_pose_bt_xml", "default_bt_xml_filename"):
+            tree = params.get(key)
+            if isinstance(tree, str) and os.path.basename(tree) != "navigate_to_pose_w_replanning_and_recovery.xml":
+                self.warn(f"{path}.{key}", f"behaviour tree {tree} is not built here; Nav2's default "
+                                           "navigate_to_pose_w_replanning_and_recovery is used instead")
 
     def _checker(self, block: Any, path: str, component: str, kinds: tuple[str, ...], what: str) -> None:
         plugin = self._plugin(block, path)

@@ -260,3 +260,17 @@ def test_a_blocked_corridor_that_reopens_is_replanned_through():
     assert nav.replans == 1 and nav.plans == 2
     assert nav.planning_time_total_s == pytest.approx(first.planning_time_s + nav.plan.planning_time_s)
     assert nav.status is None and ("replan" in {k for _, k in events})
+
+
+def test_bt_navigator_blocks_are_read_and_another_tree_file_is_reported(tmp_path):
+    from gpp_sim.config import ParameterWarning
+    from gpp_sim.nav2_params import load_config
+
+    p = tmp_path / "nav2.yaml"
+    p.write_text("bt_navigator:\n  ros__parameters:\n    bt_loop_duration: 10\n"
+                 "    default_nav_to_pose_bt_xml: /opt/trees/navigate_to_pose_w_replanning_and_recovery.xml\n")
+    assert not load_config(p).warnings
+    p.write_text("bt_navigator:\n  ros__parameters:\n    default_nav_to_pose_bt_xml: /opt/trees/my_tree.xml\n")
+    with pytest.warns(ParameterWarning):
+        (w,) = load_config(p).warnings
+    assert "bt_navigator.ros__parameters.default_nav_to_pose_bt_xml" in w and "my_tree.xml" in w
