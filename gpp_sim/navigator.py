@@ -8,9 +8,9 @@ Perception mode (the default), Nav2 main's semantics, one tree tick per control 
   left is shorter than 4 m (IsGoalNearby) and valid on the cost map (ValidatePath). A failure
   whose error code WouldAPlannerRecoveryHelp accepts clears the global cost map and retries once;
 - FollowPath: the controller with RPP's collision detection (the command projected ahead on
-  the local cost map by :func:`collision_ahead`); a collision ahead holds the robot and after
-  the controller server's ``failure_tolerance`` fails with NO_VALID_CONTROL, the progress
-  checker with FAILED_TO_MAKE_PROGRESS; WouldAControllerRecoveryHelp then clears the local cost
+  the local cost map by :func:`collision_ahead`); a collision ahead holds the robot and
+  ``failure_tolerance`` after the last valid command fails with PATIENCE_EXCEEDED
+  (NO_VALID_CONTROL at once with 0), the progress checker with FAILED_TO_MAKE_PROGRESS; WouldAControllerRecoveryHelp then clears the local cost
   map and retries once;
 - when the pipeline fails with a code either condition accepts, the recovery round robin runs
   its next child: clear both cost maps, Spin ``spin_dist``, Wait ``wait_duration``, BackUp
@@ -76,6 +76,8 @@ class NavigatorParams:
             elif f.name == "number_of_retries":
                 if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                     raise ConfigError(f"number_of_retries must be an integer >= 0, got {v!r}")
+            elif f.name == "failure_tolerance" and v == -1.0 and not isinstance(v, bool):
+                continue          # Nav2: -1 waits for ever
             elif isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (
                     v == 0 and f.name not in ("failure_tolerance", "wait_duration", "time_allowance")):
                 raise ConfigError(f"{f.name} must be a number > 0, got {v!r}")
@@ -240,19 +242,24 @@ class ControllerServer:
                  footprint=None, on_event: Callable[[float, str, str], None] = lambda *a: None):
         self.controller, self.progress, self.params = controller, progress, params
         self.local, self.footprint, self.on_event = local, footprint, on_event
-        self._blocked_since: float | None = None
+        self._last_valid = 0.0
+        self._blocked = False
         self.cross_track: list[float] = []
 
     def start(self, t: float, pose) -> None:
-        """A new FollowPath goal: the progress checker starts over."""
+        """A new FollowPath goal: the progress checker starts over, and so does the patience."""
         self.progress.reset(pose[:2], t)
-        self._blocked_since = None
+        self._last_valid = t
+        self._blocked = False
 
     def set_path(self, poses, costmap) -> None:
         self.controller.reset(poses, costmap)
 
     def compute(self, t: float, pose, meas, dist_to_goal: float):
-        """(command, error code, message); code NONE while following."""
+        """(command, error code, message); code NONE while following. A collision ahead is the
+        controller's NoValidControl: with ``failure_tolerance`` > 0 (or -1, for ever) a zero
+        command until that long has passed since the last valid one, then PATIENCE_EXCEEDED;
+        with 0 NO_VALID_CONTROL at once."""
         codes = bt.FOLLOW_PATH
         if self.progress.update(t, pose, dist_to_goal):
             return (0.0, 0.0), codes["FAILED_TO_MAKE_PROGRESS"], (
@@ -266,14 +273,17 @@ class ControllerServer:
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
                                self.footprint):
-                if self._blocked_since is None:
-                    self._blocked_since = t
+                if not self._blocked:
+                    self._blocked = True
                     self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")
-                if t - self._blocked_since > p.failure_tolerance:
-                    self._blocked_since = None
+                tol = p.failure_tolerance
+                if tol == 0.0:
                     return (0.0, 0.0), codes["NO_VALID_CONTROL"], "collision ahead"
+                if tol != -1.0 and t - self._last_valid > tol:
+                    return (0.0, 0.0), codes["PATIENCE_EXCEEDED"], "collision ahead: controller patience exceeded"
                 return (0.0, 0.0), codes["NONE"], ""
-        self._blocked_since = None
+        self._blocked = False
+        self._last_valid = t
         return cmd, codes["NONE"], ""
 
 

@@ -274,3 +274,55 @@ def test_bt_navigator_blocks_are_read_and_another_tree_file_is_reported(tmp_path
     with pytest.warns(ParameterWarning):
         (w,) = load_config(p).warnings
     assert "bt_navigator.ros__parameters.default_nav_to_pose_bt_xml" in w and "my_tree.xml" in w
+
+
+class _Straight:
+    """A controller that always drives straight on at 0.2 m/s."""
+
+    cross_track_error = 0.0
+    carrot = None
+
+    def command(self, pose, meas, t):
+        return (0.2, 0.0)
+
+    def reset(self, poses, costmap):
+        pass
+
+
+@pytest.mark.parametrize("tolerance, ticks, code", [
+    (0.3, [(0.05, 0), (0.3, 0), (0.35, 104)], "PATIENCE_EXCEEDED"),   # 0.3 s after the last valid command
+    (0.0, [(0.05, 106)], "NO_VALID_CONTROL"),                          # no patience: at once
+    (-1.0, [(0.05, 0), (50.0, 0)], None),                              # -1: for ever
+])
+def test_controller_server_holds_on_a_collision_ahead_for_failure_tolerance(tolerance, ticks, code):
+    from types import SimpleNamespace
+
+    from gpp_sim.checkers import ProgressChecker
+    from gpp_sim.costmap import LETHAL
+    from gpp_sim.grid import GridFrame
+    from gpp_sim.navigator import ControllerServer, NavigatorParams
+
+    f = GridFrame(60, 60, 0.05, -1.5, -1.5)
+    cost = np.zeros((60, 60), np.uint8)
+    cost[f.world_to_cell(0.15, 0.0)] = LETHAL
+    progress = ProgressChecker((0.0, 0.0), radius=0.5, allowance=100.0)
+    cs = ControllerServer(_Straight(), progress, NavigatorParams(failure_tolerance=tolerance),
+                          local=SimpleNamespace(frame=f, cost=cost))
+    cs.start(0.0, (0.0, 0.0, 0.0))
+    for t, want in ticks:
+        cmd, got, _ = cs.compute(t, (0.0, 0.0, 0.0), (0.0, 0.0), 5.0)
+        assert cmd == (0.0, 0.0) and got == want
+    if code is not None:
+        assert ticks[-1][1] == bt.FOLLOW_PATH[code]
+    cost[:] = 0                                              # the way clears: valid commands again
+    assert cs.compute(60.0, (0.0, 0.0, 0.0), (0.0, 0.0), 5.0)[:2] == ((0.2, 0.0), 0)
+
+
+def test_controller_server_fails_without_progress_with_its_code():
+    from gpp_sim.checkers import ProgressChecker
+    from gpp_sim.navigator import ControllerServer, NavigatorParams
+
+    cs = ControllerServer(_Straight(), ProgressChecker((0.0, 0.0), radius=0.5, allowance=10.0), NavigatorParams())
+    cs.start(2.0, (0.0, 0.0, 0.0))                           # the goal's start resets the checker
+    assert cs.compute(12.0, (0.1, 0.0, 0.0), (0.0, 0.0), 5.0)[1] == 0
+    assert cs.compute(12.05, (0.1, 0.0, 0.0), (0.0, 0.0), 5.0)[1] == bt.FOLLOW_PATH["FAILED_TO_MAKE_PROGRESS"]
