@@ -268,7 +268,7 @@ class RecoveryNode(Control):
 class RoundRobin(Control):
     """nav2's RoundRobin: tick the current child; on success move on (wrapping) and succeed; on
     failure try the next, failing when every child failed in a row. ``on_start(child)`` is told
-    when a child starts from IDLE (the navigator counts recoveries with it)."""
+    when a child is ticked while not running (the navigator counts recoveries with it)."""
 
     def __init__(self, children, name="", on_start: Callable[[Node], None] | None = None):
         super().__init__(children, name)
@@ -283,7 +283,7 @@ class RoundRobin(Control):
         n = len(self.children)
         while self.failed < n:
             child = self.children[self.index]
-            if child.status is IDLE and self.on_start is not None:
+            if child.status is not RUNNING and self.on_start is not None:
                 self.on_start(child)
             s = child.tick(bb)
             if s is not RUNNING:
