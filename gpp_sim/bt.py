@@ -640,23 +640,65 @@ def navigate_to_pose_w_replanning_and_recovery(actions: dict[str, Callable[..., 
         ]),
         ReactiveFallback([
             GoalUpdated(),
-            RoundRobin([
-                Sequence([
-                    act("ClearEntireCostmap", "ClearLocalCostmap-Subtree",
-                        service_name="local_costmap/clear_entirely_local_costmap"),
-                    act("ClearEntireCostmap", "ClearGlobalCostmap-Subtree",
-                        service_name="global_costmap/clear_entirely_global_costmap"),
-                ], name="ClearingActions"),
-                act("Spin", spin_dist=_num(spin_dist), error_code_id="{spin_error_code}",
-                    error_msg="{spin_error_msg}"),
-                act("Wait", wait_duration=_num(wait_duration), error_code_id="{wait_error_code}",
-                    error_msg="{wait_error_msg}"),
-                act("BackUp", backup_dist=_num(backup_dist), backup_speed=_num(backup_speed),
-                    error_code_id="{backup_error_code}", error_msg="{backup_error_msg}"),
-            ], name="RecoveryActions", on_start=on_recovery),
+            _recovery_actions(act, spin_dist, wait_duration, backup_dist, backup_speed, on_recovery, codes=True),
         ], name="RecoveryFallback"),
     ])
     return RecoveryNode([pipeline, recovery], number_of_retries=number_of_retries, name="NavigateRecovery")
+
+
+def _recovery_actions(act, spin_dist, wait_duration, backup_dist, backup_speed, on_recovery, *, codes: bool):
+    """The RoundRobin both trees end with: clear both cost maps, Spin, Wait, BackUp (``codes``:
+    main's error code outputs)."""
+    def out(name):
+        return {"error_code_id": f"{{{name}_error_code}}", "error_msg": f"{{{name}_error_msg}}"} if codes else {}
+
+    return RoundRobin([
+        Sequence([
+            act("ClearEntireCostmap", "ClearLocalCostmap-Subtree", service_name="local_costmap/clear_entirely_local_costmap"),
+            act("ClearEntireCostmap", "ClearGlobalCostmap-Subtree",
+                service_name="global_costmap/clear_entirely_global_costmap"),
+        ], name="ClearingActions"),
+        act("Spin", spin_dist=_num(spin_dist), **out("spin")),
+        act("Wait", wait_duration=_num(wait_duration), **out("wait")),
+        act("BackUp", backup_dist=_num(backup_dist), backup_speed=_num(backup_speed), **out("backup")),
+    ], name="RecoveryActions", on_start=on_recovery)
+
+
+def navigate_to_pose_humble(actions: dict[str, Callable[..., Node]], *, number_of_retries: int = 6,
+                            replan_hz: float = 1.0, spin_dist: float = 1.57, wait_duration: float = 5.0,
+                            backup_dist: float = 0.30, backup_speed: float = 0.05,
+                            on_recovery: Callable[[Node], None] | None = None) -> Node:
+    """Nav2 Humble's navigate_to_pose_w_replanning_and_recovery.xml: ComputePathToPose every
+    second whatever the path (no IsGoalNearby / ValidatePath), no selectors, recoveries on any
+    failure (no error-code conditions), each context recovery behind GoalUpdated, BackUp at
+    0.05 m/s."""
+    def act(tag, name="", **ports):
+        return actions[tag](name, **ports)
+
+    def context(fallback, name, service):
+        return ReactiveFallback([GoalUpdated(), act("ClearEntireCostmap", name, service_name=service)], name=fallback)
+
+    pipeline = PipelineSequence([
+        RateController(RecoveryNode([
+            act("ComputePathToPose", goal="{goal}", path="{path}", planner_id="GridBased"),
+            context("ComputePathToPoseRecoveryFallback", "ClearGlobalCostmap-Context",
+                    "global_costmap/clear_entirely_global_costmap"),
+        ], number_of_retries=1, name="ComputePathToPose"), hz=replan_hz),
+        RecoveryNode([
+            act("FollowPath", path="{path}", controller_id="FollowPath"),
+            context("FollowPathRecoveryFallback", "ClearLocalCostmap-Context",
+                    "local_costmap/clear_entirely_local_costmap"),
+        ], number_of_retries=1, name="FollowPath"),
+    ], name="NavigateWithReplanning")
+    recovery = ReactiveFallback([
+        GoalUpdated(),
+        _recovery_actions(act, spin_dist, wait_duration, backup_dist, backup_speed, on_recovery, codes=False),
+    ], name="RecoveryFallback")
+    return RecoveryNode([pipeline, recovery], number_of_retries=number_of_retries, name="NavigateRecovery")
+
+
+#: the trees ``bt:`` chooses from, and their BackUp speed (Nav2 main 0.15 m/s, Humble 0.05)
+TREES = {"main": (navigate_to_pose_w_replanning_and_recovery, 0.15), "humble": (navigate_to_pose_humble, 0.05)}
 
 
 def _num(v: float) -> str:

@@ -19,8 +19,9 @@ Perception mode (the default), Nav2 main's semantics, one tree tick per control 
   ``number_of_retries`` recoveries, or on a code no recovery helps with, the run ends:
   ``no_plan`` when the planner failed last, ``stuck`` otherwise.
 
-Humble differs: its tree replans every second whatever the path, has no path handler and
-backs up at 0.05 m/s; Nav2 main's defaults are used here.
+Humble's tree (``bt: humble``) replans every second whatever the path, runs the recoveries on
+any failure (no error-code conditions), has no selectors and backs up at 0.05 m/s; the
+behaviours stay main's.
 
 Ground-truth mode (``perception: false``) is the planner-only loop: one plan on the static map,
 a replan when the robot strays ``replan_distance`` from it, and the progress checker ends the
@@ -52,6 +53,7 @@ class NavigatorParams:
     ``behavior_server`` settings (Nav2 names, main's defaults)."""
 
     perception: bool = True
+    bt: str = "main"                  # the tree: Nav2 main's default, or Humble's ("humble")
     replan_frequency: float = 1.0
     number_of_retries: int = 6
     use_collision_detection: bool = True
@@ -60,7 +62,7 @@ class NavigatorParams:
     spin_dist: float = 1.57
     wait_duration: float = 5.0
     backup_dist: float = 0.30
-    backup_speed: float = 0.15
+    backup_speed: float | None = None    # None: the tree's own (main 0.15 m/s, Humble 0.05)
     time_allowance: float = 10.0
     behavior_server: BehaviorServerParams = field(default_factory=BehaviorServerParams)
 
@@ -70,6 +72,11 @@ class NavigatorParams:
             if f.name == "behavior_server":
                 if not isinstance(v, BehaviorServerParams):
                     raise ConfigError(f"behavior_server must be a mapping of its settings, got {v!r}")
+            elif f.name == "bt":
+                if v not in bt.TREES:
+                    raise ConfigError(f"bt must be one of {', '.join(bt.TREES)}, got {v!r}")
+            elif f.name == "backup_speed" and v is None:
+                continue
             elif f.type in ("bool", bool):
                 if not isinstance(v, bool):
                     raise ConfigError(f"{f.name} must be true or false, got {v!r}")
@@ -299,6 +306,7 @@ class ComputePathToPose(bt.ActionNode):
         plan, code, msg = nav.planner_server.compute(bb["clock"], bb["pose"], self.get(bb, "goal"))
         self.set(bb, "error_code_id", code)
         self.set(bb, "error_msg", msg)
+        nav.planner_failed_last = plan is None
         if plan is None:
             nav.message = msg
             nav.on_event(bb["clock"], "planner_failed", f"planning failed (code {code}): {msg}")
@@ -328,6 +336,7 @@ class FollowPath(bt.ActionNode):
         cmd, code, msg = nav.controller_server.compute(bb["clock"], bb["pose"], bb["meas"], bb["dist_to_goal"])
         bb["cmd_vel"] = cmd
         if code != bt.FOLLOW_PATH["NONE"]:
+            nav.planner_failed_last = False
             self.set(bb, "error_code_id", code)
             self.set(bb, "error_msg", msg)
             nav.message = msg
@@ -443,11 +452,14 @@ class Navigator:
         self.controller_server = ControllerServer(controller, progress, params, local, self.footprint, on_event)
         self.behavior_server = BehaviorServer(params.behavior_server, local=local, footprint=self.footprint)
         self.bb = bt.Blackboard(goal=self.goal, planner_server=self.planner_server, clock=0.0)
-        self.tree = bt.navigate_to_pose_w_replanning_and_recovery(
+        build, backup_speed = bt.TREES[params.bt]
+        self.tree = build(
             {tag: (lambda cls: lambda name="", **ports: cls(self, name, **ports))(cls) for tag, cls in _ACTIONS.items()},
             number_of_retries=params.number_of_retries, replan_hz=params.replan_frequency,
             spin_dist=params.spin_dist, wait_duration=params.wait_duration, backup_dist=params.backup_dist,
-            backup_speed=params.backup_speed, on_recovery=self._recovery_started)
+            backup_speed=backup_speed if params.backup_speed is None else params.backup_speed,
+            on_recovery=self._recovery_started)
+        self.planner_failed_last = False
 
     @property
     def costmap(self):
@@ -504,8 +516,7 @@ class Navigator:
                   cmd_vel=(0.0, 0.0))
         s = self.tree.tick(bb)
         if s is bt.FAILURE:
-            planner_failed = bb.get("compute_path_error_code", 0) != bt.COMPUTE_PATH["NONE"]
-            self.status = "no_plan" if planner_failed else "stuck"
+            self.status = "no_plan" if self.planner_failed_last else "stuck"
             self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries: {self.message}")
             return (0.0, 0.0)
         return bb["cmd_vel"]

@@ -223,21 +223,45 @@ def _navigator(world, gcm, goal, **params):
     return nav, events
 
 
-def test_a_blocked_corridor_that_reopens_is_replanned_through():
+@pytest.fixture(scope="module")
+def two_corridors():
+    """8 x 4 m at 0.05 m with an island in the middle: a lower and an upper corridor."""
+    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.sim import SimWorld
+
+    data = np.zeros((80, 160), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[28:52, 40:120] = 100
+    return SimWorld(OccupancyMap.from_array(data, resolution=0.05, source="two corridors"))
+
+
+def _global(world):
+    from gpp_sim.layers import GlobalCostmap
+
+    return GlobalCostmap(world.static_layer, world.costmap.frame, world.costmap.params, inflated=world.costmap.cost)
+
+
+def _tick_until(nav, t0, t1, pose, dist):
+    """Tick the navigator from t0 to t1 at 20 Hz, the robot standing at ``pose``; the times a new
+    plan came."""
+    out, first = [], nav.plan
+    for k in range(int(round((t1 - t0) / 0.05)) + 1):
+        t = t0 + 0.05 * k
+        nav.command(t, pose, (0.0, 0.0), dist)
+        if nav.plan is not first:
+            out.append(round(t, 6))
+            first = nav.plan
+    return out
+
+
+def test_a_blocked_corridor_that_reopens_is_replanned_through(two_corridors):
     """The lower corridor is blocked when the first plan is made (the plan takes the upper one);
     the block goes: only cells off the plan got cheaper, and the 1 Hz replan takes the lower,
     shorter corridor (replan_on_change_only kept the detour here)."""
     from gpp_sim.costmap import LETHAL, Costmap
-    from gpp_sim.layers import GlobalCostmap
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.sim import SimWorld
 
-    res = 0.05
-    data = np.zeros((80, 160), np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[28:52, 40:120] = 100                                # the island between the corridors
-    world = SimWorld(OccupancyMap.from_array(data, resolution=res, source="two corridors"))
-    gcm = GlobalCostmap(world.static_layer, world.costmap.frame, world.costmap.params, inflated=world.costmap.cost)
+    world = two_corridors
+    gcm = _global(world)
     start, goal = (1.0, 0.7, 0.0), (7.0, 0.7, 0.0)
     blocked = gcm.costmap.cost.copy()
     blocked[:28, 78:82] = LETHAL                             # a wall across the lower corridor
@@ -249,13 +273,7 @@ def test_a_blocked_corridor_that_reopens_is_replanned_through():
     nav.command(0.0, start, (0.0, 0.0), 6.0)                 # the first tick takes the start's plan
     assert nav.plan is first and nav.plans == 1
     gcm.costmap = Costmap(world.costmap.cost.copy(), gcm.frame, gcm.params)   # the corridor reopens
-    t, replanned = 0.05, None
-    while t <= 1.0 + 1e-9 and replanned is None:
-        nav.command(t, start, (0.0, 0.0), 6.0)
-        if nav.plan is not first:
-            replanned = t
-        t += 0.05
-    assert replanned == pytest.approx(1.0)
+    assert _tick_until(nav, 0.05, 1.0, start, 6.0) == [1.0]
     assert nav.poses[:, 1].max() < 1.4 and nav.plan.path_length_m < first.path_length_m - 1.0
     assert nav.replans == 1 and nav.plans == 2
     assert nav.planning_time_total_s == pytest.approx(first.planning_time_s + nav.plan.planning_time_s)
@@ -326,3 +344,32 @@ def test_controller_server_fails_without_progress_with_its_code():
     cs.start(2.0, (0.0, 0.0, 0.0))                           # the goal's start resets the checker
     assert cs.compute(12.0, (0.1, 0.0, 0.0), (0.0, 0.0), 5.0)[1] == 0
     assert cs.compute(12.05, (0.1, 0.0, 0.0), (0.0, 0.0), 5.0)[1] == bt.FOLLOW_PATH["FAILED_TO_MAKE_PROGRESS"]
+
+
+@pytest.mark.parametrize("tree, replans", [("main", []), ("humble", [1.0, 2.0])])
+def test_near_the_goal_main_keeps_a_valid_path_and_humble_replans_every_second(two_corridors, tree, replans):
+    """Within 4 m of the goal on a path still free, main's CheckIfNewPathNeeded skips the planner;
+    Humble's tree plans every second whatever."""
+    nav, _ = _navigator(two_corridors, _global(two_corridors), (7.0, 0.7, 0.0), bt=tree)
+    start = (4.0, 0.7, 0.0)
+    nav.start(0.0, start)
+    assert _tick_until(nav, 0.0, 2.0, start, 3.0) == replans
+
+
+def test_the_humble_tree_has_no_selectors_nor_error_code_conditions():
+    acts = {tag: (lambda tag: lambda name="", **ports: type(tag, (bt.ActionNode,), {})(name, **ports))(tag)
+            for tag in ("ComputePathToPose", "FollowPath", "ClearEntireCostmap", "Spin", "Wait", "BackUp")}
+    build, speed = bt.TREES["humble"]
+    tags = set()
+
+    def walk(shape):
+        tags.add(shape[0])
+        for c in shape[2]:
+            walk(c)
+        if shape[0] == "BackUp":
+            assert shape[1]["backup_speed"] == "0.05" == repr(speed)
+
+    walk(build(acts).shape())
+    assert not tags & {"PlannerSelector", "IsGoalNearby", "ValidatePath", "WouldAPlannerRecoveryHelp",
+                       "WouldAControllerRecoveryHelp", "GlobalUpdatedGoal"}
+    assert {"RateController", "PipelineSequence", "RoundRobin", "GoalUpdated", "BackUp"} <= tags
