@@ -341,17 +341,20 @@ class BehaviorServer:
         self.plugins = {name: cls(self) for name, cls in BEHAVIORS.items()}
         self.active: TimedBehavior | None = None
         self._next_cycle = 0.0
+        self._start_time = 0.0
+        self.total_elapsed_time = 0.0     # of the last goal: 0 when on_run refused it
 
     def start(self, name: str, goal: Mapping[str, Any], t: float, pose) -> ResultStatus:
         """Accept a goal: ``on_run``; the first cycle runs on the next :meth:`step`."""
         b = self.plugins[name]
+        self.total_elapsed_time = 0.0
         result = b.on_run(goal, t, pose)
         if result.status is not BehaviorStatus.SUCCEEDED:
             self.active = None
             return ResultStatus(BehaviorStatus.FAILED, result.error_code, result.error_msg)
         self.active = b
         b.cmd = (0.0, 0.0)
-        self._next_cycle = t
+        self._next_cycle = self._start_time = t
         return RUNNING_OK
 
     def step(self, t: float, pose) -> tuple[ResultStatus, tuple[float, float]]:
@@ -365,6 +368,7 @@ class BehaviorServer:
         result = b.on_cycle_update(t, pose)
         if result.status is not BehaviorStatus.RUNNING:
             self.active = None
+            self.total_elapsed_time = t - self._start_time
             b.stop()
         return result, b.cmd
 

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gpp_sim.behaviors import (BACKUP_CODES, DRIVE_ON_HEADING_CODES, SPIN_CODES, BehaviorServer,
+from gpp_sim.behaviors import (BACKUP_CODES, DRIVE_ON_HEADING_CODES, SPIN_CODES, BehaviorServer, ResultStatus,
                                BehaviorServerParams, BehaviorStatus, DriveOnHeadingParams)
 from gpp_sim.costmap import LETHAL
 from gpp_sim.errors import ConfigError
@@ -250,3 +250,55 @@ behavior_server:
     assert _drive(s, "backup", {"target_x": 0.3, "speed": 0.15}, [0.0])[0][0] is RUN
     s = BehaviorServer(BehaviorServerParams(), local=local, footprint=FP)
     assert _drive(s, "backup", {"target_x": 0.3, "speed": 0.15}, [0.0])[0][0] is FAIL
+
+
+# ---------------------------------------------------------------- test_behaviors.cpp's DummyBehavior
+class _Dummy:
+    """test_behaviors.cpp's DummyBehavior: on_run accepts "Testing success" and "Testing failure
+    on run"; a cycle fails unless the command is "Testing success", which succeeds 1 s in."""
+
+    def __init__(self):
+        self.cmd = (0.0, 0.0)
+
+    def on_run(self, goal, t, pose):
+        self.command, self.t0 = goal["command"], t
+        if self.command in ("Testing success", "Testing failure on run"):
+            return ResultStatus(BehaviorStatus.SUCCEEDED)
+        return ResultStatus(BehaviorStatus.FAILED, 0, "failed")
+
+    def on_cycle_update(self, t, pose):
+        if self.command != "Testing success":
+            return ResultStatus(BehaviorStatus.FAILED, 0, "failed")
+        return ResultStatus(BehaviorStatus.SUCCEEDED if t - self.t0 >= 1.0 else BehaviorStatus.RUNNING)
+
+    def stop(self):
+        self.cmd = (0.0, 0.0)
+
+
+def _outcome(server, command):
+    """Send ``command`` and run the server's cycles until the behaviour ends: (status, elapsed)."""
+    server.plugins["dummy"] = _Dummy()
+    r = server.start("dummy", {"command": command}, 0.0, (0.0, 0.0, 0.0))
+    t = 0.0
+    while r.status is RUN:
+        r, _ = server.step(t, (0.0, 0.0, 0.0))
+        t += 0.05
+    return r.status, server.total_elapsed_time
+
+
+@pytest.mark.parametrize("commands, outcomes", [
+    (["Testing success"], [OK]),                                         # testingSuccess
+    (["Testing failure on run"], [FAIL]),                                # testingFailureOnRun
+    (["Testing failure on init"], [FAIL]),                               # testingFailureOnInit
+    (["Testing failure on run", "Testing failure on run"], [FAIL, FAIL]),  # testingSequentialFailures
+])
+def test_timed_behavior_outcomes_as_test_behaviors_cpp(commands, outcomes):
+    s = _server()
+    assert [_outcome(s, c)[0] for c in commands] == outcomes
+
+
+def test_total_elapsed_time_is_positive_once_started_and_zero_when_refused():
+    s = _server()
+    assert _outcome(s, "Testing success")[1] > 0.0                      # ...GratherThanZeroIfStarted
+    assert _outcome(s, "Testing failure on init")[1] == 0.0             # ...IsZeroIfFailureOnInit
+    assert _outcome(s, "Testing failure on run")[1] == 0.0              # ...IsZeroIfFailureOnRun: fails on its first cycle
