@@ -17,7 +17,8 @@ Perception mode (the default), Nav2 main's semantics, one tree tick per control 
   ``backup_dist`` at ``backup_speed`` (behaviours of ``behaviors.py``, with their own
   look-ahead collision checks; one that fails hands on to the next). After
   ``number_of_retries`` recoveries, or on a code no recovery helps with, the run ends:
-  ``no_plan`` when the planner failed last, ``stuck`` otherwise.
+  ``no_plan`` when the planner failed since the last recovery (a clear of the global cost map
+  may have let a retry through, onto a path the controller cannot follow), ``stuck`` otherwise.
 
 Humble's tree (``bt: humble``) replans every second whatever the path, runs the recoveries on
 any failure (no error-code conditions), has no selectors and backs up at 0.05 m/s; the
@@ -306,8 +307,8 @@ class ComputePathToPose(bt.ActionNode):
         plan, code, msg = nav.planner_server.compute(bb["clock"], bb["pose"], self.get(bb, "goal"))
         self.set(bb, "error_code_id", code)
         self.set(bb, "error_msg", msg)
-        nav.planner_failed_last = plan is None
         if plan is None:
+            nav.planner_failed = True
             nav.message = msg
             nav.on_event(bb["clock"], "planner_failed", f"planning failed (code {code}): {msg}")
             return bt.FAILURE
@@ -336,7 +337,6 @@ class FollowPath(bt.ActionNode):
         cmd, code, msg = nav.controller_server.compute(bb["clock"], bb["pose"], bb["meas"], bb["dist_to_goal"])
         bb["cmd_vel"] = cmd
         if code != bt.FOLLOW_PATH["NONE"]:
-            nav.planner_failed_last = False
             self.set(bb, "error_code_id", code)
             self.set(bb, "error_msg", msg)
             nav.message = msg
@@ -459,7 +459,7 @@ class Navigator:
             spin_dist=params.spin_dist, wait_duration=params.wait_duration, backup_dist=params.backup_dist,
             backup_speed=backup_speed if params.backup_speed is None else params.backup_speed,
             on_recovery=self._recovery_started)
-        self.planner_failed_last = False
+        self.planner_failed = False     # since the last recovery: an abort is then no_plan
 
     @property
     def costmap(self):
@@ -483,6 +483,7 @@ class Navigator:
             self.on_event(t, "replan", f"replan {self.replans}: {len(self.poses)} poses, {plan.path_length_m:.2f} m")
 
     def _recovery_started(self, node: bt.Node) -> None:
+        self.planner_failed = False
         kind = _RECOVERY_KIND.get(node.name, node.name)
         self.recoveries.append(kind)
         self.on_event(self.bb["clock"], "recovery", f"recovery {len(self.recoveries)}: {kind}")
@@ -516,7 +517,7 @@ class Navigator:
                   cmd_vel=(0.0, 0.0))
         s = self.tree.tick(bb)
         if s is bt.FAILURE:
-            self.status = "no_plan" if self.planner_failed_last else "stuck"
+            self.status = "no_plan" if self.planner_failed else "stuck"
             self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries: {self.message}")
             return (0.0, 0.0)
         return bb["cmd_vel"]

@@ -73,11 +73,12 @@ def test_a_corridor_blocked_with_no_detour_ends_no_plan_after_the_recoveries():
     r = run(w, START, GOAL, params=SimParams(max_time=600.0))
     assert r.status == "no_plan", r.message
     assert r.collisions == 0
-    assert r.recoveries == 6 and set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"}
-    assert "wait" in r.recovery_kinds
+    assert set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"} and "wait" in r.recovery_kinds
     assert r.sim_time_s < 150.0                    # bounded: six recoveries, not the 600 s limit
     kinds = [e[1] for e in r.events]
-    assert kinds.count("recovery") == 6 and kinds[-1] == "aborted"
+    # six recovery rounds: a behaviour that fails (collision ahead) hands on to the next in its round
+    assert kinds.count("recovery") == r.recoveries == sum(r.recovery_kinds.values())
+    assert r.recoveries - kinds.count("recovery_failed") == 6 and kinds[-1] == "aborted"
     assert r.trajectory[:, 1].max() < 4.0 - 0.2 - 0.04   # never pushed into the box (face at 3.8 m)
 
 

@@ -80,7 +80,7 @@ def test_same_scenario_and_seed_give_the_same_trajectory_bit_for_bit(worlds):
     b = run(world, s.start, s.goal, params=SimParams(seed=3))
     assert a.trajectory.shape == b.trajectory.shape
     assert np.array_equal(a.trajectory, b.trajectory)
-    timing = {"wall_time_s": 0, "real_time_factor": 0, "planning_time_s": 0}
+    timing = {"wall_time_s": 0, "real_time_factor": 0, "planning_time_s": 0, "planning_time_total_s": 0}
     assert a.to_json() | timing == b.to_json() | timing
 
 
