@@ -198,16 +198,16 @@ class PlannerServer:
         self.planner = planner
         self.costmap = costmap
         self.footprint = None if footprint is None else np.asarray(footprint, dtype=np.float64)
-        self._last = None      # (t, pose, cost map, plan): the same request answered once
+        self._last = None      # ((t, pose, goal), cost map, plan): the same request answered once
 
     def compute(self, t: float, pose, goal):
         """(plan, error code, message): NavFn's clearRobotCell, then the planner; its errors as
         nav2_msgs' ComputePathToPose codes."""
         codes = bt.COMPUTE_PATH
         cm = self.costmap()
-        key = (t, tuple(float(v) for v in pose), cm)
-        if self._last is not None and self._last[:3] == key:
-            return self._last[3], codes["NONE"], ""
+        key = (t, tuple(float(v) for v in pose), tuple(goal))
+        if self._last is not None and self._last[0] == key and self._last[1] is cm:
+            return self._last[2], codes["NONE"], ""
         try:
             plan = self.planner.plan(robot_cell_cleared(cm, pose), start=pose, goal=goal)
         except NoPathError as exc:
@@ -217,7 +217,7 @@ class PlannerServer:
             end = "GOAL" if text.startswith("goal") else "START"
             what = "OUTSIDE_MAP" if "off the map" in text else "OCCUPIED"
             return None, codes[f"{end}_{what}"], text
-        self._last = key + (plan,)
+        self._last = (key, cm, plan)
         return plan, codes["NONE"], ""
 
     def is_path_valid(self, path) -> bool:

@@ -373,3 +373,23 @@ def test_the_humble_tree_has_no_selectors_nor_error_code_conditions():
     assert not tags & {"PlannerSelector", "IsGoalNearby", "ValidatePath", "WouldAPlannerRecoveryHelp",
                        "WouldAControllerRecoveryHelp", "GlobalUpdatedGoal"}
     assert {"RateController", "PipelineSequence", "RoundRobin", "GoalUpdated", "BackUp"} <= tags
+
+
+def test_the_planner_server_answers_the_same_request_once_and_a_new_cost_map_anew(two_corridors):
+    """start() and the tree's first tick ask at the same instant from the same pose: one plan.
+    Another cost map (an update), instant or pose is planned again."""
+    from gpp_sim.costmap import Costmap
+    from gpp_sim.navigator import PlannerServer
+    from gpp_sim.planner import make_planner
+
+    cm = {"now": two_corridors.costmap}
+    server = PlannerServer(make_planner("gpp"), lambda: cm["now"])
+    start, goal = (1.0, 0.7, 0.0), (7.0, 0.7, 0.0)
+    p1, code, _ = server.compute(0.0, start, goal)
+    assert code == 0 and server.compute(0.0, start, goal)[0] is p1
+    assert server.compute(0.05, start, goal)[0] is not p1
+    p2 = server.compute(0.05, start, goal)[0]
+    cm["now"] = Costmap(two_corridors.costmap.cost.copy(), two_corridors.costmap.frame, two_corridors.costmap.params)
+    p3 = server.compute(0.05, start, goal)[0]
+    assert p3 is not p2
+    np.testing.assert_array_equal(p3.poses, p2.poses)        # same inputs, same path
