@@ -302,3 +302,19 @@ def test_total_elapsed_time_is_positive_once_started_and_zero_when_refused():
     assert _outcome(s, "Testing success")[1] > 0.0                      # ...GratherThanZeroIfStarted
     assert _outcome(s, "Testing failure on init")[1] == 0.0             # ...IsZeroIfFailureOnInit
     assert _outcome(s, "Testing failure on run")[1] == 0.0              # ...IsZeroIfFailureOnRun: fails on its first cycle
+
+
+def test_flat_scenario_params_and_the_navigator_take_the_behavior_server_values(tmp_path):
+    from gpp_sim.checkers import ProgressChecker
+    from gpp_sim.navigator import Navigator
+    from gpp_sim.sim import SimParams
+
+    p = SimParams.from_mapping({"max_rotational_vel": 0.5, "simulate_ahead_time": 1.0,
+                                "behavior_server": {"backup": {"minimum_speed": 0.05}}})
+    b = p.navigator.behavior_server
+    assert (b.max_rotational_vel, b.simulate_ahead_time, b.backup.minimum_speed) == (0.5, 1.0, 0.05)
+    nav = Navigator(planner=None, controller=None, goal=(1.0, 0.0, 0.0), params=p.navigator, global_costmap=None,
+                    progress=ProgressChecker((0.0, 0.0), radius=0.5, allowance=10.0), replan_distance=0.5,
+                    max_replans=1, reach_m=0.2, on_event=lambda *a: None)
+    assert nav.behavior_server.params is b
+    assert _spin_speed(nav.behavior_server, 1.5)[1] == 0.5
