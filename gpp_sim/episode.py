@@ -478,6 +478,8 @@ class Episode:
         r.min_clearance_m = float(self.min_clear) if self.min_clear < self.reach else math.nan
         r.min_actor_distance_m = float(self.min_actor) if w.actors else math.nan
         r.replans = nav.replans
+        r.plans = nav.plans
+        r.planning_time_total_s = nav.planning_time_total_s
         r.recoveries = len(nav.recoveries)
         r.recovery_kinds = {k: nav.recoveries.count(k) for k in sorted(set(nav.recoveries))}
         cte = nav.cross_track

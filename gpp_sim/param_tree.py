@@ -55,6 +55,7 @@ from .control import RegulatedPurePursuitParams
 from .costmap import CostmapParams
 from .errors import ConfigError
 from .layers import GLOBAL_COSTMAP, LAYER_KINDS, LOCAL_COSTMAP, LayeredCostmapParams, ObstacleLayerParams
+from .behaviors import BehaviorServerParams, DriveOnHeadingParams
 from .navigator import NavigatorParams
 from .param_reader import coerce, kind_of, read_dataclass, readable_fields
 from .physics_pool import PoolParams
@@ -108,6 +109,12 @@ class PlannerServerParams:
     def __post_init__(self) -> None:
         if isinstance(self.tolerance, bool) or not self.tolerance >= 0:
             raise ConfigError(f"tolerance must be a number >= 0 m, got {self.tolerance!r}")
+
+
+@dataclass(frozen=True)
+class KeylessPluginParams:
+    """A plugin modelled with no keys of its own (nav2_behaviors' Spin and Wait take theirs from
+    behavior_server and the tree's ports)."""
 
 
 @dataclass(frozen=True)
@@ -285,8 +292,18 @@ def parts() -> tuple[Part, ...]:
         Part("navigator", NavigatorParams,
              (Source("controller_server", fields=("failure_tolerance",)),
               Source("controller_server", "FollowPath", ("controller_plugins",), _RPP, fields=_RPP_COLLISION),
-              Source("behavior_server", fields=("max_rotational_vel", "min_rotational_vel")),
               Source("gpp_sim"))),
+        Part("behavior_server", BehaviorServerParams, (Source("behavior_server"),),
+             rules=(clamp("max_rotational_vel", BURGER.max_angular_speed, "rad/s", burger),)),
+        Part("behavior_backup", DriveOnHeadingParams,
+             (Source("behavior_server", "backup", ("behavior_plugins",), {"BackUp": "backup"}, by_type=True),)),
+        Part("behavior_drive_on_heading", DriveOnHeadingParams,
+             (Source("behavior_server", "drive_on_heading", ("behavior_plugins",),
+                     {"DriveOnHeading": "drive_on_heading"}, by_type=True),)),
+        Part("behavior_spin", KeylessPluginParams,
+             (Source("behavior_server", "spin", ("behavior_plugins",), {"Spin": "spin"}, by_type=True),)),
+        Part("behavior_wait", KeylessPluginParams,
+             (Source("behavior_server", "wait", ("behavior_plugins",), {"Wait": "wait"}, by_type=True),)),
         Part("bt_navigator", BtNavigatorParams, (Source("bt_navigator"),),
              rules=(Rule("default_nav_to_pose_bt_xml", _bt_check),)),
         Part("replan", ReplanParams, (Source("gpp_sim"),)),
@@ -348,10 +365,6 @@ NOTES.update({
     "path_length_tolerance": "not modelled: the goal checker tests the pose only",
     "trans_stopped_velocity": "not modelled", "rot_stopped_velocity": "not modelled",
     "required_movement_angle": "not modelled: progress is distance moved",
-    "cycle_frequency": "not modelled: behaviours run at the controller's rate",
-    "simulate_ahead_time": "not modelled: behaviours check collisions on the local cost map each cycle",
-    "rotational_acc_lim": "not modelled: the wheels' own limits apply",
-    "behavior_plugins": "not modelled: spin, back up and wait run as the default tree asks",
     "navigators": "not modelled: one NavigateToPose per run",
     "filters": "not modelled: costmap filters (keepout, speed) are not simulated",
     "path_handler_plugins": "not modelled: the plan is followed as the planner gives it (no path handler)",
@@ -372,8 +385,6 @@ _MONITOR_PLUMBING = ("base_frame_id", "odom_frame_id", "cmd_vel_in_topic", "cmd_
                      "polygon_subscribe_transient_local", "topic")
 #: Plugin lists whose plugins the project runs its own way, and what happens to their blocks.
 _LISTED_NOT_READ = {
-    "behavior_plugins": "behaviour plugin block not read: spin, back up and wait run as the default tree asks, "
-                        "with the navigator's parameters",
     "navigators": "navigator plugin block not read: one NavigateToPose with the default tree per run",
 }
 #: Global cost map keys the map decides (the static layer sizes the global cost map, as in Nav2).
@@ -829,10 +840,13 @@ class _Reader:
         g_update = replace(built["global_update"], layers=g_layers, obstacle_layer=built["global_obstacle_layer"])
         l_update = replace(built["local_update"], layers=l_layers, obstacle_layer=built["local_obstacle_layer"])
         gc, pc, rp = built["goal_checker"], built["progress_checker"], built["replan"]
+        behavior = replace(built["behavior_server"], backup=built["behavior_backup"],
+                           drive_on_heading=built["behavior_drive_on_heading"])
+        navigator = built["navigator"] = replace(built["navigator"], behavior_server=behavior)
         sim = replace(built["sim"], planner=gname, controller=cname, xy_goal_tolerance=gc.xy_goal_tolerance,
                       yaw_goal_tolerance=gc.yaw_goal_tolerance, required_movement_radius=pc.required_movement_radius,
                       movement_time_allowance=pc.movement_time_allowance, replan_distance=rp.replan_distance,
-                      max_replans=rp.max_replans, navigator=built["navigator"], global_costmap=g_update,
+                      max_replans=rp.max_replans, navigator=navigator, global_costmap=g_update,
                       local_costmap=l_update, local_costmap_costs=built["local_costmap"],
                       velocity_smoother=built["velocity_smoother"], collision_monitor=self.collision_monitor)
         # the goal checker owns the tolerances; the controller reads them from it at run time

@@ -134,6 +134,8 @@ class RunResult:
     wall_time_s: float = 0.0
     real_time_factor: float = 0.0
     planning_time_s: float = 0.0
+    planning_time_total_s: float = 0.0         # every plan of the run, the first included
+    plans: int = 0                             # how many plans that is
     path_length_m: float = 0.0
     travelled_m: float = 0.0
     final_position_error_m: float = math.nan

@@ -141,7 +141,8 @@ def test_behavior_server_values_land_in_the_behaviour_params(tmp_path):
             min_rotational_vel: 0.3
     """)
     c = load_config(path)
-    assert (c.sim.navigator.max_rotational_vel, c.sim.navigator.min_rotational_vel) == (0.8, 0.3)
+    bs = c.sim.navigator.behavior_server
+    assert (bs.max_rotational_vel, bs.min_rotational_vel) == (0.8, 0.3)
     assert c.config["behavior_server.ros__parameters.max_rotational_vel"] == 0.8
     assert c.parameter_warnings == ()
 
@@ -207,7 +208,8 @@ def test_global_update_frequency_sets_the_global_updates_rate(tmp_path, frequenc
      """, "global_costmap.global_costmap.ros__parameters.obstacle_layer.scan.obstacle_max_range: obstacle layer: "
           "obstacle_max_range must be a number > 0, got -2.0"),
     ("behavior_server:\n  ros__parameters:\n    max_rotational_vel: -1.0\n",
-     "behavior_server.ros__parameters.max_rotational_vel: max_rotational_vel must be a number > 0, got -1.0"),
+     "behavior_server.ros__parameters.max_rotational_vel: behavior_server.max_rotational_vel must be a number > 0, "
+     "got -1.0"),
     ("""
      controller_server:
        ros__parameters:
@@ -488,25 +490,25 @@ def test_a_part_declared_once_is_filled_recorded_and_its_other_keys_reported():
         minimum_speed: float = 0.1
         acceleration_limit: float = 2.5
 
-    extra = (Part("spinning", Spinning, (Source("behavior_server"),),
+    extra = (Part("spinning", Spinning, (Source("demo_server"),),
                   rules=(clamp("cycle_frequency", 20.0, "Hz", "controller"),)),
-             Part("backing", Backing, (Source("behavior_server", "backup", ("behavior_plugins",),
+             Part("backing", Backing, (Source("demo_server", "backup", ("demo_plugins",),
                                               {"BackUp": "backup"}, by_type=True),)))
-    doc = {"behavior_server": {"ros__parameters": {
-        "cycle_frequency": 50.0, "behavior_plugins": ["spin", "backup"],
-        "spin": {"plugin": "nav2_behaviors::Spin"},
-        "backup": {"plugin": "nav2_behaviors::BackUp", "minimum_speed": 0.05, "odd": 1}}}}
+    doc = {"demo_server": {"ros__parameters": {
+        "cycle_frequency": 50.0, "demo_plugins": ["spin", "backup"],
+        "spin": {"plugin": "demo::Spin"},
+        "backup": {"plugin": "demo::BackUp", "minimum_speed": 0.05, "odd": 1}}}}
     with pytest.warns(ParameterWarning):
         c = config_from_mapping(doc, extra_parts=extra)
-    base = "behavior_server.ros__parameters"
+    base = "demo_server.ros__parameters"
     assert c.parts["spinning"] == Spinning(cycle_frequency=20.0) and c.parts["backing"] == Backing(minimum_speed=0.05)
     assert c.config[f"{base}.cycle_frequency"] == 20.0 and c.config[f"{base}.simulate_ahead_time"] == 2.0
     assert c.config[f"{base}.backup.minimum_speed"] == 0.05 and c.config[f"{base}.backup.plugin"] == \
-        "nav2_behaviors::BackUp"
+        "demo::BackUp"
     msgs = {w["path"]: w["message"] for w in c.parameter_warnings}
     assert msgs[f"{base}.cycle_frequency"] == "50 Hz is beyond the controller's 20 Hz; clamped to 20"
     assert msgs[f"{base}.backup.odd"] == "unknown parameter, ignored"
-    assert msgs[f"{base}.spin"] == "plugin nav2_behaviors::Spin is not modelled; not run"
+    assert msgs[f"{base}.spin"] == "plugin demo::Spin is not modelled; not run"
 
 
 def test_a_disabled_inflation_layer_does_not_run_in_the_local_cost_map(tmp_path):
