@@ -68,10 +68,12 @@ def test_a_blocked_corridor_is_left_for_the_detour(two_corridors):
     assert not _inside_box(r.trajectory, BLOCK, margin=0.07)
 
 
-def test_a_corridor_blocked_with_no_detour_ends_no_plan_after_the_recoveries():
+def test_a_corridor_blocked_with_no_detour_ends_after_the_recoveries():
     w = SimWorld(_room(8.0, 1.4)).with_scene([Obstacle("box", (4.0, 0.7), size=(0.4, 1.3))])
     r = run(w, START, GOAL, params=SimParams(max_time=600.0))
-    assert r.status == "no_plan", r.message
+    # the last failure names the server: each recovery clears the cost maps, so the planner finds the
+    # corridor free again and the controller, seeing the box on the local cost map, fails FollowPath
+    assert r.status == "stuck" and "collision ahead" in r.message, r.message
     assert r.collisions == 0
     assert set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"} and "wait" in r.recovery_kinds
     assert r.sim_time_s < 150.0                    # bounded: six recoveries, not the 600 s limit
