@@ -614,9 +614,13 @@ def twist_from_wheel_speeds(left: float, right: float, wheel_radius: float,
 # --------------------------------------------------------------------------- registry
 
 #: Controller classes by name; each has a ``params_type`` frozen dataclass.
-CONTROLLERS: Mapping[str, type] = MappingProxyType({
-    "regulated_pure_pursuit": RegulatedPurePursuit,
-})
+def _controllers() -> Mapping[str, type]:
+    from .dwb import DWBLocalPlanner
+
+    return MappingProxyType({"regulated_pure_pursuit": RegulatedPurePursuit, "dwb": DWBLocalPlanner})
+
+
+CONTROLLERS: Mapping[str, type] = _controllers()
 
 
 def make_controller(name: str, params: Any = None, /, **overrides: Any):

@@ -33,3 +33,7 @@ class InvalidPoseError(InputError):
 
 class NoPathError(JobFailedError):
     """The planner searched everything reachable and found no path to the goal."""
+
+
+class NoValidControl(JobFailedError):
+    """The controller found no legal command this cycle (nav2_core::NoValidControl)."""

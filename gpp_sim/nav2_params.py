@@ -9,13 +9,14 @@ A Nav2 file (``nav2_params.yaml``) is read by node and plugin namespace:
 * ``planner_server``: the first of ``planner_plugins`` (NavfnPlanner -> ``navfn`` with
   ``tolerance``, ``use_astar``, ``allow_unknown``; ``gpp_sim::NAME`` -> a project planner);
 * ``controller_server``: ``controller_frequency``, the first of ``controller_plugins``
-  (RegulatedPurePursuitController -> Regulated Pure Pursuit), the goal checker named
+  (RegulatedPurePursuitController -> Regulated Pure Pursuit, DWBLocalPlanner -> DWB with
+  its ``Critic.param`` keys), the goal checker named
   by ``goal_checker_plugins`` and the progress checker named by ``progress_checker_plugin``;
 * ``gpp_sim`` (optional): this project's own keys (sim, world, collision pool, navigator, planner name).
 
 Nodes with no counterpart here (amcl, map_server, bt_navigator, behavior_server,
 smoother, velocity smoother, ...) are skipped whole: the simulation has no such part. A plugin type this
-project does not have (DWB, MPPI, Smac) gives a warning naming it and what is used
+project does not have (MPPI, Smac) gives a warning naming it and what is used
 instead; values beyond the TurtleBot3 Burger's limits are clamped with a warning;
 an unknown key gives a warning with its full path and the closest known name.
 
@@ -219,7 +220,7 @@ _OTHER_NODES = frozenset({
 _NODES = frozenset({"global_costmap", "local_costmap", "planner_server", "controller_server", "gpp_sim"})
 
 _PLANNER_PLUGINS = {"NavfnPlanner": "navfn"}
-_CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
+_CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit", "DWBLocalPlanner": "dwb"}
 
 
 def _plugin_class(plugin: str) -> str:
@@ -437,7 +438,11 @@ class _Reader:
             cpath = f"{path}.{ctrl[0]}"
             plugin = self._plugin(params[ctrl[0]], cpath)
             kind = _plugin_class(plugin)
-            if kind in _CONTROLLER_PLUGINS:
+            if _CONTROLLER_PLUGINS.get(kind) == "dwb":   # DWBParams reads its block itself (Critic.param keys)
+                self.put("controller", "controller", "dwb", f"{cpath}.plugin")
+                self.put("controller", "_plugin", plugin, f"{cpath}.plugin")
+                self.put("controller", "_dwb", params[ctrl[0]], cpath)
+            elif kind in _CONTROLLER_PLUGINS:
                 self.put("controller", "controller", _CONTROLLER_PLUGINS[kind], f"{cpath}.plugin")
                 self.put("controller", "_plugin", plugin, f"{cpath}.plugin")
                 self._keys(params[ctrl[0]], cpath, "controller", _RPP, skip=_RPP_COLLISION)
@@ -510,9 +515,12 @@ class _Reader:
         for key in list(ctrl_fixed):   # a value set on FollowPath itself wins
             if key in self.values["controller"] and key != "controller_frequency":
                 ctrl_fixed.pop(key)
-        self._clamp_rpp()
-        rpp = typed(RegulatedPurePursuitParams, "controller", **ctrl_fixed)
-        controller = ControllerConfig(name=cname, params=rpp,
+        if cname == "dwb":
+            ctrl_params = self._dwb(ctrl_fixed)
+        else:
+            self._clamp_rpp()
+            ctrl_params = typed(RegulatedPurePursuitParams, "controller", **ctrl_fixed)
+        controller = ControllerConfig(name=cname, params=ctrl_params,
                                       plugin=self.values["controller"].get("_plugin", (None,))[0])
         world = typed(WorldParams, "world")
         pool = typed(PoolParams, "pool")
@@ -532,6 +540,22 @@ class _Reader:
             if value not in PLANNERS:
                 raise self.error(path, _unknown_name("planner", value, PLANNERS))
         return value
+
+    def _dwb(self, fixed: Mapping[str, Any]):
+        """DWBParams from the FollowPath block (or the flat controller keys), speeds clamped to the Burger's."""
+        from .dwb import DWBParams, clamp_to_robot
+
+        vals = self.values["controller"]
+        block, path = vals.get("_dwb", (None, "controller"))
+        values = dict(block) if block is not None else {k: v for k, (v, _) in vals.items() if not k.startswith("_")}
+        values.pop("controller", None)
+        for key, value in fixed.items():
+            values.setdefault(key, value)
+        values, messages = clamp_to_robot(values, BURGER.max_linear_speed, BURGER.max_angular_speed)
+        for key, text in messages:
+            self.warn(f"{path}.{key}", text)
+        return DWBParams.from_mapping(values, source=f"{self.source}: {path}",
+                                      warn=lambda text: self.warn(path, text))
 
     def _clamp_rpp(self) -> None:
         """Speeds beyond what the Burger can do are clamped (with a warning), as its motors would."""

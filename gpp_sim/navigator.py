@@ -41,7 +41,7 @@ from .kernels import njit
 
 from .checkers import ProgressChecker, angle_diff
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
-from .errors import ConfigError, InvalidPoseError, NoPathError
+from .errors import ConfigError, InvalidPoseError, NoPathError, NoValidControl
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
 
@@ -270,6 +270,8 @@ class Navigator:
         turns in place; None checks forward motion only."""
         self.planner, self.controller, self.goal = planner, controller, goal
         self.footprint = None if footprint is None else np.asarray(footprint, dtype=np.float64)
+        if local is not None and hasattr(controller, "set_local_costmap"):   # DWB's critics read it
+            controller.set_local_costmap(local, self.footprint)
         self.params = params
         self.global_cm = global_costmap   # GlobalCostmap (perception) or None
         self.static_costmap = static_costmap
@@ -385,7 +387,10 @@ class Navigator:
             elif not self._compute_path(t, pose):
                 return self._fail(t, pose, "planning")
             self._restarted = False
-        cmd = self.controller.command(pose, meas, t)
+        try:
+            cmd = self.controller.command(pose, meas, t)
+        except NoValidControl as exc:   # the controller server: zero command, fail after failure_tolerance
+            return self._hold(t, pose, "controller_failed", str(exc))
         self.cross_track.append(float(self.controller.cross_track_error))
         p = self.params
         turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01 and self.footprint is not None
@@ -394,18 +399,22 @@ class Navigator:
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
                                self.footprint):
-                if self._blocked_since is None:
-                    self._blocked_since = t
-                    self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")
-                if t - self._blocked_since > p.failure_tolerance:
-                    self._blocked_since = None
-                    return self._follow_failed(t, pose, "collision ahead")
-                return (0.0, 0.0)
+                return self._hold(t, pose, "collision_ahead", "collision ahead", "collision ahead on the local cost map")
         self._blocked_since = None
         if self.progress.update(t, pose, dist_to_goal):
             return self._follow_failed(t, pose, f"no progress: moved less than {self.progress.radius} m in "
                                                 f"{self.progress.allowance} s")
         return cmd
+
+    def _hold(self, t, pose, kind: str, why: str, detail: str | None = None) -> tuple[float, float]:
+        """Hold the robot; FollowPath fails (``why``) once this lasted ``failure_tolerance``."""
+        if self._blocked_since is None:
+            self._blocked_since = t
+            self.on_event(t, kind, f"{detail or why}: holding")
+        if t - self._blocked_since > self.params.failure_tolerance:
+            self._blocked_since = None
+            return self._follow_failed(t, pose, why)
+        return (0.0, 0.0)
 
     def _follow_failed(self, t, pose, why: str) -> tuple[float, float]:
         if not self._follow_retried:
@@ -451,7 +460,7 @@ class Navigator:
         return cmd
 
     def _ground_truth(self, t, pose, meas, dist_to_goal) -> tuple[float, float]:
-        cmd = self.controller.command(pose, meas, t)
+        cmd = self._command_or_stop(t, pose, meas)
         err = float(self.controller.cross_track_error)
         self.cross_track.append(err)
         if err > self.replan_distance and self.replans < self.max_replans:
@@ -462,10 +471,18 @@ class Navigator:
                 self.on_event(t, "replan_failed", f"replan {self.replans} failed: {exc}")
             else:
                 self._set_plan(plan)
-                cmd = self.controller.command(pose, meas, t)
+                cmd = self._command_or_stop(t, pose, meas)
                 self.on_event(t, "replan", f"replan {self.replans}: {err:.2f} m off the plan")
         if self.progress.update(t, pose, dist_to_goal):
             self.status = "stuck"
             self.message = (f"moved less than {self.progress.radius} m in {self.progress.allowance} s at "
                             f"({pose[0]:.2f}, {pose[1]:.2f})")
         return cmd
+
+    def _command_or_stop(self, t, pose, meas) -> tuple[float, float]:
+        """Without recoveries (ground truth) a controller with no legal command stops the robot;
+        the progress checker decides."""
+        try:
+            return self.controller.command(pose, meas, t)
+        except NoValidControl:
+            return (0.0, 0.0)

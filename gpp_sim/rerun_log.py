@@ -20,6 +20,9 @@ Entity layout (constants below; tests and users' notebooks rely on it):
   every ``trajectory_row_points`` points, so the trail grows with the time cursor.
 - ``world/scan``: lidar hit points in the world frame; ``world/carrot``: the
   pure-pursuit look-ahead point (empty when there is none).
+- ``world/candidates/rollouts`` (thin grey line strips) and ``world/candidates/chosen``
+  (one highlighted strip): a sampling controller's scored trajectories and the one it
+  took (DWB, MPPI), at ``candidates_rate_hz``.
 - ``plots/linear_velocity`` and ``plots/angular_velocity`` ([cmd, meas] per row),
   ``plots/cross_track_error``, ``plots/clearance``: time series.
 - ``events``: text log (start, replan, collision, arrival).
@@ -64,6 +67,8 @@ BODY = "world/robot/body"
 TRAJECTORY = "world/trajectory"
 SCAN = "world/scan"
 CARROT = "world/carrot"
+CANDIDATES = "world/candidates/rollouts"
+CHOSEN = "world/candidates/chosen"
 OBSTACLES = "world/obstacles"
 ACTORS = "world/actors"
 LOCAL_COSTMAP = "world/local_costmap"
@@ -100,7 +105,8 @@ class RerunParams:
     call); ``max_buffered_rows``: send earlier when this many rows are waiting;
     ``lidar_offset``: scan origin (x, y, z) in the robot frame (the LDS-01 sits
     0.032 m behind the axle, 0.182 m up); ``robot_height``: height of the body box
-    drawn on the footprint.
+    drawn on the footprint; ``candidates_rate_hz``: controller candidate sets kept per
+    second (hundreds of strips each).
     """
 
     state_rate_hz: float = 10.0
@@ -117,6 +123,7 @@ class RerunParams:
     costmap_opacity: float = 0.6
     local_costmap_rate_hz: float = 1.0
     global_costmap_period_s: float = 5.0
+    candidates_rate_hz: float = 2.0
 
     def __post_init__(self) -> None:
         _positive("state_rate_hz", self.state_rate_hz, allow_inf=True)
@@ -134,6 +141,7 @@ class RerunParams:
             raise ConfigError(f"rerun lidar_offset must be three finite numbers (x, y, z), got {self.lidar_offset!r}")
         _positive("robot_height", self.robot_height)
         _positive("local_costmap_rate_hz", self.local_costmap_rate_hz, allow_inf=True)
+        _positive("candidates_rate_hz", self.candidates_rate_hz, allow_inf=True)
         _positive("global_costmap_period_s", self.global_costmap_period_s)
         if not 0.0 <= self.costmap_opacity <= 1.0:
             raise ConfigError(f"rerun costmap_opacity must lie in [0, 1], got {self.costmap_opacity!r}")
@@ -241,6 +249,7 @@ class RerunLogger:
         self._next_scan = -math.inf
         self._next_actor = -math.inf   # actors, local cost map and marks, global cost map: their own rates
         self._next_local = -math.inf
+        self._next_candidates = -math.inf
         self._next_global = 0.0
         self._global_seen = None
         self._last_flush = time.perf_counter()
@@ -473,6 +482,26 @@ class RerunLogger:
         xy = np.asarray(positions, dtype=np.float32).reshape(-1, 2)
         self._rec.log(ACTORS, self._rr.Points3D(np.column_stack([xy, np.full(len(xy), 0.3)]),
                                                 radii=np.asarray(radii, dtype=np.float32), colors=[[40, 150, 230]]))
+
+    def log_candidates(self, t: float, rollouts_xy, chosen_xy) -> None:
+        """A controller's candidate trajectories ((k, n, 2), map frame) as thin grey strips and
+        the chosen one ((n, 2)) highlighted, at ``candidates_rate_hz``."""
+        self._check_open()
+        p = self.params
+        if t < self._next_candidates - 1e-9:
+            return
+        roll = np.asarray(rollouts_xy, dtype=np.float32)
+        chosen = np.asarray(chosen_xy, dtype=np.float32)
+        if roll.ndim != 3 or roll.shape[-1] != 2 or chosen.ndim != 2 or chosen.shape[-1] != 2:
+            raise ConfigError(f"candidates must be (k, n, 2) and (n, 2) arrays, got shapes {roll.shape} "
+                              f"and {chosen.shape}")
+        self._next_candidates = t + (0.0 if math.isinf(p.candidates_rate_hz) else 1.0 / p.candidates_rate_hz)
+        rr = self._rr
+        self._time(t)
+        strips = np.concatenate([roll, np.full(roll.shape[:2] + (1,), 0.006, np.float32)], axis=2)
+        self._rec.log(CANDIDATES, rr.LineStrips3D(strips, colors=[[150, 150, 150]], radii=0.002))
+        self._rec.log(CHOSEN, rr.LineStrips3D([np.column_stack([chosen, np.full(len(chosen), 0.012, np.float32)])],
+                                              colors=[[255, 170, 0]], radii=0.008))
 
     def log_costmaps(self, t: float, global_cm, local) -> None:
         """The local cost map (rolling window) and the scan marks of the global one, at

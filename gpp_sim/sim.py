@@ -755,6 +755,9 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             carrot = getattr(controller, "carrot", None)
             logger.log_state(t, pose=true_pose, cmd=cmd, meas=meas,
                              cross_track_error=float(controller.cross_track_error), clearance=clear, carrot=carrot)
+            candidates = getattr(controller, "candidates", None)
+            if candidates is not None and hasattr(logger, "log_candidates"):
+                logger.log_candidates(t, *candidates)
             if scan is not None:
                 logger.log_scan(t, pose=true_pose, angles=scan.angles, ranges=scan.ranges)
             if hasattr(logger, "log_actors") and world.actors:
