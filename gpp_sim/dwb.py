@@ -265,10 +265,15 @@ class DWBParams:
             raise ConfigError(f"{source}: critics must be a list of critic names, got {names!r}")
         if not names:
             raise ConfigError(f"{source}: critics: no critics defined (Nav2 refuses to start without any)")
-        critic_params, kept, used = [], [], set(kin) | set(kwargs) | {"kinematics"}
+        given = {c[0]: c for c in flat.get("critic_params", ())}    # a DWBParams' own, as make_controller passes
+        critic_params, kept, used = [], [], set(kin) | set(kwargs) | {"kinematics", "critic_params"}
         for name in names:
             sub = {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith(f"{name}.")}
             used |= {f"{name}.{k}" for k in sub}
+            if name in given:
+                _, cls_name, base = given[name]
+                sub = {f.name: getattr(base, f.name) for f in fields(base)} | sub
+                sub.setdefault("class", cls_name)
             cname = critic_class_name(str(sub.pop("class", name)))
             if cname not in CRITIC_TYPES:
                 say(f"critics: critic {name!r} ({cname}) is not available here; the controller runs without it")
@@ -507,7 +512,8 @@ class DWBLocalPlanner:
     (n, 2)) in the map frame, ``carrot`` the chosen trajectory's end (the navigator's
     collision check looks that far), ``cross_track_error`` (m, robot to the nearest pose of
     the transformed plan), ``remaining_m`` (plan length from that pose), ``scores`` (the
-    chosen trajectory's scale x score per critic), ``prepare_failures`` (critics that could
+    chosen trajectory's scale x score per critic), ``totals`` (every sample's cost, inf where
+    illegal) and ``best`` (the chosen sample's index), ``prepare_failures`` (critics that could
     not prepare), ``mode`` ("follow", "rotate_to_goal", "done") and ``goal_reached``: the
     final rotation within ``yaw_goal_tolerance`` and the robot slower than
     ``trans_stopped_velocity``.
@@ -535,6 +541,8 @@ class DWBLocalPlanner:
         self.cross_track_error = 0.0
         self.remaining_m = 0.0 if self._plan is None else _length(self._plan)
         self.scores: dict[str, float] = {}
+        self.totals: np.ndarray | None = None
+        self.best: int | None = None
         self.prepare_failures: list[str] = []
         self.mode = "idle"
 
@@ -646,9 +654,12 @@ class DWBLocalPlanner:
             for c in self.critics:
                 c.debrief((0.0, 0.0, 0.0), ctx)
             self.candidates, self.carrot, self.scores = None, None, {}
+            self.totals, self.best = np.full(len(cmds), np.inf), None
             detail = ", ".join(f"{n}: {k}" for n, k in _illegal_tally(flagged))
             raise NoValidControl(f"DWB: no legal trajectory among {len(cmds)} ({detail})")
-        best = int(np.flatnonzero(legal)[np.argmin(total[legal])])
+        self.totals = np.where(legal, total, np.inf)
+        best = int(np.argmin(self.totals))      # the first of the lowest, as the C++ keeps a strictly better one
+        self.best = best
         cmd = cmds[best]
         for c in self.critics:
             c.debrief((float(cmd[0]), float(cmd[1]), float(cmd[2])), ctx)

@@ -44,7 +44,7 @@ from .kernels import njit
 __all__ = [
     "CRITIC_TYPES", "ILLEGAL_REASONS", "AlignParams", "BaseObstacleParams", "CriticParams", "MapGridParams",
     "OscillationParams", "PreferForwardParams", "RotateToGoalParams", "critic_class_name", "make_critic",
-    "manhattan_distance_grid", "adjust_plan_resolution", "shortest_angular_distance",
+    "manhattan_distance_grid", "adjust_plan_resolution", "project_pose", "shortest_angular_distance",
 ]
 
 #: illegal codes -> the reason the C++ exception gives
@@ -425,6 +425,22 @@ def manhattan_distance_grid(shape: tuple[int, int], cells_xy: np.ndarray) -> np.
 
 # --------------------------------------------------------------------------- critics
 
+def project_pose(poses: np.ndarray, counts: np.ndarray, dts: np.ndarray, time: float) -> np.ndarray:
+    """dwb_core::projectPose for each row: the pose at ``time`` with pose i at i * dt, the first
+    before the start, the last after the end, linear in x and y and along the shorter arc in
+    yaw (the slerp of two rotations about z) in between. (k, 3)."""
+    rows = np.arange(counts.size)
+    last = counts - 1
+    pos = np.clip(time / dts, 0.0, last.astype(np.float64))
+    i0 = np.minimum(np.floor(pos).astype(np.int64), last)
+    i1 = np.minimum(i0 + 1, last)
+    r = pos - i0
+    a, b = poses[rows, i0], poses[rows, i1]
+    out = a + r[:, None] * (b - a)
+    out[:, 2] = a[:, 2] + r * shortest_angular_distance(a[:, 2], b[:, 2])
+    return out
+
+
 class _Context:
     """What a control cycle hands every critic: robot pose and velocity, goal, transformed plan,
     the local cost map (uint8 [row, col]) with its frame, the footprint and the time."""
@@ -621,18 +637,12 @@ class RotateToGoal(_Critic):
 
     def _end_yaw(self, batch):
         poses, counts, _, dts = batch[:4]
-        rows = np.arange(counts.size)
         lt = self.params.lookahead_time
         if lt < 0.0:
-            return poses[rows, counts - 1, 2]
-        # projectPose: pose i is at time i * dt (the repeated last point has no time of its own)
-        n_timed = np.where(counts >= 2, counts - 1, counts) if batch[4] else counts
-        pos = np.minimum(lt / dts, n_timed - 1.0)
-        i0 = np.floor(pos).astype(np.int64)
-        i1 = np.minimum(i0 + 1, n_timed - 1)
-        r = pos - i0
-        a, b = poses[rows, i0, 2], poses[rows, i1, 2]
-        return a + r * shortest_angular_distance(a, b)   # slerp of yaw-only quaternions
+            return poses[np.arange(counts.size), counts - 1, 2]
+        # the repeated last point has no time of its own
+        timed = np.where(counts >= 2, counts - 1, counts) if batch[4] else counts
+        return project_pose(poses, timed, dts, lt)[:, 2]
 
     def score(self, ctx, batch):
         twists = batch[2]

@@ -390,7 +390,7 @@ class Navigator:
         try:
             cmd = self.controller.command(pose, meas, t)
         except NoValidControl as exc:   # the controller server: zero command, fail after failure_tolerance
-            return self._hold(t, pose, "controller_failed", str(exc))
+            return self._hold(t, pose, "no_valid_control", str(exc))
         self.cross_track.append(float(self.controller.cross_track_error))
         p = self.params
         turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01 and self.footprint is not None

@@ -488,8 +488,8 @@ def test_param_validation_names_the_field(kwargs, field):
 
 
 def test_bad_names_and_inputs():
-    with pytest.raises(ConfigError, match="unknown controller 'dwb'"):
-        make_controller("dwb")
+    with pytest.raises(ConfigError, match="unknown controller 'teb'"):
+        make_controller("teb")
     with pytest.raises(ConfigError, match="lookahead_distance"):
         make_controller("regulated_pure_pursuit", lookahead_distance=0.5)
     ctrl = make_controller("regulated_pure_pursuit")

@@ -9,7 +9,6 @@ import pytest
 
 from gpp_sim.cli import main
 from gpp_sim.config import ParameterWarning, load_params
-from gpp_sim.control import RegulatedPurePursuitParams
 from gpp_sim.nav2_params import load_config
 
 
@@ -38,18 +37,23 @@ def test_humble_nav2_params_reach_each_component(nav2_dir):
     # planner_server / GridBased: NavfnPlanner
     assert c.planner.name == "navfn" and c.planner.tolerance == 0.5 and c.planner.use_astar is False
     assert c.planner.params.allow_unknown is True and c.planner.plugin == "nav2_navfn_planner/NavfnPlanner"
-    # controller_server: checkers and frequency; FollowPath is DWB -> RPP with the Burger defaults
+    # controller_server: checkers and frequency; FollowPath is DWB (its speeds clamped to the Burger's)
     assert (c.goal_checker.xy_goal_tolerance, c.goal_checker.yaw_goal_tolerance, c.goal_checker.stateful) == \
         (0.25, 0.25, True)
     assert (c.progress_checker.required_movement_radius, c.progress_checker.movement_time_allowance) == (0.5, 10.0)
     assert c.sim.controller_frequency == 20.0 and c.sim.planner == "navfn"
     assert (c.sim.xy_goal_tolerance, c.sim.yaw_goal_tolerance) == (0.25, 0.25)
-    rpp = c.controller.params
-    assert rpp.desired_linear_vel == RegulatedPurePursuitParams().desired_linear_vel
-    assert (rpp.xy_goal_tolerance, rpp.yaw_goal_tolerance, rpp.controller_frequency) == (0.25, 0.25, 20.0)
+    dwb = c.controller.params
+    assert c.controller.name == c.sim.controller == "dwb" and c.controller.plugin == "dwb_core::DWBLocalPlanner"
+    assert (dwb.kinematics.max_vel_x, dwb.kinematics.max_speed_xy, dwb.kinematics.max_vel_theta) == (0.22, 0.22, 1.0)
+    assert (dwb.xy_goal_tolerance, dwb.yaw_goal_tolerance, dwb.controller_frequency) == (0.25, 0.25, 20.0)
     texts = [str(w.message) for w in caught]
-    assert len(texts) == 1 and "controller_server.ros__parameters.FollowPath.plugin" in texts[0]
-    assert "dwb_core::DWBLocalPlanner" in texts[0] and "Regulated Pure Pursuit" in texts[0]
+    follow = "controller_server.ros__parameters.FollowPath"
+    assert texts == [f"{nav2_dir / 'nav2_params_humble.yaml'}: {follow}.max_vel_x: 0.26 m/s is beyond the "
+                     "TurtleBot3 Burger's 0.22 m/s; clamped to 0.22",
+                     f"{nav2_dir / 'nav2_params_humble.yaml'}: {follow}.max_speed_xy: 0.26 m/s is beyond the "
+                     "TurtleBot3 Burger's 0.22 m/s; clamped to 0.22",
+                     f"{nav2_dir / 'nav2_params_humble.yaml'}: {follow}: stateful: unknown DWB parameter, ignored"]
 
 
 def test_rpp_readme_controller_server_is_read_and_clamped_to_the_burger(nav2_dir):
