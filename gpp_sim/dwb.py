@@ -373,18 +373,30 @@ def is_valid_speed(kin: KinematicParameters, x, y, theta):
     return ok
 
 
-def twist_samples(params: DWBParams, current_velocity) -> np.ndarray:
-    """XYThetaIterator: every valid (x, y, theta) sample, x slowest and theta fastest, (k, 3)."""
+def twist_samples(params: DWBParams, current_velocity, cache: dict | None = None) -> np.ndarray:
+    """XYThetaIterator: every valid (x, y, theta) sample, x slowest and theta fastest, (k, 3).
+
+    ``cache`` (a dict the caller keeps) holds the last result by its three sample axes: with
+    the standard generator the window (``sim_time`` of acceleration) usually spans the whole
+    velocity range, so the samples repeat from cycle to cycle.
+    """
     kin, dt = params.kinematics, params.acceleration_time
     lim = kin.limits()
     axes = [velocity_samples(float(current_velocity[i]), lim[i, 0], lim[i, 1], lim[i, 2], lim[i, 3], dt, n)
             for i, n in enumerate((params.vx_samples, params.vy_samples, params.vtheta_samples))]
+    key = tuple(tuple(a) for a in axes)
+    if cache is not None and cache.get("key") == key:
+        return cache["twists"]
     nx, ny, nt = (len(a) for a in axes)
     grid = np.empty((nx * ny * nt, 3))
     grid[:, 0] = np.repeat(axes[0], ny * nt)
     grid[:, 1] = np.tile(np.repeat(axes[1], nt), nx)
     grid[:, 2] = np.tile(axes[2], nx * ny)
-    return grid[is_valid_speed(kin, grid[:, 0], grid[:, 1], grid[:, 2])]
+    twists = grid[is_valid_speed(kin, grid[:, 0], grid[:, 1], grid[:, 2])]
+    if cache is not None:
+        twists.flags.writeable = False
+        cache.update(key=key, twists=twists)
+    return twists
 
 
 # --------------------------------------------------------------------------- trajectories
@@ -528,6 +540,7 @@ class DWBLocalPlanner:
             raise ConfigError(f"params must be DWBParams, got {type(self.params).__name__}")
         self.critics = [make_critic(name, cls, cp, self.params) for name, cls, cp in self.params.critic_params]
         self._local = None
+        self._twist_cache: dict = {}
         self._footprint: np.ndarray | None = None
         self._costmap = None
         self._plan: np.ndarray | None = None
@@ -536,7 +549,7 @@ class DWBLocalPlanner:
     def _clear_state(self) -> None:
         self._done = False
         self._at_goal = False
-        self.candidates = None
+        self._rollouts: tuple | None = None
         self.carrot: tuple[float, float] | None = None
         self.cross_track_error = 0.0
         self.remaining_m = 0.0 if self._plan is None else _length(self._plan)
@@ -545,6 +558,16 @@ class DWBLocalPlanner:
         self.best: int | None = None
         self.prepare_failures: list[str] = []
         self.mode = "idle"
+
+    @property
+    def candidates(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(legal trajectories' xy (k, n, 2), the chosen one's xy (n, 2)) of the last command;
+        None before one or after a cycle without a legal trajectory. Made on demand (a copy of
+        hundreds of rollouts that only a log needs)."""
+        if self._rollouts is None:
+            return None
+        poses, legal, chosen = self._rollouts
+        return poses[legal, :, :2], chosen
 
     def set_local_costmap(self, local, footprint=None) -> None:
         """The local cost map (anything with ``cost`` and ``frame``) and the footprint polygon (n, 2)."""
@@ -631,7 +654,7 @@ class DWBLocalPlanner:
         ctx = _Context((x, y, yaw), vel, goal, plan, cost, frame, self._footprint, float(t))
         self.prepare_failures = [c.name for c in self.critics if not c.prepare(ctx)]
 
-        twists = twist_samples(p, vel)
+        twists = twist_samples(p, vel, self._twist_cache)
         poses, counts, dts, cmds = generate_trajectories(p, (x, y, yaw), vel, twists)
         batch = (poses, counts, cmds, dts, p.include_last_point)
         total = np.zeros(len(cmds))
@@ -653,7 +676,7 @@ class DWBLocalPlanner:
         if not legal.any():
             for c in self.critics:
                 c.debrief((0.0, 0.0, 0.0), ctx)
-            self.candidates, self.carrot, self.scores = None, None, {}
+            self._rollouts, self.carrot, self.scores = None, None, {}
             self.totals, self.best = np.full(len(cmds), np.inf), None
             detail = ", ".join(f"{n}: {k}" for n, k in _illegal_tally(flagged))
             raise NoValidControl(f"DWB: no legal trajectory among {len(cmds)} ({detail})")
@@ -665,7 +688,7 @@ class DWBLocalPlanner:
             c.debrief((float(cmd[0]), float(cmd[1]), float(cmd[2])), ctx)
         self.scores = {c.name: float(w[best]) for c, w in zip(self.critics, weighted) if w is not None}
         chosen = poses[best, :counts[best], :2]
-        self.candidates = (poses[legal, :, :2], chosen)
+        self._rollouts = (poses, legal, chosen)
         self.carrot = (float(chosen[-1, 0]), float(chosen[-1, 1]))
         self._at_goal = rotating and abs(float(shortest_angular_distance(yaw, goal[2]))) <= p.yaw_goal_tolerance
         return float(cmd[0]), float(cmd[2])

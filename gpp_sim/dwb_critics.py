@@ -417,10 +417,17 @@ def adjust_plan_resolution(plan: np.ndarray, resolution: float) -> np.ndarray:
 
 
 def manhattan_distance_grid(shape: tuple[int, int], cells_xy: np.ndarray) -> np.ndarray:
-    """MapGridCritic's grid after propagateManhattanDistances from ``cells_xy`` ((m, 2) map x, y, queued in order)."""
+    """MapGridCritic's grid after propagateManhattanDistances from ``cells_xy`` ((m, 2) map x, y, queued in order).
+
+    From one cell (GoalDist, GoalAlign) every cell is reached through a neighbour one step
+    nearer, so its value is the Manhattan distance itself, computed directly here.
+    """
     cells = np.asarray(cells_xy, dtype=np.int64).reshape(-1, 2)
-    return _propagate(int(shape[0]), int(shape[1]), np.ascontiguousarray(cells[:, 0]),
-                      np.ascontiguousarray(cells[:, 1]))
+    h, w = int(shape[0]), int(shape[1])
+    if len(cells) == 1:
+        return np.abs(np.arange(h, dtype=np.float64)[:, None] - cells[0, 1]) + \
+            np.abs(np.arange(w, dtype=np.float64)[None, :] - cells[0, 0])
+    return _propagate(h, w, np.ascontiguousarray(cells[:, 0]), np.ascontiguousarray(cells[:, 1]))
 
 
 # --------------------------------------------------------------------------- critics
@@ -713,9 +720,11 @@ class Oscillation(_Critic):
 
     def score(self, ctx, batch):
         tw = batch[2]
-        osc = self.trends[0].oscillating(tw[:, 0]) | self.trends[1].oscillating(tw[:, 1]) | \
-            self.trends[2].oscillating(tw[:, 2])
-        return np.zeros(tw.shape[0]), np.where(osc, _OSCILLATING, 0)
+        bad = np.zeros(tw.shape[0], np.int64)
+        for axis, trend in enumerate(self.trends):
+            if trend.flipped():
+                bad[trend.oscillating(tw[:, axis])] = _OSCILLATING
+        return np.zeros(tw.shape[0]), bad
 
     def debrief(self, cmd, ctx):
         p = self.params
