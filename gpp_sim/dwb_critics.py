@@ -21,8 +21,10 @@ Semantics follow the sources in ../shared/anchors/nav2/nav2_dwb_controller/dwb_c
   along the robot-to-goal bearing for GoalAlign) with costmap_queue's expansion: a priority
   queue on the Manhattan distance to the source a cell was reached from, first-in first-out
   among equals, 4 neighbours, a cell taken when first queued. Cells never reached keep the
-  unreachable score (cells + 1). Nav2 main's queue accepts every cell (no obstacle cells),
-  as here. ``aggregation_type`` last / sum / product; PathDist and GoalDist make off-grid,
+  unreachable score (cells + 1). Nav2's queue (Humble's as main's; ROS 1's dwb stopped at
+  obstacle cells) accepts every cell, as here: the grid is the Manhattan distance to the
+  nearest source whatever lies between, so a plan that turns back within the window can pull
+  the robot at a wall (a local minimum of DWB's, left as it is). ``aggregation_type`` last / sum / product; PathDist and GoalDist make off-grid,
   obstacle and unreachable scores illegal (stop_on_failure), the Align critics score only
   the last pose with "last" and fail only off the grid. Their scale is
   ``resolution * 0.5 * scale``; PathAlign's is 0 within ``forward_point_distance`` of the goal;
