@@ -651,3 +651,37 @@ def test_closed_loop_through_the_door_without_contact():
     assert result.final_position_error_m <= 0.25 and result.final_yaw_error_rad <= 0.25
     t, x, y, yaw = result.trajectory[-1]
     assert x > 4.1                                              # through the door in the wall at x = 3.9-4.0
+
+
+def test_speeds_beyond_the_burger_are_clamped_with_a_message():
+    from gpp_sim.dwb import clamp_to_robot
+
+    values, messages = clamp_to_robot({"max_vel_x": 0.26, "min_vel_x": -0.3, "max_vel_y": 0.1, "max_vel_theta": 3.0,
+                                       "max_speed_xy": 0.2}, 0.22, 2.84)
+    assert values == {"max_vel_x": 0.22, "min_vel_x": -0.22, "max_vel_y": 0.0, "max_vel_theta": 2.84,
+                      "max_speed_xy": 0.2}
+    assert [k for k, _ in messages] == ["max_vel_x", "max_vel_theta", "min_vel_x", "max_vel_y"]
+    assert "0.26 m/s is beyond the TurtleBot3 Burger's 0.22 m/s; clamped to 0.22" in messages[0][1]
+    assert "no lateral speed" in messages[3][1]
+
+
+def test_plan_sources_stop_where_the_plan_leaves_the_map():
+    cost = np.zeros((50, 50), np.uint8)
+    cost[25, 10] = NO_INFORMATION
+    plan = np.column_stack([np.arange(-0.45, 4.0, 0.1), np.full(45, 2.55), np.zeros(45)])   # starts off the map
+    c = critic("PathDist")
+    c.prepare(context(cost, plan=plan, goal=plan[-1]))
+    # sources: x = 0.05 .. 0.95 (cells 0-9); the unknown cell at x = 1.05 ends them
+    assert c.values[25, :10].tolist() == [0.0] * 10 and c.values[25, 10] == 1.0 and c.values[25, 20] == 11.0
+    g = critic("GoalDist")
+    g.prepare(context(cost, plan=plan, goal=plan[-1]))
+    assert g.values[25, 9] == 0.0                   # the last source cell, not the plan's end
+
+
+def test_obstacle_footprint_scores_inscribed_cells():
+    cost = np.zeros((50, 50), np.uint8)
+    cost[25, 27] = LETHAL                           # inside the polygon: the edges alone are walked
+    cost[25, 28] = INSCRIBED                        # on the front edge (x = 2.85)
+    fp = np.array([[0.3, 0.1], [0.3, -0.1], [-0.1, -0.1], [-0.1, 0.1]])
+    raw, bad = critic("ObstacleFootprint").score(context(cost, footprint=fp), batch_of([[(2.55, 2.55, 0.0)]]))
+    assert bad[0] == 0 and raw[0] == INSCRIBED      # only LETHAL and NO_INFORMATION are illegal to it
