@@ -444,8 +444,8 @@ def _rollouts(x0, y0, th0, v0, twists, sim_time, lin_g, ang_g, by_time, time_g, 
                 y = y + (vx * math.sin(th) + vy * math.sin(half_pi + th)) * dt
             th = th + vth * dt
             poses[i, j + 1, 0], poses[i, j + 1, 1], poses[i, j + 1, 2] = x, y, th
-        for j in range(n + 1, poses.shape[1]):       # the repeated last point, then padding
-            poses[i, j, 0], poses[i, j, 1], poses[i, j, 2] = x, y, th
+        if include_last:
+            poses[i, n + 1, 0], poses[i, n + 1, 1], poses[i, n + 1, 2] = x, y, th
     return poses, counts, dts, cmds
 
 
@@ -453,8 +453,8 @@ def generate_trajectories(params: DWBParams, pose, velocity, twists: np.ndarray)
     """generateTrajectory for every twist: ``(poses (k, n, 3), counts (k,), dts (k,), commands (k, 3))``.
 
     Row i holds ``counts[i]`` poses: the start, one per time step, and the last again with
-    ``include_last_point``; the rest repeats the last pose (padding). The commands are the
-    twists, or the first integrated velocity with ``limit_vel_cmd_in_traj``.
+    ``include_last_point``; what follows in the row is undefined (see :func:`padded`). The
+    commands are the twists, or the first integrated velocity with ``limit_vel_cmd_in_traj``.
     """
     kin = params.kinematics
     lim = kin.limits()
@@ -465,6 +465,13 @@ def generate_trajectories(params: DWBParams, pose, velocity, twists: np.ndarray)
                      params.linear_granularity, params.angular_granularity, params.discretize_by_time,
                      params.time_granularity, np.ascontiguousarray(lim[:, 2]), np.ascontiguousarray(lim[:, 3]),
                      params.include_last_point, ramp, params.limit_vel_cmd_in_traj)
+
+
+def padded(poses: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``poses`` with each row's entries past ``counts`` set to its last pose (for drawing)."""
+    last = poses[np.arange(len(counts)), counts - 1]
+    beyond = np.arange(poses.shape[1])[None, :] >= counts[:, None]
+    return np.where(beyond[:, :, None], last[:, None, :], poses)
 
 
 # --------------------------------------------------------------------------- plan pruning
@@ -552,7 +559,7 @@ class DWBLocalPlanner:
         self._rollouts: tuple | None = None
         self.carrot: tuple[float, float] | None = None
         self.cross_track_error = 0.0
-        self.remaining_m = 0.0 if self._plan is None else _length(self._plan)
+        self.remaining_m = 0.0 if self._plan is None else float(self._arc[-1])
         self.scores: dict[str, float] = {}
         self.totals: np.ndarray | None = None
         self.best: int | None = None
@@ -566,8 +573,8 @@ class DWBLocalPlanner:
         hundreds of rollouts that only a log needs)."""
         if self._rollouts is None:
             return None
-        poses, legal, chosen = self._rollouts
-        return poses[legal, :, :2], chosen
+        poses, counts, legal, chosen = self._rollouts
+        return padded(poses[legal, :, :2], counts[legal]), chosen
 
     def set_local_costmap(self, local, footprint=None) -> None:
         """The local cost map (anything with ``cost`` and ``frame``) and the footprint polygon (n, 2)."""
@@ -601,6 +608,7 @@ class DWBLocalPlanner:
                 yaw[0] = yaw[1]
             poses = np.column_stack([poses, yaw])
         self._plan = np.ascontiguousarray(poses)
+        self._arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(poses[:, 0]), np.diff(poses[:, 1])))])
         self._costmap = costmap
         for c in self.critics:
             c.reset()
@@ -640,7 +648,7 @@ class DWBLocalPlanner:
         cost, frame = self._local_map(x, y)
         begin, end = transform_plan(self._plan, (x, y), frame, p)
         if p.prune_plan and begin > 0:
-            self._plan = self._plan[begin:]
+            self._plan, self._arc = self._plan[begin:], self._arc[begin:]
             end -= begin
             begin = 0
         plan = self._plan[begin:end]
@@ -650,7 +658,7 @@ class DWBLocalPlanner:
         d = np.hypot(plan[:, 0] - x, plan[:, 1] - y)
         i = int(np.argmin(d))
         self.cross_track_error = float(d[i])
-        self.remaining_m = _length(self._plan[begin + i:])
+        self.remaining_m = float(self._arc[-1] - self._arc[begin + i])
         ctx = _Context((x, y, yaw), vel, goal, plan, cost, frame, self._footprint, float(t))
         self.prepare_failures = [c.name for c in self.critics if not c.prepare(ctx)]
 
@@ -688,16 +696,11 @@ class DWBLocalPlanner:
             c.debrief((float(cmd[0]), float(cmd[1]), float(cmd[2])), ctx)
         self.scores = {c.name: float(w[best]) for c, w in zip(self.critics, weighted) if w is not None}
         chosen = poses[best, :counts[best], :2]
-        self._rollouts = (poses, legal, chosen)
+        self._rollouts = (poses, counts, legal, chosen)
         self.carrot = (float(chosen[-1, 0]), float(chosen[-1, 1]))
         self._at_goal = rotating and abs(float(shortest_angular_distance(yaw, goal[2]))) <= p.yaw_goal_tolerance
         return float(cmd[0]), float(cmd[2])
 
-
-def _length(xy: np.ndarray) -> float:
-    if len(xy) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))))
 
 
 def _illegal_tally(flagged) -> list[tuple[str, int]]:

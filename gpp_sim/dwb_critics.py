@@ -176,16 +176,27 @@ def _world_to_map(wx, wy, ox, oy, res, w, h):
 
 
 @njit(cache=True)
-def _base_obstacle(poses, counts, cost, ox, oy, res, sum_scores, out, bad):
-    h, w = cost.shape
+def _pose_cells(poses, counts, ox, oy, res, w, h):
+    """Flat cell index (my * w + mx) of each pose, -1 off the grid; entries past counts unset."""
+    cells = np.empty(poses.shape[:2], np.int64)
     for i in range(poses.shape[0]):
-        score = 0.0
         for j in range(counts[i]):
             mx, my = _world_to_map(poses[i, j, 0], poses[i, j, 1], ox, oy, res, w, h)
-            if mx < 0:
+            cells[i, j] = my * w + mx if mx >= 0 else -1
+    return cells
+
+
+@njit(cache=True)
+def _base_obstacle(cells, counts, cost, sum_scores, out, bad):
+    flat = cost.ravel()
+    for i in range(cells.shape[0]):
+        score = 0.0
+        for j in range(counts[i]):
+            idx = cells[i, j]
+            if idx < 0:
                 bad[i] = 1
                 break
-            c = cost[my, mx]
+            c = flat[idx]
             if c == LETHAL or c == INSCRIBED or c == NO_INFORMATION:
                 bad[i] = 2
                 break
@@ -262,23 +273,26 @@ def _footprint(poses, counts, cost, ox, oy, res, poly, sum_scores, out, bad):
 
 
 @njit(cache=True)
-def _map_grid(poses, counts, values, ox, oy, res, fwd, aggregation, last_only, stop_on_failure, obstacle_score,
-              out, bad):
+def _map_grid(poses, counts, cells, values, ox, oy, res, fwd, aggregation, last_only, stop_on_failure,
+              obstacle_score, out, bad):
+    """MapGridCritic::scoreTrajectory; the poses' own cells (``cells``) unless ``fwd`` moves the point."""
     h, w = values.shape
+    flat = values.ravel()
     unreachable = obstacle_score + 1.0
     for i in range(poses.shape[0]):
         score = 1.0 if aggregation == 2 else 0.0
         j0 = counts[i] - 1 if last_only else 0
         for j in range(j0, counts[i]):
-            px, py = poses[i, j, 0], poses[i, j, 1]
             if fwd != 0.0:
-                px += fwd * math.cos(poses[i, j, 2])
-                py += fwd * math.sin(poses[i, j, 2])
-            mx, my = _world_to_map(px, py, ox, oy, res, w, h)
-            if mx < 0:
+                mx, my = _world_to_map(poses[i, j, 0] + fwd * math.cos(poses[i, j, 2]),
+                                       poses[i, j, 1] + fwd * math.sin(poses[i, j, 2]), ox, oy, res, w, h)
+                idx = my * w + mx if mx >= 0 else -1
+            else:
+                idx = cells[i, j]
+            if idx < 0:
                 bad[i] = 1
                 break
-            g = values[my, mx]
+            g = flat[idx]
             if stop_on_failure:
                 if g == obstacle_score:
                     bad[i] = 2
@@ -462,6 +476,18 @@ class _Context:
         self.cache: dict = {}     # what critics of the same sources share within the cycle
 
 
+def pose_cells(ctx, batch) -> np.ndarray:
+    """The batch's pose cells on the context's cost map, computed once per batch and shared."""
+    poses, counts = batch[0], batch[1]
+    hit = ctx.cache.get("pose_cells")
+    if hit is not None and hit[0] is poses:
+        return hit[1]
+    f = ctx.frame
+    cells = _pose_cells(poses, counts, f.origin_x, f.origin_y, f.resolution, f.width, f.height)
+    ctx.cache["pose_cells"] = (poses, cells)
+    return cells
+
+
 class _Critic:
     params_type = CriticParams
 
@@ -491,8 +517,8 @@ class BaseObstacle(_Critic):
     def score(self, ctx, batch):
         poses, counts = batch[0], batch[1]
         out, bad = np.zeros(counts.size), np.zeros(counts.size, np.int64)
-        f = ctx.frame
-        _base_obstacle(poses, counts, ctx.cost, f.origin_x, f.origin_y, f.resolution, self.params.sum_scores, out, bad)
+        _base_obstacle(pose_cells(ctx, batch), counts, np.ascontiguousarray(ctx.cost), self.params.sum_scores,
+                       out, bad)
         return out, bad
 
 
@@ -546,8 +572,10 @@ class _MapGrid(_Critic):
         f, p = ctx.frame, self.params
         values = self.values if self.values is not None else np.full((f.height, f.width), f.height * f.width + 1.0)
         agg = _AGGREGATION[p.aggregation_type]
-        _map_grid(poses, counts, values, f.origin_x, f.origin_y, f.resolution, self.forward, agg,
-                  agg == 0 and not self.stop_on_failure, self.stop_on_failure, float(f.height * f.width), out, bad)
+        last_only = agg == 0 and not self.stop_on_failure
+        cells = pose_cells(ctx, batch) if self.forward == 0.0 else np.empty((0, 0), np.int64)
+        _map_grid(poses, counts, cells, values, f.origin_x, f.origin_y, f.resolution, self.forward, agg,
+                  last_only, self.stop_on_failure, float(f.height * f.width), out, bad)
         return out, bad
 
 

@@ -319,8 +319,8 @@ def test_forward_pose_of_the_align_critics():
     values = np.arange(2000 * 2000, dtype=np.float64).reshape(2000, 2000)
     out, bad = np.zeros(2), np.zeros(2, np.int64)
     poses, counts = batch_of([[(1.0, -10.0, 0.0)], [(2.0, -10.0, 0.54)]])[:2]
-    _map_grid(poses, counts, values, frame.origin_x, frame.origin_y, frame.resolution, 1.0, 0, True, False,
-              values.size + 10.0, out, bad)
+    _map_grid(poses, counts, np.empty((0, 0), np.int64), values, frame.origin_x, frame.origin_y, frame.resolution,
+              1.0, 0, True, False, values.size + 10.0, out, bad)
     xy = [((v % 2000 + 0.5) * 0.005 - 5.0, (v // 2000 + 0.5) * 0.005 - 15.0) for v in out]
     assert xy[0] == DOUBLE_EQ((2.0, -10.0), abs=0.005)
     assert xy[1] == DOUBLE_EQ((2.8577, -9.4858), abs=0.01)
