@@ -480,6 +480,8 @@ def test_defaults_and_humble_block():
     assert (o.oscillation_reset_dist, o.oscillation_reset_angle, o.oscillation_reset_time, o.x_only_threshold) == \
         (0.05, 0.2, -1.0, 0.05)
     assert defaults["BaseObstacle"].sum_scores is False
+    pf = critic("PreferForward").params                          # prefer_forward_test.cpp StartNode
+    assert (pf.penalty, pf.strafe_x, pf.strafe_theta, pf.theta_scale) == (1.0, 0.1, 0.2, 10.0)
     h = humble()
     assert h.linear_granularity == 0.05 and h.kinematics.max_vel_theta == 1.0 and h.kinematics.decel_lim_x == -2.5
     scales = {name: (cls, cp.scale) for name, cls, cp in h.critic_params}
@@ -685,3 +687,12 @@ def test_obstacle_footprint_scores_inscribed_cells():
     fp = np.array([[0.3, 0.1], [0.3, -0.1], [-0.1, -0.1], [-0.1, 0.1]])
     raw, bad = critic("ObstacleFootprint").score(context(cost, footprint=fp), batch_of([[(2.55, 2.55, 0.0)]]))
     assert bad[0] == 0 and raw[0] == INSCRIBED      # only LETHAL and NO_INFORMATION are illegal to it
+
+
+def test_nested_critic_blocks_read_as_dotted_keys():
+    flat = DWBParams.from_mapping({"critics": ["PathAlign"], "PathAlign.scale": 32.0,
+                                   "PathAlign.forward_point_distance": 0.1})
+    nested = DWBParams.from_mapping({"critics": ["PathAlign"], "PathAlign": {"scale": 32.0,
+                                                                              "forward_point_distance": 0.1}})
+    assert flat == nested
+    assert (nested.critic_params[0][2].scale, nested.critic_params[0][2].forward_point_distance) == (32.0, 0.1)
