@@ -459,7 +459,7 @@ def project_pose(poses: np.ndarray, counts: np.ndarray, dts: np.ndarray, time: f
     i1 = np.minimum(i0 + 1, last)
     r = pos - i0
     a, b = poses[rows, i0], poses[rows, i1]
-    out = a + r[:, None] * (b - a)
+    out = a * (1.0 - r[:, None]) + b * r[:, None]
     out[:, 2] = a[:, 2] + r * shortest_angular_distance(a[:, 2], b[:, 2])
     return out
 
