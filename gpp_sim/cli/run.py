@@ -20,7 +20,8 @@ from ..sim import SimWorld, check_pose_on_map, run  # imports mujoco lazily, aft
 from .common import check_planner_name, load_cli_config, one_of, output_path, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
-HELP = "closed-loop run in MuJoCo: plan, follow with Regulated Pure Pursuit, check arrival"
+HELP = ("closed-loop run in MuJoCo: plan, follow with Regulated Pure Pursuit (or the --params file's "
+        "FollowPath: DWB), check arrival")
 
 
 def add_parser(sub) -> None:
