@@ -504,17 +504,19 @@ def transform_plan(plan: np.ndarray, pose, frame: GridFrame, params: DWBParams) 
     ``(begin, end)`` such that ``plan[begin:end]`` is the part handed to the critics and
     ``plan[:begin]`` what ``prune_plan`` removes.
 
-    The search for the robot stops at the first pose more than ``prune_distance`` of path
-    from the plan's start; the part kept starts at the first pose nearer the robot than half
-    the local cost map's larger side (or ``prune_distance`` with ``prune_plan``, whichever is
-    smaller) and ends before the first pose farther than that (or ``forward_prune_distance``
-    with ``shorten_transformed_plan``).
+    The search for the robot stops at the first pose more than ``forward_prune_distance`` of
+    path from the plan's start; the part kept starts at the first pose nearer the robot than
+    half the local cost map's larger side (or ``prune_distance`` with ``prune_plan``, whichever
+    is smaller) and ends before the first pose after it farther than that half side (or
+    ``forward_prune_distance`` with ``shorten_transformed_plan``), Euclidean distances from
+    the robot both. (Humble's code; the anchors hold Nav2 main, whose controller server prunes
+    the plan instead.)
     """
     half = max(frame.width, frame.height) * frame.resolution / 2.0
     start_thr = min(half, params.prune_distance) if params.prune_plan else half
     end_thr = min(half, params.forward_prune_distance) if params.shorten_transformed_plan else half
     b, e = _transform_bounds(np.ascontiguousarray(plan[:, 0]), np.ascontiguousarray(plan[:, 1]), float(pose[0]),
-                             float(pose[1]), params.prune_distance, start_thr, end_thr)
+                             float(pose[1]), params.forward_prune_distance, start_thr, end_thr)
     return int(b), int(e)
 
 
