@@ -62,6 +62,7 @@ class Snapshot:
     clearance: float
     cross_track_error: float
     carrot: Any
+    candidates: Any                            # the controller's (rollouts (k, n, 2), chosen (n, 2)), or None
     plan_poses: np.ndarray
     replan_index: int
     plan_changed: bool                         # a new plan since the previous snapshot
@@ -429,6 +430,7 @@ class Episode:
         c = self.controller
         snap = Snapshot(t=t, true_pose=true_pose, pose=pose, cmd=cmd, meas=meas, clearance=clear,
                         cross_track_error=float(c.cross_track_error), carrot=getattr(c, "carrot", None),
+                        candidates=getattr(c, "candidates", None),
                         plan_poses=nav.poses, replan_index=nav.replans, plan_changed=changed, scan=scan,
                         actors_xy=self.walkers.positions(t) if w.actors else (),
                         actor_radii=[a.radius for a in w.actors], costmaps=self.costmaps,

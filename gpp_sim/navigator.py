@@ -42,7 +42,7 @@ from .behaviors import BehaviorServer, BehaviorServerParams, BehaviorStatus
 from .footprint_check import CIRCLE, footprint_cost
 from .checkers import ProgressChecker
 from .costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
-from .errors import ConfigError, InvalidPoseError, NoPathError
+from .errors import ConfigError, InvalidPoseError, NoPathError, NoValidControl
 from .param_reader import read_dataclass
 from .rpp_collision import projected_collision
 
@@ -185,34 +185,47 @@ class ControllerServer:
         self.controller.reset(poses, costmap)
 
     def compute(self, t: float, pose, meas, dist_to_goal: float):
-        """(command, error code, message); code NONE while following. A collision ahead is the
-        controller's NoValidControl: with ``failure_tolerance`` > 0 (or -1, for ever) a zero
-        command until that long has passed since the last valid one, then PATIENCE_EXCEEDED;
-        with 0 NO_VALID_CONTROL at once."""
+        """(command, error code, message); code NONE while following. No valid control (the
+        controller has no legal command: DWB's NoValidControl, MPPI's failure, or RPP's collision
+        ahead) holds the robot: with ``failure_tolerance`` > 0 (or -1, for ever) a zero command
+        until that long has passed since the last valid one, then PATIENCE_EXCEEDED; with 0
+        NO_VALID_CONTROL at once."""
         codes = bt.FOLLOW_PATH
         if self.progress.update(t, pose, dist_to_goal):
             return (0.0, 0.0), codes["FAILED_TO_MAKE_PROGRESS"], (
                 f"no progress: moved less than {self.progress.radius} m in {self.progress.allowance} s")
-        cmd = self.controller.command(pose, meas, t)
+        try:
+            cmd = self.controller.command(pose, meas, t)
+        except NoValidControl as exc:
+            return self._hold(t, "no_valid_control", f"no valid control: {exc}")
         self.cross_track.append(float(self.controller.cross_track_error))
+        failure = getattr(self.controller, "failure", None)
+        if failure:
+            return self._hold(t, "no_valid_control", f"no valid control: {failure}")
         p = self.params
         if p.use_collision_detection and self.local is not None:   # every command, as RPP checks it
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
                                self.footprint):
-                if not self._blocked:
-                    self._blocked = True
-                    self.on_event(t, "collision_ahead", "collision ahead on the local cost map: holding")
-                tol = p.failure_tolerance
-                if tol == 0.0:
-                    return (0.0, 0.0), codes["NO_VALID_CONTROL"], "collision ahead"
-                if tol != -1.0 and t - self._last_valid > tol:
-                    return (0.0, 0.0), codes["PATIENCE_EXCEEDED"], "collision ahead: controller patience exceeded"
-                return (0.0, 0.0), codes["NONE"], ""
+                return self._hold(t, "collision_ahead", "collision ahead")
         self._blocked = False
         self._last_valid = t
         return cmd, codes["NONE"], ""
+
+    def _hold(self, t: float, kind: str, why: str):
+        """A zero command while the controller server's patience lasts, then its failure code."""
+        codes = bt.FOLLOW_PATH
+        if not self._blocked:
+            self._blocked = True
+            self.on_event(t, kind, f"{why} on the local cost map: holding" if kind == "collision_ahead"
+                          else f"{why}: holding")
+        tol = self.params.failure_tolerance
+        if tol == 0.0:
+            return (0.0, 0.0), codes["NO_VALID_CONTROL"], why
+        if tol != -1.0 and t - self._last_valid > tol:
+            return (0.0, 0.0), codes["PATIENCE_EXCEEDED"], f"{why}: controller patience exceeded"
+        return (0.0, 0.0), codes["NONE"], ""
 
 
 # --------------------------------------------------------------------------- the tree's actions
@@ -369,6 +382,10 @@ class Navigator:
         self.status: str | None = None
         self.message = ""
         self.planner_server = PlannerServer(planner, lambda: self.costmap, self.footprint)
+        if local is not None and hasattr(controller, "set_local_costmap"):   # DWB's critics read it
+            controller.set_local_costmap(local, self.footprint)
+        if local is not None and hasattr(controller, "bind_local_costmap"):  # MPPI's critics read it
+            controller.bind_local_costmap(local)
         self.controller_server = ControllerServer(controller, progress, params, local, self.footprint, on_event)
         self.behavior_server = BehaviorServer(params.behavior_server, local=local, footprint=self.footprint)
         self.bb = bt.Blackboard(goal=self.goal, planner_server=self.planner_server, clock=0.0)
@@ -449,7 +466,7 @@ class Navigator:
         self.controller.reset(self.poses, self.costmap)
 
     def _ground_truth(self, t, pose, meas, dist_to_goal) -> tuple[float, float]:
-        cmd = self.controller.command(pose, meas, t)
+        cmd = self._command_or_stop(t, pose, meas)
         err = float(self.controller.cross_track_error)
         self.cross_track.append(err)
         if err > self.replan_distance and self.replans < self.max_replans:
@@ -462,10 +479,19 @@ class Navigator:
                 self._set_ground_truth_plan(plan)
                 self.plans += 1
                 self.planning_time_total_s += float(plan.planning_time_s)
-                cmd = self.controller.command(pose, meas, t)
+                cmd = self._command_or_stop(t, pose, meas)
                 self.on_event(t, "replan", f"replan {self.replans}: {err:.2f} m off the plan")
         if self.progress.update(t, pose, dist_to_goal):
             self.status = "stuck"
             self.message = (f"moved less than {self.progress.radius} m in {self.progress.allowance} s at "
                             f"({pose[0]:.2f}, {pose[1]:.2f})")
         return cmd
+
+    def _command_or_stop(self, t, pose, meas) -> tuple[float, float]:
+        """Without recoveries (ground truth) a controller with no legal command stops the robot;
+        the progress checker decides."""
+        try:
+            cmd = self.controller.command(pose, meas, t)
+        except NoValidControl:
+            return (0.0, 0.0)
+        return (0.0, 0.0) if getattr(self.controller, "failure", None) else cmd

@@ -34,6 +34,8 @@ class RerunObserver:
             lg.log_plan(s.t, s.plan_poses, replan_index=s.replan_index)
         lg.log_state(s.t, pose=s.true_pose, cmd=s.cmd, meas=s.meas, cross_track_error=s.cross_track_error,
                      clearance=s.clearance, carrot=s.carrot)
+        if s.candidates is not None:
+            lg.log_candidates(s.t, *s.candidates)
         if s.scan is not None:
             lg.log_scan(s.t, pose=s.true_pose, angles=s.scan.angles, ranges=s.scan.ranges)
         if s.actors_xy:

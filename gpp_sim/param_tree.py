@@ -181,6 +181,9 @@ class Part:
     flat: bool = True
     base: Any = None          # an instance whose values are the part's defaults (None: the class's)
     role: str | None = None   # "planner" / "controller": a matched plugin makes its registry name the one that runs
+    # a plugin whose keys nest (critic namespaces): reader(block, source, warn(key, text)) -> (object, values
+    # used by key); its block's leaves are recorded from what it reports, not read field by field
+    reader: Callable[..., tuple[Any, Mapping[str, Any]]] | None = None
 
     def field_sources(self) -> dict[str, Source]:
         """Each readable field -> the source that holds it (the first that names it)."""
@@ -248,6 +251,36 @@ def _obstacle_source(node: str, namespace: str) -> tuple[Source, ...]:
     return (Source(node, namespace, ("plugins",), _OBSTACLE_TYPES, by_type=True, nested=True, scan_fields=_SCAN),)
 
 
+def _dwb_params():
+    from .dwb import DWBParams
+
+    return DWBParams
+
+
+def _read_dwb(block: Mapping[str, Any], source: str, warn: Callable[[str, str], None]):
+    """DWB's FollowPath block (``Critic.param`` keys, nested or flat), speeds clamped to the Burger."""
+    from .dwb import DWBParams, clamp_to_robot
+
+    values, messages = clamp_to_robot(block, BURGER.max_linear_speed, BURGER.max_angular_speed)
+    for key, text in messages:
+        warn(key, text)
+    unread: set[str] = set()
+
+    def say(text: str) -> None:       # DWB's messages start with the key they are about
+        key, sep, rest = text.partition(": ")
+        if key == "critics":
+            warn(key, rest)
+        elif sep:
+            unread.add(key)
+            warn(key, rest)
+        else:
+            warn("", text)
+
+    obj = DWBParams.from_mapping({k: v for k, v in values.items() if k != "plugin"}, source=source, warn=say)
+    used = {k: v for k, v in _leaves_of(values) if k not in unread}
+    return obj, used
+
+
 def parts() -> tuple[Part, ...]:
     """Every part the project models, in reading order. To add one: append a Part here."""
     readable_sim = tuple(k for k in readable_fields(SimParams) if k not in _SIM_ELSEWHERE | {"controller_frequency"})
@@ -281,6 +314,8 @@ def parts() -> tuple[Part, ...]:
                  ("min_approach_linear_velocity", BURGER.max_linear_speed, "m/s"),
                  ("max_angular_vel", BURGER.max_angular_speed, "rad/s"),
                  ("rotate_to_heading_angular_vel", BURGER.max_angular_speed, "rad/s"))), role="controller"),
+        Part("dwb", _dwb_params(), (Source("controller_server", "FollowPath", ("controller_plugins",),
+                                            {"DWBLocalPlanner": "dwb"}),), role="controller", reader=_read_dwb),
         Part("goal_checker", GoalCheckerParams,
              (Source("controller_server", "general_goal_checker", ("goal_checker_plugins", "goal_checker_plugin"),
                      {"SimpleGoalChecker": "simple", "StoppedGoalChecker": "stopped"},
@@ -399,6 +434,16 @@ _DEFAULT_PLUGINS = {"global_costmap": ("static_layer", "obstacle_layer", "inflat
                     "local_costmap": ("voxel_layer", "inflation_layer")}
 
 
+def _leaves_of(block: Mapping[str, Any], prefix: str = ""):
+    """(dotted key, value) of every leaf under ``block`` (lists are leaves)."""
+    for k, v in block.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping) and v:
+            yield from _leaves_of(v, key + ".")
+        else:
+            yield key, v
+
+
 def _plugin_class(plugin: str) -> str:
     """``nav2_navfn_planner/NavfnPlanner`` or ``pkg::Class`` -> ``NavfnPlanner``."""
     return plugin.replace("::", "/").rsplit("/", 1)[-1]
@@ -423,7 +468,7 @@ class ControllerConfig:
     """The controller server's FollowPath plugin."""
 
     name: str = "regulated_pure_pursuit"
-    params: RegulatedPurePursuitParams = RegulatedPurePursuitParams()
+    params: Any = RegulatedPurePursuitParams()     # the FollowPath plugin's params (RPP, DWB or MPPI)
     plugin: str | None = None
 
 
@@ -498,6 +543,8 @@ class _Reader:
         self.layers: dict[str, tuple[str, ...]] = {}            # cost map node -> layer kinds loaded
         self._sources = [(p, s) for p in self.parts for s in p.sources]
         self.collision_monitor: CollisionMonitorParams | None = None   # runs only when a file enables it
+        self.custom: dict[str, Any] = {}                        # part key -> object its own reader built
+        self._custom_blocks: dict[str, Mapping[str, Any]] = {}
         self._fields = {p.key: p.field_sources() for p in self.parts}
 
     # ---- messages
@@ -721,7 +768,35 @@ class _Reader:
         for part, src in readers:
             if plugin:
                 self.matched[part.key] = (plugin, src.types[cls_name])
+        custom = [p for p, _ in readers if p.reader is not None]
+        if custom:
+            self._custom_block(npath, block, custom[0])
+            return
         self._block(npath, block, readers)
+
+    def _custom_block(self, npath: str, block: Mapping[str, Any], part: Part) -> None:
+        """A plugin that reads its nested block itself (DWB, MPPI): every leaf is recorded with the
+        value used, or reported with the reader's message."""
+        if not isinstance(block, Mapping):
+            raise self.error(npath, f"expected a mapping (the plugin's parameters), got {kind_of(block)}")
+        told: dict[str, list[str]] = {}
+        obj, used = part.reader(dict(block), f"{self.source}: {npath}",
+                                lambda key, text: told.setdefault(key, []).append(text))
+        self.custom[part.key] = obj
+        self._custom_blocks[part.key] = block
+        for key, value in _leaves_of(block):
+            path = f"{npath}.{key}"
+            heads = [k for k in told if key == k or key.startswith(k + ".")]
+            for k in heads:
+                for text in told.pop(k):
+                    self.warn(path if k == key else f"{npath}.{k}", text)
+            if key in used:
+                self.used_leaves[path] = list(used[key]) if isinstance(used[key], tuple) else used[key]
+            elif not heads:
+                self.warn(path, "not read by the plugin")
+        for k, texts in told.items():
+            for text in texts:
+                self.warn(f"{npath}.{k}" if k else npath, text)
 
     def _block(self, npath: str, block: Mapping[str, Any], readers) -> None:
         """A plugin block's keys into the parts reading it; the rest reported."""
@@ -832,7 +907,7 @@ class _Reader:
         built: dict[str, Any] = {}
         config: dict[str, Any] = {}
         for part in self.parts:
-            built[part.key] = self._build_part(part)
+            built[part.key] = self.custom[part.key] if part.key in self.custom else self._build_part(part)
         gname, gmatch, _ = self._registry("planner", SimParams.planner)
         cname, cmatch, ckey = self._registry("controller", SimParams.controller)
         g_layers = self.layers.get("global_costmap", GLOBAL_COSTMAP.layers)
@@ -854,6 +929,14 @@ class _Reader:
         ps = built["planner_server"]
         planner = PlannerConfig(name=gname, params=built["planner"], tolerance=ps.tolerance, use_astar=ps.use_astar,
                                 plugin=gmatch)
+        if ckey != "controller":          # DWB / MPPI: the controller server's rate, the goal checker's tolerances
+            own = self.values[ckey]
+            fix = {"controller_frequency": sim.controller_frequency}
+            block_keys = {k for k, _ in _leaves_of(self._custom_blocks.get(ckey, {}))}
+            for k in ("xy_goal_tolerance", "yaw_goal_tolerance"):
+                if hasattr(built[ckey], k) and k not in own and k not in block_keys:
+                    fix[k] = getattr(gc, k)
+            built[ckey] = replace(built[ckey], **{k: v for k, v in fix.items() if hasattr(built[ckey], k)})
         controller = ControllerConfig(name=cname, params=built[ckey], plugin=cmatch)
         explicit = frozenset(f"{_ALIAS.get(p, p)}.{k}" for p, vals in self.values.items() for k in vals)
         built.update(sim=sim, global_update=g_update, local_update=l_update)

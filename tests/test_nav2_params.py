@@ -14,7 +14,6 @@ import yaml
 
 from gpp_sim.cli import main
 from gpp_sim.config import ParameterWarning
-from gpp_sim.control import RegulatedPurePursuitParams
 from gpp_sim.costmap import LETHAL, CostmapParams, Costmap
 from gpp_sim.grid import GridFrame
 from gpp_sim.layers import GlobalCostmap, LayeredCostmapParams
@@ -84,7 +83,11 @@ def test_every_leaf_of_the_humble_file_is_used_or_reported(nav2_dir):
     assert cfg["behavior_server.ros__parameters.max_rotational_vel"] == 1.0
     assert c.planner.name == "navfn" and c.planner.tolerance == 0.5
     assert (c.goal_checker.xy_goal_tolerance, c.sim.xy_goal_tolerance) == (0.25, 0.25)
-    assert not hasattr(c.controller.params, "xy_goal_tolerance")    # the goal checker owns the tolerances
+    # Humble's FollowPath is DWB: it runs, with its own keys (RotateToGoal's tolerance from FollowPath)
+    assert c.controller.name == "dwb" and c.controller.plugin == "dwb_core::DWBLocalPlanner"
+    assert c.controller.params.kinematics.max_vel_x == 0.22 and c.controller.params.xy_goal_tolerance == 0.25
+    assert cfg["controller_server.ros__parameters.FollowPath.max_vel_x"] == 0.22          # clamped, as used
+    assert cfg["controller_server.ros__parameters.FollowPath.critics"][0] == "RotateToGoal"
     # nodes the project does not model: one warning each, by the node's own path
     paths = [w["path"] for w in c.parameter_warnings]
     for node in ("amcl", "map_server", "smoother_server", "waypoint_follower"):
@@ -99,10 +102,11 @@ def test_every_leaf_of_the_humble_file_is_used_or_reported(nav2_dir):
     assert len(static) == 1 and "not listed" in static[0]["message"]
     assert c.sim.local_costmap.layers == ("obstacle", "inflation")
     assert c.sim.global_costmap.layers == ("static", "obstacle", "inflation")
-    # FollowPath is DWB: named, and what runs instead
-    dwb = [w for w in c.parameter_warnings if w["path"] == "controller_server.ros__parameters.FollowPath"]
-    assert "dwb_core::DWBLocalPlanner" in dwb[0]["message"] and "Regulated Pure Pursuit" in dwb[0]["message"]
-    assert c.controller.params.desired_linear_vel == RegulatedPurePursuitParams().desired_linear_vel
+    # FollowPath is DWB and runs: no fallback warning, its speeds clamped with a warning each
+    fp = "controller_server.ros__parameters.FollowPath"
+    assert not [w for w in c.parameter_warnings if w["path"] == fp]
+    clamped = {w["path"] for w in c.parameter_warnings if "clamped" in w["message"]}
+    assert {f"{fp}.max_vel_x", f"{fp}.max_speed_xy"} <= clamped
 
 
 def test_every_leaf_of_nav2_mains_bringup_file_is_used_or_reported(main_file):
@@ -272,9 +276,9 @@ def test_unmodelled_nodes_are_never_type_checked(tmp_path):
      controller_server:
        ros__parameters:
          controller_plugins: ["FollowPath"]
-         FollowPath: {plugin: "dwb_core::DWBLocalPlanner", max_vel_x: 0.26}
+         FollowPath: {plugin: "teb_local_planner::TebLocalPlannerROS", max_vel_x: 0.26}
      """, "controller_server.ros__parameters.FollowPath",
-     ("dwb_core::DWBLocalPlanner", "Regulated Pure Pursuit with the Burger's defaults runs instead")),
+     ("teb_local_planner::TebLocalPlannerROS", "Regulated Pure Pursuit with the Burger's defaults runs instead")),
 ])
 def test_an_unknown_plugin_type_warns_naming_it_and_what_runs_instead(tmp_path, block, path, needles):
     with pytest.warns(ParameterWarning) as caught:
