@@ -613,9 +613,12 @@ def twist_from_wheel_speeds(left: float, right: float, wheel_radius: float,
 
 # --------------------------------------------------------------------------- registry
 
+from .mppi import MPPIController  # noqa: E402  (mppi does not import this module)
+
 #: Controller classes by name; each has a ``params_type`` frozen dataclass.
 CONTROLLERS: Mapping[str, type] = MappingProxyType({
     "regulated_pure_pursuit": RegulatedPurePursuit,
+    "mppi": MPPIController,
 })
 
 

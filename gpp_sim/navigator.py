@@ -274,6 +274,9 @@ class Navigator:
         self.global_cm = global_costmap   # GlobalCostmap (perception) or None
         self.static_costmap = static_costmap
         self.local = local
+        bind = getattr(controller, "bind_local_costmap", None)
+        if bind is not None and local is not None:   # MPPI's critics read the local cost map
+            bind(local)
         self.progress = progress
         self.replan_distance, self.max_replans = replan_distance, max_replans
         self.reach_m = reach_m
@@ -387,6 +390,9 @@ class Navigator:
             self._restarted = False
         cmd = self.controller.command(pose, meas, t)
         self.cross_track.append(float(self.controller.cross_track_error))
+        failure = getattr(self.controller, "failure", None)
+        if failure:                                  # no valid control (MPPI): FollowPath failed
+            return self._follow_failed(t, pose, failure)
         p = self.params
         turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01 and self.footprint is not None
         if p.use_collision_detection and self.local is not None and (cmd[0] > 0.0 or turning):
