@@ -100,7 +100,7 @@ class ControllerConfig:
     """The controller server's FollowPath plugin."""
 
     name: str = "regulated_pure_pursuit"
-    params: RegulatedPurePursuitParams = RegulatedPurePursuitParams()
+    params: Any = RegulatedPurePursuitParams()        # the controller's params_type (RPP, MPPIParams)
     plugin: str | None = None
 
 
@@ -219,7 +219,7 @@ _OTHER_NODES = frozenset({
 _NODES = frozenset({"global_costmap", "local_costmap", "planner_server", "controller_server", "gpp_sim"})
 
 _PLANNER_PLUGINS = {"NavfnPlanner": "navfn"}
-_CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
+_CONTROLLER_PLUGINS = {"RegulatedPurePursuitController": "regulated_pure_pursuit", "MPPIController": "mppi"}
 
 
 def _plugin_class(plugin: str) -> str:
@@ -440,6 +440,9 @@ class _Reader:
             if kind in _CONTROLLER_PLUGINS:
                 self.put("controller", "controller", _CONTROLLER_PLUGINS[kind], f"{cpath}.plugin")
                 self.put("controller", "_plugin", plugin, f"{cpath}.plugin")
+                if _CONTROLLER_PLUGINS[kind] == "mppi":   # nested critic namespaces: read by MPPIParams
+                    self.put("controller", "_mppi", dict(params[ctrl[0]]), cpath)
+                    return self._checkers(params, path, goal, prog)
                 self._keys(params[ctrl[0]], cpath, "controller", _RPP, skip=_RPP_COLLISION)
                 for key in _RPP_COLLISION:   # RPP's collision detection is the navigator's check here
                     if key in params[ctrl[0]]:
@@ -447,6 +450,9 @@ class _Reader:
             else:
                 self.warn(f"{cpath}.plugin", f"controller plugin {plugin} is not available here; Regulated Pure "
                                              "Pursuit with the Burger's defaults is used instead, its keys are ignored")
+        self._checkers(params, path, goal, prog)
+
+    def _checkers(self, params: Mapping[str, Any], path: str, goal: list[str], prog: list[str]) -> None:
         for names, component, kinds, what in (
                 (goal, "goal_checker", ("SimpleGoalChecker", "StoppedGoalChecker"), "goal checker"),
                 (prog, "progress_checker", ("SimpleProgressChecker", "PoseProgressChecker"), "progress checker")):
@@ -510,9 +516,12 @@ class _Reader:
         for key in list(ctrl_fixed):   # a value set on FollowPath itself wins
             if key in self.values["controller"] and key != "controller_frequency":
                 ctrl_fixed.pop(key)
-        self._clamp_rpp()
-        rpp = typed(RegulatedPurePursuitParams, "controller", **ctrl_fixed)
-        controller = ControllerConfig(name=cname, params=rpp,
+        if cname == "mppi":
+            cparams = self._mppi(sim.controller_frequency)
+        else:
+            self._clamp_rpp()
+            cparams = typed(RegulatedPurePursuitParams, "controller", **ctrl_fixed)
+        controller = ControllerConfig(name=cname, params=cparams,
                                       plugin=self.values["controller"].get("_plugin", (None,))[0])
         world = typed(WorldParams, "world")
         pool = typed(PoolParams, "pool")
@@ -532,6 +541,16 @@ class _Reader:
             if value not in PLANNERS:
                 raise self.error(path, _unknown_name("planner", value, PLANNERS))
         return value
+
+    def _mppi(self, controller_frequency: float):
+        """MPPIParams from the FollowPath block, its speeds clamped to the Burger's (with warnings)."""
+        from .mppi import MPPIParams, drive_limits_clamped
+
+        block, path = self.values["controller"].get("_mppi", ({}, "controller"))
+        block = drive_limits_clamped(block, BURGER.max_linear_speed, BURGER.max_angular_speed,
+                                     lambda key, text: self.warn(f"{path}.{key}", text))
+        block["controller_frequency"] = controller_frequency
+        return MPPIParams.from_mapping(block, source=f"{self.source}: {path}")
 
     def _clamp_rpp(self) -> None:
         """Speeds beyond what the Burger can do are clamped (with a warning), as its motors would."""
