@@ -412,6 +412,20 @@ def delay_shift(vel: np.ndarray, offset: int, history: np.ndarray) -> None:
         vel[:, j] = history[j]
 
 
+@njit(cache=True)
+def _add_control_costs(costs, cvx, cwz, seq_vx, seq_wz, g_vx, g_wz):
+    """costs += gamma / std^2 * sum((noised - sequence) * sequence) for vx and wz (MPPI's control
+    cost term), in one pass."""
+    b, t = cvx.shape
+    for r in range(b):
+        a = np.float32(0.0)
+        c = np.float32(0.0)
+        for i in range(t):
+            a += (cvx[r, i] - seq_vx[i]) * seq_vx[i]
+            c += (cwz[r, i] - seq_wz[i]) * seq_wz[i]
+        costs[r] += g_vx * a + g_wz * c
+
+
 def _steps(delay: float, dt: float) -> int:
     return 0 if delay <= 0.0 or dt <= 0.0 else int(math.floor(delay / dt + 0.5))
 
@@ -572,10 +586,10 @@ class MPPIOptimizer:
         """Softmax of the costs (plus gamma's control cost) over the batch; the weighted mean of
         the noised controls becomes the sequence, smoothed and clamped."""
         p = self.params
-        for c, seq, std in ((self.cvx, self.seq_vx, p.vx_std), (self.cwz, self.seq_wz, p.wz_std)):
-            if std > 0.0:
-                g = np.float32(p.gamma / (np.float32(std) * np.float32(std)))
-                self.costs += g * ((c - seq) * seq).sum(axis=1)
+        f32 = np.float32
+        g_wz = f32(p.gamma / (f32(p.wz_std) * f32(p.wz_std))) if p.wz_std > 0.0 else f32(0.0)
+        _add_control_costs(self.costs, self.cvx, self.cwz, self.seq_vx, self.seq_wz,
+                           f32(p.gamma / (f32(p.vx_std) * f32(p.vx_std))), g_wz)
         w = np.exp(np.float32(-1.0 / p.temperature) * (self.costs - self.costs.min()))
         w /= w.sum()
         self.weights = w

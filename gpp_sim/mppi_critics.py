@@ -327,6 +327,32 @@ class CriticData:
         self.furthest_reached = furthest_reached
         self.path_pts_valid = path_pts_valid
 
+    def velocity_sums(self, dvx: float = 0.0, dwz: float = 0.0) -> tuple[np.ndarray, ...]:
+        """Per trajectory, in one pass over vx / wz: sum of excess beyond [vx_min, vx_max], sum of
+        reverse speed, sum of |wz|, sum of shortfall below the deadband (dvx, dwz)."""
+        return _velocity_sums(self.vx, self.wz, np.float32(self.vx_max), np.float32(self.vx_min),
+                              np.float32(dvx), np.float32(dwz))
+
+
+@njit(cache=True)
+def _velocity_sums(vx, wz, vmax, vmin, dvx, dwz):
+    b, t = vx.shape
+    over = np.zeros(b, np.float32)
+    back = np.zeros(b, np.float32)
+    spin = np.zeros(b, np.float32)
+    dead = np.zeros(b, np.float32)
+    zero = np.float32(0.0)
+    for r in range(b):
+        o = bk = sp = de = zero
+        for i in range(t):
+            v, w = vx[r, i], wz[r, i]
+            o += max(v - vmax, zero) + max(vmin - v, zero)
+            bk += max(-v, zero)
+            sp += abs(w)
+            de += max(dvx - abs(v), zero) + max(dwz - abs(w), zero)
+        over[r], back[r], spin[r], dead[r] = o, bk, sp, de
+    return over, back, spin, dead
+
 
 def _add(data: CriticData, term, weight: float, power: int) -> None:
     """costs += (term * weight) ** power, as every critic ends."""
@@ -519,9 +545,7 @@ def circumscribed_cost(data: CriticData, *, strict_radius: bool) -> float:
 def score_constraint(p: ConstraintCriticParams, data: CriticData) -> None:
     if not p.enabled:
         return
-    vx = data.vx
-    over = (np.maximum(vx - np.float32(data.vx_max), 0.0) + np.maximum(np.float32(data.vx_min) - vx, 0.0))
-    _add(data, (over * np.float32(data.model_dt)).sum(axis=1), p.cost_weight, p.cost_power)
+    _add(data, data.velocity_sums()[0] * np.float32(data.model_dt), p.cost_weight, p.cost_power)
 
 
 def score_goal(p: GoalCriticParams, data: CriticData) -> None:
@@ -546,8 +570,7 @@ def score_goal_angle(p: GoalAngleCriticParams, data: CriticData) -> None:
 def score_prefer_forward(p: PreferForwardCriticParams, data: CriticData) -> None:
     if not p.enabled or data.local_path_length < p.threshold_to_consider:
         return
-    back = np.maximum(-data.vx, 0.0) * np.float32(data.model_dt)
-    _add(data, back.sum(axis=1), p.cost_weight, p.cost_power)
+    _add(data, data.velocity_sums()[1] * np.float32(data.model_dt), p.cost_weight, p.cost_power)
 
 
 def score_twirling(p: TwirlingCriticParams, data: CriticData) -> None:
@@ -555,15 +578,14 @@ def score_twirling(p: TwirlingCriticParams, data: CriticData) -> None:
         return
     if data.goal_xy_tolerance is not None and data.local_path_length < data.goal_xy_tolerance:
         return
-    _add(data, np.abs(data.wz).mean(axis=1), p.cost_weight, p.cost_power)
+    _add(data, data.velocity_sums()[2] / np.float32(data.wz.shape[1]), p.cost_weight, p.cost_power)
 
 
 def score_velocity_deadband(p: VelocityDeadbandCriticParams, data: CriticData) -> None:
     if not p.enabled:
         return
-    dvx, _, dwz = (np.float32(abs(v)) for v in p.deadband_velocities)
-    under = np.maximum(dvx - np.abs(data.vx), 0.0) + np.maximum(dwz - np.abs(data.wz), 0.0)
-    _add(data, (under * np.float32(data.model_dt)).sum(axis=1), p.cost_weight, p.cost_power)
+    dvx, _, dwz = (abs(v) for v in p.deadband_velocities)
+    _add(data, data.velocity_sums(dvx, dwz)[3] * np.float32(data.model_dt), p.cost_weight, p.cost_power)
 
 
 def score_path_follow(p: PathFollowCriticParams, data: CriticData) -> None:
