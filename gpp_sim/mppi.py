@@ -253,7 +253,8 @@ def drive_limits_clamped(values: Mapping[str, Any], max_linear: float, max_angul
 
 # --------------------------------------------------------------------------- small utilities
 
-def clamp_velocity_by_accel(last: float, cur: float, min_delta: float, max_delta: float) -> float:
+@njit(cache=True)
+def clamp_velocity_by_accel(last, cur, min_delta, max_delta):
     """Nav2's utils::clampVelocityByAccel: ``max_delta`` speeds up, ``min_delta`` (<= 0) slows down,
     forwards or in reverse."""
     if last >= 0:
@@ -410,6 +411,19 @@ def delay_shift(vel: np.ndarray, offset: int, history: np.ndarray) -> None:
         vel[:, offset + k - 1] = vel[:, k]
     for j in range(1, min(offset, cols)):
         vel[:, j] = history[j]
+
+
+@njit(cache=True)
+def _constrain_sequence(vx, wz, v_last, w_last, first_dt, dt, vx_min, vx_max, wz_max, ax_min, ax_max, az_max):
+    """applyControlSequenceConstraints on the (T,) sequence in place (see MPPIOptimizer.apply_constraints)."""
+    step = first_dt
+    for i in range(vx.size):
+        if i == 1:
+            step = dt
+        v = clamp_velocity_by_accel(v_last, min(vx_max, max(vx[i], vx_min)), step * ax_min, step * ax_max)
+        w = clamp_velocity_by_accel(w_last, min(wz_max, max(wz[i], -wz_max)), -step * az_max, step * az_max)
+        vx[i], wz[i] = v, w
+        v_last, w_last = v, w
 
 
 @njit(cache=True)
@@ -609,17 +623,10 @@ class MPPIOptimizer:
         v_last, w_last = self.speed
         if self.shift:
             self.seq_vx[0], self.seq_wz[0] = v_last, w_last
-        vx, wz = self.seq_vx, self.seq_wz
-        dt = self.controller_period
-        for i in range(vx.size):
-            if i == 1:
-                dt = self.model_dt
-            v = clamp_velocity_by_accel(v_last, min(self.vx_max, max(float(vx[i]), self.vx_min)),
-                                        dt * self.ax_min, dt * self.ax_max)
-            w = clamp_velocity_by_accel(w_last, min(self.wz_max, max(float(wz[i]), -self.wz_max)),
-                                        -dt * self.az_max, dt * self.az_max)
-            vx[i], wz[i] = v, w
-            v_last, w_last = float(vx[i]), float(wz[i])
+        f32 = np.float32
+        _constrain_sequence(self.seq_vx, self.seq_wz, f32(v_last), f32(w_last), f32(self.controller_period),
+                            f32(self.model_dt), f32(self.vx_min), f32(self.vx_max), f32(self.wz_max),
+                            f32(self.ax_min), f32(self.ax_max), f32(self.az_max))
 
     def shift_control_sequence(self) -> None:
         """Drop the first control, repeat the last."""
@@ -653,8 +660,10 @@ class MPPIOptimizer:
         data = data_factory(self)
         data.costs = self.costs
         while True:
+            dead = self.params.VelocityDeadbandCritic.deadband_velocities
             for _ in range(self.params.iteration_count):
                 self.generate_noised_trajectories(pose)
+                data.set_rollout_sums(abs(dead[0]), abs(dead[2]))
                 self.evaluate_critics(data)
                 self.update_control_sequence()
             optimal = self.optimal_trajectory(pose)

@@ -327,11 +327,21 @@ class CriticData:
         self.furthest_reached = furthest_reached
         self.path_pts_valid = path_pts_valid
 
+        self.sums: tuple | None = None
+
     def velocity_sums(self, dvx: float = 0.0, dwz: float = 0.0) -> tuple[np.ndarray, ...]:
         """Per trajectory, in one pass over vx / wz: sum of excess beyond [vx_min, vx_max], sum of
-        reverse speed, sum of |wz|, sum of shortfall below the deadband (dvx, dwz)."""
+        reverse speed, sum of |wz|, sum of shortfall below the deadband (dvx, dwz). The optimizer
+        computes them once per rollout (``set_rollout_sums``); otherwise they are computed here."""
+        if self.sums is not None and self.sums[0] == (dvx, dwz):
+            return self.sums[1]
         return _velocity_sums(self.vx, self.wz, np.float32(self.vx_max), np.float32(self.vx_min),
                               np.float32(dvx), np.float32(dwz))
+
+    def set_rollout_sums(self, dvx: float = 0.0, dwz: float = 0.0) -> None:
+        """The rollouts were just made: compute their velocity sums once for every critic."""
+        self.sums = None
+        self.sums = ((dvx, dwz), self.velocity_sums(dvx, dwz))
 
 
 @njit(cache=True)

@@ -1,10 +1,14 @@
 """Closed-loop evaluation on reproducible random scenarios (issue 6's 50-scenario target).
 
     python scripts/eval_closed_loop.py [--map MAP] [--pairs 50] [--seed 1] [--planner gpp] [--compare-full] [--ground-truth]
+                                       [--params NAV2.yaml] [--controller NAME]
 
 Start and goal at least 0.3 m from walls and 5 m apart. Prints every run, the
 share of collision-free arrivals with each failure's reason, traversal time
 against plan length / 0.22 m/s, and the cross-track error over all control steps.
+``--params`` reads a parameter file (Nav2 or flat) for the cost maps, planner, controller,
+checkers and loop, as ``gpp-sim run --params`` does; ``--controller`` overrides its controller
+(e.g. ``regulated_pure_pursuit`` against the file's MPPI on the same pairs).
 ``--compare-full`` runs every scenario again in the full-wall world (``collision_pool:
 false``) and reports whether status, physics steps and trajectory agree (largest
 position difference), and both real-time factors.
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+from dataclasses import replace
 
 import numpy as np
 
@@ -34,17 +39,31 @@ def main() -> None:
     ap.add_argument("--perception", choices=("on", "off"), default="on",
                     help="off: the ground-truth loop (the planner sees the static map only)")
     ap.add_argument("--compare-full", action="store_true", help="also run each scenario in the full-wall world")
+    ap.add_argument("--params", default=None, help="a parameter file (Nav2 or flat), as gpp-sim run --params")
+    ap.add_argument("--controller", default=None, help="override the controller (e.g. mppi, regulated_pure_pursuit)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
-    world = SimWorld.from_map(args.map)
+    run_kw: dict = {}
+    if args.params is not None or args.controller is not None:
+        from gpp_sim.maps import OccupancyMap
+        from gpp_sim.nav2_params import load_config
+        overrides = {"planner": args.planner, **({"controller": args.controller} if args.controller else {})}
+        config = load_config(args.params, overrides=overrides)
+        world = SimWorld(OccupancyMap.load(args.map), costmap_params=config.global_costmap, world_params=config.world,
+                         physics_timestep=config.sim.physics_timestep, pool_params=config.pool)
+        run_kw = {"planner_params": config.closed_loop_planner_params(), "controller_params": config.controller.params}
+    else:
+        world = SimWorld.from_map(args.map)
     full = SimWorld.from_map(args.map, {"collision_pool": False}) if args.compare_full else None
     same, diffs, rtf_full = 0, [], []
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=5.0,
                          costmap=world.costmap)
     params = SimParams.from_mapping({"planner": args.planner, "perception": args.perception == "on"})
+    if run_kw:
+        params = replace(config.sim, navigator=replace(config.sim.navigator, perception=args.perception == "on"))
     rows, cte, ratios = [], [], []
     for k, (start, goal) in enumerate(pairs):
-        r = run(world, start, goal, params=params)
+        r = run(world, start, goal, params=params, **run_kw)
         rows.append(r)
         ratio = r.sim_time_s / (r.path_length_m / 0.22) if r.path_length_m > 0 else float("nan")
         if r.ok:
@@ -54,7 +73,7 @@ def main() -> None:
               f"clear {r.min_clearance_m * 100:5.1f} cm  err {r.final_position_error_m * 100:4.1f} cm  "
               f"replans {r.replans}  RTF {r.real_time_factor:5.0f}  {r.message}", flush=True)
         if full is not None:
-            f = run(full, start, goal, params=params)
+            f = run(full, start, goal, params=params, **run_kw)
             rtf_full.append(f.real_time_factor)
             n = min(len(f.trajectory), len(r.trajectory))
             d = float(np.abs(f.trajectory[:n, 1:3] - r.trajectory[:n, 1:3]).max()) if n else 0.0
@@ -66,7 +85,8 @@ def main() -> None:
     ok = [r for r in rows if r.ok and r.collisions == 0]
     allcte = np.concatenate(cte) if cte else np.zeros(1)
     print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {args.planner}, "
-          f"perception {args.perception}")
+          f"controller {params.controller}, perception {args.perception}"
+          f"{', params ' + args.params if args.params else ''}")
     print(f"collision-free arrival   {len(ok)}/{len(rows)} ({100 * len(ok) / len(rows):.0f} %)")
     for k, r in enumerate(rows):
         if not r.ok:
