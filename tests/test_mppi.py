@@ -754,3 +754,14 @@ def test_mppi_drives_round_an_unmapped_box_without_contact():
     assert np.hypot(traj[-1, 1] - 4.0, traj[-1, 2] - 1.5) <= 0.25
     near = np.abs(traj[:, 1] - 2.4) < 0.15 + 0.11
     assert np.all(np.abs(traj[near, 2] - 1.5) > 0.15 + 0.07)   # passed beside the box, not through it
+
+
+def test_burger_clamp_warns_for_speeds_and_for_a_std_beyond_the_clamped_range():
+    from gpp_sim.mppi import drive_limits_clamped
+    said = []
+    out = drive_limits_clamped({"vx_max": 0.5, "vx_min": -0.35, "wz_max": 3.0, "vx_std": 0.3, "wz_std": 0.4},
+                               0.22, 2.84, lambda key, text: said.append((key, text)))
+    assert (out["vx_max"], out["vx_min"], out["wz_max"]) == (0.22, -0.22, 2.84)
+    assert out["vx_std"] == 0.3 and out["wz_std"] == 0.4                 # kept as given
+    assert [k for k, _ in said] == ["vx_max", "vx_min", "wz_max", "vx_std"]
+    assert "0.3" in said[-1][1] and "0.22" in said[-1][1]
