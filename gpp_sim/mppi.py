@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
@@ -43,7 +43,7 @@ from .mppi_critics import (CRITICS, ConstraintCriticParams, CostCriticParams, Cr
                            GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams,
                            PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams,
                            VelocityDeadbandCriticParams, check_fields, footprint_cost, from_mapping_of,
-                           score_cost, score_obstacles, score_path_angle)
+                           score_path_angle)
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
            "TrajectoryValidatorParams", "savitzky_golay", "clamp_velocity_by_accel"]
