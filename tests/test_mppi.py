@@ -747,7 +747,7 @@ def test_mppi_drives_round_an_unmapped_box_without_contact():
     w = SimWorld(_room(4.6, 3.0)).with_scene([box])
     sp = SimParams.from_mapping({"controller": "mppi", "xy_goal_tolerance": 0.25, "yaw_goal_tolerance": 0.25})
     r = run(w, (0.6, 1.5, 0.0), (4.0, 1.5, 0.0), params=sp,
-            controller_params=MPPIParams(batch_size=500, regenerate_noises=True))
+            controller_params=MPPIParams(batch_size=300, regenerate_noises=True))
     assert r.status == "arrived", r.message
     assert r.collisions == 0 and r.collided_with is None
     traj = r.trajectory
