@@ -336,18 +336,31 @@ def _predict(vx, wz, cvx, cwz, dt, ax_max, ax_min, az_max, clamp_raw):
 
 
 @njit(cache=True)
-def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_min, az_max, cvx, cwz, vx, wz):
-    """The noised controls (noise + sequence) and their DiffDrive rollout (:func:`_predict`) in
-    one pass over the batch."""
+def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_min, az_max, cvx, cwz, vx, wz,
+                    yaw0, out_yaw, prev_yaw, vmax, vmin, dvx, dwz, sums):
+    """In one pass over the batch: the noised controls (noise + sequence), their DiffDrive rollout
+    (:func:`_predict`), the yaws it integrates to (:func:`_accumulate_yaw`) and, per trajectory,
+    the velocity sums the critics read (``CriticData.velocity_sums``: excess beyond [vmin, vmax],
+    reverse speed, |wz|, shortfall below the deadband (dvx, dwz))."""
     b, t = vx.shape
     dmax, dmin, dw = dt * ax_max, dt * ax_min, dt * az_max
+    zero = np.float32(0.0)
     for r in range(b):
         p, pw = v0, w0
         vx[r, 0], wz[r, 0] = p, pw
+        yaw = yaw0
+        o = bk = sp = de = zero
         for i in range(t):
             c = noise_vx[r, i] + seq_vx[i]
             cw = noise_wz[r, i] + seq_wz[i]
             cvx[r, i], cwz[r, i] = c, cw
+            prev_yaw[r, i] = yaw
+            yaw += pw * dt
+            out_yaw[r, i] = yaw
+            o += max(p - vmax, zero) + max(vmin - p, zero)
+            bk += max(-p, zero)
+            sp += abs(pw)
+            de += max(dvx - abs(p), zero) + max(dwz - abs(pw), zero)
             if i + 1 < t:
                 if p > 0:
                     lo, hi = p + dmin, p + dmax
@@ -357,6 +370,7 @@ def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_m
                 pw = min(max(cw, pw - dw), pw + dw)
                 vx[r, i + 1] = p
                 wz[r, i + 1] = pw
+        sums[0, r], sums[1, r], sums[2, r], sums[3, r] = o, bk, sp, de
 
 
 @njit(cache=True)
@@ -383,13 +397,16 @@ def _accumulate_xy(vx, cos_prev, sin_prev, x0, y0, dt, out_x, out_y):
             out_x[r, i], out_y[r, i] = x, y
 
 
-def _integrate(vx, wz, x0, y0, yaw0, dt, out_x, out_y, out_yaw):
+def _integrate(vx, wz, x0, y0, yaw0, dt, out_x, out_y, out_yaw, work=None):
     """integrateStateVelocities: yaw_i = yaw_(i-1) + wz_i dt; x_i = x_(i-1) + vx_i cos(yaw_(i-1)) dt
-    (yaw_(-1) the robot's), in float32 as Nav2's Eigen arrays (cos / sin by numpy's SIMD loops)."""
+    (yaw_(-1) the robot's), in float32 as Nav2's Eigen arrays (cos / sin by numpy's SIMD loops).
+    ``work``: three scratch arrays of the batch's shape (allocated when None)."""
     f32 = np.float32
-    prev = np.empty_like(out_yaw)
+    prev, c, s = work if work is not None else (np.empty_like(out_yaw) for _ in range(3))
     _accumulate_yaw(wz, f32(yaw0), f32(dt), out_yaw, prev)
-    _accumulate_xy(vx, np.cos(prev), np.sin(prev), f32(x0), f32(y0), f32(dt), out_x, out_y)
+    np.cos(prev, out=c)
+    np.sin(prev, out=s)
+    _accumulate_xy(vx, c, s, f32(x0), f32(y0), f32(dt), out_x, out_y)
 
 
 def integrate(vx: np.ndarray, wz: np.ndarray, pose, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -477,6 +494,8 @@ class MPPIOptimizer:
         self._fallbacks = 0
         self.speed = (0.0, 0.0)
         self.vx = None
+        self.noise_vx = None
+        self.rollout_sums = None
         self._executor = None
         self._pending = None
         self.reset()
@@ -491,6 +510,8 @@ class MPPIOptimizer:
             z = lambda: np.zeros((b, t), np.float32)
             self.vx, self.wz, self.cvx, self.cwz = z(), z(), z(), z()
             self.traj_x, self.traj_y, self.traj_yaw = z(), z(), z()
+            self._work = (z(), z(), z())
+            self._sums = np.zeros((4, b), np.float32)
             self.costs = np.zeros(b, np.float32)
         for a in (self.vx, self.wz, self.cvx, self.cwz, self.traj_x, self.traj_y, self.traj_yaw, self.costs):
             a.fill(0.0)
@@ -500,32 +521,42 @@ class MPPIOptimizer:
         self.last_cmd = (0.0, 0.0)
         self._generate_noise()
 
-    def _draw(self) -> tuple[np.ndarray, np.ndarray]:
+    def _draw(self, bufs: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """N(0, vx_std) and N(0, wz_std) drawn into ``bufs`` (batch_size x time_steps each)."""
         p = self.params
-        shape = (p.batch_size, p.time_steps)
-        return (self.rng.standard_normal(shape, dtype=np.float32) * np.float32(p.vx_std),
-                self.rng.standard_normal(shape, dtype=np.float32) * np.float32(p.wz_std))
+        for buf, std in zip(bufs, (p.vx_std, p.wz_std)):
+            self.rng.standard_normal(dtype=np.float32, out=buf)
+            buf *= np.float32(std)
+        return bufs
 
     def _generate_noise(self) -> None:
-        """New noise now (any draw under way is finished first, keeping the draws in order)."""
+        """New noise now (a draw under way is finished first, keeping the draws in order)."""
+        p = self.params
+        shape = (p.batch_size, p.time_steps)
         if self._pending is not None:
             self._pending.result()
             self._pending = None
-        self.noise_vx, self.noise_wz = self._draw()
+        if self.noise_vx is None or self.noise_vx.shape != shape:
+            self.noise_vx, self.noise_wz = np.empty(shape, np.float32), np.empty(shape, np.float32)
+            self._spare = (np.empty(shape, np.float32), np.empty(shape, np.float32))
+        self._draw((self.noise_vx, self.noise_wz))
 
     def _next_noise(self) -> None:
-        """The next iteration's noise, drawn meanwhile by a worker thread as Nav2's noise thread
-        does (numpy releases the GIL while it fills the arrays; one generator, draws in order,
-        so seeded runs repeat exactly)."""
+        """The next iteration's noise, drawn meanwhile by a worker thread into the spare buffers,
+        as Nav2's noise thread does (numpy releases the GIL while it fills them; one generator,
+        draws in order, so seeded runs repeat exactly)."""
         if self._executor is None:
             from concurrent.futures import ThreadPoolExecutor
             self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mppi-noise")
-        self._pending = self._executor.submit(self._draw)
+        self._pending = self._executor.submit(self._draw, self._spare)
 
     def _take_noise(self) -> None:
+        """Swap in the noise the worker drew (waiting for it if it is not done)."""
         if self._pending is not None:
-            self.noise_vx, self.noise_wz = self._pending.result()
+            drawn = self._pending.result()
             self._pending = None
+            self._spare = (self.noise_vx, self.noise_wz)
+            self.noise_vx, self.noise_wz = drawn
 
     def fallback(self, fail: bool) -> bool:
         """Nav2's Optimizer::fallback: on failure reset and retry, up to ``retry_attempt_limit`` times."""
@@ -564,27 +595,40 @@ class MPPIOptimizer:
             self.seq_wz[0] = clamp_velocity_by_accel(w, float(self.seq_wz[0]), -dt * self.az_max, dt * self.az_max)
 
     def generate_noised_trajectories(self, pose) -> None:
-        """Noised controls, their velocity rollout and the integrated poses."""
+        """Noised controls, their velocity rollout and the integrated poses (and, without input
+        delays, the critics' velocity sums: ``rollout_sums``)."""
         self.inter_iteration_constraints()
         self._take_noise()
         f32 = np.float32
-        if self.params.clamp_raw_controls:
+        p = self.params
+        self.rollout_sums = None
+        if p.clamp_raw_controls:
             np.add(self.noise_vx, self.seq_vx, out=self.cvx)
             np.add(self.noise_wz, self.seq_wz, out=self.cwz)
             self.vx[:, 0], self.wz[:, 0] = self.speed
             _predict(self.vx, self.wz, self.cvx, self.cwz, f32(self.model_dt), f32(self.ax_max), f32(self.ax_min),
                      f32(self.az_max), True)
         else:
+            dead = p.VelocityDeadbandCritic.deadband_velocities
             _noised_rollout(self.noise_vx, self.noise_wz, self.seq_vx, self.seq_wz, f32(self.speed[0]),
                             f32(self.speed[1]), f32(self.model_dt), f32(self.ax_max), f32(self.ax_min),
-                            f32(self.az_max), self.cvx, self.cwz, self.vx, self.wz)
-        if self.params.regenerate_noises:
+                            f32(self.az_max), self.cvx, self.cwz, self.vx, self.wz, f32(pose[2]), self.traj_yaw,
+                            self._work[0], f32(self.vx_max), f32(self.vx_min), f32(abs(dead[0])), f32(abs(dead[2])),
+                            self._sums)
+        if p.regenerate_noises:
             self._next_noise()
-        for vel, off, hist in ((self.vx, self.offsets[0], self.cmd_history[0]),
-                               (self.wz, self.offsets[1], self.cmd_history[1])):
-            delay_shift(vel, off, hist)
-        _integrate(self.vx, self.wz, float(pose[0]), float(pose[1]), float(pose[2]), self.model_dt,
-                   self.traj_x, self.traj_y, self.traj_yaw)
+        if p.clamp_raw_controls or any(self.offsets):
+            for vel, off, hist in ((self.vx, self.offsets[0], self.cmd_history[0]),
+                                   (self.wz, self.offsets[1], self.cmd_history[1])):
+                delay_shift(vel, off, hist)
+            _integrate(self.vx, self.wz, float(pose[0]), float(pose[1]), float(pose[2]), self.model_dt,
+                       self.traj_x, self.traj_y, self.traj_yaw, self._work)
+            return
+        self.rollout_sums = tuple(self._sums)
+        prev, c, s = self._work
+        np.cos(prev, out=c)
+        np.sin(prev, out=s)
+        _accumulate_xy(self.vx, c, s, f32(pose[0]), f32(pose[1]), f32(self.model_dt), self.traj_x, self.traj_y)
 
     def predict(self) -> None:
         """The motion model on the current noised controls: acceleration-limited velocities from
@@ -663,7 +707,10 @@ class MPPIOptimizer:
             dead = self.params.VelocityDeadbandCritic.deadband_velocities
             for _ in range(self.params.iteration_count):
                 self.generate_noised_trajectories(pose)
-                data.set_rollout_sums(abs(dead[0]), abs(dead[2]))
+                if self.rollout_sums is not None:
+                    data.sums = ((abs(dead[0]), abs(dead[2])), self.rollout_sums)
+                else:
+                    data.set_rollout_sums(abs(dead[0]), abs(dead[2]))
                 self.evaluate_critics(data)
                 self.update_control_sequence()
             optimal = self.optimal_trajectory(pose)

@@ -6,13 +6,13 @@ The controller (batch_size 2000, time_steps 56, iteration_count 1, regenerate_no
 eight critics; read from Nav2 main's bringup file when it is there) follows a plan down a 3 x 3 m
 local cost map with walls and a box in it, its rollouts integrated by the commands it gives.
 Each round times, alternately: one ``command`` call; one 50 ms control period of ``mj_step`` of
-the robot in a walled room (what the closed loop spends on physics per cycle); a fixed numpy
-reference (2 x 112,000 float32 normal draws + one exp). The noise for the next cycle is drawn on
-a worker thread (as Nav2's noise thread) while the loop does the rest of its period (physics,
-lidar, cost maps); here it is waited for, untimed, before the reference op so that the two do
-not compete; ``--sync-noise`` counts it inside the cycle instead. Prints median, p10-p90 and
-ratios. On a machine shared with other work the wall-clock medians move with the load; "mppi cpu"
-is the calling thread's CPU time in the cycle (``time.thread_time``), which the load moves far less.
+the robot in a walled room (what the closed loop spends on physics per cycle in a small world);
+the noise draw of one cycle (2 x batch_size x time_steps float32 normals, scaled), which the
+controller leaves to a worker thread as Nav2 does, so that it is not in the ``command`` figure
+(it overlaps the rest of the loop's period when a core is free). Prints median, p10-p90 and
+ratios. On a machine shared with other work the wall-clock medians move with the load;
+"mppi cpu" is the calling thread's CPU time in the cycle (``time.thread_time``), which the load
+moves far less.
 """
 
 from __future__ import annotations
@@ -78,7 +78,6 @@ def main() -> None:
     ap.add_argument("--params", type=Path, default=BRINGUP, help="a Nav2 file whose FollowPath is MPPI")
     ap.add_argument("--cycles", type=int, default=200)
     ap.add_argument("--batch-size", type=int, default=None)
-    ap.add_argument("--sync-noise", action="store_true", help="draw the next noise inside the cycle")
     args = ap.parse_args()
     p = main_params(args.params)
     if args.batch_size:
@@ -90,26 +89,28 @@ def main() -> None:
     ctrl.reset(plan, cm)
     step = physics_period()
     rng = np.random.default_rng(0)
-    ref = lambda: np.exp(rng.standard_normal((2, p.batch_size, p.time_steps), dtype=np.float32)[0])
+    bufs = (np.empty((p.batch_size, p.time_steps), np.float32), np.empty((p.batch_size, p.time_steps), np.float32))
+
+    def ref():      # what the noise worker draws per cycle
+        for b, std in zip(bufs, (p.vx_std, p.wz_std)):
+            rng.standard_normal(dtype=np.float32, out=b)
+            b *= np.float32(std)
 
     def drive(n: int, record: bool):
         x, y, th, v, w = -1.2, 0.0, 0.0, 0.0, 0.0
-        ts = {"mppi": [], "mppi cpu": [], "physics": [], "reference": []}
+        ts = {"mppi": [], "mppi cpu": [], "physics": [], "noise draw": []}
         for k in range(n):
             if x > 1.2:
                 x, y, th = -1.2, 0.0, 0.0
             c0 = time.thread_time()
             t0 = time.perf_counter()
             v, w = ctrl.command((x, y, th), (v, w), 0.05 * k)
-            if args.sync_noise and ctrl.optimizer._pending is not None:
-                ctrl.optimizer._pending.result()      # the next noise drawn before the cycle ends
             t1 = time.perf_counter()
             c1 = time.thread_time()
             step()
-            t2 = time.perf_counter()
-            if ctrl.optimizer._pending is not None:   # the loop's lidar / cost maps / logging cover it
+            if ctrl.optimizer._pending is not None:   # the worker's draw, done while the loop goes on
                 ctrl.optimizer._pending.result()
-            t2b = time.perf_counter()
+            t2 = time.perf_counter()
             ref()
             t3 = time.perf_counter()
             x, y, th = x + v * math.cos(th) * 0.05, y + v * math.sin(th) * 0.05, th + w * 0.05
@@ -117,7 +118,7 @@ def main() -> None:
                 ts["mppi"].append(t1 - t0)
                 ts["mppi cpu"].append(c1 - c0)
                 ts["physics"].append(t2 - t1)
-                ts["reference"].append(t3 - t2b)
+                ts["noise draw"].append(t3 - t2)
         return ts
 
     drive(5, False)                                   # compile / warm up
@@ -128,13 +129,10 @@ def main() -> None:
         return f"median {q[1]:7.2f} ms  p10 {q[0]:7.2f}  p90 {q[2]:7.2f}"
 
     print(f"MPPI batch_size {p.batch_size}, time_steps {p.time_steps}, iteration_count {p.iteration_count}, "
-          f"regenerate_noises {p.regenerate_noises}, critics {len(p.critics)}; {args.cycles} cycles"
-          f"{' (noise drawn in the cycle)' if args.sync_noise else ''}")
+          f"regenerate_noises {p.regenerate_noises}, critics {len(p.critics)}; {args.cycles} cycles")
     for k, xs in ts.items():
         print(f"  {k:10s} {fmt(xs)}")
-    if args.sync_noise:
-        print("  (mppi cpu leaves out the noise thread's draw; the wall-clock figure includes it)")
-    for k in ("physics", "reference"):
+    for k in ("physics", "noise draw"):
         r = [a / b for a, b in zip(ts["mppi"], ts[k])]
         print(f"  ratio mppi / {k:9s} median {statistics.median(r):.2f}  p10 {np.percentile(r, 10):.2f}  "
               f"p90 {np.percentile(r, 90):.2f}")
