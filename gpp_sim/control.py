@@ -600,8 +600,10 @@ def twist_from_wheel_speeds(left: float, right: float, wheel_radius: float,
 #: Controller classes by name; each has a ``params_type`` frozen dataclass.
 def _controllers() -> Mapping[str, type]:
     from .dwb import DWBLocalPlanner
+    from .mppi import MPPIController
 
-    return MappingProxyType({"regulated_pure_pursuit": RegulatedPurePursuit, "dwb": DWBLocalPlanner})
+    return MappingProxyType({"regulated_pure_pursuit": RegulatedPurePursuit, "dwb": DWBLocalPlanner,
+                             "mppi": MPPIController})
 
 
 CONTROLLERS: Mapping[str, type] = _controllers()

@@ -281,6 +281,56 @@ def _read_dwb(block: Mapping[str, Any], source: str, warn: Callable[[str, str], 
     return obj, used
 
 
+def _mppi_params():
+    from .mppi import MPPIParams
+
+    return MPPIParams
+
+
+def _read_mppi(block: Mapping[str, Any], source: str, warn: Callable[[str, str], None]):
+    """MPPI's FollowPath block (critic, validator and motion-model namespaces nested), speeds
+    clamped to the Burger; a critic the port lacks is left out with a warning, as are the
+    blocks of critics the ``critics`` list does not load."""
+    from dataclasses import fields as fields_of
+
+    from .mppi import _ROS_ONLY, MPPIParams, TrajectoryValidatorParams, drive_limits_clamped
+    from .mppi_critics import CRITICS
+
+    values = drive_limits_clamped(block, BURGER.max_linear_speed, BURGER.max_angular_speed, warn)
+    names = values.get("critics", list(MPPIParams.critics))
+    if isinstance(names, (list, tuple)) and all(isinstance(n, str) for n in names):
+        lacking = [n for n in names if n not in CRITICS]
+        for n in lacking:
+            warn("critics", f"critic {n!r} is not available here; the controller runs without it")
+        if lacking:
+            values["critics"] = [n for n in names if n in CRITICS]
+    loaded = set(values.get("critics", MPPIParams.critics) or ())
+    obj = MPPIParams.from_mapping({k: v for k, v in values.items() if k != "plugin"}, source=source)
+    own = {f.name for f in fields_of(MPPIParams)}
+    model = values.get("motion_model", MPPIParams.motion_model)
+    validator = {f.name for f in fields_of(TrajectoryValidatorParams)} | {"plugin"}
+    used: dict[str, Any] = {}
+    for key, v in _leaves_of(values):
+        head, _, sub = key.partition(".")
+        if key == "plugin" or head == model:
+            used[key] = v
+        elif head in _ROS_ONLY:
+            warn(key, "ROS visualisation: no counterpart in the simulation")
+        elif head in CRITICS and head not in loaded:
+            warn(key, f"{head} is not in critics: not loaded, as in Nav2")
+        elif head not in own:
+            warn(key, "unknown MPPI parameter, ignored")
+        elif head in CRITICS and sub and sub not in {f.name for f in fields_of(CRITICS[head][0])}:
+            warn(key, f"unknown parameter of {head}, ignored")
+        elif head == "TrajectoryValidator" and sub and sub not in validator:
+            warn(key, "unknown parameter of the trajectory validator, ignored")
+        else:
+            used[key] = block.get(key, v) if key == "critics" else v
+    if "critics" in used:
+        used["critics"] = list(values["critics"])
+    return obj, used
+
+
 def parts() -> tuple[Part, ...]:
     """Every part the project models, in reading order. To add one: append a Part here."""
     readable_sim = tuple(k for k in readable_fields(SimParams) if k not in _SIM_ELSEWHERE | {"controller_frequency"})
@@ -316,6 +366,8 @@ def parts() -> tuple[Part, ...]:
                  ("rotate_to_heading_angular_vel", BURGER.max_angular_speed, "rad/s"))), role="controller"),
         Part("dwb", _dwb_params(), (Source("controller_server", "FollowPath", ("controller_plugins",),
                                             {"DWBLocalPlanner": "dwb"}),), role="controller", reader=_read_dwb),
+        Part("mppi", _mppi_params(), (Source("controller_server", "FollowPath", ("controller_plugins",),
+                                             {"MPPIController": "mppi"}),), role="controller", reader=_read_mppi),
         Part("goal_checker", GoalCheckerParams,
              (Source("controller_server", "general_goal_checker", ("goal_checker_plugins", "goal_checker_plugin"),
                      {"SimpleGoalChecker": "simple", "StoppedGoalChecker": "stopped"},

@@ -116,8 +116,12 @@ def test_every_leaf_of_nav2_mains_bringup_file_is_used_or_reported(main_file):
     voxel = [w for w in c.parameter_warnings
              if w["path"] == "local_costmap.local_costmap.ros__parameters.voxel_layer.plugin"]
     assert "read as an ObstacleLayer" in voxel[0]["message"] and "one height" in voxel[0]["message"]
-    mppi = [w for w in c.parameter_warnings if w["path"] == "controller_server.ros__parameters.FollowPath"]
-    assert "nav2_mppi_controller::MPPIController" in mppi[0]["message"]
+    # main's FollowPath is MPPI and runs, its namespaces read; speeds clamped to the Burger, as used
+    fp = "controller_server.ros__parameters.FollowPath"
+    assert c.controller.name == "mppi" and c.controller.params.vx_max == 0.22
+    assert c.config[f"{fp}.vx_max"] == 0.22 and c.config[f"{fp}.batch_size"] == c.controller.params.batch_size
+    assert c.config[f"{fp}.CostCritic.cost_weight"] == c.controller.params.CostCritic.cost_weight
+    assert not [w for w in c.parameter_warnings if w["path"] == fp]
 
 
 def test_no_file_gives_the_defaults_under_the_bringup_files_paths(main_file):
