@@ -19,7 +19,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -131,8 +131,17 @@ class Actor:
     start_time: float = 0.0
     height: float = 1.7
     yield_distance: float = 0.0    # > 0: waits while the robot stands this close ahead in its way
+    behavior: str = "waypoints"    # waypoints | social_force | orca (gpp_sim.pedestrians)
+    group: int | None = None       # social_force: members of one group keep together
+    model: Any = None              # the behaviour's params (SocialForceParams | OrcaParams), None for waypoints
 
     def __post_init__(self) -> None:
+        from .pedestrians import BEHAVIORS, MODEL_PARAMS
+
+        if self.behavior not in BEHAVIORS:
+            raise ConfigError(f"actor behavior must be one of {', '.join(BEHAVIORS)}, got {self.behavior!r}")
+        if self.behavior in MODEL_PARAMS and self.model is None:
+            object.__setattr__(self, "model", MODEL_PARAMS[self.behavior]())
         if self.mode not in MODES:
             raise ConfigError(f"actor mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         pts = np.asarray(self.waypoints, dtype=np.float64)
@@ -143,14 +152,39 @@ class Actor:
         object.__setattr__(self, "_pts", tuple(map(tuple, pts.tolist())))
         object.__setattr__(self, "_cum", tuple(np.concatenate([[0.0], np.cumsum(seg)]).tolist()))
 
+    @property
+    def max_speed(self) -> float:
+        """The fastest it can move (m/s): ``speed``, or the model's cap for people who react."""
+        return self.speed * self.model.max_speed_multiplier if self.model is not None else self.speed
+
     @classmethod
-    def from_entry(cls, e: Any, where: str) -> "Actor":
+    def from_entry(cls, e: Any, where: str, pedestrians: Mapping[str, Any] | None = None) -> "Actor":
+        """One ``actors:`` entry; ``pedestrians``: the scenario's defaults of the people's model parameters."""
+        from .pedestrians import BEHAVIORS, MAX_SPEED, PARAM_KEYS, model_params
+
         if not isinstance(e, dict):
             raise ConfigError(f"{where}: an actor is a mapping with radius, speed and waypoints")
-        bad = set(e) - {"radius", "speed", "waypoints", "mode", "start_time", "height", "yield_distance"}
+        own = {"radius", "speed", "waypoints", "mode", "start_time", "height", "yield_distance", "behavior", "group"}
+        bad = set(e) - own - PARAM_KEYS
         if bad:
             raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r} "
-                              "(use radius, speed, waypoints, mode, start_time, height, yield_distance)")
+                              "(use radius, speed, waypoints, mode, start_time, height, yield_distance, behavior, "
+                              "group or a pedestrian model parameter)")
+        behavior = e.get("behavior", "waypoints")
+        if behavior not in BEHAVIORS:
+            raise ConfigError(f"{where}: 'behavior' must be one of {', '.join(BEHAVIORS)}, got {behavior!r}")
+        group = e.get("group")
+        if group is not None and (isinstance(group, bool) or not isinstance(group, int)):
+            raise ConfigError(f"{where}: 'group' must be an integer (members of one group keep together), got {group!r}")
+        if "speed" in e:
+            speed = _num(e["speed"], where, "speed")
+            if speed > MAX_SPEED or (speed <= 0 if behavior != "waypoints" else speed < 0):
+                low = "> 0" if behavior != "waypoints" else ">= 0"
+                raise ConfigError(f"{where}: 'speed' must be {low} and <= {MAX_SPEED:g} m/s, got {e['speed']!r}")
+        if behavior == "waypoints" and set(e) & PARAM_KEYS:
+            raise ConfigError(f"{where}: {sorted(set(e) & PARAM_KEYS)[0]!r} is a pedestrian model parameter; "
+                              "set 'behavior: social_force' or 'behavior: orca' to use it")
+        model = model_params(behavior, pedestrians, {k: v for k, v in e.items() if k in PARAM_KEYS}, source=where)
         for key in ("radius", "speed", "waypoints"):
             if key not in e:
                 raise ConfigError(f"{where}: missing key '{key}'")
@@ -167,13 +201,21 @@ class Actor:
                    speed=_num(e["speed"], where, "speed", nonneg=True), waypoints=pts, mode=mode,
                    start_time=_num(e.get("start_time", 0.0), where, "start_time", nonneg=True),
                    height=_num(e.get("height", 1.7), where, "height", positive=True),
-                   yield_distance=_num(e.get("yield_distance", 0.0), where, "yield_distance", nonneg=True))
+                   yield_distance=_num(e.get("yield_distance", 0.0), where, "yield_distance", nonneg=True),
+                   behavior=behavior, group=group, model=model)
 
     def to_json(self) -> dict[str, Any]:
+        from .pedestrians import params_json
+
         out = {"radius": self.radius, "speed": self.speed, "waypoints": [list(p) for p in self.waypoints],
                "mode": self.mode, "start_time": self.start_time, "height": self.height}
         if self.yield_distance:
             out["yield_distance"] = self.yield_distance
+        if self.behavior != "waypoints":
+            out["behavior"] = self.behavior
+            out.update(params_json(self.model))
+        if self.group is not None:
+            out["group"] = self.group
         return out
 
     def position(self, t: float) -> tuple[float, float]:
@@ -243,8 +285,9 @@ class ActorDriver:
             self._last[i] = (s, xy)
         return xy
 
-    def period(self, t: float, robot_xy) -> None:
-        """Commit the walk up to ``t`` and decide who walks during the next control period."""
+    def period(self, t: float, robot_xy, robot_velocity=(0.0, 0.0)) -> None:
+        """Commit the walk up to ``t`` and decide who walks during the next control period
+        (``robot_velocity``: the interface of people who react; walkers do not use it)."""
         for i, a in enumerate(self.actors):
             self.walked[i] += self.rate[i] * (t - self.t0)
             if t < a.start_time - 1e-9:
@@ -277,10 +320,29 @@ class ActorDriver:
     def positions(self, t: float) -> list[tuple[float, float]]:
         return [self._at(i, self.walked[i] + self.rate[i] * (t - self.t0)) for i in range(len(self.actors))]
 
+    def velocities(self) -> list[tuple[float, float]]:
+        """Each actor's velocity (m/s, map frame) at the start of the current period."""
+        out = []
+        for i, a in enumerate(self.actors):
+            dx, dy = a.heading(self.walked[i]) if self.rate[i] else (0.0, 0.0)
+            out.append((self.rate[i] * dx, self.rate[i] * dy))
+        return out
 
-def parse_scene(obstacles: Any, actors: Any, where: str) -> tuple[tuple[Obstacle, ...], tuple[Actor, ...]]:
-    """Typed obstacles and actors from scenario entries; errors name the entry and the field."""
+
+def parse_scene(obstacles: Any, actors: Any, where: str,
+                pedestrians: Any = None) -> tuple[tuple[Obstacle, ...], tuple[Actor, ...]]:
+    """Typed obstacles and actors from scenario entries; errors name the entry and the field.
+    ``pedestrians``: the scenario's defaults for the people's model parameters (actors' keys win)."""
     out_o, out_a = [], []
+    if pedestrians is not None and not isinstance(pedestrians, dict):
+        raise ConfigError(f"{where}: 'pedestrians' must be a mapping of pedestrian model parameter: value")
+    if pedestrians:
+        from .pedestrians import PARAM_KEYS
+
+        bad = sorted(set(pedestrians) - PARAM_KEYS)
+        if bad:
+            raise ConfigError(f"{where}: pedestrians: unknown parameter {bad[0]!r} "
+                              f"(known: {', '.join(sorted(PARAM_KEYS))})")
     if obstacles is not None:
         if not isinstance(obstacles, list):
             raise ConfigError(f"{where}: 'obstacles' must be a list")
@@ -288,7 +350,7 @@ def parse_scene(obstacles: Any, actors: Any, where: str) -> tuple[tuple[Obstacle
     if actors is not None:
         if not isinstance(actors, list):
             raise ConfigError(f"{where}: 'actors' must be a list")
-        out_a = [Actor.from_entry(e, f"{where}: actors[{i}]") for i, e in enumerate(actors)]
+        out_a = [Actor.from_entry(e, f"{where}: actors[{i}]", pedestrians) for i, e in enumerate(actors)]
     return tuple(out_o), tuple(out_a)
 
 
@@ -305,9 +367,10 @@ def _poly_overlap(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def check_scene(obstacles: Sequence[Obstacle], actors: Sequence[Actor], *, frame, footprint, start, goal,
-                where: str) -> None:
+                where: str, occupancy=None) -> None:
     """Obstacles and actor waypoints must lie on the map; obstacles must not overlap the start or
-    goal footprint (``ConfigError`` naming the entry and the field)."""
+    goal footprint; a person who reacts (given ``occupancy``, the OccupancyMap) must not start
+    inside a wall or an obstacle (``ConfigError`` naming the entry and the field)."""
     from .footprint import footprint_at
 
     x0, y0 = frame.origin_x, frame.origin_y
@@ -329,3 +392,27 @@ def check_scene(obstacles: Sequence[Obstacle], actors: Sequence[Actor], *, frame
             if not on_map(*w):
                 raise ConfigError(f"{where}: actors[{i}]: 'waypoints'[{j}] {list(w)} is outside the map "
                                   f"(x in [{x0:g}, {x1:g}], y in [{y0:g}, {y1:g}])")
+        if a.behavior != "waypoints" and occupancy is not None:
+            _check_start_free(a, i, occupancy, obstacles, where)
+
+
+def _check_start_free(a: Actor, i: int, occupancy, obstacles: Sequence[Obstacle], where: str) -> None:
+    """A reacting person's disc at its first waypoint overlaps no occupied cell and no obstacle."""
+    x, y = a.waypoints[0]
+    f = occupancy.frame
+    r0, c0 = f.world_to_cell(x - a.radius, y - a.radius)
+    r1, c1 = f.world_to_cell(x + a.radius, y + a.radius)
+    r0, c0 = max(r0, 0), max(c0, 0)
+    rows, cols = np.nonzero(occupancy.occupied_mask()[r0:r1 + 1, c0:c1 + 1])
+    if len(rows):
+        lo_x, lo_y = f.origin_x + (cols + c0) * f.resolution, f.origin_y + (rows + r0) * f.resolution
+        dx = np.maximum(np.maximum(lo_x - x, x - (lo_x + f.resolution)), 0.0)
+        dy = np.maximum(np.maximum(lo_y - y, y - (lo_y + f.resolution)), 0.0)
+        if (np.hypot(dx, dy) < a.radius).any():
+            raise ConfigError(f"{where}: actors[{i}]: 'waypoints'[0] {list(a.waypoints[0])} puts the person "
+                              f"(radius {a.radius:g} m) inside a wall; move it into free space")
+    disc = Obstacle("cylinder", (x, y), radius=a.radius).polygon()
+    for k, o in enumerate(obstacles):
+        if _poly_overlap(disc, o.polygon()):
+            raise ConfigError(f"{where}: actors[{i}]: 'waypoints'[0] {list(a.waypoints[0])} puts the person "
+                              f"(radius {a.radius:g} m) inside obstacles[{k}]; move one of them")

@@ -127,7 +127,7 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         if not isinstance(e, dict):
             raise ConfigError(f"{where}: each scenario is a mapping with id, map, start, goal")
         bad = set(e) - {"id", "map", "start", "goal", "planner", "params", "optimal_length", "obstacles", "actors",
-                        "map_edit", "metric"}
+                        "map_edit", "metric", "pedestrians"}
         if bad:
             raise ConfigError(f"{where}: unknown key {sorted(bad)[0]!r}")
         for key in ("map", "start", "goal"):
@@ -142,15 +142,17 @@ def load_scenarios(path: str | os.PathLike) -> list[Scenario]:
         sid = str(e.get("id", f"{p.stem}-{i}"))
         map_path = _map_path(e["map"], base, where)
         start, goal = _pose(e["start"], where, "start"), _pose(e["goal"], where, "goal")
-        obstacles, actors = parse_scene(e.get("obstacles"), e.get("actors"), f"{p}: scenario {sid!r}")
+        obstacles, actors = parse_scene(e.get("obstacles"), e.get("actors"), f"{p}: scenario {sid!r}",
+                                        e.get("pedestrians"))
         edit = MapEdit.from_entry(e.get("map_edit"), f"{p}: scenario {sid!r}")
         metric = BarnMetric.from_entry(e.get("metric"), f"{p}: scenario {sid!r}")
         if obstacles or actors or edit is not None:
             if (map_path, edit) not in frames:  # the edit's own errors (resolution, walls) surface here
-                frames[map_path, edit] = load_map(map_path, edit, where=f"{p}: scenario {sid!r}: map_edit").frame
+                frames[map_path, edit] = load_map(map_path, edit, where=f"{p}: scenario {sid!r}: map_edit")
             fp = CostmapParams.from_mapping(params, source=where).footprint or TB3_BURGER_FOOTPRINT
-            check_scene(obstacles, actors, frame=frames[map_path, edit], footprint=fp, start=start, goal=goal,
-                        where=f"{p}: scenario {sid!r}")
+            occ = frames[map_path, edit]
+            check_scene(obstacles, actors, frame=occ.frame, footprint=fp, start=start, goal=goal,
+                        where=f"{p}: scenario {sid!r}", occupancy=occ)
         out.append(Scenario(sid, map_path, start, goal, planner, dict(params), obstacles=obstacles, actors=actors,
                             map_edit=edit, metric=metric))
     gens = doc.get("generate") or []

@@ -37,7 +37,8 @@ from .layers import (GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostma
                      ObstacleLayerParams, params_from_mapping)
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator, NavigatorParams
-from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, ActorDriver, Obstacle
+from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
+from .pedestrians import make_driver
 from .maps import OccupancyMap
 from .physics_pool import CollisionPool, PoolParams
 from .robot import DiffDriveSpec, RobotHandles
@@ -599,7 +600,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     dt_ctrl = n_sub * dt_phys
     guard = contact_guard(world.drive, world.reach_m, dt_ctrl)
     reach = max(CLEARANCE_REACH_M, 2.0 * guard)  # clearance is measured out to here; beyond it counts as far
-    actor_reach = guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * dt_ctrl
+    actor_reach = guard + 2.0 * max((a.max_speed for a in world.actors), default=0.0) * dt_ctrl
     above_guard, above_actor_reach = math.nextafter(guard, math.inf), math.nextafter(actor_reach, math.inf)
     lidar_params = LidarParams(rate_hz=params.lidar_frequency, seed=params.seed)
     world.prepare_pool(dt_ctrl, ray_cutoff=lidar_params.cutoff if params.lidar else None)
@@ -621,7 +622,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         controller = make_controller(params.controller, ctrl_params)
 
     data = mujoco.MjData(m)
-    walkers = ActorDriver(world.actors, world.reach_m)
+    walkers = make_driver(world.actors, world.reach_m, period=dt_ctrl, world=world, seed=params.seed)
     walkers.period(0.0, start[:2])
     world.place_actors(data, walkers.positions(0.0))
     h.set_pose(m, data, *start)
@@ -778,7 +779,8 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
         # the floor persists and is seen there); nearer, every step is checked, and actors
         # are moved every step.
         hit = None
-        walkers.period(t, true_pose[:2])
+        c, s_ = math.cos(true_pose[2]), math.sin(true_pose[2])
+        walkers.period(t, true_pose[:2], (meas[0] * c, meas[0] * s_))
         if world.pool is not None:
             world.pool.update(data)  # slots hold every wall reachable before the next control step
         if clear > guard and actor_d > actor_reach:
