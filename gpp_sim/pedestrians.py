@@ -20,7 +20,9 @@ obstacles form one solid grid; its distance transform answers the nearest-solid 
 both models, and a step that would bring a person's disc into a solid cell slides along it
 (its inward part removed) or is not taken, so nobody walks through a wall. Symmetric
 encounters are broken as RVO2's examples do: each preferred velocity gets a seeded random
-offset of at most ``perturbation`` (1e-4 m/s), so runs stay deterministic per seed.
+offset of at most ``perturbation`` each sub-step, so runs stay deterministic per seed. RVO2's
+examples use 1e-4 on a 200 m circle; at the scale of people (8 on a 6 m circle) that leaves the
+symmetric swap jammed, so the default is 0.01 m/s (1 % of a walking speed), which resolves it.
 """
 
 from __future__ import annotations
@@ -95,7 +97,7 @@ class SocialForceParams(_ModelParams):
     group_gaze_fov_phi: float = 90.0
     max_speed_multiplier: float = 1.3
     time_step: float = 0.05
-    perturbation: float = 1e-4
+    perturbation: float = 0.01
 
     def __post_init__(self) -> None:
         _check_fields(self, "social_force", _SF_RANGES)
@@ -135,7 +137,7 @@ class OrcaParams(_ModelParams):
     goal_threshold: float = 0.2
     max_speed_multiplier: float = 1.3
     time_step: float = 0.05
-    perturbation: float = 1e-4
+    perturbation: float = 0.01
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot_cooperates, bool):
