@@ -296,12 +296,17 @@ def _sf_row(p: SocialForceParams) -> list[float]:
             math.radians(p.group_gaze_fov_phi)]
 
 
+#: pairs with exp(-d / B) below this are skipped: their force is under 5.1e-9 (A x it)
+SF_NEGLIGIBLE = 1e-9
+
+
 @njit(cache=True)
 def interaction_force(xi, yi, vxi, vyi, xj, yj, vxj, vyj, A, lam, gamma, n, n_prime):
     """Moussaid et al. (2009): the force on person i from person j. e is the unit vector from
     i to j, D = lam (v_i - v_j) + e and t = D / |D|, B = gamma |D|, theta the angle from t to
     e in (-pi, pi]; f = -A exp(-d / B) [exp(-(n' B theta)^2) t + sign(theta) exp(-(n B theta)^2) n_t]
-    with n_t t turned a quarter left: slowed down by who is ahead and turned away from them."""
+    with n_t t turned a quarter left: slowed down by who is ahead and turned away from them.
+    Zero where exp(-d / B) < SF_NEGLIGIBLE."""
     dx, dy = xj - xi, yj - yi
     d = math.hypot(dx, dy)
     if d < 1e-9:
@@ -312,15 +317,16 @@ def interaction_force(xi, yi, vxi, vyi, xj, yj, vxj, vyj, A, lam, gamma, n, n_pr
     Dn = math.hypot(Dx, Dy)
     if Dn < 1e-9:
         return 0.0, 0.0
-    tx, ty = Dx / Dn, Dy / Dn
     B = gamma * Dn
-    theta = math.atan2(ey, ex) - math.atan2(ty, tx)
-    theta = math.atan2(math.sin(theta), math.cos(theta))
-    base = math.exp(-d / B)
-    fv = -A * base * math.exp(-(n_prime * B * theta) ** 2)
-    sgn = 1.0 if theta > 0 else (-1.0 if theta < 0 else 0.0)
-    fa = -A * sgn * base * math.exp(-(n * B * theta) ** 2)
-    return fv * tx + fa * (-ty), fv * ty + fa * tx
+    if d > -math.log(SF_NEGLIGIBLE) * B:
+        return 0.0, 0.0
+    tx, ty = Dx / Dn, Dy / Dn
+    theta = math.atan2(tx * ey - ty * ex, tx * ex + ty * ey)
+    fv = -A * math.exp(-d / B - (n_prime * B * theta) ** 2)
+    fa = 0.0
+    if theta != 0.0:
+        fa = -A * math.copysign(1.0, theta) * math.exp(-d / B - (n * B * theta) ** 2)
+    return fv * tx - fa * ty, fv * ty + fa * tx
 
 
 @njit(cache=True)
@@ -533,11 +539,12 @@ def _orca_line(rpx, rpy, rvx, rvy, combined, inv_horizon, inv_step, vx, vy, shar
 
 
 @njit(cache=True)
-def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_vel, src_rad, src_share,
+def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_vel, src_rad, robot_share,
                      obst_pts, obst_count, step):
     """New velocities of the ORCA people (rows where ``orca_mask``): obstacle lines from their
     ``obst_pts`` first (hard), then up to ``max_neighbors`` nearest people and sources within
-    ``neighbor_dist``; other people share reciprocally when they are ORCA people too.
+    ``neighbor_dist``; other people share reciprocally when they are ORCA people too, walking
+    actors do not avoid (share 1), the robot (source 0) gets ``robot_share[i]``.
     ``O`` [i] = (neighbor_dist, max_neighbors, time_horizon, time_horizon_obst)."""
     n = pos.shape[0]
     m = src_pos.shape[0]
@@ -593,7 +600,7 @@ def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_ve
             else:
                 ox, oy = src_pos[j - n, 0], src_pos[j - n, 1]
                 ovx, ovy, orad = src_vel[j - n, 0], src_vel[j - n, 1], src_rad[j - n]
-                share = src_share[j - n]
+                share = robot_share[i] if j == n else 1.0
             _orca_line(ox - pos[i, 0], oy - pos[i, 1], vx - ovx, vy - ovy, radius[i] + orad, inv_h, 1.0 / step,
                        vx, vy, share, lines, k)
             k += 1
@@ -668,6 +675,113 @@ def _wall_terms(pos, radius, solid, near_r, near_c, x0, y0, res, out):
         out[i, 2] = ny
 
 
+# --- one control period ----------------------------------------------------------------------
+
+MODE_CODES = {"once": 0, "loop": 1, "pingpong": 2}
+
+
+@njit(cache=True)
+def _advance_targets(pos, pts, npts, mode, target, direction, done, goal_tol):
+    """Next waypoint for whoever is within ``goal_tol`` of theirs (once / loop / pingpong)."""
+    for k in range(pos.shape[0]):
+        if done[k]:
+            continue
+        tg = target[k]
+        if math.hypot(pts[k, tg, 0] - pos[k, 0], pts[k, tg, 1] - pos[k, 1]) > goal_tol[k]:
+            continue
+        nxt = tg + direction[k]
+        if 0 <= nxt < npts[k]:
+            target[k] = nxt
+        elif mode[k] == 0:
+            done[k] = True
+        elif mode[k] == 1:
+            target[k] = 0
+        else:
+            direction[k] = -direction[k]
+            target[k] = tg + direction[k]
+
+
+@njit(cache=True)
+def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, perturb, pts, npts, mode, target,
+             direction, done, goal_tol, is_orca, group, P, O, rays, robot_share, robot, src_pos, src_vel, src_rad, solid,
+             near_r, near_c, x0, y0, res, obst_pts, obst_cnt):
+    """Move the people through ``substeps`` steps of ``h`` (in place): waypoints, preferred
+    velocities (+ the seeded perturbation: ``uniforms`` [s, i] = (magnitude / perturb, angle / 2 pi)),
+    then the social-force update (semi-implicit Euler, capped at ``vmax``) or ORCA's velocity,
+    then the wall guard. ``robot`` = (x, y, vx, vy) at ``t``, extrapolated into ``src_pos`` /
+    ``src_vel`` row 0; rows 1.. hold the walking actors at each sub-step."""
+    n = pos.shape[0]
+    for s in range(substeps):
+        src_pos[s, 0, 0] = robot[0] + robot[2] * s * h
+        src_pos[s, 0, 1] = robot[1] + robot[3] * s * h
+        src_vel[s, 0, 0] = robot[2]
+        src_vel[s, 0, 1] = robot[3]
+    wall = np.zeros((n, 3))
+    goal_dir = np.zeros((n, 2))
+    pref = np.zeros((n, 2))
+    moving = np.zeros(n, dtype=np.bool_)
+    any_orca = False
+    any_sf = False
+    for i in range(n):
+        if is_orca[i]:
+            any_orca = True
+        else:
+            any_sf = True
+    for s in range(substeps):
+        ts = t + s * h
+        _advance_targets(pos, pts, npts, mode, target, direction, done, goal_tol)
+        for i in range(n):
+            moving[i] = False
+            goal_dir[i, 0] = goal_dir[i, 1] = 0.0
+            pref[i, 0] = pref[i, 1] = 0.0
+            if done[i] or ts < start_time[i] - 1e-9:
+                continue
+            dx, dy = pts[i, target[i], 0] - pos[i, 0], pts[i, target[i], 1] - pos[i, 1]
+            dist = math.hypot(dx, dy)
+            if dist <= 1e-9:
+                continue
+            mag = uniforms[s, i, 0] * perturb[i]
+            ang = 2.0 * math.pi * uniforms[s, i, 1]
+            px = v0[i] * dx / dist + mag * math.cos(ang)
+            py = v0[i] * dy / dist + mag * math.sin(ang)
+            sp = math.hypot(px, py)
+            moving[i] = True
+            pref[i, 0], pref[i, 1] = px, py
+            goal_dir[i, 0], goal_dir[i, 1] = px / sp, py / sp
+        new_vel = vel.copy()
+        if any_sf:
+            _wall_terms(pos, radius, solid, near_r, near_c, x0, y0, res, wall)
+            speeds = np.sqrt(pref[:, 0] ** 2 + pref[:, 1] ** 2)
+            force = _sf_forces(pos, vel, goal_dir, speeds, moving, group, P, src_pos[s], src_vel[s], wall)
+            for i in range(n):
+                if is_orca[i]:
+                    continue
+                vx = vel[i, 0] + h * force[i, 0]
+                vy = vel[i, 1] + h * force[i, 1]
+                sp = math.hypot(vx, vy)
+                if sp > vmax[i]:
+                    vx *= vmax[i] / sp
+                    vy *= vmax[i] / sp
+                new_vel[i, 0], new_vel[i, 1] = vx, vy
+        if any_orca:
+            _obstacle_points(pos, radius, vmax, O[:, 3].copy(), rays, solid, near_r, near_c, x0, y0, res, obst_pts,
+                             obst_cnt)
+            v = _orca_velocities(pos, vel, pref, radius, vmax, is_orca, O, src_pos[s], src_vel[s], src_rad,
+                                 robot_share, obst_pts, obst_cnt, h)
+            for i in range(n):
+                if is_orca[i]:
+                    new_vel[i, 0], new_vel[i, 1] = v[i, 0], v[i, 1]
+        new_pos = np.empty_like(pos)
+        for i in range(n):
+            if ts < start_time[i] - 1e-9:
+                new_vel[i, 0] = new_vel[i, 1] = 0.0
+            new_pos[i, 0] = pos[i, 0] + h * new_vel[i, 0]
+            new_pos[i, 1] = pos[i, 1] + h * new_vel[i, 1]
+        _guarded_step(pos, new_pos, new_vel, radius, solid, near_r, near_c, x0, y0, res)
+        pos[:, :] = new_pos
+        vel[:, :] = new_vel
+
+
 # --- the driver ----------------------------------------------------------------------------------
 
 class PeopleDriver:
@@ -689,8 +803,7 @@ class PeopleDriver:
         self._walk = ActorDriver([self.actors[i] for i in self.walkers], robot_reach)
         people = [self.actors[i] for i in self.people]
         n = len(people)
-        step = min(a.model.time_step for a in people)
-        self.substeps = max(1, math.ceil(self.period_s / step - 1e-9))
+        self.substeps = max(1, math.ceil(self.period_s / min(a.model.time_step for a in people) - 1e-9))
         self.step = self.period_s / self.substeps
         self.rng = np.random.default_rng(seed)
         self.radius = np.array([a.radius for a in people])
@@ -699,144 +812,88 @@ class PeopleDriver:
         self.start_time = np.array([a.start_time for a in people])
         self.perturb = np.array([a.model.perturbation for a in people])
         self.goal_tol = np.array([a.model.goal_threshold for a in people])
-        self.is_orca = np.array([a.behavior == "orca" for a in people])
-        groups = sorted({a.group for a in people if a.group is not None and a.behavior == "social_force"})
-        self.group = np.array([groups.index(a.group) if a.group is not None and a.behavior == "social_force" else -1
-                               for a in people], dtype=np.int64)
-        sf = SocialForceParams()
+        self.is_orca = np.array([a.behavior == "orca" for a in people], dtype=np.bool_)
+        sf_groups = [a.group if a.behavior == "social_force" else None for a in people]
+        keys = sorted({g for g in sf_groups if g is not None})
+        self.group = np.array([keys.index(g) if g is not None else -1 for g in sf_groups], dtype=np.int64)
+        sf, orca = SocialForceParams(), OrcaParams()
         self.P = np.array([_sf_row(a.model if a.behavior == "social_force" else sf) for a in people]).reshape(n, 15)
-        orca = OrcaParams()
         self.O = np.array([[o.neighbor_dist, o.max_neighbors, o.time_horizon, o.time_horizon_obst]
                            for o in (a.model if a.behavior == "orca" else orca for a in people)]).reshape(n, 4)
         self.rays = np.array([a.model.obstacle_rays if a.behavior == "orca" else 0 for a in people], dtype=np.int64)
         self.robot_share = np.array([0.5 if a.behavior == "orca" and a.model.robot_cooperates else 1.0
                                      for a in people])
-        self._obst_pts = np.zeros((n, int(self.rays.max(initial=0)), 2))
+        self._obst_pts = np.zeros((n, max(int(self.rays.max(initial=0)), 1), 2))
         self._obst_cnt = np.zeros(n, np.int64)
-        # waypoint bookkeeping: target index and walking direction (pingpong) per person
-        self._pts = [np.asarray(a.waypoints, dtype=np.float64) for a in people]
-        self._target = [1 if len(p) > 1 else 0 for p in self._pts]
-        self._dir = [1] * n
-        self._done = [len(p) == 1 for p in self._pts]
-        self.pos = np.array([p[0] for p in self._pts], dtype=np.float64).reshape(n, 2)
-        g = geometry
+        width = max(len(a.waypoints) for a in people)
+        self._pts = np.zeros((n, width, 2))
+        for k, a in enumerate(people):
+            self._pts[k, :len(a.waypoints)] = a.waypoints
+        self._npts = np.array([len(a.waypoints) for a in people], dtype=np.int64)
+        self._mode = np.array([MODE_CODES[a.mode] for a in people], dtype=np.int64)
+        self._target = np.minimum(1, self._npts - 1).astype(np.int64)
+        self._dir = np.ones(n, np.int64)
+        self._done = self._npts == 1
+        self.pos = self._pts[:, 0].copy()
         for k, i in enumerate(self.people):
-            if g.clearance(*self.pos[k]) < self.radius[k]:
+            if geometry.clearance(*self.pos[k]) < self.radius[k]:
                 raise ConfigError(f"actors[{i}]: 'waypoints'[0] {list(self.actors[i].waypoints[0])} puts the person "
                                   f"(radius {self.radius[k]:g} m) inside a wall or obstacle; move it into free space")
         self.vel = np.zeros((n, 2))
-        self._p0, self._p1 = self.pos.copy(), self.pos.copy()
-        self._v1 = self.vel.copy()
+        self._p0, self._p1, self._v1 = self.pos.copy(), self.pos.copy(), self.vel.copy()
+        self._end = None          # positions() at the period's end, as the loop asks for them most
+        self._draw, self._draws = self.DRAWS, None
         self.t0 = -math.inf
-        self._src_pos = np.zeros((1 + len(self.walkers), 2))
-        self._src_vel = np.zeros_like(self._src_pos)
+        m = 1 + len(self.walkers)
+        self._src_pos = np.zeros((self.substeps, m, 2))
+        self._src_vel = np.zeros((self.substeps, m, 2))
         self._src_rad = np.array([self.reach] + [self.actors[i].radius for i in self.walkers])
 
-    # -- waypoints
-    def _advance_targets(self, pos) -> None:
-        """Next waypoint for whoever is within ``goal_threshold`` of theirs (once / loop / pingpong)."""
-        people = [self.actors[i] for i in self.people]
-        for k, a in enumerate(people):
-            if self._done[k]:
-                continue
-            pts = self._pts[k]
-            tgt = pts[self._target[k]]
-            if math.hypot(tgt[0] - pos[k, 0], tgt[1] - pos[k, 1]) > self.goal_tol[k]:
-                continue
-            nxt = self._target[k] + self._dir[k]
-            if 0 <= nxt < len(pts):
-                self._target[k] = nxt
-            elif a.mode == "once":
-                self._done[k] = True
-            elif a.mode == "loop":
-                self._target[k] = 0
-            else:
-                self._dir[k] = -self._dir[k]
-                self._target[k] += self._dir[k]
+    #: control periods of perturbation draws taken from the generator at once
+    DRAWS = 256
 
-    def _desired(self, pos, t):
-        """Unit direction to each person's waypoint and whether they walk (started, not done)."""
-        n = len(self.people)
-        d = np.zeros((n, 2))
-        moving = np.zeros(n, dtype=np.bool_)
-        for k in range(n):
-            if self._done[k] or t < self.start_time[k] - 1e-9:
-                continue
-            tgt = self._pts[k][self._target[k]]
-            dx, dy = tgt[0] - pos[k, 0], tgt[1] - pos[k, 1]
-            dist = math.hypot(dx, dy)
-            if dist > 1e-9:
-                d[k] = dx / dist, dy / dist
-                moving[k] = True
-        return d, moving
+    def _uniforms(self) -> np.ndarray:
+        """The next period's (substeps, people, 2) uniform draws, taken in chunks (one sequence per seed)."""
+        if self._draw >= self.DRAWS:
+            self._draws = self.rng.uniform(0.0, 1.0, (self.DRAWS, self.substeps, len(self.people), 2))
+            self._draw = 0
+        self._draw += 1
+        return self._draws[self._draw - 1]
 
-    # -- the loop's interface
     def period(self, t: float, robot_xy, robot_velocity=(0.0, 0.0)) -> None:
         """Commit the walk up to ``t`` and move everyone through the next control period."""
         self._walk.period(t, robot_xy)
         if t >= self.t0 + self.period_s - 1e-9:
-            self.pos, self.vel = self._p1.copy(), self._v1.copy()
-        elif t > self.t0:
-            f = (t - self.t0) / self.period_s
-            self.pos = self._p0 + f * (self._p1 - self._p0)
-            self.vel = self._v1.copy()
+            self._p0, self._p1 = self._p1, self._p0
+            self._p1[:] = self._p0
+            self.vel = self._v1
+        elif t > self.t0:   # called early: where the period's straight line has them now
+            self._p0 = self._p0 + (t - self.t0) / self.period_s * (self._p1 - self._p0)
+            self._p1 = self._p0.copy()
+            self.vel = self._v1
+        else:               # again at the same time: from the same start
+            self._p1 = self._p0.copy()
         self.t0 = t
-        self._p0 = self.pos.copy()
-        pos, vel = self.pos.copy(), self.vel.copy()
-        g = self.geometry
+        self.pos = self._p0
         h = self.step
-        rx, ry = float(robot_xy[0]), float(robot_xy[1])
-        rvx, rvy = float(robot_velocity[0]), float(robot_velocity[1])
-        wall = np.zeros((len(self.people), 3))
-        src_share = np.concatenate([[1.0], np.ones(len(self.walkers))])
-        for s in range(self.substeps):
-            ts = t + s * h
-            self._src_pos[0] = rx + rvx * s * h, ry + rvy * s * h
-            self._src_vel[0] = rvx, rvy
-            if self.walkers:
-                self._src_pos[1:] = self._walk.positions(ts)
-                self._src_vel[1:] = self._walk.velocities()
-            self._advance_targets(pos)
-            goal_dir, moving = self._desired(pos, ts)
-            ang = self.rng.uniform(0.0, 2.0 * math.pi, len(self.people))
-            mag = self.rng.uniform(0.0, 1.0, len(self.people)) * self.perturb
-            pref = goal_dir * self.v0[:, None]
-            pref[:, 0] += mag * np.cos(ang)
-            pref[:, 1] += mag * np.sin(ang)
-            new_vel = vel.copy()
-            if (~self.is_orca).any():
-                _wall_terms(pos, self.radius, g.solid, g.near_r, g.near_c, g.origin_x, g.origin_y, g.resolution, wall)
-                # the perturbed preferred velocity as desired speed x direction
-                sp = np.hypot(pref[:, 0], pref[:, 1])
-                dirs = np.where(sp[:, None] > 0, pref / np.maximum(sp, 1e-12)[:, None], 0.0)
-                force = _sf_forces(pos, vel, dirs, sp, moving, self.group, self.P, self._src_pos, self._src_vel, wall)
-                v = vel + h * force
-                speed = np.hypot(v[:, 0], v[:, 1])
-                v *= np.minimum(1.0, self.vmax / np.maximum(speed, 1e-12))[:, None]
-                new_vel[~self.is_orca] = v[~self.is_orca]
-            if self.is_orca.any():
-                _obstacle_points(pos, self.radius, self.vmax, self.O[:, 3], self.rays, g.solid, g.near_r, g.near_c,
-                                 g.origin_x, g.origin_y, g.resolution, self._obst_pts, self._obst_cnt)
-                pref_o = np.where(moving[:, None], pref, 0.0)
-                share = src_share.copy()
-                v = _orca_velocities(pos, vel, pref_o, self.radius, self.vmax, self.is_orca, self.O, self._src_pos,
-                                     self._src_vel, self._src_rad, share, self._obst_pts, self._obst_cnt, h)
-                if (self.robot_share != 1.0).any():   # cooperating robot: per person, recompute with share 0.5
-                    coop = self.is_orca & (self.robot_share != 1.0)
-                    share[0] = 0.5
-                    v2 = _orca_velocities(pos, vel, pref_o, self.radius, self.vmax, coop, self.O, self._src_pos,
-                                          self._src_vel, self._src_rad, share, self._obst_pts, self._obst_cnt, h)
-                    v[coop] = v2[coop]
-                new_vel[self.is_orca] = v[self.is_orca]
-            waiting = np.array([ts < st - 1e-9 for st in self.start_time], dtype=bool)
-            new_vel[waiting] = 0.0
-            new_pos = pos + h * new_vel
-            _guarded_step(pos, new_pos, new_vel, self.radius, g.solid, g.near_r, g.near_c, g.origin_x, g.origin_y,
-                          g.resolution)
-            pos, vel = new_pos, new_vel
-        self._p1, self._v1 = pos, vel
+        if self.walkers:
+            v = self._walk.velocities()
+            for s in range(self.substeps):
+                self._src_pos[s, 1:] = self._walk.positions(t + s * h)
+                self._src_vel[s, 1:] = v
+        g = self.geometry
+        self._v1 = vel = self.vel.copy()
+        robot = np.array((robot_xy[0], robot_xy[1], robot_velocity[0], robot_velocity[1]), dtype=np.float64)
+        _advance(self._p1, vel, t, h, self.substeps, self.v0, self.vmax, self.radius, self.start_time,
+                 self._uniforms(), self.perturb, self._pts, self._npts, self._mode, self._target, self._dir,
+                 self._done, self.goal_tol, self.is_orca, self.group, self.P, self.O, self.rays, self.robot_share,
+                 robot, self._src_pos, self._src_vel, self._src_rad, g.solid, g.near_r, g.near_c, g.origin_x,
+                 g.origin_y, g.resolution, self._obst_pts, self._obst_cnt)
+        self._end = None
 
     def _mix(self, people, walkers):
+        if not walkers:
+            return people
         out = [None] * len(self.actors)
         for k, i in enumerate(self.people):
             out[i] = people[k]
@@ -845,25 +902,30 @@ class PeopleDriver:
         return out
 
     def positions(self, t: float) -> list[tuple[float, float]]:
-        f = min(max((t - self.t0) / self.period_s, 0.0), 1.0)
+        f = (t - self.t0) / self.period_s
+        if f >= 1.0 - 1e-9 and not self.walkers:
+            if self._end is None:
+                self._end = self._mix(list(map(tuple, self._p1.tolist())), [])
+            return self._end
+        f = min(max(f, 0.0), 1.0)
         p = self._p0 + f * (self._p1 - self._p0)
-        return self._mix([tuple(r) for r in p.tolist()], self._walk.positions(t) if self.walkers else [])
+        return self._mix(list(map(tuple, p.tolist())), self._walk.positions(t) if self.walkers else [])
 
     def velocities(self) -> list[tuple[float, float]]:
         """Each actor's velocity (m/s, map frame) over the current period."""
         v = (self._p1 - self._p0) / self.period_s
-        return self._mix([tuple(r) for r in v.tolist()], self._walk.velocities() if self.walkers else [])
+        return self._mix(list(map(tuple, v.tolist())), self._walk.velocities() if self.walkers else [])
 
 
 def make_driver(actors, robot_reach: float, *, period: float, world=None, geometry: SolidField | None = None,
                 seed: int = 0):
     """The driver for one run: :class:`ActorDriver` when every actor walks its waypoints
-    (today's behaviour, bit for bit), else a :class:`PeopleDriver` on ``geometry`` (default the
-    solid geometry of ``world``)."""
+    (today's behaviour, bit for bit), else a :class:`PeopleDriver` on ``geometry`` (default
+    ``world.solid_field()``, the SimWorld's cached geometry)."""
     from .obstacles import ActorDriver
 
     if all(a.behavior == "waypoints" for a in actors):
         return ActorDriver(actors, robot_reach)
     if geometry is None:
-        geometry = SolidField.from_world(world)
+        geometry = world.solid_field()
     return PeopleDriver(actors, robot_reach, period=period, geometry=geometry, seed=seed)

@@ -276,6 +276,16 @@ class SimWorld:
         self.reach_m = self._robot_reach()
         self._reach_3d = self._robot_reach(planar=False)
 
+    def solid_field(self):
+        """The static geometry people who react avoid (``pedestrians.SolidField``): built at first
+        use and kept for this scene (a copy from ``with_scene`` with other obstacles builds its own)."""
+        cached = self.__dict__.get("_solid_field")
+        if cached is None or cached[0] != self.obstacles:
+            from .pedestrians import SolidField
+
+            cached = self._solid_field = (self.obstacles, SolidField.from_world(self))
+        return cached[1]
+
     def place_actors(self, data, positions) -> None:
         """Move the actors' mocap bodies to ``positions`` ((x, y) per actor)."""
         mocap = data.mocap_pos

@@ -13,8 +13,8 @@ import pytest
 from gpp_sim.errors import ConfigError
 from gpp_sim.grid import GridFrame
 from gpp_sim.obstacles import Actor, ActorDriver, Obstacle
-from gpp_sim.pedestrians import (OrcaParams, PeopleDriver, SocialForceParams, SolidField, interaction_force,
-                                 make_driver)
+from gpp_sim.pedestrians import (SF_NEGLIGIBLE, OrcaParams, PeopleDriver, SocialForceParams, SolidField,
+                                 interaction_force, make_driver)
 from gpp_sim.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, run
 from test_perception import _room
@@ -106,13 +106,17 @@ def _moussaid(pi, vi, pj, vj, A=5.1, lam=2.0, gamma=0.35, n=2.0, n_prime=3.0):
 
 def test_interaction_force_matches_moussaid_2009_at_sampled_cases():
     rng = np.random.default_rng(7)
+    strong = 0
     for _ in range(300):
         d, bearing = rng.uniform(0.3, 4.0), rng.uniform(-math.pi, math.pi)
         pi = rng.uniform(-1, 1, 2)
         pj = pi + d * np.array([math.cos(bearing), math.sin(bearing)])
         vi, vj = rng.uniform(-1.5, 1.5, 2), rng.uniform(-1.5, 1.5, 2)
         got = interaction_force(*pi, *vi, *pj, *vj, 5.1, 2.0, 0.35, 2.0, 3.0)
-        assert np.allclose(got, _moussaid(pi, vi, pj, vj), rtol=1e-9, atol=1e-12)
+        # the kernel drops pairs whose force is below A x SF_NEGLIGIBLE (5.1e-9)
+        assert np.allclose(got, _moussaid(pi, vi, pj, vj), rtol=1e-9, atol=5.1 * SF_NEGLIGIBLE)
+        strong += np.hypot(*got) > 1e-3
+    assert strong > 100                                       # most samples exert a real force
     # one slightly left of i's line, coming head-on: i is slowed and turned right
     fx, fy = interaction_force(0.0, 0.0, 1.0, 0.0, 2.0, 0.05, -1.0, 0.0, 5.1, 2.0, 0.35, 2.0, 3.0)
     assert fx < 0 and fy < 0
