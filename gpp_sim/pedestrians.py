@@ -133,7 +133,7 @@ class OrcaParams(_ModelParams):
     time_horizon: float = 5.0
     time_horizon_obst: float = 5.0
     robot_cooperates: bool = False
-    obstacle_rays: int = 32
+    obstacle_rays: int = 16
     goal_threshold: float = 0.2
     max_speed_multiplier: float = 1.3
     time_step: float = 0.05
@@ -196,6 +196,7 @@ class SolidField:
     solid: np.ndarray          # bool [rows, cols]
     near_r: np.ndarray         # int32: row of the nearest solid cell
     near_c: np.ndarray
+    dist: np.ndarray           # float32: centre to the nearest solid cell's centre (cells)
     origin_x: float
     origin_y: float
     resolution: float
@@ -213,8 +214,8 @@ class SolidField:
         padded = np.pad(solid, 1, constant_values=True)
         if padded.all():
             raise ConfigError("the map has no free cell for people to walk in")
-        _, (ir, ic) = distance_transform_edt(~padded, return_indices=True)
-        return cls(padded, (ir - 1).astype(np.int32), (ic - 1).astype(np.int32),
+        dist, (ir, ic) = distance_transform_edt(~padded, return_indices=True)
+        return cls(padded, (ir - 1).astype(np.int32), (ic - 1).astype(np.int32), dist.astype(np.float32),
                    frame.origin_x - res, frame.origin_y - res, res)
 
     @classmethod
@@ -612,30 +613,33 @@ def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_ve
 
 
 @njit(cache=True)
-def _obstacle_points(pos, radius, vmax, horizon, rays, solid, near_r, near_c, x0, y0, res, pts, count):
+def _obstacle_points(pos, radius, vmax, horizon, rays, solid, dist, x0, y0, res, pts, count):
     """Points of the solid geometry near each ORCA person (``rays[i]`` > 0): along ``rays[i]``
-    evenly spread rays, sphere-traced on the distance field out to ``horizon x vmax + radius``,
-    each hit one point (RVO2's obstacle range)."""
+    evenly spread rays, sphere-traced on the distance field out to RVO2's obstacle range
+    ``horizon x vmax + radius``; each ray's first solid cell gives one point. A step is the
+    cell's distance to solid less 1.5 cells (a bound for any point of the cell), at least half a cell."""
     n = pos.shape[0]
+    h, w = solid.shape
     for i in range(n):
         count[i] = 0
         nr = rays[i]
         if nr <= 0:
             continue
-        reach = horizon[i] * vmax[i] + radius[i]
+        limit = (horizon[i] * vmax[i] + radius[i]) / res
+        gx, gy = (pos[i, 0] - x0) / res, (pos[i, 1] - y0) / res
         for k in range(nr):
             a = 2.0 * math.pi * k / nr
-            cx, cy = math.cos(a), math.sin(a)
-            s = 0.0
-            while s <= reach:
-                d = _clearance(solid, near_r, near_c, x0, y0, res, pos[i, 0] + s * cx, pos[i, 1] + s * cy)[0]
-                if d <= 0.5 * res:
-                    hx, hy = pos[i, 0] + s * cx, pos[i, 1] + s * cy
-                    pts[i, count[i], 0] = hx
-                    pts[i, count[i], 1] = hy
+            dx, dy = math.cos(a), math.sin(a)
+            t = 0.0
+            while t <= limit:
+                px, py = gx + t * dx, gy + t * dy
+                c, r = int(math.floor(px)), int(math.floor(py))
+                if r < 0 or r >= h or c < 0 or c >= w or solid[r, c]:
+                    pts[i, count[i], 0] = x0 + px * res
+                    pts[i, count[i], 1] = y0 + py * res
                     count[i] += 1
                     break
-                s += max(d - 0.25 * res, 0.5 * res)
+                t += max(dist[r, c] - 1.5, 0.5)
 
 
 @njit(cache=True)
@@ -704,7 +708,7 @@ def _advance_targets(pos, pts, npts, mode, target, direction, done, goal_tol):
 @njit(cache=True)
 def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, perturb, pts, npts, mode, target,
              direction, done, goal_tol, is_orca, group, P, O, rays, robot_share, robot, src_pos, src_vel, src_rad, solid,
-             near_r, near_c, x0, y0, res, obst_pts, obst_cnt):
+             near_r, near_c, dist, x0, y0, res, obst_pts, obst_cnt):
     """Move the people through ``substeps`` steps of ``h`` (in place): waypoints, preferred
     velocities (+ the seeded perturbation: ``uniforms`` [s, i] = (magnitude / perturb, angle / 2 pi)),
     then the social-force update (semi-implicit Euler, capped at ``vmax``) or ORCA's velocity,
@@ -737,13 +741,13 @@ def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, p
             if done[i] or ts < start_time[i] - 1e-9:
                 continue
             dx, dy = pts[i, target[i], 0] - pos[i, 0], pts[i, target[i], 1] - pos[i, 1]
-            dist = math.hypot(dx, dy)
-            if dist <= 1e-9:
+            to_go = math.hypot(dx, dy)
+            if to_go <= 1e-9:
                 continue
             mag = uniforms[s, i, 0] * perturb[i]
             ang = 2.0 * math.pi * uniforms[s, i, 1]
-            px = v0[i] * dx / dist + mag * math.cos(ang)
-            py = v0[i] * dy / dist + mag * math.sin(ang)
+            px = v0[i] * dx / to_go + mag * math.cos(ang)
+            py = v0[i] * dy / to_go + mag * math.sin(ang)
             sp = math.hypot(px, py)
             moving[i] = True
             pref[i, 0], pref[i, 1] = px, py
@@ -764,8 +768,7 @@ def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, p
                     vy *= vmax[i] / sp
                 new_vel[i, 0], new_vel[i, 1] = vx, vy
         if any_orca:
-            _obstacle_points(pos, radius, vmax, O[:, 3].copy(), rays, solid, near_r, near_c, x0, y0, res, obst_pts,
-                             obst_cnt)
+            _obstacle_points(pos, radius, vmax, O[:, 3].copy(), rays, solid, dist, x0, y0, res, obst_pts, obst_cnt)
             v = _orca_velocities(pos, vel, pref, radius, vmax, is_orca, O, src_pos[s], src_vel[s], src_rad,
                                  robot_share, obst_pts, obst_cnt, h)
             for i in range(n):
@@ -887,7 +890,7 @@ class PeopleDriver:
         _advance(self._p1, vel, t, h, self.substeps, self.v0, self.vmax, self.radius, self.start_time,
                  self._uniforms(), self.perturb, self._pts, self._npts, self._mode, self._target, self._dir,
                  self._done, self.goal_tol, self.is_orca, self.group, self.P, self.O, self.rays, self.robot_share,
-                 robot, self._src_pos, self._src_vel, self._src_rad, g.solid, g.near_r, g.near_c, g.origin_x,
+                 robot, self._src_pos, self._src_vel, self._src_rad, g.solid, g.near_r, g.near_c, g.dist, g.origin_x,
                  g.origin_y, g.resolution, self._obst_pts, self._obst_cnt)
         self._end = None
 

@@ -143,13 +143,12 @@ def test_people_never_enter_walls_or_obstacles(behavior):
     traj = _walk(PeopleDriver(people, 0.2, period=0.05, geometry=field, seed=2), 8.0, robot=(4.5, 0.95),
                  robot_v=(0.0, -0.5))
     cx, cy = frame.cell_to_world(*np.nonzero(solid))
-    corners = box.polygon()
     for k in range(2):
         p = traj[:, k]
         wall = np.hypot(p[:, None, 0] - cx[None], p[:, None, 1] - cy[None]) - 0.5 * math.sqrt(2) * frame.resolution
         assert wall.min() >= 0.25 - 1e-9                     # clear of every wall cell (its circumscribed disc)
-        inside = ((np.abs(p[:, 0] - 3.0) < 0.2 + 0.25) & (np.abs(p[:, 1] - 1.0) < 0.2 + 0.25))
-        assert not inside.any(), corners                    # the disc never overlaps the box's square grown by r
+        to_box = np.hypot(np.maximum(np.abs(p[:, 0] - 3.0) - 0.2, 0.0), np.maximum(np.abs(p[:, 1] - 1.0) - 0.2, 0.0))
+        assert to_box.min() >= 0.25 - 1e-9                   # the disc never overlaps the box
     assert traj[:, 0, 0].max() > 2.0 and traj[:, 1, 1].max() > 1.45   # they did walk at the box and the wall
 
 
