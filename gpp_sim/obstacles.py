@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -151,6 +151,13 @@ class Actor:
         # Python floats: ``at`` runs per actor several times a control period, where numpy's per-call cost dominates
         object.__setattr__(self, "_pts", tuple(map(tuple, pts.tolist())))
         object.__setattr__(self, "_cum", tuple(np.concatenate([[0.0], np.cumsum(seg)]).tolist()))
+
+    def __repr__(self) -> str:
+        """The dataclass repr, without the people's fields while they hold their defaults: the
+        scenario-set key (a hash of reprs) of sets without people who react stays as it was."""
+        names = [f.name for f in fields(self)
+                 if f.name not in ("behavior", "group", "model") or getattr(self, f.name) != f.default]
+        return f"Actor({', '.join(f'{k}={getattr(self, k)!r}' for k in names)})"
 
     @property
     def max_speed(self) -> float:

@@ -126,7 +126,9 @@ class OrcaParams(_ModelParams):
     ``robot_cooperates``: false (default) the robot is taken not to avoid anyone, so people take
     the whole avoidance on themselves; true gives it the reciprocal half like another person.
     ``obstacle_rays``: the static geometry near a person is sampled along this many rays of
-    the distance field, each hit a point obstacle avoided within ``time_horizon_obst``."""
+    the distance field, each hit a point obstacle avoided within ``time_horizon_obst``.
+    ``robot_clearance``: added to the robot's disc (its reach) for the people: ORCA passes
+    exactly tangent, and the robot, unlike an ORCA agent, turns and accelerates within a step."""
 
     neighbor_dist: float = 15.0
     max_neighbors: int = 10
@@ -134,6 +136,7 @@ class OrcaParams(_ModelParams):
     time_horizon_obst: float = 5.0
     robot_cooperates: bool = False
     obstacle_rays: int = 16
+    robot_clearance: float = 0.1
     goal_threshold: float = 0.2
     max_speed_multiplier: float = 1.3
     time_step: float = 0.05
@@ -148,7 +151,7 @@ class OrcaParams(_ModelParams):
 _ORCA_RANGES = {
     "neighbor_dist": (0.0, 100.0, True, False), "max_neighbors": (0, 1000, False, False),
     "time_horizon": (0.0, 100.0, True, False), "time_horizon_obst": (0.0, 100.0, True, False),
-    "obstacle_rays": (4, 360, False, False),
+    "obstacle_rays": (4, 360, False, False), "robot_clearance": (0.0, 2.0, False, False),
     "goal_threshold": (0.0, 5.0, True, False), "max_speed_multiplier": (1.0, 3.0, False, False),
     "time_step": (0.0, 0.5, True, False), "perturbation": (0.0, 0.1, False, False),
 }
@@ -541,11 +544,12 @@ def _orca_line(rpx, rpy, rvx, rvy, combined, inv_horizon, inv_step, vx, vy, shar
 
 @njit(cache=True)
 def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_vel, src_rad, robot_share,
-                     obst_pts, obst_count, step):
+                     robot_clearance, obst_pts, obst_count, step):
     """New velocities of the ORCA people (rows where ``orca_mask``): obstacle lines from their
     ``obst_pts`` first (hard), then up to ``max_neighbors`` nearest people and sources within
     ``neighbor_dist``; other people share reciprocally when they are ORCA people too, walking
-    actors do not avoid (share 1), the robot (source 0) gets ``robot_share[i]``.
+    actors do not avoid (share 1), the robot (source 0) gets ``robot_share[i]`` and its disc
+    ``robot_clearance[i]`` more radius.
     ``O`` [i] = (neighbor_dist, max_neighbors, time_horizon, time_horizon_obst)."""
     n = pos.shape[0]
     m = src_pos.shape[0]
@@ -601,7 +605,10 @@ def _orca_velocities(pos, vel, pref, radius, vmax, orca_mask, O, src_pos, src_ve
             else:
                 ox, oy = src_pos[j - n, 0], src_pos[j - n, 1]
                 ovx, ovy, orad = src_vel[j - n, 0], src_vel[j - n, 1], src_rad[j - n]
-                share = robot_share[i] if j == n else 1.0
+                share = 1.0
+                if j == n:
+                    share = robot_share[i]
+                    orad += robot_clearance[i]
             _orca_line(ox - pos[i, 0], oy - pos[i, 1], vx - ovx, vy - ovy, radius[i] + orad, inv_h, 1.0 / step,
                        vx, vy, share, lines, k)
             k += 1
@@ -707,8 +714,8 @@ def _advance_targets(pos, pts, npts, mode, target, direction, done, goal_tol):
 
 @njit(cache=True)
 def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, perturb, pts, npts, mode, target,
-             direction, done, goal_tol, is_orca, group, P, O, rays, robot_share, robot, src_pos, src_vel, src_rad, solid,
-             near_r, near_c, dist, x0, y0, res, obst_pts, obst_cnt):
+             direction, done, goal_tol, is_orca, group, P, O, rays, robot_share, robot_clearance, robot, src_pos, src_vel,
+             src_rad, solid, near_r, near_c, dist, x0, y0, res, obst_pts, obst_cnt):
     """Move the people through ``substeps`` steps of ``h`` (in place): waypoints, preferred
     velocities (+ the seeded perturbation: ``uniforms`` [s, i] = (magnitude / perturb, angle / 2 pi)),
     then the social-force update (semi-implicit Euler, capped at ``vmax``) or ORCA's velocity,
@@ -770,7 +777,7 @@ def _advance(pos, vel, t, h, substeps, v0, vmax, radius, start_time, uniforms, p
         if any_orca:
             _obstacle_points(pos, radius, vmax, O[:, 3].copy(), rays, solid, dist, x0, y0, res, obst_pts, obst_cnt)
             v = _orca_velocities(pos, vel, pref, radius, vmax, is_orca, O, src_pos[s], src_vel[s], src_rad,
-                                 robot_share, obst_pts, obst_cnt, h)
+                                 robot_share, robot_clearance, obst_pts, obst_cnt, h)
             for i in range(n):
                 if is_orca[i]:
                     new_vel[i, 0], new_vel[i, 1] = v[i, 0], v[i, 1]
@@ -826,6 +833,7 @@ class PeopleDriver:
         self.rays = np.array([a.model.obstacle_rays if a.behavior == "orca" else 0 for a in people], dtype=np.int64)
         self.robot_share = np.array([0.5 if a.behavior == "orca" and a.model.robot_cooperates else 1.0
                                      for a in people])
+        self.robot_clearance = np.array([a.model.robot_clearance if a.behavior == "orca" else 0.0 for a in people])
         self._obst_pts = np.zeros((n, max(int(self.rays.max(initial=0)), 1), 2))
         self._obst_cnt = np.zeros(n, np.int64)
         width = max(len(a.waypoints) for a in people)
@@ -890,7 +898,7 @@ class PeopleDriver:
         _advance(self._p1, vel, t, h, self.substeps, self.v0, self.vmax, self.radius, self.start_time,
                  self._uniforms(), self.perturb, self._pts, self._npts, self._mode, self._target, self._dir,
                  self._done, self.goal_tol, self.is_orca, self.group, self.P, self.O, self.rays, self.robot_share,
-                 robot, self._src_pos, self._src_vel, self._src_rad, g.solid, g.near_r, g.near_c, g.dist, g.origin_x,
+                 self.robot_clearance, robot, self._src_pos, self._src_vel, self._src_rad, g.solid, g.near_r, g.near_c, g.dist, g.origin_x,
                  g.origin_y, g.resolution, self._obst_pts, self._obst_cnt)
         self._end = None
 

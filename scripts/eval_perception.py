@@ -3,6 +3,7 @@ plan and people walking the route.
 
     .venv/bin/python scripts/eval_perception.py [--pairs 50] [--seed 1] [--boxes 3] [--actors 2]
         [--planner gpp] [--workers 2] [--out perception.jsonl] [--resume] [--map MAP] [--yield-distance 0.4]
+        [--behavior waypoints|social_force|orca]
 
 Each scenario: a random pair (>= 0.3 m clearance, >= 5 m apart), the first gpp plan on the
 static map, ``--boxes`` 0.3 x 0.3 m boxes centred on that plan where it has >= 0.7 m of
@@ -10,7 +11,10 @@ clearance (evenly spread between 20 % and 80 % of its length), and ``--actors`` 
 (radius 0.25 m) walking back and forth across the corridor at points of the plan with
 >= 0.6 m of clearance (30 % to 80 % of its length), at 0.5-0.8 m/s. They wait
 ``--yield-distance`` (0.4 m) short of the robot when it stands in their way, as people do;
-with 0 they walk on regardless, and one that walks into the robot is an actor collision. Prints every run, then arrived / collisions by what was hit
+with 0 they walk on regardless, and one that walks into the robot is an actor collision.
+``--behavior`` makes them people who react (gpp_sim/pedestrians.py: social force or ORCA with
+their default parameters, walking the same waypoints; ``--yield-distance`` is then unused).
+Prints every run, then arrived / collisions by what was hit
 (map, obstacle, actor) / stuck / no plan / timeout, recoveries, the real-time factor,
 and the actor collisions one by one.
 """
@@ -21,11 +25,13 @@ import argparse
 import statistics
 import sys
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from gpp_sim.errors import GppSimError
+from gpp_sim.pedestrians import BEHAVIORS
 from gpp_sim.real_maps import Job, map_pairs, run_suite, scene_on_route
 from gpp_sim.resources import aws_hospital_map
 from gpp_sim.sim import SimWorld
@@ -44,6 +50,8 @@ def main() -> int:
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--yield-distance", type=float, default=0.4,
                     help="people wait this far short of the robot in their way (0: they walk into it)")
+    ap.add_argument("--behavior", choices=BEHAVIORS, default="waypoints",
+                    help="how the people move: walk their waypoints (default), or react (social_force, orca)")
     args = ap.parse_args()
     if not Path(args.map).is_file():
         print(f"eval_perception: error: {args.map}: map not found (the AWS hospital lives in ../shared/extmaps; "
@@ -56,6 +64,8 @@ def main() -> int:
         for k, (s, g) in enumerate(map_pairs(world, args.pairs, seed=args.seed)):
             obstacles, actors = scene_on_route(world, s, g, boxes=args.boxes, actors=args.actors, rng=rng,
                                                  yield_distance=args.yield_distance)
+            if args.behavior != "waypoints":
+                actors = tuple(replace(a, behavior=args.behavior, yield_distance=0.0) for a in actors)
             jobs.append(Job(args.map, args.planner, k, s, g, obstacles, actors))
         rows = []
         for row in run_suite(jobs, workers=args.workers, out=Path(args.out), resume=args.resume):
@@ -70,8 +80,10 @@ def main() -> int:
     status = Counter(r["status"] for r in rows)
     hit = Counter(r.get("collided_with") for r in rows if r["status"] == "collision")
     n = len(rows)
+    who = (f"yield distance {args.yield_distance:g} m" if args.behavior == "waypoints"
+           else f"behavior {args.behavior}")
     print(f"\n{n} scenarios on {args.map} ({args.boxes} boxes on the first plan, {args.actors} actors on the route, "
-          f"yield distance {args.yield_distance:g} m), planner {args.planner}")
+          f"{who}), planner {args.planner}")
     print(f"arrived {status['arrived']}/{n} ({100 * status['arrived'] / n:.0f} %); collisions with the map "
           f"{hit.get('map', 0)}, boxes {hit.get('obstacle', 0)}, actors {hit.get('actor', 0)}; stuck "
           f"{status['stuck']}, no plan {status['no_plan']}, timeout {status['timeout']}")

@@ -261,3 +261,11 @@ def test_a_person_walking_at_the_robot_steps_aside_and_the_robot_arrives(behavio
             params=SimParams.from_mapping({"perception": False}))
     assert r.status == "arrived" and r.collisions == 0
     assert r.min_actor_distance_m > 0.0
+
+
+def test_a_walkers_repr_is_unchanged_so_scenario_set_keys_stay():
+    """scenario_set_key hashes reprs: a waypoints actor prints the fields it always had."""
+    a = Actor(0.25, 0.6, ((0.0, 0.0), (1.0, 0.0)))
+    assert repr(a) == ("Actor(radius=0.25, speed=0.6, waypoints=((0.0, 0.0), (1.0, 0.0)), mode='pingpong', "
+                       "start_time=0.0, height=1.7, yield_distance=0.0)")
+    assert "behavior='orca'" in repr(Actor(0.25, 0.6, ((0.0, 0.0), (1.0, 0.0)), behavior="orca"))
