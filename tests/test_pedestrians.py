@@ -257,10 +257,13 @@ def test_a_person_walking_at_the_robot_steps_aside_and_the_robot_arrives(behavio
     """As test_perception's head-on actor collision, but the person reacts: no contact."""
     w = SimWorld(_room(4.0, 3.0))
     actor = Actor(radius=0.25, speed=0.6, waypoints=((3.6, 1.5), (0.4, 1.5)), mode="once", behavior=behavior)
-    r = run(w.with_scene(actors=[actor]), (0.8, 1.5, 0.0), (3.0, 1.5, 0.0),
-            params=SimParams.from_mapping({"perception": False}))
+    scene = w.with_scene(actors=[actor])
+    r = run(scene, (0.8, 1.5, 0.0), (3.0, 1.5, 0.0), params=SimParams.from_mapping({"perception": False}))
     assert r.status == "arrived" and r.collisions == 0
     assert r.min_actor_distance_m > 0.0
+    if behavior == "orca":   # the same seed: the same run, bit for bit
+        again = run(scene, (0.8, 1.5, 0.0), (3.0, 1.5, 0.0), params=SimParams.from_mapping({"perception": False}))
+        assert np.array_equal(again.trajectory, r.trajectory)
 
 
 def test_a_walkers_repr_is_unchanged_so_scenario_set_keys_stay():
@@ -269,3 +272,18 @@ def test_a_walkers_repr_is_unchanged_so_scenario_set_keys_stay():
     assert repr(a) == ("Actor(radius=0.25, speed=0.6, waypoints=((0.0, 0.0), (1.0, 0.0)), mode='pingpong', "
                        "start_time=0.0, height=1.7, yield_distance=0.0)")
     assert "behavior='orca'" in repr(Actor(0.25, 0.6, ((0.0, 0.0), (1.0, 0.0)), behavior="orca"))
+
+
+def test_a_person_inside_an_obstacle_is_the_batch_rows_error():
+    """Past load_scenarios' check (a Scenario built in code), the driver refuses and batch reports it."""
+    from gpp_sim.batch import run_scenario
+    from gpp_sim.resources import maps_dir
+    from gpp_sim.scenarios import Scenario
+
+    s0 = next(s for s in load_scenarios(maps_dir() / "scenarios.yaml") if s.id == "small-across-the-door")
+    box = Obstacle("box", (s0.start[0] + 1.0, s0.start[1]), size=(0.6, 0.6))
+    person = Actor(0.25, 0.6, ((box.pos[0], box.pos[1]), (box.pos[0], box.pos[1] + 1.0)), behavior="orca")
+    s = Scenario("person-in-box", s0.map, s0.start, s0.goal, obstacles=(box,), actors=(person,))
+    row = run_scenario(s)
+    assert row["scenario_id"] == "person-in-box"
+    assert "actors[0]" in row["error"] and "inside a wall or obstacle" in row["error"]
