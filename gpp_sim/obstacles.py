@@ -142,6 +142,10 @@ class Actor:
             raise ConfigError(f"actor behavior must be one of {', '.join(BEHAVIORS)}, got {self.behavior!r}")
         if self.behavior in MODEL_PARAMS and self.model is None:
             object.__setattr__(self, "model", MODEL_PARAMS[self.behavior]())
+        want = MODEL_PARAMS.get(self.behavior, type(None))
+        if not isinstance(self.model, want):
+            takes = "no model parameters" if want is type(None) else f"{want.__name__} parameters"
+            raise ConfigError(f"an actor with behavior {self.behavior!r} takes {takes}, got {type(self.model).__name__}")
         if self.mode not in MODES:
             raise ConfigError(f"actor mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         pts = np.asarray(self.waypoints, dtype=np.float64)
