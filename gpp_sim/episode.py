@@ -32,7 +32,8 @@ from .goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
 from .lidar import Lidar, LidarParams
 from .navigator import Navigator
 from .metrics import MetricsParams, MetricsRecorder
-from .obstacles import ACTOR_PREFIX, ActorDriver
+from .obstacles import ACTOR_PREFIX
+from .pedestrians import make_driver
 from .velocity_smoother import VelocitySmoother
 
 
@@ -125,7 +126,8 @@ class Episode:
         self.dt_ctrl = self.n_sub * dt_phys
         self.guard = contact_guard(world.drive, world.reach_m, self.dt_ctrl)
         self.reach = max(CLEARANCE_REACH_M, 2.0 * self.guard)  # clearance measured out to here
-        self.actor_reach = self.guard + 2.0 * max((a.speed for a in world.actors), default=0.0) * self.dt_ctrl
+        # reacting people may exceed their speed up to their model's cap
+        self.actor_reach = self.guard + 2.0 * max((a.max_speed for a in world.actors), default=0.0) * self.dt_ctrl
         self._above_guard = math.nextafter(self.guard, math.inf)
         self._above_actor_reach = math.nextafter(self.actor_reach, math.inf)
         self.lidar_params = LidarParams(rate_hz=p.lidar_frequency, seed=p.seed)
@@ -179,7 +181,7 @@ class Episode:
                         if p.collision_monitor is not None else None)
         self._monitor_action = "none"
         self.data = data = mujoco.MjData(m)
-        self.walkers = ActorDriver(w.actors, w.reach_m)
+        self.walkers = make_driver(w.actors, w.reach_m, period=self.dt_ctrl, world=w, seed=p.seed)
         self.walkers.period(0.0, start[:2])
         w.place_actors(data, self.walkers.positions(0.0))
         h.set_pose(m, data, *start)
@@ -398,7 +400,8 @@ class Episode:
         w, data, m = self.world, self.data, self.world.model
         hit = None
         walkers = self.walkers
-        walkers.period(t, true_pose[:2])
+        v = self._now[3][0]                    # people see the robot as it moves (the measured speed)
+        walkers.period(t, true_pose[:2], (v * math.cos(true_pose[2]), v * math.sin(true_pose[2])))
         if w.pool is not None:
             w.pool.update(data)  # slots hold every wall reachable before the next control step
         if clear > self.guard and actor_d > self.actor_reach:
