@@ -1,13 +1,20 @@
 """Offscreen MP4 video of a closed-loop run (MuJoCo ``Renderer`` + H.264 through imageio-ffmpeg).
 
 Frames are rendered at the video rate in *simulated* time (frame k shows the
-state at t = k / fps), never per physics step. The global plan and the travelled
-trail are drawn as scene-only user geoms a few millimetres above the floor:
-``mjGEOM_LINE`` segments by default (a line costs the software rasteriser next to
-nothing; capsules, ``line_style='capsule'``, cost several times the whole frame
-when there are hundreds), thinned to ``max_plan_segments`` / ``max_trail_segments``
-(each line geom costs a few microseconds, Python call and draw: 2 x 200 about 2 ms a frame;
-the trail keeps its newest points at full resolution, see :func:`thin_trail`).
+state at t = k / fps), never per physics step.
+
+Cost (the CPU rasteriser, llvmpipe, is most of it): the overview sees every wall, so its
+static scene (floor, walls, obstacles: MuJoCo's static category) is rendered ONCE, and each
+frame copies that image and draws the moving parts on it in numpy (plan, trail, people, the
+robot as a disc with a heading tick), projected with the overview camera's pinhole
+(:class:`Projection`) and painted by small numba rasterisers. The chase view follows the robot,
+so MuJoCo renders it, every ``chase_every`` frames at ``1 / chase_scale`` of its size (scaled
+up by pixel repetition), with the plan and trail as scene-only ``mjGEOM_LINE`` user geoms a few
+millimetres above the floor, thinned to ``max_plan_segments`` / ``max_trail_segments`` (the trail
+keeps its newest points at full resolution, see :func:`thin_trail`). Both renderers draw the
+floor plane with a rendering grid of ``floor_grid_m`` (the worlds' 5 cm grid is most of a
+frame's cost and changes no pixel). H.264 encoding runs in a thread behind a bounded queue;
+its failures are raised by ``close``.
 
 Rendering only reads ``MjData`` (``mjv_updateScene``); it never calls ``mj_forward``
 or writes the simulation's data, so a run with video follows the same trajectory
@@ -22,15 +29,11 @@ cannot make a context.
 ``"both"``: the two views side by side, each ``width`` x ``height``, so a "both"
 frame is ``2 * width`` x ``height`` pixels (tracking left, overview right).
 
-``overview_every`` (with ``camera='both'``) renders the overview, which sees every wall
-box and costs several times the chase view, only every k-th frame and reuses it in
-between (``gpp-sim run`` uses 6: the overview moves at 5 Hz, the chase view at 30).
-
 ``overlay`` (on in ``gpp-sim run``'s videos) writes a text box on each frame with
 Pillow: simulated time, speed, distance to the goal (``set_goal``), status and the
 number of replans (counted from the plans the caller passes), a label per view and a
-legend of the plan and trail colours. Only a small corner of the frame is converted,
-so it costs a fraction of a millisecond next to the rendering.
+legend (plan, trail, robot, person, obstacle). Only a small corner of the frame is
+converted, so it costs a fraction of a millisecond.
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ import numpy as np
 
 from .config import check_output_file
 from .errors import ConfigError
+from .kernels import njit
+from .world import OBSTACLE_RGBA, PERSON_RGBA
 
 if TYPE_CHECKING:  # pragma: no cover
     import mujoco
@@ -94,6 +99,11 @@ def ensure_gl_backend() -> str:
     return GL_BACKENDS[0]
 
 
+def _int_in(name: str, v, lo: int, hi: int) -> None:
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"video {name} must be an integer in {lo}..{hi}, got {v!r}")
+
+
 def _rgba(name: str, v) -> tuple[float, float, float, float]:
     t = tuple(float(c) for c in v)
     if len(t) != 4 or not all(0.0 <= c <= 1.0 for c in t):
@@ -105,11 +115,18 @@ def _rgba(name: str, v) -> tuple[float, float, float, float]:
 class VideoParams:
     """Video settings. ``crf``: H.264 constant rate factor (0 lossless .. 51 worst; 23 is
     x264's default); ``preset``: x264 speed preset; ``line_width``: pixels for
-    ``line_style='line'``, metres (diameter) for ``'capsule'``; ``multisamples``:
-    MSAA samples of the offscreen buffer (MuJoCo's default is 4, which doubles the
-    frame time of the software rasteriser; 0 keeps the edges hard and the video fast);
+    ``line_style='line'`` (and the overview's overlays), metres (diameter) for ``'capsule'``;
+    ``multisamples``: MSAA samples of the offscreen buffer (MuJoCo's default is 4, which doubles
+    the frame time of the software rasteriser; 0 keeps the edges hard and the video fast);
     ``simplify_tolerance_m``: plan and trail are simplified (Ramer-Douglas-Peucker) to
     this many metres before the segment caps apply (0: no simplification).
+    ``chase_every``: the chase view is rendered every k-th frame and repeated in between;
+    ``chase_scale``: it is rendered at ``width / k`` x ``height / k`` and scaled up k times;
+    ``floor_grid_m``: the rendering grid of plane geoms (0: the model's own);
+    ``queue_frames``: frames the encoder thread may fall behind before the loop waits.
+    ``robot_rgba`` / ``person_rgba`` / ``obstacle_rgba``: the overview's markers and the legend
+    (people and obstacles default to the world's materials, so both views agree);
+    ``robot_marker_px`` / ``person_marker_px``: the least radius of those markers in pixels.
     """
 
     fps: int = 30
@@ -129,8 +146,17 @@ class VideoParams:
     max_trail_segments: int = 200
     plan_rgba: tuple[float, float, float, float] = (0.1, 0.45, 1.0, 1.0)
     trail_rgba: tuple[float, float, float, float] = (0.9, 0.15, 0.1, 1.0)
+    robot_rgba: tuple[float, float, float, float] = (1.0, 0.85, 0.1, 1.0)
+    person_rgba: tuple[float, float, float, float] = PERSON_RGBA
+    obstacle_rgba: tuple[float, float, float, float] = OBSTACLE_RGBA
+    robot_radius_m: float = 0.105
+    robot_marker_px: float = 5.0
+    person_marker_px: float = 3.0
     overlay: bool = False
-    overview_every: int = 1
+    chase_every: int = 1
+    chase_scale: int = 1
+    floor_grid_m: float = 1.0
+    queue_frames: int = 16
 
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
@@ -141,28 +167,37 @@ class VideoParams:
                 raise ConfigError(f"video {key} must be an even integer >= 16 pixels (H.264 yuv420p), got {v!r}")
         if self.camera not in CAMERAS:
             raise ConfigError(f"unknown video camera {self.camera!r}; choose one of {', '.join(CAMERAS)}")
-        if isinstance(self.multisamples, bool) or not isinstance(self.multisamples, int) \
-                or not 0 <= self.multisamples <= 16:
-            raise ConfigError(f"video multisamples must be an integer in 0..16, got {self.multisamples!r}")
+        _int_in("multisamples", self.multisamples, 0, 16)
         if self.line_style not in LINE_STYLES:
             raise ConfigError(f"video line_style must be one of {', '.join(LINE_STYLES)}, got {self.line_style!r}")
-        if isinstance(self.crf, bool) or not isinstance(self.crf, int) or not 0 <= self.crf <= 51:
-            raise ConfigError(f"video crf must be an integer in 0..51, got {self.crf!r}")
-        if not (self.line_width > 0 and math.isfinite(self.line_width)):
-            raise ConfigError(f"video line_width must be > 0, got {self.line_width!r}")
-        if not (self.simplify_tolerance_m >= 0 and math.isfinite(self.simplify_tolerance_m)):
-            raise ConfigError(f"video simplify_tolerance_m must be >= 0, got {self.simplify_tolerance_m!r}")
+        _int_in("crf", self.crf, 0, 51)
+        for key in ("line_width", "robot_radius_m", "robot_marker_px", "person_marker_px"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
+                raise ConfigError(f"video {key} must be a number > 0, got {v!r}")
+        for key in ("simplify_tolerance_m", "floor_grid_m"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
+                raise ConfigError(f"video {key} must be a number >= 0, got {v!r}")
         if not math.isfinite(self.line_height):
             raise ConfigError(f"video line_height must be finite, got {self.line_height!r}")
         for key in ("max_plan_segments", "max_trail_segments"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ConfigError(f"video {key} must be an integer >= 0, got {v!r}")
-        if isinstance(self.overview_every, bool) or not isinstance(self.overview_every, int) \
-                or not 1 <= self.overview_every <= 30:
-            raise ConfigError(f"video overview_every must be an integer in 1..30, got {self.overview_every!r}")
-        _rgba("plan_rgba", self.plan_rgba)
-        _rgba("trail_rgba", self.trail_rgba)
+            _int_in(key, getattr(self, key), 0, 1_000_000)
+        _int_in("chase_every", self.chase_every, 1, 240)
+        _int_in("chase_scale", self.chase_scale, 1, 8)
+        _int_in("queue_frames", self.queue_frames, 1, 1024)
+        if self.width % self.chase_scale or self.height % self.chase_scale:
+            raise ConfigError(f"video chase_scale {self.chase_scale} must divide width {self.width} "
+                              f"and height {self.height}")
+        for key in ("plan_rgba", "trail_rgba", "robot_rgba", "person_rgba", "obstacle_rgba"):
+            _rgba(key, getattr(self, key))
+
+    @classmethod
+    def from_mapping(cls, values, *, source: str = "video") -> "VideoParams":
+        """Settings from a mapping of these field names (others ignored); ConfigError naming ``source``."""
+        from .layers import params_from_mapping
+
+        return params_from_mapping(cls, values, source=source)
 
     @property
     def frame_size(self) -> tuple[int, int]:
@@ -243,6 +278,157 @@ def _rgb(rgba) -> tuple[int, int, int]:
     return tuple(int(round(255 * c)) for c in rgba[:3])
 
 
+# ------------------------------------------------------------------ 2-D overlays on a fixed camera's image
+class Projection:
+    """Pinhole projection of a fixed MuJoCo camera: world points to pixel coordinates of its image.
+
+    ``(col, row)`` are continuous: pixel ``(i, j)`` covers ``[i, i + 1) x [j, j + 1)``, row 0 at the
+    top, as ``Renderer.render`` returns the image. The camera looks along its -z axis and ``fovy``
+    is the vertical field of view (MuJoCo's convention).
+    """
+
+    def __init__(self, pos, xmat, fovy_deg: float, width: int, height: int):
+        self.pos = np.asarray(pos, dtype=np.float64).copy()
+        self.rot = np.asarray(xmat, dtype=np.float64).reshape(3, 3).copy()
+        self.focal = 0.5 * height / math.tan(math.radians(float(fovy_deg)) / 2.0)
+        self.width, self.height = int(width), int(height)
+
+    @classmethod
+    def of_camera(cls, model, data, camera_id: int, width: int, height: int) -> "Projection":
+        return cls(data.cam_xpos[camera_id], data.cam_xmat[camera_id], float(model.cam_fovy[camera_id]), width, height)
+
+    def __call__(self, xyz) -> np.ndarray:
+        """N x 2 (col, row) of N x 3 world points (N x 2: on the floor, z = 0); NaN behind the camera."""
+        p = np.asarray(xyz, dtype=np.float64)
+        if p.ndim == 1:
+            p = p[None, :]
+        if p.shape[1] == 2:
+            p = np.column_stack([p, np.zeros(len(p))])
+        c = (p - self.pos) @ self.rot          # camera-frame coordinates (rot's columns are its axes)
+        depth = -c[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            col = 0.5 * self.width + self.focal * c[:, 0] / depth
+            row = 0.5 * self.height - self.focal * c[:, 1] / depth
+        out = np.column_stack([col, row])
+        out[depth <= 0] = np.nan
+        return out
+
+    def pixels_per_metre(self, xyz) -> float:
+        """Image scale at a floor point (metres on the floor to pixels)."""
+        p = np.asarray(xyz, dtype=np.float64)[:3]
+        a = self(np.array([[p[0], p[1], 0.0], [p[0] + 1.0, p[1], 0.0]]))
+        return float(np.hypot(*(a[1] - a[0])))
+
+
+@njit(cache=True)
+def _paint_polyline(img, pts, half_width, r, g, b):
+    """Colour every pixel whose centre lies within ``half_width`` of a segment of ``pts`` (N x 2 col, row)."""
+    h, w = img.shape[0], img.shape[1]
+    hw2 = half_width * half_width
+    for k in range(pts.shape[0] - 1):
+        x0, y0, x1, y1 = pts[k, 0], pts[k, 1], pts[k + 1, 0], pts[k + 1, 1]
+        if not (np.isfinite(x0) and np.isfinite(y0) and np.isfinite(x1) and np.isfinite(y1)):
+            continue
+        c0 = max(0, int(np.floor(min(x0, x1) - half_width)))
+        c1 = min(w - 1, int(np.ceil(max(x0, x1) + half_width)))
+        r0 = max(0, int(np.floor(min(y0, y1) - half_width)))
+        r1 = min(h - 1, int(np.ceil(max(y0, y1) + half_width)))
+        dx, dy = x1 - x0, y1 - y0
+        L2 = dx * dx + dy * dy
+        for i in range(r0, r1 + 1):
+            py = i + 0.5
+            for j in range(c0, c1 + 1):
+                px = j + 0.5
+                u = 0.0
+                if L2 > 0.0:
+                    u = ((px - x0) * dx + (py - y0) * dy) / L2
+                    u = min(1.0, max(0.0, u))
+                ex, ey = px - x0 - u * dx, py - y0 - u * dy
+                if ex * ex + ey * ey <= hw2:
+                    img[i, j, 0] = r
+                    img[i, j, 1] = g
+                    img[i, j, 2] = b
+
+
+@njit(cache=True)
+def _paint_discs(img, centres, radii, r, g, b):
+    """Colour every pixel whose centre lies within ``radii[k]`` of ``centres[k]`` (col, row)."""
+    h, w = img.shape[0], img.shape[1]
+    for k in range(centres.shape[0]):
+        cx, cy, rad = centres[k, 0], centres[k, 1], radii[k]
+        if not (np.isfinite(cx) and np.isfinite(cy)):
+            continue
+        for i in range(max(0, int(np.floor(cy - rad))), min(h - 1, int(np.ceil(cy + rad))) + 1):
+            for j in range(max(0, int(np.floor(cx - rad))), min(w - 1, int(np.ceil(cx + rad))) + 1):
+                ex, ey = j + 0.5 - cx, i + 0.5 - cy
+                if ex * ex + ey * ey <= rad * rad:
+                    img[i, j, 0] = r
+                    img[i, j, 1] = g
+                    img[i, j, 2] = b
+
+
+def draw_polyline(img: np.ndarray, pts: np.ndarray, width: float, rgb) -> None:
+    """Draw ``pts`` (N x 2 pixel col, row) ``width`` pixels wide into ``img`` (H x W x 3 uint8), in place."""
+    if len(pts) >= 2:
+        _paint_polyline(img, np.ascontiguousarray(pts, dtype=np.float64), 0.5 * float(width), *map(int, rgb))
+
+
+def draw_discs(img: np.ndarray, centres: np.ndarray, radii, rgb) -> None:
+    """Draw filled discs (centres N x 2 pixel col, row; radii in pixels) into ``img``, in place."""
+    if len(centres):
+        radii = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(centres),)).copy()
+        _paint_discs(img, np.ascontiguousarray(centres, dtype=np.float64), radii, *map(int, rgb))
+
+
+OUTLINE_RGB = (20, 20, 20)
+
+
+class _MovingParts:
+    """What moves in a run, drawn over a static image of the scene: plan, trail, people (actors)
+    and the robot (a disc with a heading tick, at least ``robot_marker_px`` across its radius so
+    it stays visible on a whole-map view)."""
+
+    def __init__(self, model, params: VideoParams, projection: Projection):
+        import mujoco
+
+        from .obstacles import ACTOR_PREFIX
+        from .robot import RobotHandles
+
+        self.params = params
+        self.proj = projection
+        try:
+            self.base = RobotHandles.from_model(model).base_body
+        except Exception:  # noqa: BLE001 - a model without the robot: nothing to mark
+            self.base = None
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(model.ngeom)]
+        self.people = np.array([i for i, n in enumerate(names) if n.startswith(ACTOR_PREFIX)], dtype=np.int64)
+        self.people_r = model.geom_size[self.people, 0].copy() if len(self.people) else np.zeros(0)
+
+    def draw(self, img: np.ndarray, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> None:
+        p = self.params
+        proj = self.proj
+        draw_polyline(img, proj(plan_pts), p.line_width, _rgb(p.plan_rgba))
+        draw_polyline(img, proj(trail_pts), p.line_width, _rgb(p.trail_rgba))
+        if len(self.people):
+            xyz = np.column_stack([data.geom_xpos[self.people, :2], np.zeros(len(self.people))])
+            c = proj(xyz)
+            ppm = proj.pixels_per_metre(xyz[0])
+            rad = np.maximum(self.people_r * ppm, p.person_marker_px)
+            draw_discs(img, c, rad + 1.0, OUTLINE_RGB)
+            draw_discs(img, c, rad, _rgb(p.person_rgba))
+        if self.base is not None:
+            x, y = (float(v) for v in data.xpos[self.base, :2])
+            m = data.xmat[self.base]
+            yaw = math.atan2(float(m[3]), float(m[0]))
+            c = proj(np.array([[x, y, 0.0]]))
+            rad = max(p.robot_radius_m * proj.pixels_per_metre((x, y, 0.0)), p.robot_marker_px)
+            draw_discs(img, c, rad + 1.0, OUTLINE_RGB)
+            draw_discs(img, c, rad, _rgb(p.robot_rgba))
+            ahead = proj(np.array([[x + math.cos(yaw), y + math.sin(yaw), 0.0]]))[0] - c[0]
+            tip = c[0] + (rad + 3.0) * ahead / max(float(np.hypot(*ahead)), 1e-9)
+            draw_polyline(img, np.vstack([c[0], tip]), 2.0, OUTLINE_RGB)
+
+
 class _Hud:
     """The overlay: a text box (time, speed, distance to goal, status, replans), view labels, legend."""
 
@@ -268,6 +454,13 @@ class _Hud:
         self._last: tuple[float, float, float] | None = None    # t, x, y of the previous frame
         self._speed = 0.0
 
+    def legend(self) -> list[tuple[str, tuple[int, int, int], str]]:
+        """(label, colour, mark) of each legend entry: ``line`` or ``disc``."""
+        p = self.params
+        return [("plan", _rgb(p.plan_rgba), "line"), ("trail", _rgb(p.trail_rgba), "line"),
+                ("robot", _rgb(p.robot_rgba), "disc"), ("person", _rgb(p.person_rgba), "disc"),
+                ("obstacle", _rgb(p.obstacle_rgba), "disc")]
+
     def lines(self, data) -> list[str]:
         t = float(data.time)
         out = [f"t {t:6.1f} s"]
@@ -290,18 +483,23 @@ class _Hud:
 
         p = self.params
         lines = self.lines(data)
+        entries = self.legend()
+        rows = (len(entries) + 1) // 2
         box_w = min(p.width, 11 * self.line_h)
-        box_h = min(p.height, self.line_h * (len(lines) + 1) + 6)
+        box_h = min(p.height, self.line_h * (len(lines) + rows) + 8)
         region = frame[:box_h, :box_w]
         img = Image.fromarray(np.ascontiguousarray(region))
         d = ImageDraw.Draw(img)
-        d.rectangle((0, 0, box_w, box_h), fill=(20, 20, 20))
+        d.rectangle((0, 0, box_w, box_h), fill=OUTLINE_RGB)
         for i, text in enumerate(lines):
             d.text((6, 3 + i * self.line_h), text, fill=(255, 255, 255), font=self.font)
-        y = 3 + len(lines) * self.line_h + self.line_h // 2
-        for k, (label, rgba) in enumerate((("plan", p.plan_rgba), ("trail", p.trail_rgba))):
-            x0 = 6 + k * (box_w // 2)
-            d.line((x0, y, x0 + 18, y), fill=_rgb(rgba), width=3)
+        for k, (label, rgb, mark) in enumerate(entries):
+            y = 3 + (len(lines) + k // 2) * self.line_h + self.line_h // 2
+            x0 = 6 + (k % 2) * (box_w // 2)
+            if mark == "line":
+                d.line((x0, y, x0 + 18, y), fill=rgb, width=3)
+            else:
+                d.ellipse((x0 + 4, y - 5, x0 + 14, y + 5), fill=rgb)
             d.text((x0 + 22, y - self.line_h // 2), label, fill=(255, 255, 255), font=self.font)
         region[...] = np.asarray(img)
         for j, name in enumerate(views):      # view labels, bottom left of each view
@@ -311,9 +509,73 @@ class _Hud:
             patch = frame[y0:, x0:x0 + lw]
             img = Image.fromarray(np.ascontiguousarray(patch))
             d = ImageDraw.Draw(img)
-            d.rectangle((0, 0, lw, lh), fill=(20, 20, 20))
+            d.rectangle((0, 0, lw, lh), fill=OUTLINE_RGB)
             d.text((6, 2), label, fill=(255, 255, 255), font=self.font)
             patch[...] = np.asarray(img)
+
+
+# ------------------------------------------------------------------ encoding off the loop's thread
+class _Encoder:
+    """H.264 encoding in a thread fed through a bounded queue, so the loop only copies each frame.
+
+    The queue holds at most ``queue_frames`` images (the loop waits when the encoder falls that far
+    behind). A failure of ffmpeg is kept and raised by :meth:`close` as a ConfigError; frames sent
+    after it are dropped.
+    """
+
+    def __init__(self, path: Path, params: VideoParams):
+        import queue
+        import threading
+
+        self.path = path
+        self.params = params
+        self.error: ConfigError | None = None
+        self._queue: "queue.Queue" = queue.Queue(maxsize=params.queue_frames)
+        self._thread = threading.Thread(target=self._work, name=f"video-encoder {path.name}", daemon=True)
+        self._thread.start()
+
+    def _open(self):
+        import imageio_ffmpeg
+
+        p = self.params
+        w, h = p.frame_size
+        gen = imageio_ffmpeg.write_frames(
+            str(self.path), (w, h), pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=p.fps, codec=p.codec,
+            quality=None, macro_block_size=2, ffmpeg_log_level="error",
+            output_params=["-crf", str(p.crf), "-preset", p.preset]
+            + (["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []))
+        gen.send(None)  # start ffmpeg
+        return gen
+
+    def _work(self) -> None:
+        stage, gen = "cannot start the video encoder", None
+        item = ()
+        try:
+            gen = self._open()
+            stage = "writing the video failed"
+            while (item := self._queue.get()) is not None:
+                frame, count = item
+                for _ in range(count):
+                    gen.send(frame)
+            stage = "finishing the video failed"
+            gen.close()
+        except Exception as exc:  # noqa: BLE001 - ffmpeg's failures come as OSError, RuntimeError, BrokenPipe...
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            self.error = ConfigError(f"{self.path}: {stage} ({first})")
+            while item is not None:     # keep draining so that the loop never blocks on a full queue
+                item = self._queue.get()
+
+    def put(self, frame: np.ndarray, count: int) -> None:
+        if self.error is None and self._thread.is_alive():
+            self._queue.put((frame.copy(), count))
+
+    def close(self) -> None:
+        """Wait for every queued frame to be encoded; the encoder's error, if any, as a ConfigError."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
 
 
 class VideoRecorder:
@@ -324,6 +586,12 @@ class VideoRecorder:
     ``fps``) writes the current image for each of them, so the video always runs at
     simulated speed. ``close(final_data=data)`` adds the frames up to the run's end:
     a run of T seconds then has ``ceil(T * fps)`` frames.
+
+    The overview's walls, floor and static obstacles are rendered once (MuJoCo, static
+    category only); each frame copies that image and draws the moving parts on it in
+    numpy (:class:`Projection` of the overview camera). The chase view is rendered by
+    MuJoCo every ``chase_every`` frames at ``1 / chase_scale`` of its size and scaled up by
+    pixel repetition; frames in between repeat it. Encoding runs in a thread.
 
     The model's ``vis.global_.offwidth`` / ``offheight`` are raised to the requested
     size when smaller (a visual setting, no effect on physics); ConfigError for a
@@ -353,20 +621,13 @@ class VideoRecorder:
         g.offwidth = max(int(g.offwidth), params.width)
         g.offheight = max(int(g.offheight), params.height)
         budget = params.max_plan_segments + params.max_trail_segments
-        max_geom = int(model.ngeom + model.nsite + model.ncam + model.nlight + 2 * model.nbody + 200 + budget)
-        samples = int(model.vis.quality.offsamples)
-        model.vis.quality.offsamples = params.multisamples
-        try:
-            self._renderer = mujoco.Renderer(model, height=params.height, width=params.width, max_geom=max_geom)
-        except Exception as exc:  # the GL layer raises assorted types (ImportError, RuntimeError, GLError)
-            gl = os.environ.get("MUJOCO_GL", "") or "unset"
-            raise ConfigError(f"offscreen rendering is unavailable (MUJOCO_GL={gl}: {str(exc).splitlines()[0]}); "
-                              "set MUJOCO_GL=egl (or osmesa) before Python starts, or call "
-                              "gpp_sim.video.ensure_gl_backend() before importing mujoco") from None
-        finally:
-            model.vis.quality.offsamples = samples  # read once, when the GL context was made
-        self._scene = self._renderer.scene
-        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(params.shadows)
+        self._max_geom = int(model.ngeom + model.nsite + model.ncam + model.nlight + 2 * model.nbody + 200 + budget)
+        self._views = views
+        self._chase = None
+        if "tracking" in views:
+            s = params.chase_scale
+            self._chase = self._renderer(params.width // s, params.height // s)
+            self._chase.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(params.shadows)
         self._geom_type = mujoco.mjtGeom.mjGEOM_LINE if params.line_style == "line" else mujoco.mjtGeom.mjGEOM_CAPSULE
         self._eye = np.eye(3).ravel()
         self._zero = np.zeros(3)
@@ -377,13 +638,55 @@ class VideoRecorder:
         self._trail_done = np.zeros((0, 2))   # simplified trail up to raw point self._trail_j
         self._trail_j = 0
         self._frame = np.empty((params.height, params.frame_size[0], 3), dtype=np.uint8)
-        self._views = views
-        self._renders = 0
+        self._background: np.ndarray | None = None     # the overview's static scene, rendered once
+        self._moving: _MovingParts | None = None
+        self._chase_frame = -1         # frame index of the chase view's last render
+        self.chase_renders = 0
         self._hud = _Hud(model, params) if params.overlay else None
-        self._writer = None
+        self._encoder: _Encoder | None = None
         self._next = 0               # index of the next frame to write
         self.frames = 0
         self._closed = False
+
+    def _renderer(self, width: int, height: int):
+        """A MuJoCo Renderer of ``width`` x ``height`` without MSAA and with the floor's rendering grid
+        at ``floor_grid_m`` (MuJoCo draws a plane as quads of its third size, 5 cm in the generated
+        worlds: hundreds of thousands of quads that cost most of the frame and show nothing more;
+        the grid is read when the GL context is made, so the model's values are restored after and
+        :meth:`_match_planes` gives the scene's plane geoms the same size, which places their texture)."""
+        mj, model, p = self._mj, self.model, self.params
+        planes = np.flatnonzero(model.geom_type == mj.mjtGeom.mjGEOM_PLANE)
+        grid = model.geom_size[planes, 2].copy()
+        samples = int(model.vis.quality.offsamples)
+        model.vis.quality.offsamples = p.multisamples
+        if p.floor_grid_m > 0:
+            model.geom_size[planes, 2] = np.maximum(grid, p.floor_grid_m)
+        try:
+            return mj.Renderer(model, height=height, width=width, max_geom=self._max_geom)
+        except Exception as exc:  # the GL layer raises assorted types (ImportError, RuntimeError, GLError)
+            gl = os.environ.get("MUJOCO_GL", "") or "unset"
+            raise ConfigError(f"offscreen rendering is unavailable (MUJOCO_GL={gl}: {str(exc).splitlines()[0]}); "
+                              "set MUJOCO_GL=egl (or osmesa) before Python starts, or call "
+                              "gpp_sim.video.ensure_gl_backend() before importing mujoco") from None
+        finally:
+            model.vis.quality.offsamples = samples
+            model.geom_size[planes, 2] = grid
+
+    def _match_planes(self, scene) -> None:
+        """Give the scene's plane geoms the rendering grid their GL meshes were made with."""
+        grid = self.params.floor_grid_m
+        if grid <= 0:
+            return
+        plane = self._mj.mjtGeom.mjGEOM_PLANE
+        for i in range(scene.ngeom):
+            g = scene.geoms[i]
+            if g.type == plane and g.size[2] < grid:
+                g.size[2] = grid
+
+    @property
+    def _scene(self):
+        """The chase view's MuJoCo scene (None without a chase view)."""
+        return None if self._chase is None else self._chase.scene
 
     def set_goal(self, goal, tolerance: float) -> None:
         """The goal (x, y[, yaw]) and its xy tolerance, for the overlay's distance and status."""
@@ -435,6 +738,8 @@ class VideoRecorder:
         kind, width = self._geom_type, self.params.line_width
         if kind == mj.mjtGeom.mjGEOM_CAPSULE:
             width = 0.5 * width  # connector width of a capsule is its radius
+        else:
+            width = max(1.0, width / self.params.chase_scale)   # pixels of the smaller render
         base = sc.ngeom
         geoms = sc.geoms
         for i in range(n):
@@ -443,17 +748,44 @@ class VideoRecorder:
             mj.mjv_connector(g, kind, width, pts[i], pts[i + 1])
         sc.ngeom = base + n
 
+    def _overview_background(self, data, cid: int) -> np.ndarray:
+        """The overview camera's image of the static scene (world-body geoms: floor, walls, obstacles)."""
+        mj, p = self._mj, self.params
+        r = self._renderer(p.width, p.height)
+        try:
+            r.scene.flags[mj.mjtRndFlag.mjRND_SHADOW] = bool(p.shadows)
+            cam = mj.MjvCamera()
+            cam.type = mj.mjtCamera.mjCAMERA_FIXED
+            cam.fixedcamid = cid
+            mj.mjv_updateScene(self.model, data, mj.MjvOption(), None, cam, mj.mjtCatBit.mjCAT_STATIC, r.scene)
+            self._match_planes(r.scene)
+            return r.render().copy()
+        finally:
+            r.close()
+
     def _render_views(self, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> np.ndarray:
-        w = self.params.width
-        self._renders += 1
+        p = self.params
+        w = p.width
         for j, cid in enumerate(self._cam_ids):
-            if (len(self._cam_ids) > 1 and self._views[j] == "overview" and self._renders > 1
-                    and (self._renders - 1) % self.params.overview_every):
-                continue        # the whole-map view costs most (every wall in sight): kept from its last render
-            self._renderer.update_scene(data, camera=cid)
+            view = self._frame[:, j * w:(j + 1) * w]
+            if self._views[j] == "overview":
+                if self._background is None:
+                    self._background = self._overview_background(data, cid)
+                    self._moving = _MovingParts(self.model, p, Projection.of_camera(self.model, data, cid, w, p.height))
+                view[...] = self._background
+                self._moving.draw(view, data, plan_pts, trail_pts)
+                continue
+            if p.chase_every > 1 and self._chase_frame >= 0 and self._next - self._chase_frame < p.chase_every:
+                continue        # the chase view is kept from its last render
+            self._chase_frame = self._next
+            self.chase_renders += 1
+            self._chase.update_scene(data, camera=cid)
+            self._match_planes(self._chase.scene)
             self._add_polyline(plan_pts, self._plan_rgba)
             self._add_polyline(trail_pts, self._trail_rgba)
-            self._renderer.render(out=self._frame[:, j * w:(j + 1) * w])
+            small = self._chase.render()
+            s = p.chase_scale
+            view[...] = small if s == 1 else small.repeat(s, axis=0).repeat(s, axis=1)
         return self._frame
 
     def render(self, data, *, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> np.ndarray:
@@ -476,30 +808,10 @@ class VideoRecorder:
         return frame
 
     # ------------------------------------------------------------ output
-    def _open_writer(self):
-        import imageio_ffmpeg
-
-        p = self.params
-        w, h = p.frame_size
-        try:
-            gen = imageio_ffmpeg.write_frames(
-                str(self.path), (w, h), pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=p.fps, codec=p.codec,
-                quality=None, macro_block_size=2, ffmpeg_log_level="error",
-                output_params=["-crf", str(p.crf), "-preset", p.preset]
-                + (["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []))
-            gen.send(None)  # start ffmpeg
-        except (OSError, RuntimeError) as exc:
-            raise ConfigError(f"{self.path}: cannot start the video encoder ({exc})") from None
-        return gen
-
     def _write(self, frame: np.ndarray, count: int) -> None:
-        if self._writer is None:
-            self._writer = self._open_writer()
-        try:
-            for _ in range(count):
-                self._writer.send(frame)
-        except (OSError, RuntimeError) as exc:
-            raise ConfigError(f"{self.path}: writing the video failed ({exc})") from None
+        if self._encoder is None:
+            self._encoder = _Encoder(self.path, self.params)
+        self._encoder.put(frame, count)
         self.frames += count
 
     def _due_count(self, t: float, *, inclusive: bool) -> int:
@@ -507,10 +819,7 @@ class VideoRecorder:
         return max(0, self._last_frame(t, inclusive=inclusive) + 1 - self._next)
 
     def capture(self, data, *, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> int:
-        """Render ``data`` (plan and trail drawn in the scene) for every frame due by ``data.time``.
-
-        Returns the number of frames written (0 when none is due).
-        """
+        """Render ``data`` for every frame due by ``data.time``; the number of frames written (0: none due)."""
         if self._closed:
             raise RuntimeError("VideoRecorder is closed")
         n = self._due_count(data.time, inclusive=True)
@@ -522,10 +831,11 @@ class VideoRecorder:
         return n
 
     def close(self, *, final_data=None, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> int:
-        """Finish the file; returns the number of frames written. Idempotent.
+        """Finish the file (waits for the encoder); returns the number of frames written. Idempotent.
 
         With ``final_data`` (the run's last state), frames due before its time that
-        the loop did not reach are rendered from it first.
+        the loop did not reach are rendered from it first. An encoder failure is raised
+        here as a ConfigError.
         """
         if self._closed:
             return self.frames
@@ -535,16 +845,12 @@ class VideoRecorder:
                 if n:
                     self._write(self.render(final_data, plan_xy=plan_xy, trail_xy=trail_xy), n)
                     self._next += n
-            if self._writer is None and self.frames == 0:
-                pass  # nothing rendered: no file
-            elif self._writer is not None:
-                try:
-                    self._writer.close()
-                except (OSError, RuntimeError) as exc:
-                    raise ConfigError(f"{self.path}: finishing the video failed ({exc})") from None
+            if self._encoder is not None:
+                self._encoder.close()
         finally:
-            self._writer = None
-            self._renderer.close()
+            self._encoder = None
+            if self._chase is not None:
+                self._chase.close()
             self._closed = True
         return self.frames
 

@@ -49,6 +49,10 @@ WALL_GROUP = 1
 WALL_PREFIX = "wall_"
 FLOOR_GEOM = "floor"
 OVERVIEW_CAMERA = "overview"
+#: materials of the things a map does not hold (the video's legend uses the same colours);
+#: people are purple, apart from the plan's blue and the walls' blue-grey
+OBSTACLE_RGBA = (0.85, 0.45, 0.1, 1.0)
+PERSON_RGBA = (0.7, 0.2, 0.8, 1.0)
 UNKNOWN_POLICIES = ("wall", "free")
 GENERATOR_VERSION = 2
 
@@ -437,8 +441,8 @@ def world_xml(occ: "OccupancyMap", params: WorldParams = WorldParams(), *, robot
         ' width="512" height="512"/>',
         '    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true"/>',
         '    <material name="wall" rgba="0.45 0.5 0.6 1"/>',
-        '    <material name="obstacle" rgba="0.85 0.45 0.1 1"/>',
-        '    <material name="actor" rgba="0.2 0.6 0.9 1"/>',
+        f'    <material name="obstacle" rgba="{" ".join(_f(c) for c in OBSTACLE_RGBA)}"/>',
+        f'    <material name="actor" rgba="{" ".join(_f(c) for c in PERSON_RGBA)}"/>',
         "  </asset>",
         "  <worldbody>",
         '    <light name="sun" directional="true" castshadow="false" pos="0 0 10" dir="0.3 0.2 -1"'

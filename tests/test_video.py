@@ -125,33 +125,150 @@ def test_slow_caller_gets_repeated_frames_and_final_frames(model, tmp_path):
     assert sum(1 for _ in iio.imiter(path)) == 60
 
 
-def test_plan_and_trail_drawn_as_scene_geoms(model, tmp_path):
-    video = VideoRecorder(model, tmp_path / "p.mp4", params=VideoParams(camera="overview", **SMALL))
+def test_chase_view_draws_plan_and_trail_as_scene_geoms(model, tmp_path):
+    video = VideoRecorder(model, tmp_path / "p.mp4", params=VideoParams(camera="tracking", **SMALL))
     data = fresh(model)
     mujoco.mj_forward(model, data)
-    y = 2.0
-    plan = np.column_stack([np.linspace(0.5, 3.5, 2000), np.full(2000, y)])
+    plan = np.column_stack([np.linspace(0.5, 3.5, 2000), np.full(2000, 1.0)])
+    trail = np.column_stack([np.linspace(0.5, 1.0, 50), np.full(50, 0.9)])
     bare = video.render(data).copy()
     n_bare = video._scene.ngeom
     drawn = video.render(data, plan_xy=plan).copy()
     n_plan = video._scene.ngeom
-    trail = np.column_stack([np.linspace(0.5, 3.5, 50), np.full(50, 0.5)])
-    both = video.render(data, plan_xy=plan, trail_xy=trail).copy()
+    video.render(data, plan_xy=plan, trail_xy=trail)
     assert n_plan - n_bare == 1                                          # a straight plan simplifies to one segment
     assert video._scene.ngeom - n_plan == 49                             # trail: 49 segments, not thinned
-    w, hgt = SMALL["width"], SMALL["height"]
-    on = project(model, data, OVERVIEW_CAMERA, (2.0, y, 0.01), w, hgt)
-    off = project(model, data, OVERVIEW_CAMERA, (2.0, y + 0.6, 0.01), w, hgt)
-    blue = np.array(video.params.plan_rgba[:3]) * 255
-    d_on = np.abs(drawn[on[1] - 1:on[1] + 2, on[0]].astype(float) - bare[on[1] - 1:on[1] + 2, on[0]]).sum(axis=1)
-    assert d_on.max() > 60
-    assert np.array_equal(drawn[off[1], :], bare[off[1], :])           # nothing drawn away from the line
-    px = drawn[on[1] - 1:on[1] + 2, on[0]].astype(float)
-    assert np.abs(px - blue).sum(axis=1).min() < np.abs(bare[on[1], on[0]] - blue).sum()
-    t_on = project(model, data, OVERVIEW_CAMERA, (2.0, 0.5, 0.01), w, hgt)
-    assert np.abs(both[t_on[1] - 1:t_on[1] + 2, t_on[0]].astype(float)
-                  - drawn[t_on[1] - 1:t_on[1] + 2, t_on[0]]).sum(axis=1).max() > 60
+    assert video.chase_renders == 3 and not np.array_equal(bare, drawn)
     video.close()
+
+
+def pixel(proj_or_args, xyz):
+    """Pixel (col, row) that holds the projection of ``xyz``: pixel i covers [i, i + 1)."""
+    model, data, w, h = proj_or_args
+    cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, OVERVIEW_CAMERA)
+    pos, rot = data.cam_xpos[cid], data.cam_xmat[cid].reshape(3, 3)
+    pc = rot.T @ (np.asarray(xyz, dtype=float) - pos)
+    f = 0.5 * h / math.tan(math.radians(model.cam_fovy[cid]) / 2)
+    return int(math.floor(0.5 * w + f * pc[0] / -pc[2])), int(math.floor(0.5 * h - f * pc[1] / -pc[2]))
+
+
+def test_overview_overlays_at_the_projected_pixels_in_the_written_video(model, tmp_path):
+    """Issue 25: the overview is a static image plus numpy overlays; read back from the MP4, the plan's
+    colour lies at the pixels the camera's pinhole puts a plan point on, the robot marker on the robot."""
+    w, h = SMALL["width"], SMALL["height"]
+    params = VideoParams(camera="overview", line_width=7.0, crf=8, robot_marker_px=6.0, **SMALL)
+    path = tmp_path / "o.mp4"
+    video = VideoRecorder(model, path, params=params)
+    data = fresh(model)
+    RobotHandles.from_model(model).set_pose(model, data, 3.0, 3.5, 0.0)
+    mujoco.mj_forward(model, data)
+    plan = np.array([[0.8, 2.0], [3.6, 2.0]])
+    trail = np.array([[0.8, 0.8], [3.6, 0.8]])
+    frame = video.render(data, plan_xy=plan, trail_xy=trail).copy()
+    video._write(frame, 3)
+    video._next = 3
+    video.close()
+    back = np.stack(list(iio.imiter(path)))
+    assert back.shape == (3, h, w, 3)
+    args = (model, data, w, h)
+    c, r = pixel(args, (2.0, 2.0, 0.0))
+    assert tuple(frame[r, c]) == tuple(int(round(255 * v)) for v in params.plan_rgba[:3])   # exact before encoding
+    plan_rgb = np.array(params.plan_rgba[:3]) * 255
+    trail_rgb = np.array(params.trail_rgba[:3]) * 255
+    robot_rgb = np.array(params.robot_rgba[:3]) * 255
+    assert np.abs(back[1, r, c] - plan_rgb).max() < 40
+    c2, r2 = pixel(args, (2.0, 2.6, 0.0))                    # 0.6 m off the line: the floor, not the plan
+    assert np.abs(back[1, r2, c2] - plan_rgb).max() > 80
+    ct, rt = pixel(args, (2.0, 0.8, 0.0))
+    assert np.abs(back[1, rt, ct] - trail_rgb).max() < 40
+    cr, rr = pixel(args, (3.0, 3.5, 0.0))
+    rr += 3                                                  # beside the heading tick drawn from the centre
+    assert np.abs(back[1, rr, cr] - robot_rgb).max() < 40
+    cf, rf = pixel(args, (1.5, 3.5, 0.0))                    # where the robot is not
+    assert np.abs(back[1, rf, cf] - robot_rgb).max() > 80
+
+
+def test_overview_background_matches_a_full_render_away_from_the_robot(model, tmp_path):
+    """The static scene rendered once equals MuJoCo's full render of the overview but for the robot."""
+    w, h = SMALL["width"], SMALL["height"]
+    video = VideoRecorder(model, tmp_path / "b.mp4", params=VideoParams(camera="overview", **SMALL))
+    data = fresh(model)
+    mujoco.mj_forward(model, data)
+    video.render(data)
+    background = video._background
+    samples = model.vis.quality.offsamples
+    model.vis.quality.offsamples = video.params.multisamples      # as the video renders (no MSAA)
+    try:
+        with mujoco.Renderer(model, height=h, width=w) as r:
+            r.update_scene(data, camera=OVERVIEW_CAMERA)
+            full = r.render()
+    finally:
+        model.vis.quality.offsamples = samples
+    x, y = data.xpos[RobotHandles.from_model(model).base_body, :2]
+    c, rr = pixel((model, data, w, h), (x, y, 0.0))
+    away = np.ones((h, w), dtype=bool)
+    away[max(rr - 12, 0):rr + 13, max(c - 12, 0):c + 13] = False
+    diff = np.abs(background.astype(int) - full.astype(int)).max(axis=2)
+    assert diff[away].max() <= 2 and diff[away].mean() < 0.05
+    assert diff[~away].max() > 40                            # the robot is in the full render, not in the background
+    video.close()
+
+
+def test_chase_view_renders_every_kth_frame_and_the_overview_every_frame(model, tmp_path):
+    video = VideoRecorder(model, tmp_path / "e.mp4",
+                          params=VideoParams(camera="both", chase_every=3, chase_scale=2, **SMALL))
+    data = fresh(model)
+    h = RobotHandles.from_model(model)
+    w = SMALL["width"]
+    frames = []
+    for k in range(4):
+        h.set_pose(model, data, 1.0 + 0.3 * k, 1.0, 0.0)
+        mujoco.mj_forward(model, data)
+        data.time = k / 30
+        frames.append(video.render(data).copy())
+        video._next += 1
+    chase = [f[:, :w] for f in frames]
+    assert video.chase_renders == 2
+    assert np.array_equal(chase[0], chase[1]) and np.array_equal(chase[0], chase[2])
+    assert not np.array_equal(chase[2], chase[3])
+    assert np.array_equal(chase[3][0::2, 0::2], chase[3][1::2, 1::2])   # rendered at half size, pixels repeated
+    over = [f[:, w:] for f in frames]
+    assert all(not np.array_equal(over[k], over[k + 1]) for k in range(3))  # the robot marker moves each frame
+    video.close()
+
+
+def test_people_drawn_in_their_colour_and_named_in_the_legend(tmp_path):
+    """A person was a cyan dot with no legend entry; now the overview marks each in the people's colour."""
+    from gpp_sim.obstacles import Actor
+    from gpp_sim.world import PERSON_RGBA
+
+    occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
+    m = build_world_model(occ, start=START, actors=[Actor(radius=0.25, speed=0.5, waypoints=((2.5, 3.0), (3.5, 3.0)))])
+    params = VideoParams(camera="overview", overlay=True, **SMALL)
+    video = VideoRecorder(m, tmp_path / "a.mp4", params=params)
+    data = fresh(m)
+    mujoco.mj_forward(m, data)
+    frame = video.render(data).copy()
+    purple = tuple(int(round(255 * v)) for v in PERSON_RGBA[:3])
+    assert params.person_rgba == PERSON_RGBA
+    c, r = pixel((m, data, SMALL["width"], SMALL["height"]), (2.5, 3.0, 0.0))
+    assert tuple(frame[r, c]) == purple
+    labels = [e[0] for e in video._hud.legend()]
+    assert labels == ["plan", "trail", "robot", "person", "obstacle"]
+    box = frame[:video._hud.line_h * 8, :SMALL["width"]]
+    assert (box == purple).all(axis=2).sum() > 20           # the legend's person swatch
+    video.close()
+
+
+def test_an_encoder_failure_surfaces_at_close_not_during_the_run(model, tmp_path):
+    path = tmp_path / "bad.mp4"
+    video = VideoRecorder(model, path, params=VideoParams(camera="tracking", codec="no_such_codec", width=64, height=48))
+    data = fresh(model)
+    drive(model, data, 0.5, video=video)                     # the loop is never stopped by the encoder
+    assert video.frames == 15
+    with pytest.raises(ConfigError, match=r"bad.mp4: writing the video failed \(\[Errno 32\] Broken pipe\)$"):
+        video.close()
+    assert video.close() == 15                               # idempotent after the failure
 
 
 def test_thin_polyline():
@@ -292,19 +409,3 @@ def test_overlay_writes_the_run_state_and_counts_replans(model, tmp_path):
     assert video._hud.lines(data)[-1] == "replans 1"
     video.close()
     plain.close()
-
-
-def test_overview_every_reuses_the_overview_between_renders(model, tmp_path):
-    video = VideoRecorder(model, tmp_path / "e.mp4", params=VideoParams(camera="both", overview_every=3, **SMALL))
-    data = fresh(model)
-    h = RobotHandles.from_model(model)
-    w = SMALL["width"]
-    frames = []
-    for k in range(4):
-        h.set_pose(model, data, 1.0 + 0.3 * k, 1.0, 0.0)
-        mujoco.mj_forward(model, data)
-        frames.append(video.render(data).copy())
-    over = [f[:, w:] for f in frames]
-    assert np.array_equal(over[0], over[1]) and np.array_equal(over[0], over[2]) and not np.array_equal(over[2], over[3])
-    assert not np.array_equal(frames[0][:, :w], frames[1][:, :w])     # the chase view follows every frame
-    video.close()

@@ -20,7 +20,7 @@
     <material name="floor" texture="grid" texrepeat="1 1" texuniform="true"/>
     <material name="wall" rgba="0.45 0.5 0.6 1"/>
     <material name="obstacle" rgba="0.85 0.45 0.1 1"/>
-    <material name="actor" rgba="0.2 0.6 0.9 1"/>
+    <material name="actor" rgba="0.7 0.2 0.8 1"/>
   </asset>
   <worldbody>
     <light name="sun" directional="true" castshadow="false" pos="0 0 10" dir="0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>

@@ -107,7 +107,7 @@ def _view_size(camera: str) -> dict:
     """Two views side by side at 480 x 360 each, the overview (which sees every wall box and costs
     about 3x the chase view) at every 6th frame (5 Hz): close to the cost of the former default,
     the chase view alone at 640 x 480, on the CPU renderer (scripts/bench_video_views.py)."""
-    return {"width": 480, "height": 360, "overview_every": 6} if camera == "both" else {}
+    return {"width": 480, "height": 360, "chase_every": 3, "chase_scale": 2} if camera == "both" else {}
 
 
 def execute(args) -> int:
