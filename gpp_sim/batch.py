@@ -144,8 +144,30 @@ def worker_cache() -> WorldCache | None:
     return cache
 
 
+#: the row's ``trajectory``: the run's (x, y) simplified to this many metres, at most this many points
+TRAJECTORY_TOLERANCE_M = 0.02
+TRAJECTORY_MAX_POINTS = 400
+
+
+def thinned_trajectory(traj, *, tolerance: float = TRAJECTORY_TOLERANCE_M,
+                       max_points: int = TRAJECTORY_MAX_POINTS) -> list[list[float]]:
+    """The (x, y) of a run's ``t, x, y, yaw`` trajectory, Ramer-Douglas-Peucker simplified to
+    ``tolerance`` and thinned to ``max_points``, in millimetres: small enough for a JSONL row,
+    close enough to draw the path the robot took (``batch --png``)."""
+    import numpy as np
+
+    from .video import simplify_polyline, thin_polyline
+
+    a = np.asarray(traj, dtype=np.float64)
+    if a.ndim != 2 or len(a) == 0:
+        return []
+    xy = thin_polyline(simplify_polyline(a[:, 1:3], tolerance), max_points - 1)
+    return np.round(xy, 3).tolist()
+
+
 def _base_row(s: Scenario, planner: str) -> dict[str, Any]:
-    return {"scenario_id": s.id, "map": s.map, "planner": planner, "start": list(s.start), "goal": list(s.goal)}
+    return {"scenario_id": s.id, "map": s.map, "planner": planner, "start": list(s.start), "goal": list(s.goal),
+            "obstacles": [o.to_json() for o in s.obstacles]}
 
 
 def error_row(s: Scenario, error: str, error_type: str, *, planner: str | None = None,
@@ -218,6 +240,7 @@ def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache
     row["planned_goal"] = list(goal)
     res = result.to_json()
     row.update({k: res.get(k) for k in RUN_KEYS})
+    row["trajectory"] = thinned_trajectory(result.trajectory)
     if s.metric is not None:  # the challenge's own episode and score, from the trajectory
         row["metric"] = s.metric.of_run(result, s.start, s.goal)
     row.update(error=None, error_type=None)

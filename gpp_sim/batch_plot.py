@@ -1,9 +1,12 @@
 """``gpp-sim batch --png``: every run drawn on its map, coloured by status, beside a table of counts.
 
-One row of panels per map: the map (occupied black, unknown grey) with each run as
-a line from its start (dot) to its goal (cross) in its status colour, and a table
-of the map's runs per status with the success rate. Rows are the results file's
-run objects (``map``, ``start``, ``goal``, ``status``, ``scenario_id``).
+One row of panels per map: the map (occupied black, unknown grey), the scenarios' obstacles
+(orange, as in the world and the video), each run's trajectory (the row's thinned
+``trajectory``) from its start (dot) towards its goal (cross) in its status colour, and a
+table of the map's runs per status with the success rate. Rows are the results file's run
+objects (``map``, ``start``, ``goal``, ``status``, ``scenario_id``, ``trajectory``,
+``obstacles``); a row without a trajectory (an error row, an older file) gets its start and
+goal marks only, never a line that would cross walls.
 """
 
 from __future__ import annotations
@@ -33,6 +36,39 @@ def status_counts(rows: Iterable[Mapping[str, Any]]) -> dict[str, int]:
     return counts
 
 
+def draw_runs(ax, rows: Iterable[Mapping[str, Any]]) -> None:
+    """Draw the rows' obstacles (each distinct one once) and their runs on a matplotlib axes."""
+    from matplotlib.patches import Polygon
+
+    from .obstacles import Obstacle
+    from .world import OBSTACLE_RGBA
+
+    rows = list(rows)
+    seen = set()
+    for r in rows:
+        for k, entry in enumerate(r.get("obstacles") or ()):
+            key = repr(sorted(entry.items())) if isinstance(entry, dict) else repr(entry)
+            if key in seen:
+                continue
+            seen.add(key)
+            try:
+                ob = Obstacle.from_entry(dict(entry), f"row {r.get('scenario_id')} obstacle {k}")
+            except (ConfigError, TypeError, ValueError):
+                continue
+            ax.add_patch(Polygon(ob.polygon(), closed=True, facecolor=OBSTACLE_RGBA, edgecolor="black", lw=0.5,
+                                 zorder=2))
+    for r in rows:
+        colour = STATUS_COLOURS.get(str(r.get("status")), STATUS_COLOURS["error"])
+        s, g = r.get("start"), r.get("goal")
+        traj = r.get("trajectory") or []
+        if len(traj) >= 2:
+            ax.plot([p[0] for p in traj], [p[1] for p in traj], "-", color=colour, lw=1.0, alpha=0.8, zorder=3)
+        if s:
+            ax.plot([s[0]], [s[1]], "o", color=colour, ms=3, zorder=4)
+        if g:
+            ax.plot([g[0]], [g[1]], "x", color=colour, ms=5, zorder=4)
+
+
 def draw_batch(rows: Iterable[Mapping[str, Any]], out: str | Path, *, title: str | None = None) -> Path:
     """Write the figure to ``out`` (PNG); returns the path."""
     import matplotlib
@@ -60,14 +96,7 @@ def draw_batch(rows: Iterable[Mapping[str, Any]], out: str | Path, *, title: str
             ax.imshow(shade, origin="lower", cmap="gray", vmin=0, vmax=1, interpolation="nearest",
                       extent=(f.origin_x, f.origin_x + f.width * f.resolution,
                               f.origin_y, f.origin_y + f.height * f.resolution))
-        for r in rs:
-            colour = STATUS_COLOURS.get(str(r.get("status")), STATUS_COLOURS["error"])
-            s, g = r.get("start"), r.get("goal")
-            if not s or not g:
-                continue
-            ax.plot([s[0], g[0]], [s[1], g[1]], "-", color=colour, lw=1.0, alpha=0.8)
-            ax.plot([s[0]], [s[1]], "o", color=colour, ms=3)
-            ax.plot([g[0]], [g[1]], "x", color=colour, ms=5)
+        draw_runs(ax, rs)
         ax.set_title(Path(map_path).stem, fontsize=10)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")

@@ -197,6 +197,34 @@ def test_batch_png_draws_runs_by_status_beside_a_table(tmp_path):
     assert _has_colour(png, STATUS_COLOURS["timeout"]) == 0
 
 
+def test_batch_png_draws_each_run_along_its_trajectory_with_the_obstacles():
+    """Issue 25: runs were straight start-to-goal lines through walls and obstacles were left out."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from gpp_sim.batch_plot import draw_runs
+    from gpp_sim.obstacles import Obstacle
+
+    box = {"shape": "box", "pos": [3.0, 2.0], "size": [0.6, 0.4], "yaw": 0.5, "height": 0.5}
+    traj = [[1.0, 1.0], [1.0, 4.0], [6.5, 4.0]]
+    rows = [{"scenario_id": "a", "start": [1, 1, 0], "goal": [6.5, 4, 0], "status": "arrived", "trajectory": traj,
+             "obstacles": [box]},
+            {"scenario_id": "b", "start": [1, 1, 0], "goal": [6.5, 4, 0], "status": "arrived", "trajectory": traj,
+             "obstacles": [box]},
+            {"scenario_id": "c", "start": [1, 5, 0], "goal": [7, 1, 0], "status": "error", "obstacles": []}]
+    fig, ax = plt.subplots()
+    draw_runs(ax, rows)
+    paths = [ln.get_xydata().tolist() for ln in ax.lines if len(ln.get_xydata()) > 1]
+    assert paths == [traj, traj]                              # the trajectories, and no start-goal line for "c"
+    patches = [p for p in ax.patches if isinstance(p, Polygon)]
+    assert len(patches) == 1                                  # the same obstacle of two rows drawn once
+    expect = Obstacle.from_entry(box, "test").polygon()
+    assert np.allclose(patches[0].get_xy()[:len(expect)], expect)
+    plt.close(fig)
+
+
 def test_batch_cli_png_and_piped_progress(tmp_path, capsys):
     from gpp_sim.resources import maps_dir
 
@@ -211,6 +239,12 @@ def test_batch_cli_png_and_piped_progress(tmp_path, capsys):
     captured = capsys.readouterr()
     assert captured.err.splitlines()[0] == "batch: running 1 scenarios on 1 workers"
     assert _has_colour(tmp_path / "b.png", "#009E73") > 50
+    row = json.loads(out.read_text().splitlines()[1])
+    traj = np.asarray(row["trajectory"])
+    assert np.allclose(traj[0], [1.0, 1.0], atol=1e-3) and row["obstacles"] == []
+    length = float(np.hypot(*np.diff(traj, axis=0).T).sum())
+    # simplified within 2 cm of the run's path: a little shorter than what the robot travelled, never longer
+    assert row["travelled_m"] - 0.05 <= length <= row["travelled_m"] + 1e-6
 
 
 def test_result_scripts_exit_2_with_one_line_when_the_map_is_missing(root, tmp_path):

@@ -1,0 +1,71 @@
+"""Wall time of the README's default job (``gpp-sim run``: run.json, run.rrd and run.mp4) against
+the same run with ``--json -`` only, measured alternately in one invocation on the same machine.
+
+    python scripts/bench_default_job.py [--repeat 3] [--max-time S] [-- extra gpp-sim run options]
+
+Each repeat runs the headless job, then the default job into a temporary folder (order swapped on
+every other repeat, so a load that drifts weighs on both alike). Prints per pair the wall and CPU
+seconds (the child processes' user + system time, ffmpeg included) and their ratios, then the
+median, min and max of the ratios. Issue 25's target: wall ratio <= 4.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def timed(cmd: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s of the process and its children) of one command; exits on failure."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if res.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr.strip().splitlines()[-1:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def spread(name: str, xs: list[float]) -> str:
+    return f"{name}: median {statistics.median(xs):.2f}, min {min(xs):.2f}, max {max(xs):.2f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--max-time", type=float, help="simulated-time limit passed to both runs")
+    ap.add_argument("extra", nargs="*", help="more gpp-sim run options for both runs")
+    args = ap.parse_args()
+    base = [sys.executable, "-m", "gpp_sim", "run", *args.extra]
+    if args.max_time:
+        base += ["--max-time", str(args.max_time)]
+    walls, cpus = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.repeat):
+            jobs = {"json": base + ["--json", "-"], "video": base + ["--out-dir", str(Path(tmp) / f"r{k}")]}
+            order = ("json", "video") if k % 2 == 0 else ("video", "json")
+            got = {name: timed(jobs[name]) for name in order}
+            (wj, cj), (wv, cv) = got["json"], got["video"]
+            walls.append(wv / wj)
+            cpus.append(cv / cj)
+            print(f"repeat {k}: --json - {wj:6.1f} s wall {cj:6.1f} s CPU | default job (video + rrd) "
+                  f"{wv:6.1f} s wall {cv:6.1f} s CPU | ratio wall {wv / wj:.2f}, CPU {cv / cj:.2f}", flush=True)
+    print(spread("wall ratio (default job / --json -)", walls))
+    print(spread("CPU ratio  (default job / --json -)", cpus))
+    print(f"load average now: {' '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs")
+
+
+if __name__ == "__main__":
+    main()
