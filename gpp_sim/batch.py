@@ -184,6 +184,15 @@ def error_row(s: Scenario, error: str, error_type: str, *, planner: str | None =
 
 
 def run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache | None = None) -> dict[str, Any]:
+    """:func:`_run_scenario` with parameter warnings printed as one line each, naming the scenario
+    (a worker process has no CLI to format them)."""
+    from .config import one_line_warnings
+
+    with one_line_warnings(f"gpp-sim batch: scenario {s.id}"):
+        return _run_scenario(s, timeout=timeout, cache=cache)
+
+
+def _run_scenario(s: Scenario, *, timeout: float | None = None, cache: WorldCache | None = None) -> dict[str, Any]:
     """Run one scenario in this process and return its row; every failure becomes an error row.
 
     Parameters map to the simulator as in ``gpp-sim run``: the scenario's

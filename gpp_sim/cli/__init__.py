@@ -49,21 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     # the first word names the sub-command (the top level has no options but --help)
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
-    import warnings
+    from ..config import one_line_warnings
 
-    from ..config import ParameterWarning
-
-    def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, ParameterWarning):
-            print(f"gpp-sim {args.command}: warning: {message}", file=sys.stderr)
-        else:
-            previous(message, category, filename, lineno, file, line)
-
-    previous = warnings.showwarning
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", ParameterWarning)
-            warnings.showwarning = show
+        with one_line_warnings(f"gpp-sim {args.command}"):
             return int(args.execute(args) or 0)
     except InputError as exc:
         print(f"gpp-sim {args.command}: error: {_one_line(exc)}", file=sys.stderr)

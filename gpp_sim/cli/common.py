@@ -32,6 +32,13 @@ def output_path(value: str | None, option: str, *, suffixes: tuple[str, ...] | N
     return check_output_file(value, suffixes=suffixes, what=f"{option} file", example=example)
 
 
+def planner_names() -> str:
+    """The registered planners' names, for help texts (from the registry, so none is left out)."""
+    from ..planner import PLANNERS
+
+    return ", ".join(PLANNERS)
+
+
 def check_planner_name(name: str, option: str = "--planner") -> str:
     from ..nav2_params import did_you_mean
     from ..planner import PLANNERS

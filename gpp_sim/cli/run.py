@@ -3,12 +3,18 @@
 With no arguments it runs the project's default scenario (the first entry of
 ``maps/scenarios.yaml``, on the hospital-like map) and writes ``run.json``,
 ``run.rrd`` and ``run.mp4`` to ``gpp_sim_runs/<scenario id>/``, which it prints.
+
+Output files are written under ``<name>.in-progress<suffix>`` beside their final names and
+moved into place together when the run ends, so a folder never mixes one run's JSON with
+another's video. A run cut short (Ctrl-C, an error) keeps what it wrote as
+``<name>.partial<suffix>``; a run refused before driving leaves no folder it created.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from types import SimpleNamespace
@@ -17,7 +23,7 @@ from ..errors import ConfigError, InputError
 from ..resources import maps_dir
 from ..scenarios import Scenario, load_scenarios
 from ..sim import SimWorld, check_pose_on_map, run  # imports mujoco lazily, after MUJOCO_GL is chosen
-from .common import check_planner_name, load_cli_config, one_of, output_path, resolve_map_arg, say
+from .common import check_planner_name, load_cli_config, one_of, output_path, planner_names, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
 HELP = "closed-loop run in MuJoCo: plan, follow with Regulated Pure Pursuit, check arrival"
@@ -31,7 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--goal", nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad; yaw default 0)")
     p.add_argument("--scenario", help="scenario YAML (runs the entry chosen by --id, else the first)")
     p.add_argument("--id", help="scenario id within --scenario")
-    p.add_argument("--planner", help="planner name (gpp, astar-pf, relaxed-astar, navfn, wavefront)")
+    p.add_argument("--planner", help=f"planner name ({planner_names()})")
     p.add_argument("--params", help="parameter YAML: a Nav2 nav2_params.yaml (controller_server, planner_server, "
                                     "global_costmap, ...) or a flat mapping of parameter names")
     p.add_argument("--rrd", help="write a rerun recording here (open it with: rerun FILE.rrd)")
@@ -78,8 +84,69 @@ def _scenario(args) -> Scenario:
     raise ConfigError(f"{file}: no scenario with id {args.id!r} (ids: {', '.join(s.id for s in scenarios[:8])}...)")
 
 
+def _make_folder(folder: Path) -> list[Path]:
+    """Create ``folder`` (and missing parents); the folders created, deepest first."""
+    from ..config import file_in_the_way
+
+    blocker = file_in_the_way(folder)
+    if blocker is not None:
+        raise ConfigError(f"cannot create output folder {folder}: {blocker} is a file, not a folder")
+    missing = [a for a in (folder, *folder.parents) if not a.exists()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create output folder {folder} ({exc.strerror or exc})") from None
+    return missing
+
+
+def _remove_folders(created: list[Path]) -> None:
+    """Remove the folders this run created, deepest first, while they are empty."""
+    for folder in created:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
+def staged_name(path: Path, tag: str) -> Path:
+    """``run.mp4`` -> ``run.<tag>.mp4`` (the suffix kept: ffmpeg and rerun choose by it)."""
+    return path.with_name(f"{path.stem}.{tag}{path.suffix}")
+
+
+class StagedOutputs:
+    """Output files written under in-progress names, moved into place together by :meth:`commit`
+    or kept under ``.partial`` names by :meth:`keep_partial`."""
+
+    def __init__(self, finals):
+        self.pairs = [(Path(f), staged_name(Path(f), "in-progress")) for f in finals if f and f != "-"]
+
+    def staged(self, final) -> str | None:
+        if not final or final == "-":
+            return final
+        return str(next(tmp for f, tmp in self.pairs if f == Path(final)))
+
+    def commit(self) -> None:
+        for final, tmp in self.pairs:
+            if tmp.exists():
+                os.replace(tmp, final)
+
+    def discard(self) -> None:
+        """Remove the in-progress files of a run that never started driving."""
+        for _final, tmp in self.pairs:
+            tmp.unlink(missing_ok=True)
+
+    def keep_partial(self) -> list[Path]:
+        kept = []
+        for final, tmp in self.pairs:
+            if tmp.exists():
+                os.replace(tmp, staged_name(final, "partial"))
+                kept.append(staged_name(final, "partial"))
+        return kept
+
+
 def _outputs(args, scenario: Scenario):
-    """Every output checked (and the default folder made) before any work: (rrd, video, json, out_dir)."""
+    """Every output checked (and the default folder made) before any work: (rrd, video, json, out_dir,
+    the folders created)."""
     from ..video import CAMERAS, VIDEO_SUFFIXES
 
     one_of(args.camera, CAMERAS, "--camera")
@@ -87,36 +154,55 @@ def _outputs(args, scenario: Scenario):
         raise ConfigError(f"--max-time must be a number of seconds > 0, got {args.max_time}")
     outputs_given = any((args.rrd, args.video, args.json, args.rerun_connect))
     out_dir = None
+    created: list[Path] = []
     rrd, video_path, json_path = args.rrd, args.video, args.json
     if not outputs_given or args.out_dir:
         out_dir = Path(args.out_dir) if args.out_dir else DEFAULT_OUT / scenario.id
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ConfigError(f"cannot create output folder {out_dir} ({exc.strerror or exc})") from None
+        created = _make_folder(out_dir)
         rrd = rrd or str(out_dir / "run.rrd")
         video_path = video_path or str(out_dir / "run.mp4")
         json_path = json_path or str(out_dir / "run.json")
-    output_path(json_path, "--json", example="run.json", stdout_ok=True)
-    output_path(rrd, "--rrd", suffixes=(".rrd",), example="run.rrd")
-    output_path(video_path, "--video", suffixes=VIDEO_SUFFIXES, example="run.mp4")
-    return rrd, video_path, json_path, out_dir
+    try:
+        output_path(json_path, "--json", example="run.json", stdout_ok=True)
+        output_path(rrd, "--rrd", suffixes=(".rrd",), example="run.rrd")
+        output_path(video_path, "--video", suffixes=VIDEO_SUFFIXES, example="run.mp4")
+    except BaseException:
+        _remove_folders(created)
+        raise
+    return rrd, video_path, json_path, out_dir, created
 
 
-def _view_size(camera: str) -> dict:
-    """Two views side by side at 480 x 360 each, the overview (which sees every wall box and costs
-    about 3x the chase view) at every 6th frame (5 Hz): close to the cost of the former default,
-    the chase view alone at 640 x 480, on the CPU renderer (scripts/bench_video_views.py)."""
-    return {"width": 480, "height": 360, "chase_every": 3, "chase_scale": 2} if camera == "both" else {}
+def _video_settings(camera: str) -> dict:
+    """The default job's video: 15 frames per second of simulated time, the chase view rendered at
+    5 Hz (every 3rd frame; "both": each view 480 x 360, the chase view rendered at half that and
+    scaled up), x264's ultrafast preset. On the CPU renderer this keeps the job a small multiple
+    of the same run without outputs (scripts/bench_default_job.py)."""
+    common = {"fps": 15, "chase_every": 3, "preset": "ultrafast"}
+    return {"width": 480, "height": 360, "chase_scale": 2, **common} if camera == "both" else common
+
+
+def _rtf_text(v: float) -> str:
+    """A real-time factor to two significant figures (0.71x, 0.049x, 1.9x), whole numbers from 10x."""
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{v:.0f}x" if v >= 9.95 else f"{v:.2g}x"
 
 
 def execute(args) -> int:
+    scenario = _scenario(args)
+    rrd, video_path, json_path, out_dir, created = _outputs(args, scenario)
+    try:
+        return _execute(args, scenario, rrd, video_path, json_path, out_dir)
+    except BaseException:
+        _remove_folders(created)   # only while empty: a refused run leaves no folder it made
+        raise
+
+
+def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> int:
     from ..map_edit import load_map
     from ..progress import Progress
     from ..goal_tolerance import planner_goal
 
-    scenario = _scenario(args)
-    rrd, video_path, json_path, out_dir = _outputs(args, scenario)
     to_stdout = json_path == "-"
     if args.planner:
         check_planner_name(args.planner)
@@ -150,16 +236,24 @@ def execute(args) -> int:
     check_pose_on_map(world, goal, "goal")
 
     logger = video = None
-    if rrd or args.rerun_connect:
-        from ..rerun_log import RerunLogger
-
-        logger = RerunLogger(rrd_path=rrd, connect=args.rerun_connect, recording_name=scenario.id)
+    staged = StagedOutputs((rrd, video_path, json_path))
     deferred: list[InputError] = []  # output problems met during the run: reported after it, other outputs kept
-    if video_path:
-        from ..video import VideoParams, VideoRecorder
+    try:
+        if rrd or args.rerun_connect:
+            from ..rerun_log import RerunLogger
 
-        video = VideoRecorder(world.scene_model, video_path, params=VideoParams(camera=args.camera, overlay=True, **_view_size(args.camera)))
-        video.set_goal(goal, config.goal_checker.xy_goal_tolerance)
+            logger = RerunLogger(rrd_path=staged.staged(rrd), connect=args.rerun_connect, recording_name=scenario.id)
+        if video_path:
+            from ..video import VideoParams, VideoRecorder
+
+            video = VideoRecorder(world.scene_model, staged.staged(video_path),
+                                  params=VideoParams(camera=args.camera, overlay=True, **_video_settings(args.camera)))
+            video.set_goal(goal, config.goal_checker.xy_goal_tolerance)
+    except BaseException:
+        if logger is not None:
+            logger.close()
+        staged.discard()
+        raise
 
     progress.stage(f"planning with {planner} and driving")
     import time
@@ -181,20 +275,30 @@ def execute(args) -> int:
 
         progress.update(done, text)
 
+    finished = False
     try:
-        result = run(world, scenario.start, goal, params=config.sim, planner_params=config.closed_loop_planner_params(),
-                     controller_params=config.controller.params, logger=logger, video=video,
-                     on_progress=None if progress.quiet else on_progress)
-        deferred.extend(result.output_errors)
+        try:
+            result = run(world, scenario.start, goal, params=config.sim,
+                         planner_params=config.closed_loop_planner_params(),
+                         controller_params=config.controller.params, logger=logger, video=video,
+                         on_progress=None if progress.quiet else on_progress)
+            deferred.extend(result.output_errors)
+            finished = True
+        finally:
+            progress.close()
+            if video is not None:
+                try:
+                    video.close()
+                except InputError as exc:
+                    deferred.append(exc)
+            if logger is not None:
+                logger.close()
     finally:
-        progress.close()
-        if video is not None:
-            try:
-                video.close()
-            except InputError as exc:
-                deferred.append(exc)
-        if logger is not None:
-            logger.close()
+        if not finished:
+            kept = staged.keep_partial()
+            if kept:
+                print(f"{scenario.id}: run cut short; partial outputs kept as {', '.join(map(str, kept))}",
+                      file=sys.stderr)
 
     doc = {"scenario_id": scenario.id, "map": scenario.map, "planner": planner,
            "start": list(scenario.start), "goal": list(scenario.goal), "planned_goal": list(goal),
@@ -205,12 +309,13 @@ def execute(args) -> int:
     if json_path == "-":
         print(text)
     elif json_path:
-        Path(json_path).write_text(text + "\n")
+        Path(staged.staged(json_path)).write_text(text + "\n")
+    staged.commit()     # the run's files replace the previous run's together
     if not to_stdout:       # with --json - stdout is the document and stderr stays for problems
         clearance = "n/a (no wall within reach)" if not math.isfinite(result.min_clearance_m) \
             else f"{result.min_clearance_m * 100:.1f} cm"
         print(f"{scenario.id}: {result.status} in {result.sim_time_s:.1f} s simulated "
-              f"({result.real_time_factor:.0f}x real time), plan {result.path_length_m:.2f} m, "
+              f"({_rtf_text(result.real_time_factor)} real time), plan {result.path_length_m:.2f} m, "
               f"final error {result.final_position_error_m * 100:.1f} cm, body clearance {clearance}")
         if "metric" in doc:
             m = doc["metric"]
