@@ -453,6 +453,8 @@ class _Hud:
         self.replans = 0
         self._last: tuple[float, float, float] | None = None    # t, x, y of the previous frame
         self._speed = 0.0
+        self._boxes: dict[int, np.ndarray] = {}
+        self._texts: dict[tuple[str, int, int], np.ndarray] = {}
 
     def legend(self) -> list[tuple[str, tuple[int, int, int], str]]:
         """(label, colour, mark) of each legend entry: ``line`` or ``disc``."""
@@ -478,40 +480,62 @@ class _Hud:
         out.append(f"replans {self.replans}")
         return out
 
-    def draw(self, frame: np.ndarray, data, views) -> None:
+    def _box(self, n_lines: int) -> np.ndarray:
+        """The text box with its legend drawn and the text rows blank (drawn once per line count)."""
         from PIL import Image, ImageDraw
 
         p = self.params
-        lines = self.lines(data)
         entries = self.legend()
         rows = (len(entries) + 1) // 2
         box_w = min(p.width, 11 * self.line_h)
-        box_h = min(p.height, self.line_h * (len(lines) + rows) + 8)
-        region = frame[:box_h, :box_w]
-        img = Image.fromarray(np.ascontiguousarray(region))
+        box_h = min(p.height, self.line_h * (n_lines + rows) + 8)
+        img = Image.new("RGB", (box_w, box_h), OUTLINE_RGB)
         d = ImageDraw.Draw(img)
-        d.rectangle((0, 0, box_w, box_h), fill=OUTLINE_RGB)
-        for i, text in enumerate(lines):
-            d.text((6, 3 + i * self.line_h), text, fill=(255, 255, 255), font=self.font)
         for k, (label, rgb, mark) in enumerate(entries):
-            y = 3 + (len(lines) + k // 2) * self.line_h + self.line_h // 2
+            y = 3 + (n_lines + k // 2) * self.line_h + self.line_h // 2
             x0 = 6 + (k % 2) * (box_w // 2)
             if mark == "line":
                 d.line((x0, y, x0 + 18, y), fill=rgb, width=3)
             else:
                 d.ellipse((x0 + 4, y - 5, x0 + 14, y + 5), fill=rgb)
             d.text((x0 + 22, y - self.line_h // 2), label, fill=(255, 255, 255), font=self.font)
-        region[...] = np.asarray(img)
+        return np.asarray(img)
+
+    def _text(self, text: str, width: int, height: int) -> np.ndarray:
+        """``text`` in white on the box colour, ``width`` x ``height`` pixels (kept for texts seen before:
+        most lines repeat from frame to frame, and drawing text is most of the overlay's cost)."""
+        key = (text, width, height)
+        out = self._texts.get(key)
+        if out is None:
+            from PIL import Image, ImageDraw
+
+            img = Image.new("RGB", (width, height), OUTLINE_RGB)
+            ImageDraw.Draw(img).text((6, 0), text, fill=(255, 255, 255), font=self.font)
+            out = np.asarray(img)
+            if len(self._texts) >= 512:
+                self._texts.clear()
+            self._texts[key] = out
+        return out
+
+    def draw(self, frame: np.ndarray, data, views) -> None:
+        p = self.params
+        lines = self.lines(data)
+        box = self._boxes.get(len(lines))
+        if box is None:
+            box = self._boxes[len(lines)] = self._box(len(lines))
+        bh, bw = box.shape[:2]
+        region = frame[:bh, :bw]
+        region[...] = box
+        for i, text in enumerate(lines):
+            y0 = 3 + i * self.line_h
+            rows = min(self.line_h, bh - y0)
+            if rows > 0:
+                region[y0:y0 + rows] = self._text(text, bw, self.line_h)[:rows]
         for j, name in enumerate(views):      # view labels, bottom left of each view
             label = "chase" if name == "tracking" else name
             lw, lh = 8 * len(label) + 12, self.line_h + 4
-            y0, x0 = p.height - lh, j * p.width
-            patch = frame[y0:, x0:x0 + lw]
-            img = Image.fromarray(np.ascontiguousarray(patch))
-            d = ImageDraw.Draw(img)
-            d.rectangle((0, 0, lw, lh), fill=OUTLINE_RGB)
-            d.text((6, 2), label, fill=(255, 255, 255), font=self.font)
-            patch[...] = np.asarray(img)
+            patch = frame[p.height - lh:, j * p.width:j * p.width + lw]
+            patch[...] = self._text(label, lw, lh)[:patch.shape[0], :patch.shape[1]]
 
 
 # ------------------------------------------------------------------ encoding off the loop's thread
