@@ -539,6 +539,37 @@ class _Hud:
 
 
 # ------------------------------------------------------------------ encoding off the loop's thread
+@njit(cache=True, nogil=True)
+def _rgb_to_yuv420(rgb, out):
+    """BT.601 limited-range YUV 4:2:0 planes of an H x W x 3 image (H, W even) into ``out``
+    (H * W * 3 / 2 bytes: Y, then U and V at half resolution from each 2 x 2 block's mean), the
+    conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it costs ffmpeg
+    about half its time per frame."""
+    h, w = rgb.shape[0], rgb.shape[1]
+    hw = h * w
+    q = (h // 2) * (w // 2)
+    for i in range(h):
+        for j in range(w):
+            r, g, b = rgb[i, j, 0], rgb[i, j, 1], rgb[i, j, 2]
+            out[i * w + j] = np.uint8(min(255.0, 16.5 + 0.256788 * r + 0.504129 * g + 0.097906 * b))
+    for i in range(h // 2):
+        for j in range(w // 2):
+            r = 0.0
+            g = 0.0
+            b = 0.0
+            for di in range(2):
+                for dj in range(2):
+                    r += rgb[2 * i + di, 2 * j + dj, 0]
+                    g += rgb[2 * i + di, 2 * j + dj, 1]
+                    b += rgb[2 * i + di, 2 * j + dj, 2]
+            r *= 0.25
+            g *= 0.25
+            b *= 0.25
+            k = i * (w // 2) + j
+            out[hw + k] = np.uint8(min(255.0, max(0.0, 128.5 - 0.148223 * r - 0.290993 * g + 0.439216 * b)))
+            out[hw + q + k] = np.uint8(min(255.0, max(0.0, 128.5 + 0.439216 * r - 0.367788 * g - 0.071427 * b)))
+
+
 class _Encoder:
     """H.264 encoding in a thread fed through a bounded queue, so the loop only copies each frame.
 
@@ -564,7 +595,7 @@ class _Encoder:
         p = self.params
         w, h = p.frame_size
         gen = imageio_ffmpeg.write_frames(
-            str(self.path), (w, h), pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=p.fps, codec=p.codec,
+            str(self.path), (w, h), pix_fmt_in="yuv420p", pix_fmt_out="yuv420p", fps=p.fps, codec=p.codec,
             quality=None, macro_block_size=2, ffmpeg_log_level="error",
             output_params=["-crf", str(p.crf), "-preset", p.preset]
             + (["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []))
@@ -577,10 +608,13 @@ class _Encoder:
         try:
             gen = self._open()
             stage = "writing the video failed"
+            w, h = self.params.frame_size
+            yuv = np.empty(w * h * 3 // 2, dtype=np.uint8)
             while (item := self._queue.get()) is not None:
                 frame, count = item
+                _rgb_to_yuv420(frame, yuv)
                 for _ in range(count):
-                    gen.send(frame)
+                    gen.send(yuv)
             stage = "finishing the video failed"
             gen.close()
         except Exception as exc:  # noqa: BLE001 - ffmpeg's failures come as OSError, RuntimeError, BrokenPipe...

@@ -3,10 +3,12 @@ the same run with ``--json -`` only, measured alternately in one invocation on t
 
     python scripts/bench_default_job.py [--repeat 3] [--max-time S] [-- extra gpp-sim run options]
 
-Each repeat runs the headless job, then the default job into a temporary folder (order swapped on
-every other repeat, so a load that drifts weighs on both alike). Prints per pair the wall and CPU
-seconds (the child processes' user + system time, ffmpeg included) and their ratios, then the
-median, min and max of the ratios. Issue 25's target: wall ratio <= 4.
+Each repeat runs the headless job, the same run writing only the .rrd, and the default job into a
+temporary folder (order reversed on every other repeat, so a load that drifts weighs on all
+alike). Prints per repeat the wall and CPU seconds (the child processes' user + system time,
+ffmpeg included) and the ratios to the headless run, then their median, min and max. Issue 25's
+target: default job / headless wall ratio <= 4. On a loaded machine wall time follows the load
+more than the job; the CPU ratio is the cost a fully busy machine would see.
 """
 
 from __future__ import annotations
@@ -51,19 +53,24 @@ def main() -> None:
     base = [sys.executable, "-m", "gpp_sim", "run", *args.extra]
     if args.max_time:
         base += ["--max-time", str(args.max_time)]
-    walls, cpus = [], []
+    ratios: dict[str, list[float]] = {"rrd wall": [], "rrd CPU": [], "default wall": [], "default CPU": []}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeat):
-            jobs = {"json": base + ["--json", "-"], "video": base + ["--out-dir", str(Path(tmp) / f"r{k}")]}
-            order = ("json", "video") if k % 2 == 0 else ("video", "json")
+            jobs = {"json": base + ["--json", "-"],
+                    "rrd": base + ["--json", "-", "--rrd", str(Path(tmp) / f"r{k}.rrd")],
+                    "default": base + ["--out-dir", str(Path(tmp) / f"r{k}")]}
+            order = list(jobs) if k % 2 == 0 else list(reversed(jobs))
             got = {name: timed(jobs[name]) for name in order}
-            (wj, cj), (wv, cv) = got["json"], got["video"]
-            walls.append(wv / wj)
-            cpus.append(cv / cj)
-            print(f"repeat {k}: --json - {wj:6.1f} s wall {cj:6.1f} s CPU | default job (video + rrd) "
-                  f"{wv:6.1f} s wall {cv:6.1f} s CPU | ratio wall {wv / wj:.2f}, CPU {cv / cj:.2f}", flush=True)
-    print(spread("wall ratio (default job / --json -)", walls))
-    print(spread("CPU ratio  (default job / --json -)", cpus))
+            wj, cj = got["json"]
+            line = [f"repeat {k}: --json - {wj:5.1f} s wall {cj:5.1f} s CPU"]
+            for name, label in (("rrd", ".rrd only"), ("default", "default job (video + rrd)")):
+                w, c = got[name]
+                ratios[f"{name} wall"].append(w / wj)
+                ratios[f"{name} CPU"].append(c / cj)
+                line.append(f"{label} {w:5.1f} s wall {c:5.1f} s CPU (x {w / wj:.2f} wall, x {c / cj:.2f} CPU)")
+            print(" | ".join(line), flush=True)
+    for key, xs in ratios.items():
+        print(spread(f"{key} ratio to --json -", xs))
     print(f"load average now: {' '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs")
 
 

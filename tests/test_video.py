@@ -409,3 +409,35 @@ def test_overlay_writes_the_run_state_and_counts_replans(model, tmp_path):
     assert video._hud.lines(data)[-1] == "replans 1"
     video.close()
     plain.close()
+
+
+def test_yuv420_conversion_matches_ffmpegs_own():
+    """The encoder thread converts frames itself; ffmpeg's swscale (rgb24 -> yuv420p) is the oracle."""
+    import imageio_ffmpeg
+
+    from gpp_sim.video import _rgb_to_yuv420
+
+    rng = np.random.default_rng(3)
+    h, w = 48, 64
+    rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    rgb[:16, :16] = (26, 115, 255)                              # flat patches: the plan's blue, white, black
+    rgb[16:32, :16] = 255
+    rgb[32:, :16] = 0
+    ours = np.empty(w * h * 3 // 2, dtype=np.uint8)
+    _rgb_to_yuv420(rgb, ours)
+    res = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                          "-s", f"{w}x{h}", "-i", "-", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
+                         input=rgb.tobytes(), capture_output=True, check=True)
+    theirs = np.frombuffer(res.stdout, dtype=np.uint8)
+    assert theirs.shape == ours.shape
+    diff = np.abs(ours.astype(int) - theirs.astype(int))
+    assert diff[:h * w].max() <= 1                               # luma
+    flat = np.zeros((h, w), dtype=bool)
+    flat[:, :16] = True
+    assert diff[:h * w][flat.ravel()].max() == 0                 # flat colours exactly as ffmpeg has them
+    flat_c = np.zeros((h // 2, w // 2), dtype=bool)
+    flat_c[1:7, 1:7] = flat_c[9:15, 1:7] = flat_c[17:23, 1:7] = True   # chroma samples inside the patches
+    u, v = diff[h * w:h * w + flat_c.size], diff[h * w + flat_c.size:]
+    assert u[flat_c.ravel()].max() <= 1 and v[flat_c.ravel()].max() <= 1
+    # on noise the two chroma filters differ (ffmpeg's is not a 2 x 2 mean), but not on average
+    assert abs(float(ours[h * w:].astype(int).mean() - theirs[h * w:].astype(int).mean())) < 1.0

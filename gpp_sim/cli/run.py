@@ -126,9 +126,13 @@ class StagedOutputs:
         return str(next(tmp for f, tmp in self.pairs if f == Path(final)))
 
     def commit(self) -> None:
+        """Move every file into place; a final name this run did not write (its writer failed, and
+        said so) loses the previous run's file rather than keep it beside this run's."""
         for final, tmp in self.pairs:
             if tmp.exists():
                 os.replace(tmp, final)
+            else:
+                final.unlink(missing_ok=True)
 
     def discard(self) -> None:
         """Remove the in-progress files of a run that never started driving."""
