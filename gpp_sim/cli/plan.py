@@ -14,12 +14,13 @@ HELP = "plan a global path from a start to a goal pose on a map"
 
 
 def add_parser(subparsers) -> None:
+    from .common import planner_names
+
     p = subparsers.add_parser("plan", help=HELP, description=HELP)
     p.add_argument("--map", required=True, help="ROS map YAML, MovingAI .map, or a project map name")
     p.add_argument("--start", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
     p.add_argument("--goal", required=True, nargs="+", type=float, metavar="V", help="X Y [YAW] (m, rad)")
-    p.add_argument("--planner", help="gpp, astar-pf, relaxed-astar, navfn, global-planner or wavefront (default: "
-                                     "the parameter file's planner, else gpp)")
+    p.add_argument("--planner", help=f"{planner_names()} (default: the parameter file's planner, else gpp)")
     p.add_argument("--params", help="parameter YAML: a Nav2 nav2_params.yaml (planner_server, global_costmap) "
                                     "or a flat mapping of parameter names")
     p.add_argument("--resolution", type=float, help="cell size for MovingAI maps (default 1 m)")
