@@ -765,7 +765,7 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
             if math.hypot(true_pose[0] - trail[-1][0], true_pose[1] - trail[-1][1]) > 0.02:
                 trail.append(true_pose[:2])
             try:
-                video.capture(world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=np.asarray(trail))
+                video.capture(world.render_data(data), plan_xy=navigator.poses[:, :2], trail_xy=trail)
             except InputError as exc:  # a failing video must not cost the run: report it after
                 result.output_errors.append(exc)
                 video = None

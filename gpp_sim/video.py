@@ -589,39 +589,50 @@ class _Encoder:
         self._thread = threading.Thread(target=self._work, name=f"video-encoder {path.name}", daemon=True)
         self._thread.start()
 
-    def _open(self):
+    def _command(self) -> list[str]:
         import imageio_ffmpeg
 
         p = self.params
         w, h = p.frame_size
-        gen = imageio_ffmpeg.write_frames(
-            str(self.path), (w, h), pix_fmt_in="yuv420p", pix_fmt_out="yuv420p", fps=p.fps, codec=p.codec,
-            quality=None, macro_block_size=2, ffmpeg_log_level="error",
-            output_params=["-crf", str(p.crf), "-preset", p.preset]
-            + (["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []))
-        gen.send(None)  # start ffmpeg
-        return gen
+        return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p",
+                "-s", f"{w}x{h}", "-r", str(p.fps), "-i", "-", "-an", "-vcodec", p.codec, "-pix_fmt", "yuv420p",
+                "-crf", str(p.crf), "-preset", p.preset,
+                *(["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []),
+                str(self.path)]
 
     def _work(self) -> None:
-        stage, gen = "cannot start the video encoder", None
+        """Run ffmpeg on a pipe (its exit status checked: imageio-ffmpeg's writer ignores it, so a
+        short video from an encoder that never started went unnoticed)."""
+        import subprocess
+
+        proc = None
         item = ()
         try:
-            gen = self._open()
-            stage = "writing the video failed"
+            proc = subprocess.Popen(self._command(), stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.PIPE)
             w, h = self.params.frame_size
             yuv = np.empty(w * h * 3 // 2, dtype=np.uint8)
             while (item := self._queue.get()) is not None:
                 frame, count = item
                 _rgb_to_yuv420(frame, yuv)
                 for _ in range(count):
-                    gen.send(yuv)
-            stage = "finishing the video failed"
-            gen.close()
-        except Exception as exc:  # noqa: BLE001 - ffmpeg's failures come as OSError, RuntimeError, BrokenPipe...
-            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-            self.error = ConfigError(f"{self.path}: {stage} ({first})")
+                    proc.stdin.write(yuv.data)
+            proc.stdin.close()
+            if proc.wait() != 0:
+                raise RuntimeError(f"ffmpeg exit status {proc.returncode}")
+        except Exception as exc:  # noqa: BLE001 - OSError, BrokenPipeError, a failed exit: all say the same
+            said = ""
+            if proc is not None:
+                proc.kill()
+                proc.wait()
+                said = proc.stderr.read().decode("utf-8", "replace").strip()
+            first = (said.splitlines() or str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            self.error = ConfigError(f"{self.path}: the video encoder failed ({first})")
             while item is not None:     # keep draining so that the loop never blocks on a full queue
                 item = self._queue.get()
+        finally:
+            if proc is not None:
+                proc.stderr.close()
 
     def put(self, frame: np.ndarray, count: int) -> None:
         if self.error is None and self._thread.is_alive():
@@ -682,6 +693,7 @@ class VideoRecorder:
         self._max_geom = int(model.ngeom + model.nsite + model.ncam + model.nlight + 2 * model.nbody + 200 + budget)
         self._views = views
         self._chase = None
+        self._plane_slots: dict[int, list[int]] = {}
         if "tracking" in views:
             s = params.chase_scale
             self._chase = self._renderer(params.width // s, params.height // s)
@@ -695,6 +707,7 @@ class VideoRecorder:
         self._plan_pts = np.zeros((0, 3))
         self._trail_done = np.zeros((0, 2))   # simplified trail up to raw point self._trail_j
         self._trail_j = 0
+        self._trail_list: tuple[np.ndarray, list | None, int] = (np.zeros((0, 2)), None, 0)
         self._frame = np.empty((params.height, params.frame_size[0], 3), dtype=np.uint8)
         self._background: np.ndarray | None = None     # the overview's static scene, rendered once
         self._moving: _MovingParts | None = None
@@ -731,14 +744,19 @@ class VideoRecorder:
             model.geom_size[planes, 2] = grid
 
     def _match_planes(self, scene) -> None:
-        """Give the scene's plane geoms the rendering grid their GL meshes were made with."""
+        """Give the scene's plane geoms the rendering grid their GL meshes were made with (their
+        places in the scene are found once: ``mjv_updateScene`` adds the model's geoms in order)."""
         grid = self.params.floor_grid_m
         if grid <= 0:
             return
         plane = self._mj.mjtGeom.mjGEOM_PLANE
-        for i in range(scene.ngeom):
-            g = scene.geoms[i]
-            if g.type == plane and g.size[2] < grid:
+        geoms = scene.geoms
+        idx = self._plane_slots.get(id(scene))
+        if idx is None or any(i >= scene.ngeom or geoms[i].type != plane for i in idx):
+            idx = self._plane_slots[id(scene)] = [i for i in range(scene.ngeom) if geoms[i].type == plane]
+        for i in idx:
+            g = geoms[i]
+            if g.size[2] < grid:
                 g.size[2] = grid
 
     @property
@@ -769,12 +787,26 @@ class VideoRecorder:
         out[:, 2] = self.params.line_height
         return out
 
+    def _trail_array(self, xy):
+        """``xy`` as an array; a Python list that grew since the last call (the loop's trail) is
+        converted only in its new items, as converting thousands of points each frame would cost."""
+        if not isinstance(xy, list):
+            return xy
+        buf, src, n = self._trail_list
+        if src is not xy or len(xy) < n or n == 0:
+            buf, n = np.zeros((0, 2)), 0
+        if len(xy) > n:
+            new = np.asarray(xy[n:], dtype=np.float64).reshape(len(xy) - n, -1)[:, :2]
+            buf = np.vstack([buf, new])
+        self._trail_list = (buf, xy, len(xy))
+        return buf
+
     def _trail_points(self, xy) -> np.ndarray:
         """The trail simplified incrementally: the caller's trail only grows, so points up to the
         last simplified one are kept from the previous frame and only the new ones are processed."""
         if xy is None:
             return np.zeros((0, 3))
-        a = _xy(xy, "trail")
+        a = _xy(self._trail_array(xy), "trail")
         n = len(a)
         j = self._trail_j
         done = self._trail_done

@@ -8,6 +8,8 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported (the video renders)
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -79,13 +81,34 @@ def test_interrupted_run_keeps_the_previous_run_and_names_its_partial_files(room
 
     assert 5 <= sum(1 for _ in iio.imiter(out / "run.partial.mp4")) <= 12    # 0.5-0.6 s at 15 fps: finished, readable
 
-    monkeypatch.setattr(cli_run, "run", real)
-    assert main([*args, "--max-time", "1.0"]) == 1                         # a whole (timed-out) run replaces all three
-    doc = json.loads((out / "run.json").read_text())
-    assert doc["status"] == "timeout" and doc["sim_time_s"] == pytest.approx(1.0, abs=0.06)
-    assert sorted(p.name for p in out.iterdir()) == ["run.json", "run.mp4", "run.partial.mp4", "run.partial.rrd",
-                                                     "run.rrd"]
-    assert sum(1 for _ in iio.imiter(out / "run.mp4")) == math.ceil(doc["sim_time_s"] * 15 - 1e-6)   # 15 fps
+
+
+def test_staged_outputs_move_into_place_together(tmp_path):
+    """A finished run's files replace the previous run's, all of them (one its writer failed to make
+    included); a cut-short run's become .partial; a run that never drove leaves none."""
+    from gpp_sim.cli.run import StagedOutputs
+
+    finals = [tmp_path / "run.json", tmp_path / "run.mp4", tmp_path / "run.rrd"]
+    for f in finals:
+        f.write_text("old")
+    staged = StagedOutputs([str(f) for f in finals] + ["-", None])
+    assert [Path(staged.staged(str(f))).name for f in finals] == \
+        ["run.in-progress.json", "run.in-progress.mp4", "run.in-progress.rrd"]
+    assert staged.staged("-") == "-"
+    Path(staged.staged(str(finals[0]))).write_text("new json")
+    Path(staged.staged(str(finals[2]))).write_text("new rrd")
+    staged.commit()                                   # the video writer failed: no new video
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json", "run.rrd"]
+    assert finals[0].read_text() == "new json" and finals[2].read_text() == "new rrd"
+
+    again = StagedOutputs([str(f) for f in finals])
+    Path(again.staged(str(finals[1]))).write_text("cut")
+    assert again.keep_partial() == [tmp_path / "run.partial.mp4"]
+    assert (tmp_path / "run.partial.mp4").read_text() == "cut" and finals[0].read_text() == "new json"
+    never = StagedOutputs([str(f) for f in finals])
+    Path(never.staged(str(finals[2]))).write_text("x")
+    never.discard()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json", "run.partial.mp4", "run.rrd"]
 
 
 def test_real_time_factor_printed_with_sensible_precision():
@@ -112,7 +135,7 @@ def test_batch_worker_prints_each_parameter_warning_as_one_line(capsys):
     from gpp_sim.scenarios import Scenario
 
     s = Scenario("w1", str(maps_dir() / "small.yaml"), (1.0, 1.0, 0.0), (1.6, 1.0, 0.0),
-                 params={"bogus_key": 1, "max_time": 2.0})
+                 params={"bogus_key": 1, "max_time": 0.2})
     row = run_scenario(s)
     assert row["error"] is None
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]

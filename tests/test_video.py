@@ -266,7 +266,7 @@ def test_an_encoder_failure_surfaces_at_close_not_during_the_run(model, tmp_path
     data = fresh(model)
     drive(model, data, 0.5, video=video)                     # the loop is never stopped by the encoder
     assert video.frames == 15
-    with pytest.raises(ConfigError, match=r"bad.mp4: writing the video failed \(\[Errno 32\] Broken pipe\)$"):
+    with pytest.raises(ConfigError, match=r"bad.mp4: the video encoder failed \(.*no_such_codec.*\)$"):
         video.close()
     assert video.close() == 15                               # idempotent after the failure
 
