@@ -543,31 +543,32 @@ class _Hud:
 def _rgb_to_yuv420(rgb, out):
     """BT.601 limited-range YUV 4:2:0 planes of an H x W x 3 image (H, W even) into ``out``
     (H * W * 3 / 2 bytes: Y, then U and V at half resolution from each 2 x 2 block's mean), the
-    conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it costs ffmpeg
-    about half its time per frame."""
+    conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it spares
+    ffmpeg's process about half its time per frame. Fixed point, 16 fractional bits."""
     h, w = rgb.shape[0], rgb.shape[1]
     hw = h * w
-    q = (h // 2) * (w // 2)
-    for i in range(h):
-        for j in range(w):
-            r, g, b = rgb[i, j, 0], rgb[i, j, 1], rgb[i, j, 2]
-            out[i * w + j] = np.uint8(min(255.0, 16.5 + 0.256788 * r + 0.504129 * g + 0.097906 * b))
-    for i in range(h // 2):
-        for j in range(w // 2):
-            r = 0.0
-            g = 0.0
-            b = 0.0
+    w2 = w // 2
+    q = (h // 2) * w2
+    for i in range(0, h, 2):
+        for j in range(0, w, 2):
+            rs = 0
+            gs = 0
+            bs = 0
             for di in range(2):
                 for dj in range(2):
-                    r += rgb[2 * i + di, 2 * j + dj, 0]
-                    g += rgb[2 * i + di, 2 * j + dj, 1]
-                    b += rgb[2 * i + di, 2 * j + dj, 2]
-            r *= 0.25
-            g *= 0.25
-            b *= 0.25
-            k = i * (w // 2) + j
-            out[hw + k] = np.uint8(min(255.0, max(0.0, 128.5 - 0.148223 * r - 0.290993 * g + 0.439216 * b)))
-            out[hw + q + k] = np.uint8(min(255.0, max(0.0, 128.5 + 0.439216 * r - 0.367788 * g - 0.071427 * b)))
+                    r = np.int32(rgb[i + di, j + dj, 0])
+                    g = np.int32(rgb[i + di, j + dj, 1])
+                    b = np.int32(rgb[i + di, j + dj, 2])
+                    out[(i + di) * w + j + dj] = np.uint8((16829 * r + 33039 * g + 6416 * b + 1081344) >> 16)
+                    rs += r
+                    gs += g
+                    bs += b
+            k = (i // 2) * w2 + j // 2
+            # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
+            u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
+            v = (7196 * rs - 6026 * gs - 1170 * bs + 8421376) >> 16
+            out[hw + k] = np.uint8(min(255, max(0, u)))
+            out[hw + q + k] = np.uint8(min(255, max(0, v)))
 
 
 class _Encoder:
