@@ -66,9 +66,10 @@ def render_rate(model, camera: str, frames: int, *, geoms: bool | str, multisamp
         plan = (zigzag_xy() if geoms == "worst" else plan_xy()) if geoms else None
         trail = plan[:800:2] if geoms else None
         video.render(data)
-        bare = video._scene.ngeom
+        scene = video._scene          # the chase view's scene; the overview draws in numpy (no user geoms)
+        bare = scene.ngeom if scene is not None else 0
         video.render(data, plan_xy=plan, trail_xy=trail)  # warm up
-        user = video._scene.ngeom - bare
+        user = scene.ngeom - bare if scene is not None else 0
         t0 = time.perf_counter()
         for _ in range(frames):
             video.render(data, plan_xy=plan, trail_xy=trail)
@@ -126,7 +127,8 @@ def main() -> None:
             got = [render_rate(model, camera, args.frames, geoms=geoms, multisamples=args.multisamples)
                    for _ in range(args.repeat)]
             rates = [g[0] for g in got]
-            label = f"{camera:8s} {f'{got[0][1]} line geoms' if geoms else 'bare':15s}"
+            drawn = f"{got[0][1]} line geoms" if camera == "tracking" else "numpy overlays"
+            label = f"{camera:8s} {drawn if geoms else 'bare':15s}"
             print(f"render fps  {label}  {fmt(rates)}   (target >= 40)")
 
     params = VideoParams(camera=args.camera, preset=args.preset, multisamples=args.multisamples)
