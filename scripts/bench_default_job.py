@@ -34,7 +34,7 @@ def timed(cmd: list[str]) -> tuple[float, float]:
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if res.returncode != 0:
+    if res.returncode not in (0, 1):       # 1: the job ran but did not arrive (e.g. --max-time)
         sys.exit(f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr.strip().splitlines()[-1:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
