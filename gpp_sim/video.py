@@ -540,16 +540,34 @@ class _Hud:
 
 # ------------------------------------------------------------------ encoding off the loop's thread
 @njit(cache=True, nogil=True)
-def _rgb_to_yuv420(rgb, out):
+def _rgb_to_yuv420(rgb, out, prev, first):
     """BT.601 limited-range YUV 4:2:0 planes of an H x W x 3 image (H, W even) into ``out``
     (H * W * 3 / 2 bytes: Y, then U and V at half resolution from each 2 x 2 block's mean), the
     conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it spares
-    ffmpeg's process about half its time per frame. Fixed point, 16 fractional bits."""
+    ffmpeg's process about half its time per frame. Fixed point, 16 fractional bits.
+
+    Unless ``first``, ``out`` holds the conversion of ``prev`` (the previous frame): only the row
+    pairs that differ from it are converted again (most of a frame is the overview's static
+    scene and the repeated chase view), and ``prev`` is updated to ``rgb``."""
     h, w = rgb.shape[0], rgb.shape[1]
     hw = h * w
     w2 = w // 2
     q = (h // 2) * w2
     for i in range(0, h, 2):
+        if not first:
+            same = True
+            for di in range(2):
+                for j in range(w):
+                    for c in range(3):
+                        if rgb[i + di, j, c] != prev[i + di, j, c]:
+                            same = False
+                            break
+                    if not same:
+                        break
+                if not same:
+                    break
+            if same:
+                continue
         for j in range(0, w, 2):
             rs = 0
             gs = 0
@@ -563,6 +581,9 @@ def _rgb_to_yuv420(rgb, out):
                     rs += r
                     gs += g
                     bs += b
+                    prev[i + di, j + dj, 0] = rgb[i + di, j + dj, 0]
+                    prev[i + di, j + dj, 1] = rgb[i + di, j + dj, 1]
+                    prev[i + di, j + dj, 2] = rgb[i + di, j + dj, 2]
             k = (i // 2) * w2 + j // 2
             # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
             u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
@@ -613,9 +634,12 @@ class _Encoder:
                                     stderr=subprocess.PIPE)
             w, h = self.params.frame_size
             yuv = np.empty(w * h * 3 // 2, dtype=np.uint8)
+            prev = np.empty((h, w, 3), dtype=np.uint8)
+            first = True
             while (item := self._queue.get()) is not None:
                 frame, count = item
-                _rgb_to_yuv420(frame, yuv)
+                _rgb_to_yuv420(frame, yuv, prev, first)
+                first = False
                 for _ in range(count):
                     proc.stdin.write(yuv.data)
             proc.stdin.close()

@@ -424,7 +424,17 @@ def test_yuv420_conversion_matches_ffmpegs_own():
     rgb[16:32, :16] = 255
     rgb[32:, :16] = 0
     ours = np.empty(w * h * 3 // 2, dtype=np.uint8)
-    _rgb_to_yuv420(rgb, ours)
+    prev = np.empty_like(rgb)
+    _rgb_to_yuv420(rgb, ours, prev, True)
+    assert np.array_equal(prev, rgb)
+    # the next frame differs in rows 20-21 only: those are converted again, the rest kept
+    nxt = rgb.copy()
+    nxt[21, 40] = (255, 0, 0)
+    again = ours.copy()
+    _rgb_to_yuv420(nxt, again, prev, False)
+    full = np.empty_like(ours)
+    _rgb_to_yuv420(nxt, full, np.empty_like(rgb), True)
+    assert np.array_equal(again, full) and not np.array_equal(again, ours) and np.array_equal(prev, nxt)
     res = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
                           "-s", f"{w}x{h}", "-i", "-", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
                          input=rgb.tobytes(), capture_output=True, check=True)
