@@ -123,7 +123,9 @@ class VideoParams:
     ``chase_every``: the chase view is rendered every k-th frame and repeated in between;
     ``chase_scale``: it is rendered at ``width / k`` x ``height / k`` and scaled up k times;
     ``floor_grid_m``: the rendering grid of plane geoms (0: the model's own);
-    ``queue_frames``: frames the encoder thread may fall behind before the loop waits.
+    ``queue_frames``: frames the encoder thread may fall behind before the loop waits;
+    ``encoder_threads``: ffmpeg's encoder threads (0: its own choice, one per core and more; one
+    costs about a fifth less CPU per frame, and the loop needs the other core anyway).
     ``robot_rgba`` / ``person_rgba`` / ``obstacle_rgba``: the overview's markers and the legend
     (people and obstacles default to the world's materials, so both views agree);
     ``robot_marker_px`` / ``person_marker_px``: the least radius of those markers in pixels.
@@ -157,6 +159,7 @@ class VideoParams:
     chase_scale: int = 1
     floor_grid_m: float = 1.0
     queue_frames: int = 16
+    encoder_threads: int = 1
 
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or not 1 <= self.fps <= 240:
@@ -186,6 +189,7 @@ class VideoParams:
         _int_in("chase_every", self.chase_every, 1, 240)
         _int_in("chase_scale", self.chase_scale, 1, 8)
         _int_in("queue_frames", self.queue_frames, 1, 1024)
+        _int_in("encoder_threads", self.encoder_threads, 0, 64)
         if self.width % self.chase_scale or self.height % self.chase_scale:
             raise ConfigError(f"video chase_scale {self.chase_scale} must divide width {self.width} "
                               f"and height {self.height}")
@@ -618,7 +622,7 @@ class _Encoder:
         w, h = p.frame_size
         return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "yuv420p",
                 "-s", f"{w}x{h}", "-r", str(p.fps), "-i", "-", "-an", "-vcodec", p.codec, "-pix_fmt", "yuv420p",
-                "-crf", str(p.crf), "-preset", p.preset,
+                "-crf", str(p.crf), "-preset", p.preset, "-threads", str(p.encoder_threads),
                 *(["-movflags", "+faststart"] if self.path.suffix.lower() in (".mp4", ".mov") else []),
                 str(self.path)]
 

@@ -451,3 +451,17 @@ def test_yuv420_conversion_matches_ffmpegs_own():
     assert u[flat_c.ravel()].max() <= 1 and v[flat_c.ravel()].max() <= 1
     # on noise the two chroma filters differ (ffmpeg's is not a 2 x 2 mean), but not on average
     assert abs(float(ours[h * w:].astype(int).mean() - theirs[h * w:].astype(int).mean())) < 1.0
+
+
+def test_video_params_from_mapping_name_the_key_value_and_range():
+    p = VideoParams.from_mapping({"chase_every": 3, "chase_scale": 2, "width": 480, "height": 360, "other": 1},
+                                 source="run video")
+    assert (p.chase_every, p.chase_scale, p.width) == (3, 2, 480)
+    with pytest.raises(ConfigError, match=r"run video: video chase_every must be an integer in 1\.\.240, got 0"):
+        VideoParams.from_mapping({"chase_every": 0}, source="run video")
+    with pytest.raises(ConfigError, match=r"chase_scale 3 must divide width 640 and height 480"):
+        VideoParams(chase_scale=3)
+    with pytest.raises(ConfigError, match=r"encoder_threads must be an integer in 0\.\.64, got -1"):
+        VideoParams(encoder_threads=-1)
+    with pytest.raises(ConfigError, match=r"person_rgba must be four numbers in \[0, 1\]"):
+        VideoParams(person_rgba=(1.0, 0.0, 0.0))
