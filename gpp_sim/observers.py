@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-import numpy as np
 
 from .episode import Episode, Snapshot
 
@@ -73,7 +72,7 @@ class VideoObserver:
         x, y = s.true_pose[:2]
         if math.hypot(x - self.trail[-1][0], y - self.trail[-1][1]) > self.trail_step_m:
             self.trail.append((x, y))
-        self.video.capture(self.world.render_data(s.data), plan_xy=s.plan_poses[:, :2], trail_xy=np.asarray(self.trail))
+        self.video.capture(self.world.render_data(s.data), plan_xy=s.plan_poses[:, :2], trail_xy=self.trail)
 
     def event(self, t: float, text: str, level: str) -> None:
         pass
@@ -81,7 +80,7 @@ class VideoObserver:
     def finish(self, ep: Episode, result) -> None:
         final = ep.world.handles.pose(ep.data)
         self.video.close(final_data=ep.world.render_data(ep.data), plan_xy=ep.navigator.poses[:, :2],
-                         trail_xy=np.asarray(self.trail + [final[:2]]))
+                         trail_xy=self.trail + [final[:2]])
 
 
 class ProgressObserver:
