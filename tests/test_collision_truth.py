@@ -21,6 +21,7 @@ from gpp_sim.obstacles import Obstacle
 from gpp_sim.robot import BURGER, RobotHandles
 from gpp_sim.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, contact_guard, run
+from gpp_sim.velocity_smoother import VelocitySmootherParams
 from gpp_sim.world import WorldParams, build_world_model, map_yaml_files, wall_geom_ids, world_agreement
 
 SMALL = str(maps_dir() / "small.yaml")
@@ -235,9 +236,12 @@ def test_a_low_control_rate_detects_contact_at_the_same_physics_step(monkeypatch
     world = SimWorld.from_map(SMALL, {"collision_pool_radius": 0.5})
     monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.22, 0.0))
     out = {}
+    # the velocity smoother's ramp would differ with the rate: let it pass the command as it is
+    free = VelocitySmootherParams(max_accel=(1e3, 0.0, 1e3), max_decel=(-1e3, 0.0, -1e3))
     for hz in (20.0, 2.0):
         r = run(world, (3.0, 1.0, 0.0), (6.5, 1.0, 0.0),
-                params=SimParams(controller_frequency=hz, replan_distance=100.0, navigator=GROUND_TRUTH))
+                params=SimParams(controller_frequency=hz, replan_distance=100.0, navigator=GROUND_TRUTH,
+                                 velocity_smoother=free))
         assert r.status == "collision" and r.collision_part == "base_collision"
         out[hz] = (r.physics_steps, r.trajectory[-1, 1])
     assert out[2.0] == out[20.0]
