@@ -199,9 +199,9 @@ class VideoParams:
     @classmethod
     def from_mapping(cls, values, *, source: str = "video") -> "VideoParams":
         """Settings from a mapping of these field names (others ignored); ConfigError naming ``source``."""
-        from .layers import params_from_mapping
+        from .param_reader import read_dataclass
 
-        return params_from_mapping(cls, values, source=source)
+        return read_dataclass(cls, values, source=source)
 
     @property
     def frame_size(self) -> tuple[int, int]:

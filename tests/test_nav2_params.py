@@ -473,9 +473,11 @@ def test_run_json_and_batch_rows_carry_config_and_parameter_warnings(tmp_path, c
     assert doc["config"]["global_costmap.global_costmap.ros__parameters.update_frequency"] == 2.0
     assert doc["parameter_warnings"] == [{"path": "global_costmap.global_costmap.ros__parameters.not_a_key",
                                           "message": "unknown parameter, ignored"}]
-    with pytest.warns(ParameterWarning, match="not_a_key"):
-        row = run_scenario(Scenario("s", str(split), (1.0, 1.5, 0.0), (4.0, 1.5, 0.0), "gpp",
-                                    {"update_frequency": 2.0, "not_a_key": 1}))
+    capsys.readouterr()
+    row = run_scenario(Scenario("s", str(split), (1.0, 1.5, 0.0), (4.0, 1.5, 0.0), "gpp",
+                                {"update_frequency": 2.0, "not_a_key": 1}))
+    err = [line for line in capsys.readouterr().err.splitlines() if "not_a_key" in line]
+    assert len(err) == 1 and "unknown parameter" in err[0]     # a batch worker's warning: one line
     assert row["status"] == "no_plan"
     assert row["config"]["global_costmap.global_costmap.ros__parameters.update_frequency"] == 2.0
     assert row["parameter_warnings"] == [{"path": "not_a_key", "message": "unknown parameter, ignored"}]

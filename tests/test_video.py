@@ -457,7 +457,7 @@ def test_video_params_from_mapping_name_the_key_value_and_range():
     p = VideoParams.from_mapping({"chase_every": 3, "chase_scale": 2, "width": 480, "height": 360, "other": 1},
                                  source="run video")
     assert (p.chase_every, p.chase_scale, p.width) == (3, 2, 480)
-    with pytest.raises(ConfigError, match=r"run video: video chase_every must be an integer in 1\.\.240, got 0"):
+    with pytest.raises(ConfigError, match=r"run video: chase_every: video chase_every must be an integer in 1\.\.240, got 0"):
         VideoParams.from_mapping({"chase_every": 0}, source="run video")
     with pytest.raises(ConfigError, match=r"chase_scale 3 must divide width 640 and height 480"):
         VideoParams(chase_scale=3)

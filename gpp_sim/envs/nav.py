@@ -79,7 +79,7 @@ def _frame_renderer(model, goal, tolerance: float):
     from ..video import VideoParams, VideoRecorder
 
     rec = VideoRecorder(model, Path(tempfile.gettempdir()) / "gpp_sim_render.mp4",
-                        params=VideoParams(camera="both", overlay=True, width=480, height=360, overview_every=1))
+                        params=VideoParams(camera="both", overlay=True, width=480, height=360))
     rec.set_goal(goal, tolerance)
     return rec
 
