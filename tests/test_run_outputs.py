@@ -57,20 +57,19 @@ def test_video_under_a_file_says_it_is_a_file(tmp_path, capsys):
 
 def test_interrupted_run_keeps_the_previous_run_and_names_its_partial_files(room, tmp_path, monkeypatch, capsys):
     """Ctrl-C: the new video and recording are kept as run.partial.*, never beside the old run.json."""
-    import gpp_sim.cli.run as cli_run
+    from gpp_sim.episode import Episode
 
     out = tmp_path / "out"
     out.mkdir()
     (out / "run.json").write_text('{"previous": true}\n')
-    real = cli_run.run
+    real = Episode.step
 
-    def interrupted(*a, **kw):
-        def stop(t, _remaining):
-            if t > 0.5:
-                raise KeyboardInterrupt
-        return real(*a, **{**kw, "on_progress": stop})
+    def interrupted(self, *a, **kw):       # Ctrl-C half a simulated second in
+        if self.data.time > 0.5:
+            raise KeyboardInterrupt
+        return real(self, *a, **kw)
 
-    monkeypatch.setattr(cli_run, "run", interrupted)
+    monkeypatch.setattr(Episode, "step", interrupted)
     args = ["run", "--map", room, "--start", "0.5", "0.5", "0", "--goal", "2.5", "0.5", "0", "--out-dir", str(out)]
     assert main(args) == 130
     names = sorted(p.name for p in out.iterdir())

@@ -17,12 +17,10 @@ import math
 import os
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 from ..errors import ConfigError, InputError
 from ..resources import maps_dir
 from ..scenarios import Scenario, load_scenarios
-from ..sim import SimWorld, check_pose_on_map, run  # imports mujoco lazily, after MUJOCO_GL is chosen
 from .common import check_planner_name, load_cli_config, one_of, output_path, planner_names, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
@@ -204,9 +202,9 @@ def execute(args) -> int:
 
 
 def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> int:
-    from ..map_edit import load_map
+    from ..episode import setup
+    from ..observers import ProgressObserver, RerunObserver, VideoObserver
     from ..progress import Progress
-    from ..goal_tolerance import planner_goal
 
     to_stdout = json_path == "-"
     if args.planner:
@@ -223,22 +221,12 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
         from ..video import ensure_gl_backend
 
         ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
-    occ = load_map(scenario.map, scenario.map_edit, resolution=args.resolution,
-                   where=f"scenario {scenario.id!r}: map_edit")
-    on_map = SimpleNamespace(occ=occ)         # poses checked before any work (and any progress line)
-    check_pose_on_map(on_map, scenario.start, "start")
-    if config.planner.tolerance <= 0:
-        check_pose_on_map(on_map, scenario.goal, "goal")
-    progress.stage(f"building the MuJoCo world of {scenario.map}")
-    world = SimWorld(occ, costmap_params=config.global_costmap, world_params=config.world,
-                     physics_timestep=config.sim.physics_timestep, pool_params=config.pool).with_scene(scenario.obstacles, scenario.actors)
-    check_pose_on_map(world, scenario.start, "start")
-    goal = planner_goal(world.costmap, config.planner, scenario.start, scenario.goal)
+    run_setup = setup(scenario, config, resolution=args.resolution, on_stage=progress.stage)
+    world, goal = run_setup.world, run_setup.goal
     if goal != tuple(scenario.goal):
         say(f"{scenario.id}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) cannot be reached; driving to "
             f"({goal[0]:.3f}, {goal[1]:.3f}) within the planner's tolerance {config.planner.tolerance:g} m",
             json_to_stdout=True)
-    check_pose_on_map(world, goal, "goal")
 
     logger = video = None
     staged = StagedOutputs((rrd, video_path, json_path))
@@ -283,10 +271,10 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
     finished = False
     try:
         try:
-            result = run(world, scenario.start, goal, params=config.sim,
-                         planner_params=config.closed_loop_planner_params(),
-                         controller_params=config.controller.params, logger=logger, video=video,
-                         on_progress=None if progress.quiet else on_progress)
+            observers = ([RerunObserver(logger)] if logger is not None else []) + \
+                        ([VideoObserver(video)] if video is not None else []) + \
+                        ([] if progress.quiet else [ProgressObserver(on_progress)])
+            result = run_setup.episode(observers=observers).run(scenario.start, goal)
             deferred.extend(result.output_errors)
             finished = True
         finally:
