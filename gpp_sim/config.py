@@ -1,6 +1,6 @@
 """Parameter files and output paths: YAML reading, the parameter warning class, output checks.
 
-Parameter files are read by :mod:`gpp_sim.param_tree` (Nav2 node and plugin namespaces, or a
+Parameter files are read by :mod:`gpp_sim.nav.param_tree` (Nav2 node and plugin namespaces, or a
 flat mapping); this module sits below it and imports nothing of the project but its errors.
 """
 

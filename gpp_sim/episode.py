@@ -3,7 +3,7 @@
 ``Episode(world, params=...)`` owns everything a run changes; ``reset(start, goal)`` places the
 robot, runs the cost maps once and plans; ``step()`` advances one control period and says
 whether the episode has ended; ``result()`` is the :class:`gpp_sim.sim.RunResult`. Observers
-(rerun, video, progress: :mod:`gpp_sim.observers`) get one :class:`Snapshot` per period and the
+(rerun, video, progress: :mod:`gpp_sim.observers.adapters`) get one :class:`Snapshot` per period and the
 events through one interface; they only read. ``gpp-sim run``, ``batch`` and the real-map
 suite run episodes through :func:`gpp_sim.sim.run`.
 
@@ -24,17 +24,17 @@ from typing import Any, Mapping, Protocol, Sequence
 
 import numpy as np
 
-from .checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
-from .control import make_controller
-from .collision_monitor import CollisionMonitor, monitor_footprint
+from .nav.checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_diff
+from .nav.control import make_controller
+from .nav.collision_monitor import CollisionMonitor, monitor_footprint
 from .errors import ConfigError, NoPathError
-from .goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
-from .lidar import Lidar, LidarParams
-from .navigator import Navigator
+from .nav.goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
+from .world.lidar import Lidar, LidarParams
+from .nav.navigator import Navigator
 from .metrics import MetricsParams, MetricsRecorder
-from .obstacles import ACTOR_PREFIX
-from .pedestrians import make_driver
-from .velocity_smoother import VelocitySmoother
+from .world.obstacles import ACTOR_PREFIX
+from .world.pedestrians import make_driver
+from .nav.velocity_smoother import VelocitySmoother
 
 
 def _seen_from(points_world: np.ndarray, true_pose, pose) -> np.ndarray:
@@ -505,7 +505,7 @@ class Episode:
 class Setup:
     """A scenario made ready to run: its world (with the scenario's obstacles and actors), the
     goal the planner drives to (NavFn's ``tolerance`` may move it) and every part's parameters
-    (``config``, a :class:`gpp_sim.nav2_params.SimConfig`). The one run sequence of
+    (``config``, a :class:`gpp_sim.nav.nav2_params.SimConfig`). The one run sequence of
     ``gpp-sim run``, ``batch``, the real-map suite and the Gymnasium environment."""
 
     scenario: Any
@@ -527,8 +527,8 @@ def setup(scenario, config, *, world=None, resolution: float | None = None, on_s
     steps (for progress lines)."""
     from types import SimpleNamespace
 
-    from .goal_tolerance import planner_goal
-    from .map_edit import load_map
+    from .nav.goal_tolerance import planner_goal
+    from .map.map_edit import load_map
     from .sim import SimWorld, check_pose_on_map
 
     s = scenario

@@ -6,7 +6,7 @@ Physics runs at the model's timestep (or ``physics_timestep``); the controller r
 encoders (which drifts with wheel slip as real odometry does). The perception cost maps
 (:class:`Costmaps`) fold the scans in on their own schedules. Everything is driven by simulated
 time and seeded noise, so the same scenario and seed give the same trajectory bit for bit.
-The MuJoCo world is :class:`gpp_sim.sim_world.SimWorld` (re-exported here).
+The MuJoCo world is :class:`gpp_sim.world.sim_world.SimWorld` (re-exported here).
 """
 
 from __future__ import annotations
@@ -17,19 +17,19 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .checkers import angle_diff
-from .collision_monitor import CollisionMonitorParams
-from .costmap import CostmapParams
+from .nav.checkers import angle_diff
+from .nav.collision_monitor import CollisionMonitorParams
+from .map.costmap import CostmapParams
 from .errors import ConfigError
-from .footprint import footprint_fill_cells
-from .goal_checkers import DEFAULT_GOAL_CHECKER
-from .layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
-from .param_reader import read_dataclass
+from .map.footprint import footprint_fill_cells
+from .nav.goal_checkers import DEFAULT_GOAL_CHECKER
+from .nav.layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
+from .nav.param_reader import read_dataclass
 from .metrics import MetricsParams
-from .navigator import NavigatorParams
-from .robot import DiffDriveSpec
-from .velocity_smoother import VelocitySmootherParams
-from .sim_world import CLEARANCE_REACH_M, SimWorld, check_pose_on_map, contact_guard  # noqa: F401 (re-exported)
+from .nav.navigator import NavigatorParams
+from .world.robot import DiffDriveSpec
+from .nav.velocity_smoother import VelocitySmootherParams
+from .world.sim_world import CLEARANCE_REACH_M, SimWorld, check_pose_on_map, contact_guard  # noqa: F401 (re-exported)
 
 STATUSES = ("arrived", "collision", "timeout", "no_plan", "stuck")
 LOCALIZATION = ("ground_truth", "odometry")
@@ -236,14 +236,14 @@ def run(world: SimWorld, start, goal, *, params: SimParams = SimParams(),
     The world's obstacles and actors (:meth:`SimWorld.with_scene`) are in the physics and seen
     by the lidar, never in the map. ``logger`` (a ``RerunLogger``), ``video`` (a
     ``VideoRecorder``, finished here with the final state) and ``on_progress(sim_time,
-    remaining_m)`` become observers (:mod:`gpp_sim.observers`) after ``observers``; they only read.
+    remaining_m)`` become observers (:mod:`gpp_sim.observers.adapters`) after ``observers``; they only read.
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys are taken.
     ``RunResult.metrics``: :func:`gpp_sim.metrics.compute_metrics` of the states recorded at
     each control period (``metrics_params``: its thresholds).
     """
     from .episode import Episode
-    from .observers import ProgressObserver, RerunObserver, VideoObserver
+    from .observers.adapters import ProgressObserver, RerunObserver, VideoObserver
 
     obs = list(observers)
     if logger is not None:

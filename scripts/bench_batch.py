@@ -35,8 +35,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim.batch import ResultsFile, dask_client, run_scenario_task, run_sweep  # noqa: E402
-from gpp_sim.scenarios import Scenario, load_scenarios  # noqa: E402
+from gpp_sim.experiments.batch import ResultsFile, dask_client, run_scenario_task, run_sweep  # noqa: E402
+from gpp_sim.experiments.scenarios import Scenario, load_scenarios  # noqa: E402
 
 
 def scenario_set(map_path: Path, pairs: int, seed: int, min_d: float, max_d: float, folder: Path) -> list[Scenario]:

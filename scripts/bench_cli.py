@@ -69,10 +69,10 @@ STAGES = r"""
 import json, sys, time
 t = [time.perf_counter()]
 from gpp_sim.cli.common import load_cli_config, resolve_map_arg
-from gpp_sim.costmap import Costmap
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import make_planner
-from gpp_sim.goal_tolerance import planner_goal
+from gpp_sim.nav.goal_tolerance import planner_goal
 from gpp_sim.cli.plan import plan_document, point_robot_if_movingai
 t.append(time.perf_counter())
 config = load_cli_config(None)
@@ -109,9 +109,9 @@ def timed(cmd: list[str], env: dict | None = None) -> tuple[float, float]:
 
 def warm_planner(args):
     """A function timing the same plan in this process, kernels and cost map warm."""
-    from gpp_sim.costmap import Costmap
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.param_tree import load_config
+    from gpp_sim.map.costmap import Costmap
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.nav.param_tree import load_config
     from gpp_sim.planner import make_planner
 
     config = load_config(None)

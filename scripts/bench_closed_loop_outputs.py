@@ -18,10 +18,10 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from gpp_sim.rerun_log import RerunLogger  # noqa: E402
-from gpp_sim.scenarios import random_pairs  # noqa: E402
+from gpp_sim.observers.rerun_log import RerunLogger  # noqa: E402
+from gpp_sim.experiments.scenarios import random_pairs  # noqa: E402
 from gpp_sim.sim import SimWorld, run  # noqa: E402
-from gpp_sim.video import VideoRecorder  # noqa: E402
+from gpp_sim.observers.video import VideoRecorder  # noqa: E402
 from gpp_sim.resources import aws_hospital_map, map_for_script
 
 AWS = aws_hospital_map()

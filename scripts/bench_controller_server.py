@@ -3,7 +3,7 @@
     python scripts/bench_controller_server.py [MAP.yaml] [--poses 2000] [--repeat 15]
 
 Times, on the AWS hospital cost map (inflation 0.55 m, robot_radius 0.105, the Burger's polygon),
-RPP's collision check of Nav2 (``gpp_sim.navigator.collision_ahead``: the footprint's edge cells at
+RPP's collision check of Nav2 (``gpp_sim.nav.navigator.collision_ahead``: the footprint's edge cells at
 the current and every projected pose) against main's check before it (the centre cell of each
 projected pose, forward commands only; reproduced below as the baseline) on the same random free
 poses and commands (v 0.22 m/s, |w| <= 1 rad/s, 1 s, carrot 0.3 m), then one goal-checker,
@@ -20,15 +20,15 @@ import time
 
 import numpy as np
 
-from gpp_sim.checkers import ProgressChecker
-from gpp_sim.costmap import INSCRIBED, NO_INFORMATION, Costmap, CostmapParams, TB3_BURGER_FOOTPRINT
-from gpp_sim.goal_checkers import SimpleGoalChecker
+from gpp_sim.nav.checkers import ProgressChecker
+from gpp_sim.map.costmap import INSCRIBED, NO_INFORMATION, Costmap, CostmapParams, TB3_BURGER_FOOTPRINT
+from gpp_sim.nav.goal_checkers import SimpleGoalChecker
 from gpp_sim.kernels import njit
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.navigator import collision_ahead
-from gpp_sim.path_handler import PathHandler
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.nav.navigator import collision_ahead
+from gpp_sim.nav.path_handler import PathHandler
 from gpp_sim.resources import aws_hospital_map, map_for_script
-from gpp_sim.velocity_smoother import VelocitySmoother
+from gpp_sim.nav.velocity_smoother import VelocitySmoother
 
 
 @njit(cache=True)

@@ -13,8 +13,8 @@ import time
 
 from scipy import ndimage
 
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.resources import aws_hospital_map, map_for_script
 
 DEFAULT = aws_hospital_map()

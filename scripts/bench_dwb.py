@@ -21,11 +21,11 @@ from types import SimpleNamespace
 import numpy as np
 
 from gpp_sim.config import ParameterWarning
-from gpp_sim.control import make_controller
-from gpp_sim.dwb import DWBLocalPlanner
-from gpp_sim.nav2_params import load_config
+from gpp_sim.nav.control import make_controller
+from gpp_sim.nav.dwb import DWBLocalPlanner
+from gpp_sim.nav.nav2_params import load_config
 from gpp_sim.resources import aws_hospital_map, extmaps_dir, map_for_script
-from gpp_sim.scenarios import random_pairs
+from gpp_sim.experiments.scenarios import random_pairs
 from gpp_sim.sim import SimWorld, run
 
 

@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.metrics import MetricsRecorder
-from gpp_sim.obstacles import Actor
+from gpp_sim.world.obstacles import Actor
 from gpp_sim.sim import SimParams, SimWorld, run
 
 

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.grid import GridFrame
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.mppi import MPPIController, MPPIParams
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.nav.mppi import MPPIController, MPPIParams
 
 BRINGUP = Path(__file__).resolve().parents[1] / "../shared/anchors/nav2/nav2_bringup/params/nav2_params.yaml"
 
@@ -39,7 +39,7 @@ def main_params(path: Path | None) -> MPPIParams:
     if path is not None and path.is_file():
         import warnings
 
-        from gpp_sim.nav2_params import load_config
+        from gpp_sim.nav.nav2_params import load_config
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             p = load_config(path).controller.params

@@ -21,7 +21,7 @@ from dataclasses import replace
 
 from gpp_sim.errors import GppSimError
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, run
 
 

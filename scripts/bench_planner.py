@@ -63,8 +63,8 @@ def long_pairs(cm, n: int, seed: int, min_dist: float, hf, *, margin: int = 0):
 
 
 def bench(args) -> dict:
-    from gpp_sim.costmap import Costmap, CostmapParams
-    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.map.costmap import Costmap, CostmapParams
+    from gpp_sim.map.maps import OccupancyMap
     from gpp_sim.planner import make_planner, traversal_cost_of_path
     from gpp_sim.planner.costs import traversal_cost
 
@@ -124,8 +124,8 @@ def bench(args) -> dict:
 STARTUP_CODE = r"""
 import resource, sys, time
 t0 = time.perf_counter()
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import make_planner
 cm = Costmap.from_occupancy(OccupancyMap.load(sys.argv[1]), CostmapParams())
 t1 = time.perf_counter()

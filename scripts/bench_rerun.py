@@ -35,9 +35,9 @@ FOOTPRINT = [[-0.105, -0.105], [-0.105, 0.105], [0.041, 0.105], [0.041, -0.105]]
 def setup():
     import mujoco
 
-    from gpp_sim.costmap import Costmap
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.world import build_world_model
+    from gpp_sim.map.costmap import Costmap
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.world.scene import build_world_model
 
     occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
     cm = Costmap.from_occupancy(occ)
@@ -47,8 +47,8 @@ def setup():
 
 def loop(mujoco, model, occ, cm, sim_time: float, *, lidar: bool, rrd: Path | None) -> tuple[float, float]:
     """One run; returns (wall s, process CPU s, all threads). The robot drives a slow circle in the free room."""
-    from gpp_sim.rerun_log import RerunLogger
-    from gpp_sim.robot import RobotHandles
+    from gpp_sim.observers.rerun_log import RerunLogger
+    from gpp_sim.world.robot import RobotHandles
 
     data = mujoco.MjData(model)
     h = RobotHandles.from_model(model)
@@ -98,9 +98,9 @@ def loop(mujoco, model, occ, cm, sim_time: float, *, lidar: bool, rrd: Path | No
 
 def synthetic_size(minutes: float, path: Path) -> tuple[float, float]:
     """Log a synthetic run of ``minutes`` with calls at 20 Hz; returns (bytes, wall s)."""
-    from gpp_sim.costmap import Costmap
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.rerun_log import RerunLogger
+    from gpp_sim.map.costmap import Costmap
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.observers.rerun_log import RerunLogger
 
     occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
     cm = Costmap.from_occupancy(occ)
@@ -128,7 +128,7 @@ def synthetic_size(minutes: float, path: Path) -> tuple[float, float]:
 
 def real_runs(repeat: int, tmp: Path) -> tuple[list[float], list[float], float]:
     """gpp_sim.sim.run on maps/small.yaml without and with logging; (ratios, cpu ratios, sim time)."""
-    from gpp_sim.rerun_log import RerunLogger
+    from gpp_sim.observers.rerun_log import RerunLogger
     from gpp_sim.sim import SimWorld, run
 
     world = SimWorld.from_map(ROOT / "maps" / "small.yaml")

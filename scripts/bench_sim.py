@@ -22,9 +22,9 @@ import numpy as np
 
 import mujoco
 
-from gpp_sim.navigator import NavigatorParams
-from gpp_sim.scenarios import random_pairs
-from gpp_sim.real_maps import scene_on_route
+from gpp_sim.nav.navigator import NavigatorParams
+from gpp_sim.experiments.scenarios import random_pairs
+from gpp_sim.experiments.real_maps import scene_on_route
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
 

@@ -34,8 +34,8 @@ START = (1.0, 1.0, 0.0)
 
 
 def setup():
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.world import build_world_model
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.world.scene import build_world_model
 
     occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
     return build_world_model(occ, start=START)
@@ -56,8 +56,8 @@ def render_rate(model, camera: str, frames: int, *, geoms: bool | str, multisamp
     """(frames per second of VideoRecorder.render without encoding, user geoms drawn) for one camera."""
     import mujoco
 
-    from gpp_sim.robot import RobotHandles
-    from gpp_sim.video import VideoParams, VideoRecorder
+    from gpp_sim.world.robot import RobotHandles
+    from gpp_sim.observers.video import VideoParams, VideoRecorder
 
     data = mujoco.MjData(model)
     RobotHandles.from_model(model).set_pose(model, data, *START)
@@ -82,8 +82,8 @@ def run(model, sim_time: float, video_path: Path | None, params) -> tuple[float,
     """Stand-in closed loop; returns (wall s, frames)."""
     import mujoco
 
-    from gpp_sim.robot import RobotHandles
-    from gpp_sim.video import VideoRecorder
+    from gpp_sim.world.robot import RobotHandles
+    from gpp_sim.observers.video import VideoRecorder
 
     data = mujoco.MjData(model)
     h = RobotHandles.from_model(model)
@@ -116,7 +116,7 @@ def main() -> None:
     ap.add_argument("--multisamples", type=int, default=0)
     args = ap.parse_args()
 
-    from gpp_sim.video import VideoParams
+    from gpp_sim.observers.video import VideoParams
 
     model = setup()
     fmt = lambda xs, unit="": f"median {statistics.median(xs):7.1f}{unit}  min {min(xs):7.1f}  max {max(xs):7.1f}"

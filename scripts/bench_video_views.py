@@ -29,7 +29,7 @@ import numpy as np
 from gpp_sim.cli.run import _video_settings
 from gpp_sim.resources import map_for_script
 from gpp_sim.sim import SimWorld
-from gpp_sim.video import VideoParams, VideoRecorder
+from gpp_sim.observers.video import VideoParams, VideoRecorder
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {

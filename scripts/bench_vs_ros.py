@@ -50,9 +50,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim.costmap import Costmap, CostmapParams  # noqa: E402
+from gpp_sim.map.costmap import Costmap, CostmapParams  # noqa: E402
 from gpp_sim.errors import NoPathError  # noqa: E402
-from gpp_sim.maps import OccupancyMap  # noqa: E402
+from gpp_sim.map.maps import OccupancyMap  # noqa: E402
 from gpp_sim.planner import anchor, make_planner  # noqa: E402
 from gpp_sim.planner.costs import traversal_cost  # noqa: E402
 from gpp_sim.planner.params import HEURISTICS  # noqa: E402

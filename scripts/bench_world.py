@@ -39,13 +39,13 @@ sys.path.insert(0, str(ROOT))
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gpp_sim.grid import GridFrame  # noqa: E402
-from gpp_sim.lidar import Lidar, LidarParams  # noqa: E402
-from gpp_sim.maps import OccupancyMap  # noqa: E402
+from gpp_sim.map.grid import GridFrame  # noqa: E402
+from gpp_sim.world.lidar import Lidar, LidarParams  # noqa: E402
+from gpp_sim.map.maps import OccupancyMap  # noqa: E402
 from gpp_sim.resources import extmaps_dir, maps_dir  # noqa: E402
-from gpp_sim.robot import BURGER, RobotHandles  # noqa: E402
+from gpp_sim.world.robot import BURGER, RobotHandles  # noqa: E402
 from gpp_sim.sim import SimWorld  # noqa: E402
-from gpp_sim.world import WorldParams, build_plane_model, home_pose, wall_mask  # noqa: E402
+from gpp_sim.world.scene import WorldParams, build_plane_model, home_pose, wall_mask  # noqa: E402
 
 ROS = extmaps_dir() / "ros"
 MAPS = {
@@ -172,8 +172,8 @@ def bench(label: str, occ: OccupancyMap, plane, args, rows: list) -> None:
 
 def _bare_plane_model():
     """The robot's collision geoms alone on a plane (the pool's physics model drops the visuals too)."""
-    from gpp_sim.physics_pool import _drop_visual_geoms
-    from gpp_sim.world import plane_world_xml
+    from gpp_sim.world.physics_pool import _drop_visual_geoms
+    from gpp_sim.world.scene import plane_world_xml
 
     spec = mujoco.MjSpec.from_string(plane_world_xml())
     _drop_visual_geoms(spec)
@@ -181,7 +181,7 @@ def _bare_plane_model():
 
 
 def _no_pool():
-    from gpp_sim.physics_pool import PoolParams
+    from gpp_sim.world.physics_pool import PoolParams
 
     return PoolParams(collision_pool=False)
 

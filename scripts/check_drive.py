@@ -23,8 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gpp_sim.robot import BURGER, DiffDriveSpec, RobotHandles  # noqa: E402
-from gpp_sim.world import FLOOR_GEOM, build_plane_model  # noqa: E402
+from gpp_sim.world.robot import BURGER, DiffDriveSpec, RobotHandles  # noqa: E402
+from gpp_sim.world.scene import FLOOR_GEOM, build_plane_model  # noqa: E402
 
 
 class Rig:

@@ -21,7 +21,7 @@ import statistics
 
 import numpy as np
 
-from gpp_sim.scenarios import random_pairs
+from gpp_sim.experiments.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
 
@@ -50,7 +50,7 @@ def main() -> None:
               **({"controller": args.controller} if args.controller else {})}
     extra = {}
     if args.params:
-        from gpp_sim.nav2_params import load_config
+        from gpp_sim.nav.nav2_params import load_config
 
         config = load_config(args.params, overrides=chosen)
         world = SimWorld(world.occ, costmap_params=config.global_costmap, world_params=config.world,

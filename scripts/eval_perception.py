@@ -12,7 +12,7 @@ clearance (evenly spread between 20 % and 80 % of its length), and ``--actors`` 
 >= 0.6 m of clearance (30 % to 80 % of its length), at 0.5-0.8 m/s. They wait
 ``--yield-distance`` (0.4 m) short of the robot when it stands in their way, as people do;
 with 0 they walk on regardless, and one that walks into the robot is an actor collision.
-``--behavior`` makes them people who react (gpp_sim/pedestrians.py: social force or ORCA with
+``--behavior`` makes them people who react (gpp_sim/world/pedestrians.py: social force or ORCA with
 their default parameters, walking the same waypoints; ``--yield-distance`` is then unused).
 Prints every run, then arrived / collisions by what was hit
 (map, obstacle, actor) / stuck / no plan / timeout, recoveries, the real-time factor,
@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from gpp_sim.errors import GppSimError
-from gpp_sim.pedestrians import BEHAVIORS
-from gpp_sim.real_maps import Job, map_pairs, run_suite, scene_on_route
+from gpp_sim.world.pedestrians import BEHAVIORS
+from gpp_sim.experiments.real_maps import Job, map_pairs, run_suite, scene_on_route
 from gpp_sim.resources import aws_hospital_map
 from gpp_sim.sim import SimWorld
 

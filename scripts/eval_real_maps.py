@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from gpp_sim.errors import GppSimError
-from gpp_sim.real_maps import jobs_for, run_suite, suite_maps, summarise
+from gpp_sim.experiments.real_maps import jobs_for, run_suite, suite_maps, summarise
 from gpp_sim.resources import extmaps_dir
 
 

@@ -4,7 +4,7 @@
     python scripts/gpp_quality.py                        # default gpp
     python scripts/gpp_quality.py heuristic_weight=0.7   # planner overrides
 
-19 maps from gpp_sim.clutter (12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000; seeds
+19 maps from gpp_sim.map.clutter (12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000; seeds
 100..118), 4 reachable pairs each. Prints every pair over the issue-12 bounds (length 1.05x,
 traversal cost 1.02x) and the worst ratios, and gpp's total planning time over the exact one's.
 """
@@ -14,9 +14,9 @@ import sys
 
 import numpy as np
 
-from gpp_sim.clutter import cluttered_map, reachable_pairs
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.clutter import cluttered_map, reachable_pairs
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.grid import GridFrame
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 

@@ -4,7 +4,7 @@
     python scripts/make_barn_challenge_scenarios.py            # writes the scenario files
     python scripts/make_barn_challenge_scenarios.py --score results.jsonl [--markdown OUT]
 
-The BARN challenge as run.py runs it (gpp_sim.barn has the sources): start (-2.25, 3, 1.57),
+The BARN challenge as run.py runs it (gpp_sim.experiments.barn has the sources): start (-2.25, 3, 1.57),
 goal (-2.25, 13), and no map: the robot knows only what its lidar sees. So each scenario's map
 is the world's own barn_N.yaml, padded with free space to hold the start area and the goal,
 blanked (every cell free) and re-gridded to 0.05 m (``map_edit``); every cylinder of the Gazebo
@@ -41,7 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim import barn  # noqa: E402
+from gpp_sim.experiments import barn  # noqa: E402
 
 BARN = (ROOT / ".." / "shared" / "extmaps" / "barn").resolve()
 REL = "../../shared/extmaps/barn"

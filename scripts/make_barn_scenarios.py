@@ -37,7 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim.barn import FIRST_SET, barn_score  # noqa: E402,F401 - the challenge's formula, one copy in the package
+from gpp_sim.experiments.barn import FIRST_SET, barn_score  # noqa: E402,F401 - the challenge's formula, one copy in the package
 BARN = (ROOT / ".." / "shared" / "extmaps" / "barn").resolve()
 OUT = ROOT / "maps" / "barn_scenarios.yaml"
 CELL = 0.15
@@ -57,7 +57,7 @@ def reference_length(path: np.ndarray) -> float:
 
 
 def worlds(barn: Path) -> list[int]:
-    """The first ten shared worlds (gpp_sim.barn.FIRST_SET) that the folder holds."""
+    """The first ten shared worlds (gpp_sim.experiments.barn.FIRST_SET) that the folder holds."""
     ids = sorted(int(m.group(1)) for p in barn.glob("barn_*.yaml") if (m := re.fullmatch(r"barn_(\d+)\.yaml", p.name)))
     return [i for i in ids if (barn / f"path_{i}.npy").exists() and i in FIRST_SET]
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 MAP = "../../shared/extmaps/ros/aws_hospital/hospital.yaml"     # relative to maps/

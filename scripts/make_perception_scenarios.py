@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from gpp_sim.costmap import LETHAL, Costmap, inflate
+from gpp_sim.map.costmap import LETHAL, Costmap, inflate
 from gpp_sim.errors import NoPathError
-from gpp_sim.obstacles import Actor, Obstacle
+from gpp_sim.world.obstacles import Actor, Obstacle
 from gpp_sim.planner import make_planner
 from gpp_sim.planner.plan import lethal_distance
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimWorld
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,7 +46,7 @@ def _plan(world, s, g):
 
 def _with_box(world, box: Obstacle) -> Costmap:
     """The world's cost map with the box's cells lethal (to test whether a detour exists)."""
-    from gpp_sim.footprint import footprint_fill_cells
+    from gpp_sim.map.footprint import footprint_fill_cells
 
     cm = world.costmap
     static = world.static_layer.copy()

@@ -18,8 +18,8 @@ sys.path.insert(0, str(ROOT))
 
 def main() -> int:
     from gpp_sim.cli.plan import draw_plan
-    from gpp_sim.costmap import Costmap, CostmapParams
-    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.map.costmap import Costmap, CostmapParams
+    from gpp_sim.map.maps import OccupancyMap
     from gpp_sim.planner import make_planner
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -15,9 +15,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gpp_sim.maps import OccupancyMap  # noqa: E402
+from gpp_sim.map.maps import OccupancyMap  # noqa: E402
 from gpp_sim.resources import maps_dir, worlds_dir  # noqa: E402
-from gpp_sim.world import WorldParams, load_world, map_yaml_files, world_file_text, write_world  # noqa: E402
+from gpp_sim.world.scene import WorldParams, load_world, map_yaml_files, world_file_text, write_world  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -7,10 +7,10 @@
 no longer the reference here.)
 """
 import numpy as np, sys
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.costmap import Costmap, CostmapParams
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.planner import make_planner
-from gpp_sim.scenarios import load_movingai_scen
+from gpp_sim.experiments.scenarios import load_movingai_scen
 from pathlib import Path
 for name in ['den312d','room-64-64-8','maze-128-128-1','Berlin_0_256.map']:
     mp='../shared/extmaps/movingai/'+(name if name.endswith('.map') else name+'.map')

@@ -8,7 +8,7 @@ plane (robot alone), full (every wall box a collidable geom in the world body),
 walls contype=0 (walls kept as non-colliding geoms), + mjENBL_SLEEP (static geoms'
 kinematics skipped), mid phase disabled, walls in one static child body, a pool of
 16 mocap bodies, and the collision pool (robot + floor + refitted wall slots,
-gpp_sim/physics_pool.py). Prints microseconds per step by stage (mjTIMER_*) and
+gpp_sim/world/physics_pool.py). Prints microseconds per step by stage (mjTIMER_*) and
 the rate relative to the plane. docs/physics.md records a run.
 """
 
@@ -25,12 +25,12 @@ sys.path.insert(0, str(ROOT))
 
 import mujoco  # noqa: E402
 
-from gpp_sim.maps import OccupancyMap  # noqa: E402
-from gpp_sim.physics_pool import PoolParams  # noqa: E402
+from gpp_sim.map.maps import OccupancyMap  # noqa: E402
+from gpp_sim.world.physics_pool import PoolParams  # noqa: E402
 from gpp_sim.resources import aws_hospital_map  # noqa: E402
-from gpp_sim.robot import BURGER, MODEL_FILENAME, RobotHandles  # noqa: E402
+from gpp_sim.world.robot import BURGER, MODEL_FILENAME, RobotHandles  # noqa: E402
 from gpp_sim.sim import SimWorld  # noqa: E402
-from gpp_sim.world import WorldParams, home_pose, models_dir, plane_world_xml, world_xml  # noqa: E402
+from gpp_sim.world.scene import WorldParams, home_pose, models_dir, plane_world_xml, world_xml  # noqa: E402
 
 STAGES = ("STEP", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "COL_BROAD", "COL_NARROW", "POS_MAKE",
           "VELOCITY", "ACTUATION", "CONSTRAINT", "ADVANCE")

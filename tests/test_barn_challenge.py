@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpp_sim import barn
-from gpp_sim.costmap import TB3_BURGER_FOOTPRINT
+from gpp_sim.experiments import barn
+from gpp_sim.map.costmap import TB3_BURGER_FOOTPRINT
 from gpp_sim.errors import ConfigError
-from gpp_sim.footprint import footprint_at
-from gpp_sim.map_edit import MapEdit
-from gpp_sim.maps import FREE, OCCUPIED, OccupancyMap
+from gpp_sim.map.footprint import footprint_at
+from gpp_sim.map.map_edit import MapEdit
+from gpp_sim.map.maps import FREE, OCCUPIED, OccupancyMap
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = maps_dir() / "small.yaml"
@@ -306,7 +306,7 @@ def test_dynabarn_movers_are_generate_dynamic_barn_s(extmaps):
 
 @pytest.mark.parametrize("sid", ["barn-challenge-20-gpp", "dynabarn-20-gpp"])
 def test_closed_loop_barn_world_arrives_without_contact_and_scores(extmaps, sid):
-    from gpp_sim.batch import WorldCache, run_scenario
+    from gpp_sim.experiments.batch import WorldCache, run_scenario
 
     s = next(x for x in load_scenarios(DYNABARN if sid.startswith("dyna") else CHALLENGE) if x.id == sid)
     row = run_scenario(s, cache=WorldCache(max_worlds=1))
@@ -324,7 +324,7 @@ def test_closed_loop_barn_world_arrives_without_contact_and_scores(extmaps, sid)
     assert 0.125 < own["score"] < 0.5 and m["score"] == 0.5   # the 0.22 m/s version saturates; run.py's does not
 
     # the batch summary carries the challenge's mean score, counting a run that errored as 0
-    from gpp_sim.batch import error_row, summarize_rows, summary_markdown
+    from gpp_sim.experiments.batch import error_row, summarize_rows, summary_markdown
 
     failed = error_row(s, "boom", "exception")
     assert failed["metric"]["score"] == 0.0 and failed["metric"]["status"] == "error"

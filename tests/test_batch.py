@@ -16,11 +16,11 @@ from pathlib import Path
 import cloudpickle
 import pytest
 
-from gpp_sim.batch import (HEADER_KEY, RUN_KEYS, TIMING_KEYS, ResultsFile, WorldCache, dask_client, run_scenario,
+from gpp_sim.experiments.batch import (HEADER_KEY, RUN_KEYS, TIMING_KEYS, ResultsFile, WorldCache, dask_client, run_scenario,
                            run_scenario_task, run_sweep, summarize_rows, summary_markdown)
 from gpp_sim.cli import main
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import Scenario, load_scenarios, scenario_set_key
+from gpp_sim.experiments.scenarios import Scenario, load_scenarios, scenario_set_key
 from gpp_sim.sim import SimParams, SimWorld, run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -273,7 +273,7 @@ def test_barn_scenarios_are_in_step_with_their_script_and_start_and_goal_on_the_
 
     import numpy as np
 
-    from gpp_sim.maps import OCCUPIED, OccupancyMap
+    from gpp_sim.map.maps import OCCUPIED, OccupancyMap
 
     spec = importlib.util.spec_from_file_location("make_barn", ROOT / "scripts" / "make_barn_scenarios.py")
     mod = importlib.util.module_from_spec(spec)

@@ -10,13 +10,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gpp_sim.behaviors import (BACKUP_CODES, DRIVE_ON_HEADING_CODES, SPIN_CODES, BehaviorServer, ResultStatus,
+from gpp_sim.nav.behaviors import (BACKUP_CODES, DRIVE_ON_HEADING_CODES, SPIN_CODES, BehaviorServer, ResultStatus,
                                BehaviorServerParams, BehaviorStatus, DriveOnHeadingParams)
-from gpp_sim.costmap import LETHAL
+from gpp_sim.map.costmap import LETHAL
 from gpp_sim.errors import ConfigError
-from gpp_sim.footprint_check import footprint_cost
-from gpp_sim.grid import GridFrame
-from gpp_sim.robot import BURGER
+from gpp_sim.nav.footprint_check import footprint_cost
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.world.robot import BURGER
 
 RUN, OK, FAIL = BehaviorStatus.RUNNING, BehaviorStatus.SUCCEEDED, BehaviorStatus.FAILED
 FP = np.asarray(BURGER.footprint, float)
@@ -212,7 +212,7 @@ def test_bad_behavior_server_values_name_the_key_and_range(values, words):
 
 
 def test_behavior_server_values_of_a_nav2_file_reach_the_behaviours(tmp_path):
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.nav.nav2_params import load_config
 
     p = tmp_path / "nav2.yaml"
     p.write_text("""
@@ -306,8 +306,8 @@ def test_total_elapsed_time_is_positive_once_started_and_zero_when_refused():
 
 
 def test_flat_scenario_params_and_the_navigator_take_the_behavior_server_values(tmp_path):
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.navigator import Navigator
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import Navigator
     from gpp_sim.sim import SimParams
 
     p = SimParams.from_mapping({"max_rotational_vel": 0.5, "simulate_ahead_time": 1.0,

@@ -1,4 +1,4 @@
-"""Planner benchmark (``gpp_sim.bench`` and ``gpp-sim bench``).
+"""Planner benchmark (``gpp_sim.experiments.bench`` and ``gpp-sim bench``).
 
 Engine tests use small stand-in planners defined here (an exact octile Dijkstra,
 a straight line, planners that fail) so that the figures have independent,
@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpp_sim import bench
+from gpp_sim.experiments import bench
 from gpp_sim.cli import main
-from gpp_sim.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.map.costmap import INSCRIBED, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import PlannerParams
 from gpp_sim.planner.plan import traversal_cost_of_path
-from gpp_sim.scenarios import Scenario, load_movingai_scen
+from gpp_sim.experiments.scenarios import Scenario, load_movingai_scen
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -465,7 +465,7 @@ def test_cli_scen_file_on_a_ros_map_uses_pixel_centres(tmp_path, capsys):
 
 
 def test_text_summary_gives_no_ps_percentage_against_the_waypoint_planner():
-    from gpp_sim.bench import text_summary
+    from gpp_sim.experiments.bench import text_summary
 
     row = {"pt_median_s": 0.01, "ps_mean": 10.0, "length_mean_m": 5.0, "min_clearance_m": 0.2, "ok": 1, "pairs": 1}
     doc = {"planners": ["gpp", "wavefront", "navfn"], "summary": {p: row for p in ("gpp", "wavefront", "navfn")},

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpp_sim import bt
-from gpp_sim.bt import FAILURE, IDLE, RUNNING, SUCCESS
+from gpp_sim.nav import bt
+from gpp_sim.nav.bt import FAILURE, IDLE, RUNNING, SUCCESS
 
 XML = Path(__file__).resolve().parents[1] / ".." / "shared" / "anchors" / "nav2" / "nav2_bt_navigator" / \
     "behavior_trees" / "navigate_to_pose_w_replanning_and_recovery.xml"
@@ -166,9 +166,9 @@ def test_is_goal_nearby_within_4_m_of_path_left_searching_1_5_m_ahead_of_the_las
 
 
 def test_truncate_path_local_keeps_the_path_from_the_closest_pose_and_validate_path_sees_a_block():
-    from gpp_sim.costmap import Costmap, CostmapParams, LETHAL
-    from gpp_sim.grid import GridFrame
-    from gpp_sim.navigator import PlannerServer
+    from gpp_sim.map.costmap import Costmap, CostmapParams, LETHAL
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.nav.navigator import PlannerServer
 
     path = _line()
     frame = GridFrame(240, 60, 0.05, -1.0, -1.5)
@@ -209,9 +209,9 @@ def test_the_hand_built_default_tree_has_the_xml_nesting():
 
 
 def _navigator(world, gcm, goal, **params):
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.control import make_controller
-    from gpp_sim.navigator import Navigator, NavigatorParams
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.control import make_controller
+    from gpp_sim.nav.navigator import Navigator, NavigatorParams
     from gpp_sim.planner import make_planner
 
     events = []
@@ -226,7 +226,7 @@ def _navigator(world, gcm, goal, **params):
 @pytest.fixture(scope="module")
 def two_corridors():
     """8 x 4 m at 0.05 m with an island in the middle: a lower and an upper corridor."""
-    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.map.maps import OccupancyMap
     from gpp_sim.sim import SimWorld
 
     data = np.zeros((80, 160), np.int8)
@@ -236,7 +236,7 @@ def two_corridors():
 
 
 def _global(world):
-    from gpp_sim.layers import GlobalCostmap
+    from gpp_sim.nav.layers import GlobalCostmap
 
     return GlobalCostmap(world.static_layer, world.costmap.frame, world.costmap.params, inflated=world.costmap.cost)
 
@@ -258,7 +258,7 @@ def test_a_blocked_corridor_that_reopens_is_replanned_through(two_corridors):
     """The lower corridor is blocked when the first plan is made (the plan takes the upper one);
     the block goes: only cells off the plan got cheaper, and the 1 Hz replan takes the lower,
     shorter corridor (replan_on_change_only kept the detour here)."""
-    from gpp_sim.costmap import LETHAL, Costmap
+    from gpp_sim.map.costmap import LETHAL, Costmap
 
     world = two_corridors
     gcm = _global(world)
@@ -282,7 +282,7 @@ def test_a_blocked_corridor_that_reopens_is_replanned_through(two_corridors):
 
 def test_bt_navigator_blocks_are_read_and_another_tree_file_is_reported(tmp_path):
     from gpp_sim.config import ParameterWarning
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.nav.nav2_params import load_config
 
     p = tmp_path / "nav2.yaml"
     p.write_text("bt_navigator:\n  ros__parameters:\n    bt_loop_duration: 10\n"
@@ -314,10 +314,10 @@ class _Straight:
     (-1.0, [(0.05, 0), (50.0, 0)], None),                              # -1: for ever
 ])
 def test_controller_server_holds_on_a_collision_ahead_for_failure_tolerance(tolerance, ticks, code):
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.costmap import LETHAL, Costmap, CostmapParams
-    from gpp_sim.grid import GridFrame
-    from gpp_sim.navigator import ControllerServer, NavigatorParams
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.map.costmap import LETHAL, Costmap, CostmapParams
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
 
     f = GridFrame(60, 60, 0.05, -1.5, -1.5)
     cost = np.zeros((60, 60), np.uint8)
@@ -336,8 +336,8 @@ def test_controller_server_holds_on_a_collision_ahead_for_failure_tolerance(tole
 
 
 def test_controller_server_fails_without_progress_with_its_code():
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.navigator import ControllerServer, NavigatorParams
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
 
     cs = ControllerServer(_Straight(), ProgressChecker((0.0, 0.0), radius=0.5, allowance=10.0), NavigatorParams())
     cs.start(2.0, (0.0, 0.0, 0.0))                           # the goal's start resets the checker
@@ -377,8 +377,8 @@ def test_the_humble_tree_has_no_selectors_nor_error_code_conditions():
 def test_the_planner_server_answers_the_same_request_once_and_a_new_cost_map_anew(two_corridors):
     """start() and the tree's first tick ask at the same instant from the same pose: one plan.
     Another cost map (an update), instant or pose is planned again."""
-    from gpp_sim.costmap import Costmap
-    from gpp_sim.navigator import PlannerServer
+    from gpp_sim.map.costmap import Costmap
+    from gpp_sim.nav.navigator import PlannerServer
     from gpp_sim.planner import make_planner
 
     cm = {"now": two_corridors.costmap}

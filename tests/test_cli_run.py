@@ -59,7 +59,7 @@ def test_timeout_exits_1_and_still_writes_the_result(tmp_path, capsys):
 def test_unreachable_goal_is_no_plan_exit_1(tmp_path, capsys):
     import numpy as np
 
-    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.map.maps import OccupancyMap
 
     data = np.zeros((60, 100), np.int8)
     data[:, 48:52] = 100

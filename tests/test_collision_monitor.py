@@ -9,7 +9,7 @@ import pytest
 import yaml
 from matplotlib.path import Path as MplPath
 
-from gpp_sim.collision_monitor import (CollisionMonitor, CollisionMonitorParams, ZoneParams, points_in_polygon,
+from gpp_sim.nav.collision_monitor import (CollisionMonitor, CollisionMonitorParams, ZoneParams, points_in_polygon,
                                        radius_footprint, unmodelled)
 from gpp_sim.errors import ConfigError
 
@@ -230,8 +230,8 @@ def _box_ahead_run(monkeypatch, monitor):
 
     from mujoco_checks import ConstantController
 
-    from gpp_sim.navigator import NavigatorParams
-    from gpp_sim.obstacles import Obstacle
+    from gpp_sim.nav.navigator import NavigatorParams
+    from gpp_sim.world.obstacles import Obstacle
     from gpp_sim.resources import maps_dir
     from gpp_sim.sim import SimParams, SimWorld, run
 
@@ -267,7 +267,7 @@ def test_mains_approach_zone_keeps_time_to_the_box(monkeypatch):
 
 
 def test_the_reader_runs_the_monitor_only_when_the_file_enables_it(tmp_path):
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.nav.nav2_params import load_config
 
     _node(MAIN_FILE)
     c = load_config(MAIN_FILE)

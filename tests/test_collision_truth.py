@@ -11,18 +11,18 @@ import pytest
 from mujoco_checks import ConstantController
 
 from gpp_sim.cli import main
-from gpp_sim.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, MapError
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.navigator import NavigatorParams
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.nav.navigator import NavigatorParams
 from gpp_sim.planner import PLANNERS, make_planner
 from gpp_sim.resources import maps_dir
-from gpp_sim.obstacles import Obstacle
-from gpp_sim.robot import BURGER, RobotHandles
-from gpp_sim.scenarios import random_pairs
+from gpp_sim.world.obstacles import Obstacle
+from gpp_sim.world.robot import BURGER, RobotHandles
+from gpp_sim.experiments.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, contact_guard, run
-from gpp_sim.velocity_smoother import VelocitySmootherParams
-from gpp_sim.world import WorldParams, build_world_model, map_yaml_files, wall_geom_ids, world_agreement
+from gpp_sim.nav.velocity_smoother import VelocitySmootherParams
+from gpp_sim.world.scene import WorldParams, build_world_model, map_yaml_files, wall_geom_ids, world_agreement
 
 SMALL = str(maps_dir() / "small.yaml")
 GROUND_TRUTH = NavigatorParams(perception=False)  # stand-in controllers drive blind: no recoveries
@@ -273,7 +273,7 @@ def test_hospital_pairs_are_solved_by_every_planner(extmaps):
 
 
 def test_random_pair_poses_fit_the_footprint_at_their_yaw(small):
-    from gpp_sim.footprint import footprint_hits
+    from gpp_sim.map.footprint import footprint_hits
 
     pairs = random_pairs(small.occ, 40, seed=5, min_clearance=0.11, min_distance=1.0, costmap=small.costmap)
     polygon = BURGER.footprint

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, run
-from gpp_sim.velocity_smoother import VelocitySmootherParams
+from gpp_sim.nav.velocity_smoother import VelocitySmootherParams
 
 SCENARIO = next(s for s in load_scenarios(maps_dir() / "scenarios.yaml") if s.id == "small-across-the-door")
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gpp_sim.control import (
+from gpp_sim.nav.control import (
     CONTROLLERS,
     RegulatedPurePursuit,
     RegulatedPurePursuitParams,
@@ -20,9 +20,9 @@ from gpp_sim.control import (
     twist_from_wheel_speeds,
     wheel_speeds,
 )
-from gpp_sim.costmap import Costmap, CostmapParams, cost_of_distance
+from gpp_sim.map.costmap import Costmap, CostmapParams, cost_of_distance
 from gpp_sim.errors import ConfigError, InvalidPoseError
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.grid import GridFrame
 
 DT = 0.05
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from gpp_sim.controller_server import ControllerPatience, ControllerServerParams, thresholded_twist
+from gpp_sim.nav.controller_server import ControllerPatience, ControllerServerParams, thresholded_twist
 from gpp_sim.errors import ConfigError
 
 

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import (INSCRIBED, LETHAL, NO_INFORMATION, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams,
+from gpp_sim.map.costmap import (INSCRIBED, LETHAL, NO_INFORMATION, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams,
                              inflate, static_layer)
 from gpp_sim.errors import ConfigError
-from gpp_sim.grid import GridFrame
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.map.maps import OccupancyMap
 
 
 def brute_force_costmap(data: np.ndarray, res: float, p: CostmapParams) -> np.ndarray:

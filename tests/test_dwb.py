@@ -1,4 +1,4 @@
-"""DWB (gpp_sim.dwb, gpp_sim.dwb_critics) against Nav2's own dwb tests and the sources' formulas.
+"""DWB (gpp_sim.nav.dwb, gpp_sim.nav.dwb_critics) against Nav2's own dwb tests and the sources' formulas.
 
 Ported cases (same inputs, same expected numbers) come from
 ../shared/anchors/nav2/nav2_dwb_controller: dwb_plugins/test/velocity_iterator_test.cpp,
@@ -19,14 +19,14 @@ import numpy as np
 import pytest
 
 from gpp_sim.config import ParameterWarning
-from gpp_sim.control import CONTROLLERS, make_controller
-from gpp_sim.costmap import INSCRIBED, LETHAL, NO_INFORMATION
-from gpp_sim.dwb import (DWBLocalPlanner, DWBParams, KinematicParameters, generate_trajectories, transform_plan,
+from gpp_sim.nav.control import CONTROLLERS, make_controller
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, NO_INFORMATION
+from gpp_sim.nav.dwb import (DWBLocalPlanner, DWBParams, KinematicParameters, generate_trajectories, transform_plan,
                          twist_samples, velocity_samples)
-from gpp_sim.dwb_critics import (_Context, _line_cost, _map_grid, adjust_plan_resolution, make_critic,
+from gpp_sim.nav.dwb_critics import (_Context, _line_cost, _map_grid, adjust_plan_resolution, make_critic,
                                  manhattan_distance_grid, project_pose)
 from gpp_sim.errors import ConfigError, NoValidControl
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.grid import GridFrame
 
 #: twist_gen.cpp's getDefaultKinematicParameters
 KIN = KinematicParameters(min_vel_x=0.0, max_vel_x=0.55, min_vel_y=-0.1, max_vel_y=0.1, max_vel_theta=1.0,
@@ -75,7 +75,7 @@ def context(cost, frame=NAV2_FRAME, *, pose=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0)
 
 
 def critic(cls_name, dwb=TEST_PARAMS, name=None, **params):
-    from gpp_sim.dwb import CRITIC_PARAMS
+    from gpp_sim.nav.dwb import CRITIC_PARAMS
 
     return make_critic(name or cls_name, cls_name, CRITIC_PARAMS[cls_name](**params), dwb)
 
@@ -523,7 +523,7 @@ def test_registered_and_built_from_params():
 
 
 def test_nav2_file_selects_dwb(extmaps):
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.nav.nav2_params import load_config
 
     with pytest.warns(ParameterWarning) as rec:
         cfg = load_config(extmaps / "nav2_params" / "nav2_params_humble.yaml")
@@ -598,9 +598,9 @@ def test_planner_raises_no_valid_control_when_boxed_in():
 def test_the_controller_server_holds_then_fails_follow_path_on_no_valid_control():
     """NoValidControl is held as Nav2's controller server holds it: a zero command until
     failure_tolerance has passed since the last valid command, then PATIENCE_EXCEEDED."""
-    from gpp_sim import bt
-    from gpp_sim.checkers import ProgressChecker
-    from gpp_sim.navigator import ControllerServer, NavigatorParams
+    from gpp_sim.nav import bt
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
 
     class Refuses:
         cross_track_error = 0.0
@@ -622,8 +622,8 @@ def test_the_controller_server_holds_then_fails_follow_path_on_no_valid_control(
 
 
 def test_candidates_in_the_rerun_log(tmp_path):
-    from gpp_sim import rerun_log as rl
-    from gpp_sim.rerun_log import RerunLogger, RerunParams
+    from gpp_sim.observers import rerun_log as rl
+    from gpp_sim.observers.rerun_log import RerunLogger, RerunParams
     from test_rerun_log import read_rows
 
     c = DWBLocalPlanner(humble())
@@ -661,7 +661,7 @@ def test_closed_loop_through_the_door_without_contact():
 
 
 def test_speeds_beyond_the_burger_are_clamped_with_a_message():
-    from gpp_sim.dwb import clamp_to_robot
+    from gpp_sim.nav.dwb import clamp_to_robot
 
     values, messages = clamp_to_robot({"max_vel_x": 0.26, "min_vel_x": -0.3, "max_vel_y": 0.1, "max_vel_theta": 3.0,
                                        "max_speed_xy": 0.2}, 0.22, 2.84)

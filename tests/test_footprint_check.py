@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
-from gpp_sim.footprint_check import (CIRCLE, footprint_cost, in_collision, line_cost, robot_footprint,
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
+from gpp_sim.nav.footprint_check import (CIRCLE, footprint_cost, in_collision, line_cost, robot_footprint,
                                      world_to_map)
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.grid import GridFrame
 
 SQUARE_1 = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
 

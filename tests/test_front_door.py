@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from gpp_sim.cli import main
-from gpp_sim.costmap import INSCRIBED, Costmap, CostmapParams
-from gpp_sim.goal_tolerance import navfn_goal
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.progress import Progress, eta_text
+from gpp_sim.map.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.nav.goal_tolerance import navfn_goal
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.observers.progress import Progress, eta_text
 
 NAV2_PLANNER = """
     global_costmap:
@@ -183,7 +183,7 @@ def _has_colour(png, hex_colour: str, tol: int = 12) -> int:
 
 
 def test_batch_png_draws_runs_by_status_beside_a_table(tmp_path):
-    from gpp_sim.batch_plot import STATUS_COLOURS, draw_batch, status_counts
+    from gpp_sim.experiments.batch_plot import STATUS_COLOURS, draw_batch, status_counts
     from gpp_sim.resources import maps_dir
 
     small = str(maps_dir() / "small.yaml")
@@ -204,8 +204,8 @@ def test_batch_png_draws_each_run_along_its_trajectory_with_the_obstacles():
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
-    from gpp_sim.batch_plot import draw_runs
-    from gpp_sim.obstacles import Obstacle
+    from gpp_sim.experiments.batch_plot import draw_runs
+    from gpp_sim.world.obstacles import Obstacle
 
     box = {"shape": "box", "pos": [3.0, 2.0], "size": [0.6, 0.4], "yaw": 0.5, "height": 0.5}
     traj = [[1.0, 1.0], [1.0, 4.0], [6.5, 4.0]]
@@ -276,8 +276,8 @@ def test_run_start_and_goal_yaw_are_optional(tmp_path):
 
 def test_batch_applies_the_scenario_planner_tolerance(wall_map):
     """A scenario's NavFn tolerance reaches the closed loop in batch as in run (the goal is 0.14 m from a wall)."""
-    from gpp_sim.batch import WorldCache, run_scenario
-    from gpp_sim.scenarios import Scenario
+    from gpp_sim.experiments.batch import WorldCache, run_scenario
+    from gpp_sim.experiments.scenarios import Scenario
 
     params = {"robot_radius": 0.22, "cost_scaling_factor": 3.0, "tolerance": 0.5, "planner": "navfn"}
     row = run_scenario(Scenario("tol", str(wall_map), (1.0, 1.5, 0.0), (2.26, 1.5, 0.0), "gpp", params),

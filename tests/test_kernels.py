@@ -26,9 +26,9 @@ import json, sys
 import numpy as np
 mapfile, pairs, out = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
 from gpp_sim import kernels
-from gpp_sim.costmap import Costmap
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.param_tree import load_config
+from gpp_sim.map.costmap import Costmap
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.nav.param_tree import load_config
 from gpp_sim.planner import PLANNERS, make_planner
 config = load_config(None)
 cm = Costmap.from_occupancy(OccupancyMap.load(mapfile), config.global_costmap)
@@ -101,8 +101,8 @@ def _env(**extra) -> dict:
 
 @pytest.fixture(scope="module")
 def hospital_pairs(extmaps):
-    from gpp_sim.maps import OccupancyMap
-    from gpp_sim.scenarios import random_pairs
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.experiments.scenarios import random_pairs
 
     mapfile = extmaps / "ros" / "aws_hospital" / "hospital.yaml"
     pairs = random_pairs(OccupancyMap.load(mapfile), 3, seed=12, min_distance=20.0)

@@ -11,10 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams
-from gpp_sim.grid import GridFrame
-from gpp_sim.layers import GlobalCostmap, LayeredCostmapParams, LocalCostmap, ObstacleLayer, ObstacleLayerParams
-from gpp_sim.lidar import LidarScan
+from gpp_sim.map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.layers import GlobalCostmap, LayeredCostmapParams, LocalCostmap, ObstacleLayer, ObstacleLayerParams
+from gpp_sim.world.lidar import LidarScan
 
 #: The test helper's addObservation: ranges 100 m, minimum ranges 0.
 FAR = ObstacleLayerParams(obstacle_max_range=100.0, raytrace_max_range=100.0, footprint_clearing_enabled=False)

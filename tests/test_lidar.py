@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.lidar import Lidar, LidarParams
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.robot import RobotHandles
-from gpp_sim.world import WorldParams, build_plane_model, build_world_model
+from gpp_sim.world.lidar import Lidar, LidarParams
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.world.robot import RobotHandles
+from gpp_sim.world.scene import WorldParams, build_plane_model, build_world_model
 
 RES = 0.05
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from gpp_sim.costmap import INSCRIBED, CostmapParams
-from gpp_sim.mapgen import MAPS
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import INSCRIBED, CostmapParams
+from gpp_sim.map.mapgen import MAPS
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.resources import maps_dir
-from gpp_sim.world import WorldParams, sim_costmap
+from gpp_sim.world.scene import WorldParams, sim_costmap
 
 
 @pytest.mark.parametrize("spec", MAPS, ids=lambda s: s.name)
@@ -18,7 +18,7 @@ def test_committed_map_equals_generator_output(spec):
     committed = OccupancyMap.load(maps_dir() / f"{spec.name}.yaml")
     fresh = spec.build().to_map(spec.name)
     np.testing.assert_array_equal(committed.data, fresh.data,
-                                  err_msg=f"maps/{spec.name} is stale: run python -m gpp_sim.mapgen maps/")
+                                  err_msg=f"maps/{spec.name} is stale: run python -m gpp_sim.map.mapgen maps/")
     assert committed.frame == fresh.frame
 
 

@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from gpp_sim.cli import main
 from gpp_sim.errors import MapError
-from gpp_sim.grid import GridFrame
-from gpp_sim.maps import OccupancyMap, parse_pgm, write_pgm
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.map.maps import OccupancyMap, parse_pgm, write_pgm
 
 
 def write_map(tmp_path, img, *, name="m", fmt="pgm", **fields):
@@ -273,7 +273,7 @@ pgm_space = st.sampled_from([b" ", b"\n", b"\t", b"\r\n", b"  ", b"\n# a comment
 def test_numpy_p5_reading_equals_pillow(h, w, seps, last, seed, extra):
     """The numpy fast path for 8-bit P5 gives Pillow's pixels (comments and any whitespace in the
     header); files it does not take (trailing bytes) go to Pillow as before."""
-    from gpp_sim.maps import _plain_p5
+    from gpp_sim.map.maps import _plain_p5
 
     pixels = np.random.default_rng(seed).integers(0, 256, (h, w), dtype=np.uint8)
     raw = (b"P5" + seps[0] + str(w).encode() + seps[1] + str(h).encode() + seps[2] + b"255" + last
@@ -288,7 +288,7 @@ def test_numpy_p5_reading_equals_pillow(h, w, seps, last, seed, extra):
                                                            b"P5 1 1#c\n", b"P5 2#\r1 2", b"P5 1 1 2#\n55\n"]))
 def test_numpy_p5_reading_takes_only_what_pillow_reads_alike(blob, magic):
     """Quirky headers (a comment inside a token continues it, as Pillow reads it) decode alike."""
-    from gpp_sim.maps import _plain_p5
+    from gpp_sim.map.maps import _plain_p5
 
     raw = magic + blob
     if _plain_p5(raw) is not None:

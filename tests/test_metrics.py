@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.metrics import (METRIC_NAMES, MetricsParams, MetricsRecorder, actor_velocities, compute_metrics,
                              contact_is_robot_on_person, footprint_distances, polyline_length)
-from gpp_sim.obstacles import Actor
+from gpp_sim.world.obstacles import Actor
 from gpp_sim.sim import RunResult, SimParams, SimWorld, run
 
 BURGER = ((-0.105, -0.105), (-0.105, 0.105), (0.041, 0.105), (0.041, -0.105))
@@ -286,7 +286,7 @@ def _row(planner, status, **metric_values):
 
 
 def test_batch_summary_means_metrics_over_runs_and_successes_as_stated():
-    from gpp_sim.batch import summarize_rows, summary_markdown
+    from gpp_sim.experiments.batch import summarize_rows, summary_markdown
 
     rows = [_row("gpp", "arrived", time_to_goal_s=10.0, travelled_m=2.0, spl=0.9, min_person_distance_m=0.3,
                  time_not_moving_s=1.0),
@@ -312,9 +312,9 @@ def test_batch_summary_means_metrics_over_runs_and_successes_as_stated():
 
 
 def test_a_tiny_batch_carries_the_metrics_into_rows_summary_and_markdown():
-    from gpp_sim.batch import WorldCache, error_row, run_scenario, summarize_rows, summary_markdown
+    from gpp_sim.experiments.batch import WorldCache, error_row, run_scenario, summarize_rows, summary_markdown
     from gpp_sim.resources import maps_dir
-    from gpp_sim.scenarios import Scenario
+    from gpp_sim.experiments.scenarios import Scenario
 
     small = str(maps_dir() / "small.yaml")
     person = Actor(radius=0.2, speed=0.0, waypoints=((1.75, 1.7),), mode="once")
@@ -341,7 +341,7 @@ def test_a_tiny_batch_carries_the_metrics_into_rows_summary_and_markdown():
 def test_rerun_draws_each_persons_space_rings_following_it(tmp_path):
     from rerun.chunk import RrdReader
 
-    from gpp_sim import rerun_log as rl
+    from gpp_sim.observers import rerun_log as rl
 
     path = tmp_path / "rings.rrd"
     radii = [0.25, 0.3]

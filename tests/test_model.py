@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpp_sim.robot import (WHEEL_ACTUATORS, BASE_BODY, BURGER,
+from gpp_sim.world.robot import (WHEEL_ACTUATORS, BASE_BODY, BURGER,
                            COLLISION_GROUP, VISUAL_GROUP, WHEEL_JOINTS, DiffDriveSpec, RobotHandles,
                            load_model, model_path)
-from gpp_sim.world import build_plane_model
+from gpp_sim.world.scene import build_plane_model
 
 from mujoco_checks import step_random_controls, warning_count
 

@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpp_sim.control import CONTROLLERS, make_controller
-from gpp_sim.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
+from gpp_sim.nav.control import CONTROLLERS, make_controller
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError
-from gpp_sim.grid import GridFrame
-from gpp_sim.mppi import (MPPIController, MPPIFailure, MPPIOptimizer, MPPIParams, PathPruner, clamp_velocity_by_accel,
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.mppi import (MPPIController, MPPIFailure, MPPIOptimizer, MPPIParams, PathPruner, clamp_velocity_by_accel,
                           integrate, savitzky_golay, trajectory_valid)
-from gpp_sim.mppi_critics import (ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams,
+from gpp_sim.nav.mppi_critics import (ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams,
                                   GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams,
                                   PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams,
                                   VelocityDeadbandCriticParams, furthest_reached_path_point, normalize_angles,
@@ -650,7 +650,7 @@ def test_params_from_mapping_nested_namespaces_and_errors():
 def test_nav2_bringup_file_runs_mppi_with_the_burgers_limits():
     if not BRINGUP.is_file():
         pytest.skip(f"Nav2 bringup file not found at {BRINGUP} (../shared/anchors)")
-    from gpp_sim.nav2_params import load_config
+    from gpp_sim.nav.nav2_params import load_config
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         c = load_config(BRINGUP)
@@ -741,7 +741,7 @@ def test_mppi_drives_round_an_unmapped_box_without_contact():
     sys.path.insert(0, str(Path(__file__).parent))
     from test_perception import _room
 
-    from gpp_sim.obstacles import Obstacle
+    from gpp_sim.world.obstacles import Obstacle
     from gpp_sim.sim import SimParams, SimWorld, run
     box = Obstacle("box", (2.4, 1.5), size=(0.3, 0.3))
     w = SimWorld(_room(4.6, 3.0)).with_scene([box])
@@ -757,7 +757,7 @@ def test_mppi_drives_round_an_unmapped_box_without_contact():
 
 
 def test_burger_clamp_warns_for_speeds_and_for_a_std_beyond_the_clamped_range():
-    from gpp_sim.mppi import drive_limits_clamped
+    from gpp_sim.nav.mppi import drive_limits_clamped
     said = []
     out = drive_limits_clamped({"vx_max": 0.5, "vx_min": -0.35, "wz_max": 3.0, "vx_std": 0.3, "wz_std": 0.4},
                                0.22, 2.84, lambda key, text: said.append((key, text)))

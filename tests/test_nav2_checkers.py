@@ -10,9 +10,9 @@ import sys
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.goal_checkers import (SimpleGoalChecker, SimpleGoalCheckerParams, StoppedGoalChecker,
+from gpp_sim.nav.goal_checkers import (SimpleGoalChecker, SimpleGoalCheckerParams, StoppedGoalChecker,
                                    StoppedGoalCheckerParams, make_goal_checker, path_length)
-from gpp_sim.progress_checkers import (PoseProgressChecker, PoseProgressCheckerParams, SimpleProgressChecker,
+from gpp_sim.nav.progress_checkers import (PoseProgressChecker, PoseProgressCheckerParams, SimpleProgressChecker,
                                        SimpleProgressCheckerParams, make_progress_checker)
 
 EPS = sys.float_info.epsilon

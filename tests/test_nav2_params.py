@@ -14,11 +14,11 @@ import yaml
 
 from gpp_sim.cli import main
 from gpp_sim.config import ParameterWarning
-from gpp_sim.costmap import LETHAL, CostmapParams, Costmap
-from gpp_sim.grid import GridFrame
-from gpp_sim.layers import GlobalCostmap, LayeredCostmapParams
-from gpp_sim.lidar import LidarScan
-from gpp_sim.param_tree import config_from_mapping, flat_values, load_config
+from gpp_sim.map.costmap import LETHAL, CostmapParams, Costmap
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.layers import GlobalCostmap, LayeredCostmapParams
+from gpp_sim.world.lidar import LidarScan
+from gpp_sim.nav.param_tree import config_from_mapping, flat_values, load_config
 from gpp_sim.sim import Costmaps
 
 MAIN_FILE = Path("../shared/anchors/nav2/nav2_bringup/params/nav2_params.yaml")
@@ -160,7 +160,7 @@ def _fake_world():
     static[0, :] = LETHAL
     frame = GridFrame(60, 60, 0.05)
     params = CostmapParams()
-    from gpp_sim.costmap import inflate
+    from gpp_sim.map.costmap import inflate
 
     cm = Costmap(inflate(static, 0.05, params), frame, params)
     fp = ((-0.1, -0.1), (-0.1, 0.1), (0.05, 0.1), (0.05, -0.1))
@@ -446,7 +446,7 @@ def test_did_you_mean_for_planner_and_map_names(capsys):
 
 
 def _split_map(tmp_path):
-    from gpp_sim.maps import OccupancyMap
+    from gpp_sim.map.maps import OccupancyMap
 
     data = np.zeros((60, 100), np.int8)
     data[:, 48:52] = 100                  # a wall across: no plan, so the run ends at once
@@ -454,8 +454,8 @@ def _split_map(tmp_path):
 
 
 def test_run_json_and_batch_rows_carry_config_and_parameter_warnings(tmp_path, capsys):
-    from gpp_sim.batch import run_scenario
-    from gpp_sim.scenarios import Scenario
+    from gpp_sim.experiments.batch import run_scenario
+    from gpp_sim.experiments.scenarios import Scenario
 
     split = _split_map(tmp_path)
     params = _write(tmp_path, """
@@ -488,7 +488,7 @@ def test_a_part_declared_once_is_filled_recorded_and_its_other_keys_reported():
     by type from a list; the reader fills the dataclass, records used leaves, reports the rest."""
     from dataclasses import dataclass
 
-    from gpp_sim.param_tree import Part, Source, clamp
+    from gpp_sim.nav.param_tree import Part, Source, clamp
 
     @dataclass(frozen=True)
     class Spinning:
@@ -522,7 +522,7 @@ def test_a_part_declared_once_is_filled_recorded_and_its_other_keys_reported():
 
 
 def test_a_disabled_inflation_layer_does_not_run_in_the_local_cost_map(tmp_path):
-    from gpp_sim.layers import LocalCostmap
+    from gpp_sim.nav.layers import LocalCostmap
 
     path = _write(tmp_path, """
         local_costmap:

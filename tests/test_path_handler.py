@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.grid import GridFrame
-from gpp_sim.path_handler import (InvalidPathError, PathHandler, PathHandlerParams, first_after_integrated_distance,
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.path_handler import (InvalidPathError, PathHandler, PathHandlerParams, first_after_integrated_distance,
                                   first_path_constraint)
 
 

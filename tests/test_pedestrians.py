@@ -1,4 +1,4 @@
-"""People who react (gpp_sim/pedestrians.py): the social-force and ORCA models on hand-made
+"""People who react (gpp_sim/world/pedestrians.py): the social-force and ORCA models on hand-made
 cases, their parameters and bad input, and one short closed-loop run."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.grid import GridFrame
-from gpp_sim.obstacles import Actor, ActorDriver, Obstacle
-from gpp_sim.pedestrians import (SF_NEGLIGIBLE, OrcaParams, PeopleDriver, SocialForceParams, SolidField,
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.world.obstacles import Actor, ActorDriver, Obstacle
+from gpp_sim.world.pedestrians import (SF_NEGLIGIBLE, OrcaParams, PeopleDriver, SocialForceParams, SolidField,
                                  interaction_force, make_driver)
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, run
 from test_perception import _room
 
@@ -276,9 +276,9 @@ def test_a_walkers_repr_is_unchanged_so_scenario_set_keys_stay():
 
 def test_a_person_inside_an_obstacle_is_the_batch_rows_error():
     """Past load_scenarios' check (a Scenario built in code), the driver refuses and batch reports it."""
-    from gpp_sim.batch import run_scenario
+    from gpp_sim.experiments.batch import run_scenario
     from gpp_sim.resources import maps_dir
-    from gpp_sim.scenarios import Scenario
+    from gpp_sim.experiments.scenarios import Scenario
 
     s0 = next(s for s in load_scenarios(maps_dir() / "scenarios.yaml") if s.id == "small-across-the-door")
     box = Obstacle("box", (s0.start[0] + 1.0, s0.start[1]), size=(0.6, 0.6))

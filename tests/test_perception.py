@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from gpp_sim.cli import main
-from gpp_sim.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError
-from gpp_sim.grid import GridFrame
-from gpp_sim.layers import GlobalCostmap, LocalCostmap, ObstacleLayer, ObstacleLayerParams
-from gpp_sim.lidar import LidarScan
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.obstacles import Actor, Obstacle
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.layers import GlobalCostmap, LocalCostmap, ObstacleLayer, ObstacleLayerParams
+from gpp_sim.world.lidar import LidarScan
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.world.obstacles import Actor, Obstacle
 from gpp_sim.planner import make_planner
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, run
 
 
@@ -132,7 +132,7 @@ def test_obstacle_layer_marks_hits_and_clears_the_ray():
 
 
 def test_global_costmap_reinflates_only_round_the_change_and_matches_a_full_inflation():
-    from gpp_sim.costmap import inflate
+    from gpp_sim.map.costmap import inflate
 
     static = np.zeros((120, 160), np.uint8)
     static[0, :] = static[:, 0] = LETHAL
@@ -151,7 +151,7 @@ def test_global_costmap_marks_inflated_alone_equal_static_and_marks_inflated_tog
     """The windowed update inflates only the marks and takes the maximum with the static
     inflation; oracle: inflating static + marks in one grid, with unknown patches, marks on
     unknown cells and marks next to walls."""
-    from gpp_sim.costmap import NO_INFORMATION, inflate
+    from gpp_sim.map.costmap import NO_INFORMATION, inflate
 
     rng = np.random.default_rng(4)
     static = np.zeros((140, 180), np.uint8)
@@ -246,7 +246,7 @@ def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
     yield distance stops that far before the robot's reach."""
     from mujoco_checks import ConstantController
 
-    from gpp_sim.navigator import NavigatorParams
+    from gpp_sim.nav.navigator import NavigatorParams
 
     monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.0, 0.0))
     w = SimWorld(_room(4.0, 3.0))
@@ -264,7 +264,7 @@ def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
 def test_rerun_shows_the_cost_maps_as_they_change_marks_obstacles_and_actors(tmp_path, two_corridors):
     from test_rerun_log import read_rows
 
-    from gpp_sim.rerun_log import RerunLogger
+    from gpp_sim.observers.rerun_log import RerunLogger
 
     actor = Actor(radius=0.25, speed=0.5, waypoints=((3.0, 3.2), (5.0, 3.2)), yield_distance=0.4)
     world = two_corridors.with_scene([BLOCK], [actor])
@@ -283,7 +283,7 @@ def test_rerun_shows_the_cost_maps_as_they_change_marks_obstacles_and_actors(tmp
 
 
 def test_a_yielding_pingpong_walker_kept_waiting_turns_back():
-    from gpp_sim.obstacles import ActorDriver
+    from gpp_sim.world.obstacles import ActorDriver
 
     a = Actor(radius=0.25, speed=0.6, waypoints=((3.6, 1.5), (0.4, 1.5)), mode="pingpong", yield_distance=0.3)
     d = ActorDriver([a], robot_reach=0.124, patience=3.0)
@@ -303,8 +303,8 @@ def test_a_yielding_pingpong_walker_kept_waiting_turns_back():
 def test_footprint_clearing_fills_the_cells_whose_centre_lies_inside_the_footprint():
     """Oracle: a cell centre is inside the (convex) Burger footprint iff it lies left of every
     edge of the counter-clockwise polygon; checked over a window of cells round random poses."""
-    from gpp_sim.footprint import footprint_at, footprint_fill_cells
-    from gpp_sim.robot import BURGER
+    from gpp_sim.map.footprint import footprint_at, footprint_fill_cells
+    from gpp_sim.world.robot import BURGER
 
     frame = GridFrame(80, 80, 0.05, -2.0, -2.0)
     rng = np.random.default_rng(9)
@@ -378,9 +378,9 @@ def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     circle (never under the centre, never under the standing footprint's edges) holds a turn
     towards it, not the opposite turn; the cost map's own circular footprint (robot_radius, no
     polygon) is judged on its centre cell, which a turn never moves."""
-    from gpp_sim.footprint_check import footprint_cost
-    from gpp_sim.navigator import collision_ahead
-    from gpp_sim.robot import BURGER
+    from gpp_sim.nav.footprint_check import footprint_cost
+    from gpp_sim.nav.navigator import collision_ahead
+    from gpp_sim.world.robot import BURGER
 
     fp = np.asarray(BURGER.footprint, float)
     f = GridFrame(60, 60, 0.05, -1.5, -1.5)

@@ -15,14 +15,14 @@ from mujoco_checks import ConstantController
 
 from gpp_sim.cli import main
 from gpp_sim.errors import ConfigError
-from gpp_sim.lidar import Lidar, LidarParams
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.navigator import NavigatorParams
-from gpp_sim.obstacles import Actor, Obstacle
-from gpp_sim.costmap import LETHAL
-from gpp_sim.physics_pool import PoolParams, WallIndex, _capacity
+from gpp_sim.world.lidar import Lidar, LidarParams
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.nav.navigator import NavigatorParams
+from gpp_sim.world.obstacles import Actor, Obstacle
+from gpp_sim.map.costmap import LETHAL
+from gpp_sim.world.physics_pool import PoolParams, WallIndex, _capacity
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios
+from gpp_sim.experiments.scenarios import load_scenarios
 from gpp_sim.sim import SimParams, SimWorld, contact_guard, run
 
 SCENARIOS = {s.id: s for s in load_scenarios(maps_dir() / "scenarios.yaml")}
@@ -227,7 +227,7 @@ def test_scans_from_the_ray_model_equal_scans_of_the_full_walls(worlds):
 
 def test_video_of_a_pooled_run_is_the_video_of_the_full_wall_run(worlds, tmp_path):
     """The renderer draws the scene (every wall) at the physics state: same MP4 bytes as the full world."""
-    from gpp_sim.video import VideoParams, VideoRecorder
+    from gpp_sim.observers.video import VideoParams, VideoRecorder
 
     s = SCENARIOS["small-back"]
     out = []
@@ -315,7 +315,7 @@ def test_cli_reports_a_too_small_pool_in_one_line_and_exits_2(tmp_path, capsys):
 
 
 def test_sweeps_cache_worlds_by_pool_settings_too():
-    from gpp_sim.batch import world_key
+    from gpp_sim.experiments.batch import world_key
 
     m = str(maps_dir() / "small.yaml")
     assert world_key(m, {"collision_pool_radius": 0.5}, None) != world_key(m, {}, None)
@@ -324,7 +324,7 @@ def test_sweeps_cache_worlds_by_pool_settings_too():
 
 
 def test_pool_settings_are_read_from_flat_and_nav2_parameter_files():
-    from gpp_sim.param_tree import config_from_mapping
+    from gpp_sim.nav.param_tree import config_from_mapping
 
     assert config_from_mapping({"collision_pool_radius": 0.5}).pool == PoolParams(collision_pool_radius=0.5)
     nav2 = {"gpp_sim": {"ros__parameters": {"collision_pool": False, "lidar_pool_size": 300}}}

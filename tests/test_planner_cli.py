@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gpp_sim.cli import main
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 
 
 @pytest.fixture()

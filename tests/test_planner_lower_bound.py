@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import Costmap, CostmapParams
+from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, NoPathError
-from gpp_sim.grid import GridFrame
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import PaddedGrid, traversal_cost
 from gpp_sim.planner.lower_bound import CoarseBound, _OPEN_DOWN, _OPEN_RIGHT

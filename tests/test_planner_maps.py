@@ -11,8 +11,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import PLANNERS, make_planner
 from gpp_sim.planner.costs import traversal_cost
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.grid import GridFrame
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import anchor, make_planner
 from gpp_sim.planner.navfn import navfn_costs
 

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from gpp_sim.costmap import Costmap, CostmapParams
+from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.grid import GridFrame
 from gpp_sim.planner import PLANNERS, PlannerParams, make_planner, path_length
 from gpp_sim.planner.costs import traversal_cost
 from gpp_sim.planner.orientation import apply_orientation
@@ -427,7 +427,7 @@ def test_reopen_under_astar_order_completes_and_corrects():
 
 def test_path_min_clearance_equals_the_distance_transform_minimum():
     """The ring search along the path gives what the full-map EDT gives, on random maps and paths."""
-    from gpp_sim.grid import GridFrame
+    from gpp_sim.map.grid import GridFrame
     from gpp_sim.planner.plan import lethal_distance, min_clearance, path_min_clearance
 
     rng = np.random.default_rng(4)

@@ -1,4 +1,4 @@
-"""gpp's quality bound on random cluttered maps (gpp_sim.clutter): no gpp path costs more than
+"""gpp's quality bound on random cluttered maps (gpp_sim.map.clutter): no gpp path costs more than
 1.02x, nor is more than 1.05x longer than, the path over the exact potential (``heuristic: none``).
 A CI-sized subset of the set scripts/gpp_quality.py measures (120 x 160 and 300 x 400 cells), and two
 a map outside it."""
@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gpp_sim.clutter import cluttered_map, reachable_pairs
-from gpp_sim.costmap import Costmap, CostmapParams
-from gpp_sim.grid import GridFrame
+from gpp_sim.map.clutter import cluttered_map, reachable_pairs
+from gpp_sim.map.costmap import Costmap, CostmapParams
+from gpp_sim.map.grid import GridFrame
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 

@@ -14,11 +14,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from gpp_sim.lidar import LidarParams
-from gpp_sim.obstacles import Actor, Obstacle
-from gpp_sim.raycast import RayCaster
+from gpp_sim.world.lidar import LidarParams
+from gpp_sim.world.obstacles import Actor, Obstacle
+from gpp_sim.world.raycast import RayCaster
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import random_pairs
+from gpp_sim.experiments.scenarios import random_pairs
 from gpp_sim.sim import SimWorld
 
 LP = LidarParams()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from gpp_sim.real_maps import Job, jobs_for, run_suite, suite_maps, summarise
+from gpp_sim.experiments.real_maps import Job, jobs_for, run_suite, suite_maps, summarise
 from gpp_sim.resources import maps_dir
 
 

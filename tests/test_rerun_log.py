@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gpp_sim import rerun_log as rl
-from gpp_sim.costmap import Costmap
+from gpp_sim.observers import rerun_log as rl
+from gpp_sim.map.costmap import Costmap
 from gpp_sim.errors import ConfigError
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.rerun_log import RerunLogger, RerunParams
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.observers.rerun_log import RerunLogger, RerunParams
 
 ROOT = Path(__file__).resolve().parents[1]
 RERUN_CLI = Path(sys.executable).parent / "rerun"

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from gpp_sim.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
-from gpp_sim.grid import GridFrame
-from gpp_sim.rpp_collision import RppCollisionParams, is_collision_imminent, simulation_limits
+from gpp_sim.map.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
+from gpp_sim.map.grid import GridFrame
+from gpp_sim.nav.rpp_collision import RppCollisionParams, is_collision_imminent, simulation_limits
 
 BURGER = ((-0.105, -0.105), (-0.105, 0.105), (0.041, 0.105), (0.041, -0.105))
 

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from gpp_sim.control import RegulatedPurePursuit, RegulatedPurePursuitParams
-from gpp_sim.goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
-from gpp_sim.rpp_functions import (apply_constraints, approach_velocity_scaling_factor, calculate_curvature,
+from gpp_sim.nav.control import RegulatedPurePursuit, RegulatedPurePursuitParams
+from gpp_sim.nav.goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
+from gpp_sim.nav.rpp_functions import (apply_constraints, approach_velocity_scaling_factor, calculate_curvature,
                                    cost_constraint, curvature_constraint, lookahead_distance, rotate_to_heading,
                                    should_rotate_to_goal_heading, should_rotate_to_path)
 

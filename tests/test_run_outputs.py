@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from gpp_sim.cli import build_parser, main
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 
 
 @pytest.fixture()
@@ -129,9 +129,9 @@ def test_run_help_lists_every_registered_planner():
 
 
 def test_batch_worker_prints_each_parameter_warning_as_one_line(capsys):
-    from gpp_sim.batch import run_scenario
+    from gpp_sim.experiments.batch import run_scenario
     from gpp_sim.resources import maps_dir
-    from gpp_sim.scenarios import Scenario
+    from gpp_sim.experiments.scenarios import Scenario
 
     s = Scenario("w1", str(maps_dir() / "small.yaml"), (1.0, 1.0, 0.0), (1.6, 1.0, 0.0),
                  params={"bogus_key": 1, "max_time": 0.2})

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError, InvalidPoseError
-from gpp_sim.maps import OccupancyMap
+from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.resources import maps_dir
-from gpp_sim.scenarios import load_scenarios, random_pairs
+from gpp_sim.experiments.scenarios import load_scenarios, random_pairs
 from mujoco_checks import ConstantController
 
-from gpp_sim.navigator import NavigatorParams
+from gpp_sim.nav.navigator import NavigatorParams
 from gpp_sim.sim import SimParams, SimWorld, run
 
 SCENARIOS = load_scenarios(maps_dir() / "scenarios.yaml")

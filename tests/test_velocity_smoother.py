@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.velocity_smoother import (VelocitySmoother, VelocitySmootherParams, apply_constraints,
+from gpp_sim.nav.velocity_smoother import (VelocitySmoother, VelocitySmootherParams, apply_constraints,
                                        find_eta_constraint)
 
 F = 20.0          # Nav2's default smoothing_frequency

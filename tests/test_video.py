@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from gpp_sim.errors import ConfigError
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.robot import RobotHandles
-from gpp_sim.video import (VideoParams, VideoRecorder, ensure_gl_backend, simplify_polyline, thin_polyline,
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.world.robot import RobotHandles
+from gpp_sim.observers.video import (VideoParams, VideoRecorder, ensure_gl_backend, simplify_polyline, thin_polyline,
                            thin_trail)
-from gpp_sim.world import OVERVIEW_CAMERA, build_plane_model, build_world_model
+from gpp_sim.world.scene import OVERVIEW_CAMERA, build_plane_model, build_world_model
 
 ROOT = Path(__file__).resolve().parents[1]
 START = (1.0, 1.0, 0.0)
@@ -239,8 +239,8 @@ def test_chase_view_renders_every_kth_frame_and_the_overview_every_frame(model, 
 
 def test_people_drawn_in_their_colour_and_named_in_the_legend(tmp_path):
     """A person was a cyan dot with no legend entry; now the overview marks each in the people's colour."""
-    from gpp_sim.obstacles import Actor
-    from gpp_sim.world import PERSON_RGBA
+    from gpp_sim.world.obstacles import Actor
+    from gpp_sim.world.scene import PERSON_RGBA
 
     occ = OccupancyMap.load(ROOT / "maps" / "small.yaml")
     m = build_world_model(occ, start=START, actors=[Actor(radius=0.25, speed=0.5, waypoints=((2.5, 3.0), (3.5, 3.0)))])
@@ -369,11 +369,11 @@ def test_ensure_gl_backend_keeps_a_set_value_and_renders_from_a_fresh_process(mo
     assert ensure_gl_backend() == ""             # mujoco is already imported here: too late to choose
     assert "MUJOCO_GL" not in os.environ
     code = ("import os\n"
-            "from gpp_sim.video import ensure_gl_backend\n"
+            "from gpp_sim.observers.video import ensure_gl_backend\n"
             "name = ensure_gl_backend()\n"
             "assert os.environ['MUJOCO_GL'] == name\n"
             "import mujoco\n"
-            "from gpp_sim.world import build_plane_model\n"
+            "from gpp_sim.world.scene import build_plane_model\n"
             "m = build_plane_model()\n"
             "r = mujoco.Renderer(m, 48, 64)\n"
             "d = mujoco.MjData(m); mujoco.mj_forward(m, d); r.update_scene(d, 'tracking')\n"
@@ -415,7 +415,7 @@ def test_yuv420_conversion_matches_ffmpegs_own():
     """The encoder thread converts frames itself; ffmpeg's swscale (rgb24 -> yuv420p) is the oracle."""
     import imageio_ffmpeg
 
-    from gpp_sim.video import _rgb_to_yuv420
+    from gpp_sim.observers.video import _rgb_to_yuv420
 
     rng = np.random.default_rng(3)
     h, w = 48, 64

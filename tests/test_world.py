@@ -12,9 +12,9 @@ import pytest
 from scipy import ndimage
 
 from gpp_sim.errors import ConfigError, MapError
-from gpp_sim.maps import OccupancyMap
-from gpp_sim.robot import RobotHandles
-from gpp_sim.world import (OVERVIEW_CAMERA, WALL_GROUP, WorldParams, build_world_model, cover_rectangles,
+from gpp_sim.map.maps import OccupancyMap
+from gpp_sim.world.robot import RobotHandles
+from gpp_sim.world.scene import (OVERVIEW_CAMERA, WALL_GROUP, WorldParams, build_world_model, cover_rectangles,
                            home_pose, load_world, map_yaml_files, wall_geom_ids, world_file_text, write_world)
 
 from mujoco_checks import step_random_controls, warning_count

@@ -40,9 +40,8 @@ def add_parser(sub) -> None:
 
 
 def execute(args) -> int:
-    from ..batch import (ResultsFile, StopFlag, dask_client, run_sweep, summarize_rows, summary_markdown,
-                         summary_text, with_absolute_maps)
-    from ..scenarios import load_scenarios
+    from ..experiments.batch import ResultsFile, StopFlag, dask_client, run_sweep, summarize_rows, summary_markdown, summary_text, with_absolute_maps
+    from ..experiments.scenarios import load_scenarios
 
     if args.workers is not None and args.scheduler:
         raise ConfigError("--workers sizes the local cluster; with --scheduler the cluster's workers are used")
@@ -54,7 +53,7 @@ def execute(args) -> int:
         raise ConfigError(f"--limit must be >= 0, got {args.limit}")
     if not args.connect_timeout > 0:
         raise ConfigError(f"--connect-timeout must be > 0 seconds, got {args.connect_timeout}")
-    from ..progress import Progress, eta_text, rate_eta
+    from ..observers.progress import Progress, eta_text, rate_eta
     from .common import output_path
 
     md_path = output_path(args.summary_md, "--summary-md", example="summary.md")
@@ -129,7 +128,7 @@ def execute(args) -> int:
     if json_path is not None:
         json_path.write_text(json.dumps(summary, indent=2) + "\n")
     if png_path is not None:
-        from ..batch_plot import draw_batch
+        from ..experiments.batch_plot import draw_batch
 
         draw_batch(rows, png_path, title=f"{Path(args.scenarios).name}: {len(rows)} runs")
         print(f"wrote {png_path}")

@@ -14,15 +14,14 @@ import shlex
 import sys
 from pathlib import Path
 
-from ..bench import (DEFAULT_PLANNERS, default_costmap_values, json_ready, plot_paths, run_benchmark, split_params,
-                     text_summary, to_markdown)
-from ..param_tree import flat_values
-from ..costmap import CostmapParams
+from ..experiments.bench import DEFAULT_PLANNERS, default_costmap_values, json_ready, plot_paths, run_benchmark, split_params, text_summary, to_markdown
+from ..nav.param_tree import flat_values
+from ..map.costmap import CostmapParams
 from ..errors import ConfigError
-from ..maps import OccupancyMap
+from ..map.maps import OccupancyMap
 from ..planner import PlannerParams, make_planner
 from ..resources import resolve_map
-from ..scenarios import Scenario, load_movingai_scen, load_scenarios, random_pairs
+from ..experiments.scenarios import Scenario, load_movingai_scen, load_scenarios, random_pairs
 
 
 def add_parser(sub) -> None:
@@ -172,7 +171,7 @@ def execute(args) -> int:
         raise ConfigError(f"--repeat must be >= 1, got {args.repeat}")
     scenarios, maps, source = build_scenarios(args, params)
     quiet = args.json == "-"
-    from ..progress import Progress, eta_text, rate_eta
+    from ..observers.progress import Progress, eta_text, rate_eta
 
     total = len(scenarios) * len(planners)
     progress = Progress("bench", total=total, quiet=quiet)

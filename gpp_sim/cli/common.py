@@ -1,7 +1,7 @@
 """What every sub-command does the same way: read the parameters once, check outputs first, print.
 
 * :func:`load_cli_config` reads ``--params`` (Nav2 or flat) and scenario overrides into
-  one :class:`~gpp_sim.param_tree.SimConfig`; its warnings reach stderr as one line each
+  one :class:`~gpp_sim.nav.param_tree.SimConfig`; its warnings reach stderr as one line each
   (``main`` formats :class:`~gpp_sim.config.ParameterWarning`).
 * :func:`output_path` checks an output option before any work starts.
 * :func:`say` prints a human line to stdout, or to stderr when stdout carries ``--json -``.
@@ -19,7 +19,7 @@ from ..errors import ConfigError
 
 def load_cli_config(params_path: str | None, *, defaults: Mapping[str, Any] | None = None,
                     overrides: Mapping[str, Any] | None = None):
-    from ..param_tree import load_config
+    from ..nav.param_tree import load_config
 
     return load_config(params_path, defaults=defaults, overrides=overrides)
 
@@ -40,7 +40,7 @@ def planner_names() -> str:
 
 
 def check_planner_name(name: str, option: str = "--planner") -> str:
-    from ..param_tree import did_you_mean
+    from ..nav.param_tree import did_you_mean
     from ..planner import PLANNERS
 
     if name not in PLANNERS:
@@ -57,7 +57,7 @@ def say(text: str, *, json_to_stdout: bool) -> None:
 def one_of(value: str, choices: Iterable[str], option: str) -> str:
     choices = list(choices)
     if value not in choices:
-        from ..param_tree import did_you_mean
+        from ..nav.param_tree import did_you_mean
 
         raise ConfigError(f"{option} {value}: {did_you_mean(option.lstrip('-'), value, choices)}")
     return value

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from ..costmap import Costmap, CostmapParams
-from ..maps import OccupancyMap
+from ..map.costmap import Costmap, CostmapParams
+from ..map.maps import OccupancyMap
 from .common import load_cli_config, resolve_map_arg
 
 HELP = "describe a map: size, resolution, origin, free / occupied / unknown fractions, cost-map statistics"

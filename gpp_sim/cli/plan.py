@@ -50,8 +50,8 @@ def point_robot_if_movingai(path: Path, config):
 
 def build(args) -> tuple:
     """Load the parameters, map, cost map and planner the arguments name (parameters read once)."""
-    from ..costmap import Costmap
-    from ..maps import OccupancyMap
+    from ..map.costmap import Costmap
+    from ..map.maps import OccupancyMap
     from ..planner import make_planner
     from .common import check_planner_name, load_cli_config, resolve_map_arg
 
@@ -74,7 +74,7 @@ def execute(args) -> int:
     _, costmap, planner, config, name = build(args)
     from ..planner import Plan
 
-    from ..goal_tolerance import planner_goal
+    from ..nav.goal_tolerance import planner_goal
 
     used = planner_goal(costmap, config.planner, start, goal)
     if used != tuple(goal):
@@ -156,6 +156,6 @@ def draw_plan(costmap, plans, out: Path, *, start=None, goal=None, potentials=No
         ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
-    from ..figures import save_figure
+    from ..experiments.figures import save_figure
 
     return save_figure(fig, out)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from ..errors import ConfigError, InputError
 from ..resources import maps_dir
-from ..scenarios import Scenario, load_scenarios
+from ..experiments.scenarios import Scenario, load_scenarios
 from .common import check_planner_name, load_cli_config, one_of, output_path, planner_names, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
@@ -150,7 +150,7 @@ class StagedOutputs:
 def _outputs(args, scenario: Scenario):
     """Every output checked (and the default folder made) before any work: (rrd, video, json, out_dir,
     the folders created)."""
-    from ..video import CAMERAS, VIDEO_SUFFIXES
+    from ..observers.video import CAMERAS, VIDEO_SUFFIXES
 
     one_of(args.camera, CAMERAS, "--camera")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
@@ -203,8 +203,8 @@ def execute(args) -> int:
 
 def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> int:
     from ..episode import setup
-    from ..observers import ProgressObserver, RerunObserver, VideoObserver
-    from ..progress import Progress
+    from ..observers.adapters import ProgressObserver, RerunObserver, VideoObserver
+    from ..observers.progress import Progress
 
     to_stdout = json_path == "-"
     if args.planner:
@@ -218,7 +218,7 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
     planner = config.planner.name
     progress = Progress(scenario.id, unit="m", quiet=to_stdout)
     if video_path:
-        from ..video import ensure_gl_backend
+        from ..observers.video import ensure_gl_backend
 
         ensure_gl_backend()  # MUJOCO_GL must be chosen before mujoco is first imported
     run_setup = setup(scenario, config, resolution=args.resolution, on_stage=progress.stage)
@@ -233,11 +233,11 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
     deferred: list[InputError] = []  # output problems met during the run: reported after it, other outputs kept
     try:
         if rrd or args.rerun_connect:
-            from ..rerun_log import RerunLogger
+            from ..observers.rerun_log import RerunLogger
 
             logger = RerunLogger(rrd_path=staged.staged(rrd), connect=args.rerun_connect, recording_name=scenario.id)
         if video_path:
-            from ..video import VideoParams, VideoRecorder
+            from ..observers.video import VideoParams, VideoRecorder
 
             video = VideoRecorder(world.scene_model, staged.staged(video_path),
                                   params=VideoParams(camera=args.camera, overlay=True, **_video_settings(args.camera)))

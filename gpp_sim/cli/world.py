@@ -7,9 +7,9 @@ import time
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..maps import OccupancyMap
+from ..map.maps import OccupancyMap
 from ..resources import worlds_dir
-from ..world import UNKNOWN_POLICIES, WorldParams, load_world, write_world
+from ..world.scene import UNKNOWN_POLICIES, WorldParams, load_world, write_world
 from .common import resolve_map_arg
 
 HELP = "build a MuJoCo world (MJCF: wall boxes, floor, lights, cameras, robot) from a map"

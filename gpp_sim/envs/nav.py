@@ -42,7 +42,7 @@ import numpy as np
 import gymnasium as gym
 from gymnasium import spaces
 
-from ..checkers import angle_diff
+from ..nav.checkers import angle_diff
 from ..errors import ConfigError
 
 OBSERVATIONS = ("scan", "goal", "velocity", "costmap", "plan")
@@ -53,7 +53,7 @@ def _scenario(scenario: Any, scenarios: Any):
     """A Scenario object, or the entry with id ``scenario`` of the file ``scenarios`` (default:
     the project's maps/scenarios.yaml); None: its first entry."""
     from ..resources import maps_dir
-    from ..scenarios import Scenario, load_scenarios
+    from ..experiments.scenarios import Scenario, load_scenarios
 
     if isinstance(scenario, Scenario):
         return scenario
@@ -76,7 +76,7 @@ def _frame_renderer(model, goal, tolerance: float):
     import tempfile
     from pathlib import Path
 
-    from ..video import VideoParams, VideoRecorder
+    from ..observers.video import VideoParams, VideoRecorder
 
     rec = VideoRecorder(model, Path(tempfile.gettempdir()) / "gpp_sim_render.mp4",
                         params=VideoParams(camera="both", overlay=True, width=480, height=360))
@@ -94,7 +94,7 @@ class NavEnv(gym.Env):
                  render_mode: str | None = None, progress: float = 1.0, time_penalty: float = 0.01,
                  arrival_reward: float = 10.0, collision_penalty: float = 10.0, world: Any = None):
         from ..episode import setup
-        from ..nav2_params import load_config
+        from ..nav.nav2_params import load_config
 
         self.scenario = _scenario(scenario, scenarios)
         unknown = [o for o in observations if o not in OBSERVATIONS]
@@ -130,7 +130,7 @@ class NavEnv(gym.Env):
         self.v_max, self.w_max = float(drive.max_linear_speed), float(drive.max_angular_speed)
         self.action_space = spaces.Box(low=np.array([-self.v_max, -self.w_max], np.float32),
                                        high=np.array([self.v_max, self.w_max], np.float32), dtype=np.float32)
-        from ..lidar import LidarParams
+        from ..world.lidar import LidarParams
 
         lp = LidarParams(rate_hz=p.lidar_frequency)
         self.range_max = float(lp.range_max)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..costmap import NO_INFORMATION
+from ..map.costmap import NO_INFORMATION
 from .params import PlannerParams
 
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from ..kernels import njit
 
-from ..costmap import LETHAL
+from ..map.costmap import LETHAL
 
 #: pieces per cell of path length when a path's cost is integrated
 SAMPLES_PER_CELL = 4

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ..costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
-from ..grid import GridFrame
+from ..map.costmap import INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams
+from ..map.grid import GridFrame
 from ..errors import ConfigError, GppSimError, InvalidPoseError, JobFailedError, NoPathError
 from . import expanders as ex
 from . import global_planner as gpl

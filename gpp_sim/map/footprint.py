@@ -1,0 +1,101 @@
+"""Robot footprint polygons on the grid: which cells a pose's footprint covers.
+
+Used to check start and goal poses with the whole body (not only the centre cell)
+and to keep random scenario poses clear at their sampled yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from ..kernels import njit
+
+from .grid import GridFrame
+
+
+def footprint_at(polygon: Sequence[Sequence[float]], pose) -> np.ndarray:
+    """Polygon vertices (base frame) moved to ``pose`` (x, y, yaw): an (n, 2) array in metres."""
+    x, y, yaw = (float(v) for v in pose)
+    return _placed(np.asarray(polygon, dtype=np.float64), x, y, math.cos(yaw), math.sin(yaw))
+
+
+@njit(cache=True)
+def _placed(p, x, y, c, s):
+    """``p`` rotated by (cos, sin) = (``c``, ``s``) and moved by (``x``, ``y``)."""
+    out = np.empty_like(p)
+    for i in range(p.shape[0]):
+        out[i, 0] = x + c * p[i, 0] - s * p[i, 1]
+        out[i, 1] = y + s * p[i, 0] + c * p[i, 1]
+    return out
+
+
+@njit(cache=True)
+def _fill_cells(poly, ox, oy, res):
+    """Rows and columns of the cells of the polygon's bounding box whose centre lies inside it
+    (even-odd rule)."""
+    n = poly.shape[0]
+    x0, y0, x1, y1 = poly[0, 0], poly[0, 1], poly[0, 0], poly[0, 1]
+    for i in range(1, n):
+        x0, x1 = min(x0, poly[i, 0]), max(x1, poly[i, 0])
+        y0, y1 = min(y0, poly[i, 1]), max(y1, poly[i, 1])
+    c0, c1 = int(math.floor((x0 - ox) / res)), int(math.floor((x1 - ox) / res))
+    r0, r1 = int(math.floor((y0 - oy) / res)), int(math.floor((y1 - oy) / res))
+    rows = np.empty((r1 - r0 + 1) * (c1 - c0 + 1), np.int64)
+    cols = np.empty_like(rows)
+    m = 0
+    for r in range(r0, r1 + 1):
+        py = oy + (r + 0.5) * res
+        for c in range(c0, c1 + 1):
+            px = ox + (c + 0.5) * res
+            inside = False
+            for i in range(n):
+                ax, ay = poly[i, 0], poly[i, 1]
+                bx, by = poly[(i + 1) % n, 0], poly[(i + 1) % n, 1]
+                if (ay > py) != (by > py):
+                    if px < ax + (py - ay) * (bx - ax) / (by - ay):
+                        inside = not inside
+            if inside:
+                rows[m] = r
+                cols[m] = c
+                m += 1
+    return rows[:m], cols[:m]
+
+
+def footprint_fill_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
+    """Cells whose centre lies inside the footprint at ``pose`` (what costmap_2d's footprint
+    clearing fills); cheap enough to run at every cost-map update."""
+    poly = footprint_at(polygon, pose)
+    return _fill_cells(poly, float(frame.origin_x), float(frame.origin_y), float(frame.resolution))
+
+
+def footprint_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns (possibly off the map) of every cell whose square meets the footprint
+    at ``pose``: cells holding a vertex, crossed by an edge, or whose centre lies inside."""
+    poly = footprint_at(polygon, pose)
+    res = frame.resolution
+    step = res / 4.0
+    pts = [poly]
+    n = len(poly)
+    for i in range(n):  # edges sampled finer than a cell, so every crossed cell is hit
+        a, b = poly[i], poly[(i + 1) % n]
+        k = max(int(math.ceil(np.hypot(*(b - a)) / step)), 1)
+        t = np.linspace(0.0, 1.0, k + 1)[:, None]
+        pts.append(a + t * (b - a))
+    ir, ic = _fill_cells(poly, float(frame.origin_x), float(frame.origin_y), float(res))
+    edge = np.concatenate(pts)
+    ec = np.floor((edge[:, 0] - frame.origin_x) / res).astype(np.int64)
+    er = np.floor((edge[:, 1] - frame.origin_y) / res).astype(np.int64)
+    cells = np.unique(np.concatenate([np.column_stack([er, ec]),
+                                      np.column_stack([ir, ic])]), axis=0)
+    return cells[:, 0], cells[:, 1]
+
+
+def footprint_hits(frame: GridFrame, mask: np.ndarray, polygon, pose) -> tuple[list[tuple[int, int]], bool]:
+    """(cells of ``mask`` under the footprint at ``pose``, whether part of it lies off the map)."""
+    rows, cols = footprint_cells(frame, polygon, pose)
+    on = (rows >= 0) & (rows < frame.height) & (cols >= 0) & (cols < frame.width)
+    r, c = rows[on], cols[on]
+    hit = mask[r, c]
+    return list(zip(r[hit].tolist(), c[hit].tolist())), bool((~on).any())

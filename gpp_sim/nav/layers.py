@@ -1,0 +1,390 @@
+"""Cost maps fed by the scan: costmap_2d's ObstacleLayer, a layered global cost map and a
+rolling local cost map (Nav2's semantics and parameter names).
+
+ObstacleLayer: an update uses the scans in the observation buffer: with
+``observation_persistence`` 0 (the default) only the newest one, else every scan that
+came within that many seconds of the newest (costmap_2d's ObservationBuffer, so a
+cost map updated at 1 Hz marks from one scan, not from the five a 5 Hz lidar took
+since). Each update first clears, for every scan ray with a return, the cells
+from the sensor to the hit point (ray traced, at most ``raytrace_max_range``), then
+marks LETHAL the hit cells nearer than ``obstacle_max_range``. The cell marked is the one
+the ray enters at the hit (half a cell past the hit point): a surface is the boundary of
+the solid behind it, and where a wall face lies on a cell boundary (as every wall the
+map extrudes does) the hit point itself falls in front of it for half the rays under
+1 cm range noise, which would thicken every wall by a cell; rays without a return
+neither clear nor mark (``inf_is_valid`` false); cells under the footprint are cleared
+(``footprint_clearing_enabled``). The layer is combined with the static layer by
+maximum (costmap_2d's updateWithMax: a mark overwrites unknown, clearing never lowers
+a static cost), and the inflation layer runs on top. The global cost map re-inflates
+only the window round the cells that changed (inflation is local), so an update costs
+about as much as the scans' ray tracing; the local cost map is a small rolling window
+(obstacle + inflation, no static layer, as in Nav2's default local cost map).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+from ..kernels import njit
+
+from ..map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel, inflate
+from ..errors import ConfigError
+from .param_reader import read_dataclass
+from ..map.grid import GridFrame
+
+
+def _positive(owner: str, name: str, v: Any, *, allow_zero: bool = False) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (
+            v == 0 and not allow_zero):
+        raise ConfigError(f"{owner}: {name} must be a number {'>=' if allow_zero else '>'} 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class ObstacleLayerParams:
+    """Nav2 ObstacleLayer parameters (layer keys and its one observation source, the scan).
+
+    ``enabled`` false: the layer neither marks nor clears. ``clearing`` / ``marking``:
+    the source's flags. ``combination_method``: 1 maximum (Nav2's default), 2 maximum
+    without overwriting cells the static layer has as unknown."""
+
+    enabled: bool = True
+    obstacle_max_range: float = 2.5
+    obstacle_min_range: float = 0.0
+    raytrace_max_range: float = 3.0
+    raytrace_min_range: float = 0.0
+    footprint_clearing_enabled: bool = True
+    combination_method: int = 1
+    observation_persistence: float = 0.0   # s a scan stays in the buffer; 0: only the newest one
+    clearing: bool = True
+    marking: bool = True
+
+    def __post_init__(self) -> None:
+        for f in ("obstacle_max_range", "raytrace_max_range"):
+            _positive("obstacle layer", f, getattr(self, f))
+        for f in ("obstacle_min_range", "raytrace_min_range", "observation_persistence"):
+            _positive("obstacle layer", f, getattr(self, f), allow_zero=True)
+        if self.combination_method not in COMBINATION_METHODS:
+            raise ConfigError(f"combination_method must be one of {sorted(COMBINATION_METHODS)} "
+                              f"({', '.join(COMBINATION_METHODS.values())}), got {self.combination_method!r}")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "ObstacleLayerParams":
+        return read_dataclass(cls, values, source=source)
+
+
+#: costmap_2d's CombinationMethod values simulated here (0, Overwrite, is not).
+COMBINATION_METHODS = {1: "maximum", 2: "maximum without overwriting unknown"}
+#: The layer kinds a cost map can run, by Nav2 plugin class.
+LAYER_KINDS = {"StaticLayer": "static", "ObstacleLayer": "obstacle", "VoxelLayer": "obstacle",
+               "InflationLayer": "inflation"}
+
+
+@dataclass(frozen=True)
+class LayeredCostmapParams:
+    """One cost map: update rate, rolling-window size (Nav2 names; local defaults 3 x 3 m, 0.05 m,
+    5 Hz), the layers its ``plugins`` list loads (kinds of :data:`LAYER_KINDS`, in order) and
+    its own obstacle layer's parameters."""
+
+    update_frequency: float = 1.0
+    rolling_window: bool = False
+    width: float = 3.0
+    height: float = 3.0
+    resolution: float = 0.05
+    layers: tuple[str, ...] = ("static", "obstacle", "inflation")
+    obstacle_layer: ObstacleLayerParams = ObstacleLayerParams()
+
+    def __post_init__(self) -> None:
+        for f in ("update_frequency", "width", "height", "resolution"):
+            _positive("cost map", f, getattr(self, f))
+        bad = [k for k in self.layers if k not in LAYER_KINDS.values()]
+        if bad:
+            raise ConfigError(f"layers must be among {sorted(set(LAYER_KINDS.values()))}, got {bad[0]!r}")
+
+    def runs(self, kind: str) -> bool:
+        """Whether the layer of ``kind`` is loaded (and, for the obstacle layer, enabled)."""
+        return kind in self.layers and (kind != "obstacle" or self.obstacle_layer.enabled)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters",
+                     base: "LayeredCostmapParams | None" = None) -> "LayeredCostmapParams":
+        """Update settings from ``values`` over ``base``; the obstacle layer's keys from the same mapping."""
+        base = base or cls()
+        fixed = {"layers": base.layers,
+                 "obstacle_layer": read_dataclass(ObstacleLayerParams, {**base.obstacle_layer.__dict__, **values},
+                                                  source=source)}
+        return read_dataclass(cls, {**{k: v for k, v in base.__dict__.items() if k not in fixed}, **values},
+                              source=source, fixed=fixed)
+
+
+GLOBAL_COSTMAP = LayeredCostmapParams(update_frequency=1.0)
+LOCAL_COSTMAP = LayeredCostmapParams(update_frequency=5.0, rolling_window=True, layers=("obstacle", "inflation"))
+
+
+@njit(cache=True)
+def _grow(bbox, r, c):
+    """Grow the bounds ``(r0, c0, r1, c1)`` (ends exclusive) over cell (r, c)."""
+    bbox[0] = min(bbox[0], r)
+    bbox[1] = min(bbox[1], c)
+    bbox[2] = max(bbox[2], r + 1)
+    bbox[3] = max(bbox[3], c + 1)
+
+
+#: Cells a point is snapped by before flooring: a hit rebuilt from (angle, range) lies some 1e-16 m
+#: off where it was, which moves a point on a cell boundary into the cell before it.
+_SNAP = 1e-9
+
+
+@njit(cache=True)
+def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max, clear_min, mark_max, mark_min,
+           mark_depth, do_clear, do_mark, bbox):
+    """One scan: clear along every ray with a return, then mark the hits; grow ``bbox``
+    (r0, c0, r1, c1) over changed cells. A hit is the reading along its ray in the sensor
+    frame (``rot``: sensor to world), taken to the floor plane. Clearing runs from
+    ``clear_min`` to ``clear_max`` along the ray (a hit nearer than ``clear_min`` clears
+    nothing), marking takes hits in [``mark_min``, ``mark_max``), as costmap_2d's
+    raytraceLine and ObstacleLayer do; a hit at the sensor itself marks the sensor's cell."""
+    h, w = grid.shape
+    ox, oy = origin[0], origin[1]
+    oc = int(math.floor((ox - frame_x0) / res))
+    orow = int(math.floor((oy - frame_y0) / res))
+    n = ranges.shape[0]
+    ex = np.empty(n)
+    ey = np.empty(n)
+    for i in range(n):
+        lx = ranges[i] * math.cos(angles[i])
+        ly = ranges[i] * math.sin(angles[i])
+        ex[i] = ox + (lx * rot[0, 0] + ly * rot[0, 1])
+        ey[i] = oy + (lx * rot[1, 0] + ly * rot[1, 1])
+    for i in range(n):
+        if not do_clear or not math.isfinite(ranges[i]):
+            continue
+        dx, dy = ex[i] - ox, ey[i] - oy
+        d = math.hypot(dx, dy)
+        if d <= clear_min or d <= 0:
+            continue
+        s = min(1.0, clear_max / d)
+        tx, ty = ox + dx * s, oy + dy * s
+        c1 = int(math.floor((tx - frame_x0) / res + _SNAP))
+        r1 = int(math.floor((ty - frame_y0) / res + _SNAP))
+        # Bresenham from the cell clear_min along the ray to the clipped end cell, end cell included
+        c = int(math.floor((ox + dx * (clear_min / d) - frame_x0) / res)) if clear_min > 0 else oc
+        r = int(math.floor((oy + dy * (clear_min / d) - frame_y0) / res)) if clear_min > 0 else orow
+        dc, dr = abs(c1 - c), abs(r1 - r)
+        sc = 1 if c1 >= c else -1
+        sr = 1 if r1 >= r else -1
+        err = dc - dr
+        while True:
+            if 0 <= r < h and 0 <= c < w and grid[r, c] != FREE_SPACE:
+                grid[r, c] = FREE_SPACE
+                _grow(bbox, r, c)
+            if c == c1 and r == r1:
+                break
+            e2 = 2 * err
+            if e2 > -dr:
+                err -= dr
+                c += sc
+            if e2 < dc:
+                err += dc
+                r += sr
+    for i in range(n):
+        if not do_mark or not math.isfinite(ranges[i]):
+            continue
+        d = math.hypot(ex[i] - ox, ey[i] - oy)
+        if d >= mark_max or d < mark_min:
+            continue
+        # the cell the ray enters at the hit: half a cell past the hit point (the sensor's own cell at d = 0)
+        f = 1.0 + mark_depth / d if d > 0 else 1.0
+        c = int(math.floor((ox + (ex[i] - ox) * f - frame_x0) / res + _SNAP))
+        r = int(math.floor((oy + (ey[i] - oy) * f - frame_y0) / res + _SNAP))
+        if 0 <= r < h and 0 <= c < w and grid[r, c] != LETHAL:
+            grid[r, c] = LETHAL
+            _grow(bbox, r, c)
+
+
+@njit(cache=True)
+def _clear_cells(grid, rows, cols, bbox):
+    """Make the listed cells (those on the grid) FREE; grow ``bbox`` over the ones that change."""
+    h, w = grid.shape
+    for k in range(rows.size):
+        r, c = rows[k], cols[k]
+        if 0 <= r < h and 0 <= c < w and grid[r, c] != FREE_SPACE:
+            grid[r, c] = FREE_SPACE
+            _grow(bbox, r, c)
+
+
+class ObstacleLayer:
+    """Marks and clears from scans on a grid of ``frame`` (LETHAL / FREE / NO_INFORMATION)."""
+
+    def __init__(self, frame: GridFrame, params: ObstacleLayerParams = ObstacleLayerParams(), *,
+                 default: int = NO_INFORMATION):
+        self.frame = frame
+        self.params = params
+        self.default = default
+        self.grid = np.full(frame.shape, default, dtype=np.uint8)
+
+    def reset(self) -> None:
+        self.grid.fill(self.default)
+
+    def update(self, scans: Iterable, footprint_cells: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> tuple[int, int, int, int] | None:
+        """Apply scans (and footprint clearing); the changed cells' bounds ``(r0, c0, r1, c1)`` or None."""
+        f, p = self.frame, self.params
+        bbox = np.array([f.height, f.width, 0, 0], dtype=np.int64)
+        if not p.enabled:
+            return None
+        for scan in scans:
+            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, scan.angles,
+                   scan.ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
+                   p.obstacle_min_range, 0.5 * f.resolution, p.clearing, p.marking, bbox)
+        if footprint_cells is not None and p.footprint_clearing_enabled:
+            _clear_cells(self.grid, footprint_cells[0], footprint_cells[1], bbox)
+        if bbox[0] >= bbox[2]:
+            return None
+        return int(bbox[0]), int(bbox[1]), int(bbox[2]), int(bbox[3])
+
+    def shift_to(self, frame: GridFrame) -> None:
+        """Move a rolling window to ``frame`` (same size and resolution), keeping the overlap."""
+        old, res = self.frame, self.frame.resolution
+        dc = int(round((frame.origin_x - old.origin_x) / res))
+        dr = int(round((frame.origin_y - old.origin_y) / res))
+        if dc == 0 and dr == 0:
+            self.frame = frame
+            return
+        new = np.full(frame.shape, self.default, dtype=np.uint8)
+        h, w = frame.shape
+        r0, r1 = max(dr, 0), min(h + dr, h)
+        c0, c1 = max(dc, 0), min(w + dc, w)
+        if r0 < r1 and c0 < c1:
+            new[r0 - dr:r1 - dr, c0 - dc:c1 - dc] = self.grid[r0:r1, c0:c1]
+        self.grid = new
+        self.frame = frame
+
+
+def _inflation_cells(params: CostmapParams, resolution: float) -> int:
+    """How far (cells) a lethal cell's inflation or inscribed zone reaches."""
+    reach = max(params.inflation_radius, params.inscribed_radius + resolution * math.sqrt(0.5))
+    return int(math.ceil(reach / resolution)) + 1
+
+
+class GlobalCostmap:
+    """Static + obstacle + inflation layers on the map's frame; ``costmap`` is the latest snapshot.
+
+    The obstacle layer runs only when ``update`` loads it (its ``layers``) and it is enabled;
+    the static and inflation layers are the map's own cost map (the MuJoCo world is built
+    from it), so they always run here."""
+
+    def __init__(self, static: np.ndarray, frame: GridFrame, params: CostmapParams,
+                 update: LayeredCostmapParams = GLOBAL_COSTMAP, *, inflated: np.ndarray | None = None):
+        """``inflated``: ``static`` already inflated with ``params`` (saves inflating the map again)."""
+        self.static = static
+        self.frame = frame
+        self.params = params
+        self.update_params = update
+        self.obstacles = ObstacleLayer(frame, update.obstacle_layer)
+        self._marks_run = update.runs("obstacle")
+        self.cost = (inflate(static, frame.resolution, params) if inflated is None
+                     else np.array(inflated, dtype=np.uint8, copy=True))
+        self._base = self.cost.copy()  # static + inflation: what clearing the layer returns to
+        self.costmap = Costmap(self.cost.copy(), frame, params)
+        self._reach = _inflation_cells(params, frame.resolution)
+        self._kernel = InflationKernel(frame.resolution, params)
+        self.updates = 0
+
+    def _reinflate(self, bbox) -> None:
+        """Re-inflate the window round ``bbox``. Inflation is a maximum over lethal cells of a
+        cost falling with distance, so static + marks inflated equals the static layer's
+        inflation (kept in ``_base``) and the marks' own inflation, combined by maximum with
+        costmap_2d's unknown-cell rule: only the few marks are inflated here, and of those only
+        the ones off the static layer's lethal cells (the rest lie inside what ``_base`` inflates)."""
+        r0, c0, r1, c1 = bbox
+        h, w = self.frame.shape
+        R = self._reach
+        a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
+        i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
+        base = self._base[i0:i1, j0:j1]
+        # a mark on a static lethal cell adds nothing to the static layer's own inflation
+        static = self.static[a0:a1, b0:b1]
+        marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (static != LETHAL)
+        if self.obstacles.params.combination_method == 2:     # MaxWithoutUnknownOverwrite
+            marks &= static != NO_INFORMATION
+        if not marks.any():
+            self.cost[i0:i1, j0:j1] = base
+            return
+        win = np.where(marks, np.uint8(LETHAL), np.uint8(FREE_SPACE))
+        nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel)[i0 - a0:i1 - a0, j0 - b0:j1 - b0]
+        unknown = self.static[i0:i1, j0:j1] == NO_INFORMATION
+        out = np.maximum(np.where(base == NO_INFORMATION, np.uint8(FREE_SPACE), base), nm)
+        keep = out >= (1 if self.params.inflate_unknown else INSCRIBED)
+        out[unknown & ~keep] = NO_INFORMATION
+        self.cost[i0:i1, j0:j1] = out
+
+    def update(self, scans, footprint_cells=None) -> bool:
+        """Fold ``scans`` in and publish a new snapshot; whether any cost changed."""
+        self.updates += 1
+        bbox = self.obstacles.update(scans, footprint_cells) if self._marks_run else None
+        if bbox is None:
+            return False
+        self._reinflate(bbox)
+        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+        return True
+
+    def clear(self) -> None:
+        """ClearEntireCostmap: forget every mark (back to the static layer)."""
+        self.obstacles.reset()
+        self.cost[:] = self._base
+        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+
+
+class LocalCostmap:
+    """Rolling window round the robot: obstacle + inflation layers (Nav2's default local cost map),
+    each run only when ``update`` loads it (a static layer is never run here)."""
+
+    def __init__(self, params: CostmapParams, update: LayeredCostmapParams = LOCAL_COSTMAP):
+        self.params = replace(params, solid_cells=False)
+        self.update_params = update
+        layer = update.obstacle_layer if update.runs("obstacle") else replace(update.obstacle_layer, enabled=False)
+        res = update.resolution
+        self._w = max(int(round(update.width / res)), 1)
+        self._h = max(int(round(update.height / res)), 1)
+        self.obstacles = ObstacleLayer(self._frame_at(0.0, 0.0), layer, default=FREE_SPACE)
+        self.cost = np.zeros((self._h, self._w), dtype=np.uint8)
+        self._kernel = InflationKernel(res, self.params)
+        self.updates = 0
+
+    @property
+    def frame(self) -> GridFrame:
+        return self.obstacles.frame
+
+    def _frame_at(self, x: float, y: float) -> GridFrame:
+        res = self.update_params.resolution
+        ox = math.floor((x - 0.5 * self._w * res) / res) * res
+        oy = math.floor((y - 0.5 * self._h * res) / res) * res
+        return GridFrame(self._w, self._h, res, ox, oy)
+
+    def update(self, scans, pose, footprint_cells_fn=None) -> None:
+        """Roll to ``pose``, fold ``scans`` in, re-inflate (the window is small)."""
+        self.updates += 1
+        self.obstacles.shift_to(self._frame_at(pose[0], pose[1]))
+        cells = footprint_cells_fn(self.frame) if footprint_cells_fn is not None else None
+        self.obstacles.update(scans, cells)
+        self.cost = (inflate(self.obstacles.grid, self.frame.resolution, self.params, kernel=self._kernel)
+                     if self.update_params.runs("inflation") else self.obstacles.grid.copy())
+
+    def clear(self) -> None:
+        self.obstacles.reset()
+        self.cost.fill(FREE_SPACE)
+
+    def cost_at(self, x: float, y: float) -> int:
+        """Cost under (x, y); FREE outside the window."""
+        r, c = self.frame.world_to_cell(x, y)
+        if 0 <= r < self._h and 0 <= c < self._w:
+            return int(self.cost[r, c])
+        return FREE_SPACE
+
+    def in_collision(self, x: float, y: float) -> bool:
+        """Nav2's check for a circular robot: the centre cell at INSCRIBED or above (unknown is free here)."""
+        c = self.cost_at(x, y)
+        return INSCRIBED <= c < NO_INFORMATION
