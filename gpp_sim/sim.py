@@ -24,7 +24,7 @@ from .errors import ConfigError
 from .map.footprint import footprint_fill_cells
 from .nav.goal_checkers import DEFAULT_GOAL_CHECKER
 from .nav.layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
-from .nav.param_reader import read_dataclass
+from .param_reader import read_dataclass
 from .metrics import MetricsParams
 from .nav.navigator import NavigatorParams
 from .world.robot import DiffDriveSpec

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 from ..kernels import njit
 
-from ..nav.param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..errors import ConfigError
 from .grid import GridFrame
 

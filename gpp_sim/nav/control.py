@@ -53,7 +53,7 @@ import numpy as np
 from ..kernels import njit
 
 from ..map.costmap import FREE_SPACE, NO_INFORMATION
-from .param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..errors import ConfigError, InvalidPoseError
 from .goal_checkers import DEFAULT_GOAL_CHECKER, SimpleGoalChecker
 from .rpp_functions import approach_scaling, approach_velocity_constraint, calculate_curvature, cost_constraint, curvature_constraint, lookahead_distance, rotate_to_heading, should_rotate_to_path

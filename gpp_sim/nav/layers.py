@@ -32,7 +32,7 @@ from ..kernels import njit
 
 from ..map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel, inflate
 from ..errors import ConfigError
-from .param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..map.grid import GridFrame
 
 

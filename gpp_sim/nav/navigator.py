@@ -43,7 +43,7 @@ from .footprint_check import CIRCLE, footprint_cost
 from .checkers import ProgressChecker
 from ..map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from ..errors import ConfigError, InvalidPoseError, NoPathError, NoValidControl
-from .param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from .rpp_collision import projected_collision
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")

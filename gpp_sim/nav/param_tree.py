@@ -57,7 +57,7 @@ from ..errors import ConfigError
 from .layers import GLOBAL_COSTMAP, LAYER_KINDS, LOCAL_COSTMAP, LayeredCostmapParams, ObstacleLayerParams
 from .behaviors import BehaviorServerParams, DriveOnHeadingParams
 from .navigator import NavigatorParams
-from .param_reader import coerce, kind_of, read_dataclass, readable_fields
+from ..param_reader import coerce, kind_of, read_dataclass, readable_fields
 from ..world.physics_pool import PoolParams
 from ..planner.params import PlannerParams
 from ..world.robot import BURGER

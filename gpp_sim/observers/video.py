@@ -199,7 +199,7 @@ class VideoParams:
     @classmethod
     def from_mapping(cls, values, *, source: str = "video") -> "VideoParams":
         """Settings from a mapping of these field names (others ignored); ConfigError naming ``source``."""
-        from ..nav.param_reader import read_dataclass
+        from ..param_reader import read_dataclass
 
         return read_dataclass(cls, values, source=source)
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
-from ..nav.param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..errors import ConfigError
 
 HEURISTICS = ("euclidean", "manhattan", "none", "coarse")

@@ -50,7 +50,7 @@ from typing import Any, Mapping
 import numpy as np
 from ..kernels import njit
 
-from ..nav.param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..errors import ConfigError
 
 POOL_GROUP = 4                  # contact slots: not drawn by default, not seen by the lidar (groups 0-1)

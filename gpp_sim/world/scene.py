@@ -35,7 +35,7 @@ import numpy as np
 from ..kernels import njit
 
 from ..map.costmap import INSCRIBED, LETHAL, NO_INFORMATION, CostmapParams, static_layer
-from ..nav.param_reader import read_dataclass
+from ..param_reader import read_dataclass
 from ..errors import ConfigError, MapError
 from .robot import BASE_BODY, MODEL_FILENAME, yaw_to_quat
 

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..errors import ConfigError
+from .errors import ConfigError
 
 _SCALARS = ("float", "int", "bool", "str", "None")
 _EXPECTED = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
