@@ -1,0 +1,121 @@
+"""The perception loop's cost per simulated second, planning taken out, against another commit.
+
+    python scripts/bench_loop_cost.py [--baseline bd2200a] [--pairs 5] [--actors 2] [--rounds 2]
+
+The same AWS hospital routes (random pairs >= 10 m, seed 7, as bench_sim.py takes them; with
+``--actors`` people crossing each route who wait 0.4 m short of the robot) run closed loop with
+perception, alternately with this checkout and with the baseline commit (a git worktree made in
+a temporary folder), each run in a fresh process with its numba cache warm. Every planner call
+of a run is timed (``make_planner`` wrapped, the same way for both codes), and the loop's cost is
+(wall time - planning time) / simulated time. Prints per route and the median ratio this /
+baseline (issue 21's target: <= 1.05), with the plans per simulated minute and their total
+time apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import json, sys, time
+import gpp_sim.planner as pl
+spent = {"t": 0.0, "n": 0}
+make = pl.make_planner
+def timed(*a, **k):
+    p = make(*a, **k)
+    plan = p.plan
+    def wrapped(*aa, **kk):
+        t0 = time.perf_counter()
+        try:
+            return plan(*aa, **kk)
+        finally:
+            spent["t"] += time.perf_counter() - t0
+            spent["n"] += 1
+    p.plan = wrapped
+    return p
+pl.make_planner = timed
+from gpp_sim.sim import SimParams, SimWorld, run
+try:
+    from gpp_sim.world.obstacles import Actor
+except ImportError:
+    from gpp_sim.obstacles import Actor
+job = json.loads(sys.argv[1])
+world = SimWorld.from_map(job["map"])
+actors = tuple(Actor.from_entry(a, "bench") for a in job["actors"])
+run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))      # warm-up
+spent.update(t=0.0, n=0)
+r = run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
+print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s, "plan": spent["t"],
+                  "plans": spent["n"]}))
+"""
+
+
+def child(checkout: Path, job: dict) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    out = subprocess.run([sys.executable, "-c", CHILD, json.dumps(job)], env=env, capture_output=True, text=True,
+                         cwd=checkout, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", default="bd2200a")
+    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--actors", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=1)
+    args = ap.parse_args()
+    sys.path.insert(0, str(ROOT))
+    import numpy as np
+
+    from gpp_sim.experiments.real_maps import scene_on_route
+    from gpp_sim.experiments.scenarios import random_pairs
+    from gpp_sim.resources import aws_hospital_map, map_for_script
+    from gpp_sim.sim import SimWorld
+
+    aws = map_for_script(str(aws_hospital_map()))
+    world = SimWorld.from_map(aws)
+    pairs = random_pairs(world.occ, args.pairs, seed=7, min_clearance=0.3, min_distance=10.0, costmap=world.costmap)
+    rng = np.random.default_rng(7)
+    jobs = []
+    for s, g in pairs:
+        actors = scene_on_route(world, s, g, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1] \
+            if args.actors else ()
+        jobs.append({"map": str(aws), "start": list(s), "goal": list(g), "actors": [a.to_json() for a in actors]})
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline],
+                       check=True, capture_output=True)
+        try:
+            ratios, rows = [], []
+            for rnd in range(args.rounds):
+                for k, job in enumerate(jobs):
+                    a = child(ROOT, job)
+                    b = child(base, job)
+                    ca = (a["wall"] - a["plan"]) / a["sim"]
+                    cb = (b["wall"] - b["plan"]) / b["sim"]
+                    ratios.append(ca / cb)
+                    rows.append((a, b))
+                    print(f"  round {rnd} route {k}: this {a['status']:8s} {ca * 1e3:6.2f} ms/sim-s "
+                          f"({a['plans'] / a['sim'] * 60:5.1f} plans/min, {a['plan']:5.2f} s)  baseline "
+                          f"{b['status']:8s} {cb * 1e3:6.2f} ms/sim-s ({b['plans'] / b['sim'] * 60:5.1f} plans/min, "
+                          f"{b['plan']:5.2f} s)  ratio {ca / cb:4.2f}", flush=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
+    print(f"loop cost per simulated second, planning taken out, this / {args.baseline}: median "
+          f"{statistics.median(ratios):.2f} (min {min(ratios):.2f}, max {max(ratios):.2f}); target <= 1.05")
+    pa = [a["plans"] / a["sim"] * 60 for a, _ in rows]
+    pb = [b["plans"] / b["sim"] * 60 for _, b in rows]
+    print(f"plans per simulated minute: this median {statistics.median(pa):.1f}, baseline {statistics.median(pb):.1f}")
+
+
+if __name__ == "__main__":
+    main()
