@@ -188,7 +188,7 @@ class Episode:
         self.lidar = Lidar(m, self.lidar_params, scene=w.ray_scene) if p.lidar else None
         nav_p = p.navigator
         self.costmaps = costmaps = Costmaps(w, p) if nav_p.perception else None
-        self._result = result = RunResult(status="no_plan")
+        self._result = result = RunResult(status="no_plan", controller=p.controller)
         self._status: str | None = None
         self._people = bool(w.actors)
         # fed whole copies of mocap_pos each period (the cheapest read)

@@ -114,6 +114,7 @@ class RunResult:
     """Outcome of one closed-loop run (the DESIGN.md ``run`` JSON keys, and more)."""
 
     status: str
+    controller: str = ""                       # the controller that ran (registry name: regulated_pure_pursuit | dwb | mppi)
     collisions: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0

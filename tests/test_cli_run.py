@@ -86,3 +86,20 @@ def test_bad_video_camera_and_missing_folders_fail_before_the_run(tmp_path, caps
         assert not out.exists() and not rrd.exists() and not (tmp_path / "v.mp4").exists()
     assert main(["run", "--scenario", "maps/scenarios.yaml", "--json", str(tmp_path / "no" / "r.json")]) == 2
     assert "mkdir -p" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, full", [("dwb", "dwb"), ("rpp", "regulated_pure_pursuit")])
+def test_controller_option_selects_the_controller_and_run_json_names_it(tmp_path, capsys, name, full):
+    """--controller picks the FollowPath controller over the file's (Humble's is DWB) and run.json
+    says which ran; an unknown name exits 2 in one line."""
+    from gpp_sim.resources import maps_dir
+
+    out = tmp_path / "r.json"
+    code = main(["run", "--map", str(maps_dir() / "small.yaml"), "--start", "1", "1", "0", "--goal", "2.5", "1", "0",
+                 "--controller", name, "--json", str(out)])
+    doc = json.loads(out.read_text())
+    assert code == 0 and doc["status"] == "arrived" and doc["controller"] == full and doc["collisions"] == 0
+    assert main(["run", "--map", str(maps_dir() / "small.yaml"), "--start", "1", "1", "0", "--goal", "2.5", "1", "0",
+                 "--controller", "teb", "--json", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "--controller teb" in err[-1] and "rpp" in err[-1]

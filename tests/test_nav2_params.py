@@ -539,3 +539,13 @@ def test_a_disabled_inflation_layer_does_not_run_in_the_local_cost_map(tmp_path)
     local.update([LidarScan(0.0, np.array([0.0]), np.array([1.0]), np.array([1.0, 1.0, 0.18]), np.eye(3))],
                  (1.0, 1.0, 0.0))
     assert (local.cost == LETHAL).sum() == 1 and set(np.unique(local.cost)) == {0, LETHAL}
+
+
+def test_a_command_line_controller_overrides_the_files_plugin_and_a_scenario_key_does_not(nav2_dir):
+    f = nav2_dir / "nav2_params_humble.yaml"
+    with pytest.warns(ParameterWarning):
+        assert load_config(f).controller.name == "dwb"
+        assert load_config(f, overrides={"controller": "regulated_pure_pursuit"}).controller.name == \
+            "regulated_pure_pursuit"
+        assert load_config(f, defaults={"controller": "mppi"}).controller.name == "dwb"   # the file wins
+    assert load_config(None, overrides={"controller": "mppi"}).controller.name == "mppi"

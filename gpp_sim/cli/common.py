@@ -49,6 +49,22 @@ def check_planner_name(name: str, option: str = "--planner") -> str:
     return name
 
 
+#: Short names of the controllers on the command line (the registry's own names work too).
+CONTROLLER_ALIASES = {"rpp": "regulated_pure_pursuit", "dwb": "dwb", "mppi": "mppi"}
+
+
+def check_controller_name(name: str, option: str = "--controller") -> str:
+    """The registry name of a controller given as rpp | dwb | mppi (or its registry name)."""
+    from ..nav.control import CONTROLLERS
+    from ..nav.param_tree import did_you_mean
+
+    full = CONTROLLER_ALIASES.get(name, name)
+    if full not in CONTROLLERS:
+        exc = did_you_mean("controller", name, sorted(CONTROLLER_ALIASES))
+        raise ConfigError(f"{option} {name}: {exc}")
+    return full
+
+
 def say(text: str, *, json_to_stdout: bool) -> None:
     """A human line: stdout normally, stderr when stdout is the JSON document."""
     print(text, file=sys.stderr if json_to_stdout else sys.stdout)

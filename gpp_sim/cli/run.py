@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import ConfigError, InputError
 from ..resources import maps_dir
 from ..experiments.scenarios import Scenario, load_scenarios
-from .common import check_planner_name, load_cli_config, one_of, output_path, planner_names, resolve_map_arg, say
+from .common import check_controller_name, check_planner_name, load_cli_config, one_of, output_path, planner_names, resolve_map_arg, say
 
 DEFAULT_OUT = Path("gpp_sim_runs")
 HELP = ("closed-loop run in MuJoCo: plan, follow with Regulated Pure Pursuit (or the --params file's "
@@ -37,6 +37,7 @@ def add_parser(sub) -> None:
     p.add_argument("--scenario", help="scenario YAML (runs the entry chosen by --id, else the first)")
     p.add_argument("--id", help="scenario id within --scenario")
     p.add_argument("--planner", help=f"planner name ({planner_names()})")
+    p.add_argument("--controller", help="controller: rpp, dwb or mppi (default: the file's FollowPath plugin, else rpp)")
     p.add_argument("--params", help="parameter YAML: a Nav2 nav2_params.yaml (controller_server, planner_server, "
                                     "global_costmap, ...) or a flat mapping of parameter names")
     p.add_argument("--rrd", help="write a rerun recording here (open it with: rerun FILE.rrd)")
@@ -209,7 +210,9 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
     to_stdout = json_path == "-"
     if args.planner:
         check_planner_name(args.planner)
+    controller = check_controller_name(args.controller) if args.controller else None
     overrides = {**({"planner": args.planner} if args.planner else {}),
+                 **({"controller": controller} if controller else {}),
                  **({"seed": args.seed} if args.seed is not None else {}),
                  **({"max_time": args.max_time} if args.max_time is not None else {}),
                  **({"localization": "odometry"} if args.odometry else {})}

@@ -74,7 +74,7 @@ HEADER_KEY = "batch_header"
 FORMAT_VERSION = 1
 START_TOPIC = "gpp-sim-batch-start"
 #: Run keys copied from RunResult.to_json() into every row (null in error rows).
-RUN_KEYS = ("status", "collisions", "sim_time_s", "wall_time_s", "real_time_factor", "planning_time_s",
+RUN_KEYS = ("status", "controller", "collisions", "sim_time_s", "wall_time_s", "real_time_factor", "planning_time_s",
             "planning_time_total_s", "plans",
             "path_length_m", "travelled_m", "final_position_error_m", "final_yaw_error_rad", "min_clearance_m",
             "replans", "recoveries", "collided_with", "min_actor_distance_m", "cross_track_error_median_m", "cross_track_error_p95_m", "physics_steps", "message", "metrics")

@@ -1011,8 +1011,10 @@ class _Reader:
         """(registry name, plugin type, part key) of what runs as ``role``: the part whose plugin matched,
         else the flat ``planner`` / ``controller`` key (its part: the one whose types name it), else the default."""
         cast = [p for p in self.parts if p.role == role]
-        for part in cast:
-            if part.key in self.matched:
+        chosen = self.values["sim"].get(role)
+        for part in cast:    # the file's plugin, unless a command-line option names another
+            if part.key in self.matched and not (chosen is not None and chosen[3] == "options"
+                                                 and chosen[0] != self.matched[part.key][1]):
                 plugin, name = self.matched[part.key]
                 return name, plugin, part.key
         name = default
