@@ -102,93 +102,79 @@ class Control(Node):
             halt_child(c)
 
 
-class Sequence(Control):
+class _WithMemory(Control):
+    """A control node with memory: a RUNNING child is resumed on the next tick; the first child
+    that returns ``decides`` ends the node with it, and all children done give ``otherwise``."""
+
+    decides, otherwise = FAILURE, SUCCESS
+
+    def __init__(self, children, name=""):
+        super().__init__(children, name)
+        self.index = 0
+
+    def _tick(self, bb):
+        while self.index < len(self.children):
+            s = self.children[self.index].tick(bb)
+            if s is RUNNING:
+                return RUNNING
+            if s is self.decides:
+                self.reset_children()
+                self.index = 0
+                return s
+            self.index += 1
+        self.reset_children()
+        self.index = 0
+        return self.otherwise
+
+    def halt(self):
+        super().halt()
+        self.index = 0
+
+
+class Sequence(_WithMemory):
     """Sequence with memory: a RUNNING child is resumed on the next tick; FAILURE restarts from
     the first child."""
 
-    def __init__(self, children, name=""):
-        super().__init__(children, name)
-        self.index = 0
-
-    def _tick(self, bb):
-        while self.index < len(self.children):
-            s = self.children[self.index].tick(bb)
-            if s is RUNNING:
-                return RUNNING
-            if s is FAILURE:
-                self.reset_children()
-                self.index = 0
-                return FAILURE
-            self.index += 1
-        self.reset_children()
-        self.index = 0
-        return SUCCESS
-
-    def halt(self):
-        super().halt()
-        self.index = 0
+    decides, otherwise = FAILURE, SUCCESS
 
 
-class Fallback(Control):
+class Fallback(_WithMemory):
     """Fallback with memory: the first child that does not fail decides."""
 
-    def __init__(self, children, name=""):
-        super().__init__(children, name)
-        self.index = 0
+    decides, otherwise = SUCCESS, FAILURE
+
+
+class _Reactive(Control):
+    """Every tick from the first child: a RUNNING child halts the others; the first child that
+    returns ``decides`` ends the node with it, and all children done give ``otherwise``."""
+
+    decides, otherwise = FAILURE, SUCCESS
 
     def _tick(self, bb):
-        while self.index < len(self.children):
-            s = self.children[self.index].tick(bb)
+        for i, c in enumerate(self.children):
+            s = c.tick(bb)
             if s is RUNNING:
+                for j, o in enumerate(self.children):
+                    if j != i:
+                        halt_child(o)
                 return RUNNING
-            if s is SUCCESS:
+            if s is self.decides:
                 self.reset_children()
-                self.index = 0
-                return SUCCESS
-            self.index += 1
+                return s
         self.reset_children()
-        self.index = 0
-        return FAILURE
-
-    def halt(self):
-        super().halt()
-        self.index = 0
+        return self.otherwise
 
 
-class ReactiveSequence(Control):
+class ReactiveSequence(_Reactive):
     """Every tick from the first child: a failure anywhere fails it at once."""
 
-    def _tick(self, bb):
-        for i, c in enumerate(self.children):
-            s = c.tick(bb)
-            if s is RUNNING:
-                for j, o in enumerate(self.children):
-                    if j != i:
-                        halt_child(o)
-                return RUNNING
-            if s is FAILURE:
-                self.reset_children()
-                return FAILURE
-        self.reset_children()
-        return SUCCESS
+    decides, otherwise = FAILURE, SUCCESS
 
 
-class ReactiveFallback(Control):
+class ReactiveFallback(_Reactive):
     """Every tick from the first child: a success anywhere (e.g. GoalUpdated) halts the rest."""
 
-    def _tick(self, bb):
-        for i, c in enumerate(self.children):
-            s = c.tick(bb)
-            if s is RUNNING:
-                for j, o in enumerate(self.children):
-                    if j != i:
-                        halt_child(o)
-                return RUNNING
-            if s is SUCCESS:
-                self.reset_children()
-                return SUCCESS
-        self.reset_children()
-        return FAILURE
+    decides, otherwise = SUCCESS, FAILURE
 
 
 class PipelineSequence(Control):
