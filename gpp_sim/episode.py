@@ -204,10 +204,13 @@ class Episode:
                                    footprint=costmaps.footprint if costmaps else None)
         self._next_scan = 0.0
         self.last_scan = None
-        if costmaps is not None:  # the cost maps run before navigation starts: see the start pose first
+        if costmaps is not None or self.monitor is not None:  # the start pose seen before navigation starts
             self.last_scan = self.lidar.scan(data)
-            costmaps.add_scan(self.last_scan)
             self._next_scan += self.lidar.params.period
+            if self.monitor is not None:
+                self.monitor.add_scan(0.0, self.last_scan.points_world()[:, :2], start)
+        if costmaps is not None:
+            costmaps.add_scan(self.last_scan)
             costmaps.update(0.0, start)
         try:
             plan = self.navigator.start(0.0, start)

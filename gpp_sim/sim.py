@@ -81,6 +81,9 @@ class SimParams:
         if not isinstance(self.settle_time, (int, float)) or not 0 <= self.settle_time <= 10:
             raise ConfigError(f"settle_time must lie in [0, 10] s, got {self.settle_time!r}")
 
+        if self.collision_monitor is not None and not self.lidar:
+            raise ConfigError("the collision monitor reads the lidar scan: set lidar: true, or leave the "
+                              "collision_monitor node out of the parameter file")
         if self.navigator.perception and not self.lidar:
             raise ConfigError("perception needs the lidar: set lidar: true, or perception: false for the "
                               "ground-truth loop")

@@ -264,6 +264,8 @@ def test_mains_approach_zone_keeps_time_to_the_box(monkeypatch):
     values = _node(MAIN_FILE)
     r = _box_ahead_run(monkeypatch, CollisionMonitorParams.from_mapping(values))
     assert r.status == "stuck" and r.collisions == 0 and r.min_clearance_m > 0.0
+    # the start pose's scan reaches the monitor before the first command: no invalid-source stop
+    assert not any("invalid source" in text for _, _, text in r.events)
 
 
 def test_the_reader_runs_the_monitor_only_when_the_file_enables_it(tmp_path):
