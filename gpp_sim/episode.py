@@ -268,9 +268,7 @@ class Episode:
         if command is None:
             cmd = self._decide(t, pose, meas)
             if self._status is None:   # Nav2's command path: controller -> smoother -> collision monitor -> wheels
-                self.smoother.command(cmd, t)
-                vx, _, wz = self.smoother.update(t, meas)
-                cmd = (vx, wz)
+                cmd = self._smoothed(t, cmd, meas)
                 if self.monitor is not None:
                     cmd = self._monitor(t, pose, cmd)
         else:
@@ -330,7 +328,11 @@ class Episode:
         once per period: the navigator's state advances."""
         t, _, pose, meas, _, _, _ = self._now
         dxy, _ = self.goal_check.errors(pose)
-        self.smoother.command(self.navigator.command(t, pose, meas, dxy), t)
+        return self._smoothed(t, self.navigator.command(t, pose, meas, dxy), meas)
+
+    def _smoothed(self, t: float, cmd, meas) -> tuple[float, float]:
+        """``cmd`` through the velocity smoother (its limits and feedback on the measured speeds)."""
+        self.smoother.command(cmd, t)
         vx, _, wz = self.smoother.update(t, meas)
         return vx, wz
 
