@@ -344,6 +344,9 @@ class Leaf(Node):
     def __init__(self, name: str = "", **ports: Any):
         super().__init__(name)
         self.ports = ports
+        #: port -> blackboard key, for the ports written ``{key}``
+        self._keys = {k: v[1:-1] for k, v in ports.items() if isinstance(v, str) and v.startswith("{")
+                      and v.endswith("}")}
 
     def attributes(self):
         out = {k: str(v) for k, v in self.ports.items()}
@@ -353,15 +356,15 @@ class Leaf(Node):
 
     def get(self, bb: Blackboard, port: str, default: Any = None) -> Any:
         """A port's value: ``{key}`` reads the blackboard, anything else is the literal."""
-        v = self.ports.get(port, default)
-        if isinstance(v, str) and v.startswith("{") and v.endswith("}"):
-            return bb.get(v[1:-1], default)
-        return v
+        key = self._keys.get(port)
+        if key is not None:
+            return bb.get(key, default)
+        return self.ports.get(port, default)
 
     def set(self, bb: Blackboard, port: str, value: Any) -> None:
-        v = self.ports.get(port)
-        if isinstance(v, str) and v.startswith("{") and v.endswith("}"):
-            bb[v[1:-1]] = value
+        key = self._keys.get(port)
+        if key is not None:
+            bb[key] = value
 
 
 class Selector(Leaf):
@@ -370,8 +373,14 @@ class Selector(Leaf):
 
     key = ""
 
+    def __init__(self, name="", **ports):
+        super().__init__(name, **ports)
+        self._out = self._keys.get(f"selected_{self.key}")
+        self._default = self.ports.get(f"default_{self.key}")
+
     def _tick(self, bb):
-        self.set(bb, f"selected_{self.key}", self.ports.get(f"default_{self.key}"))
+        if self._out is not None:
+            bb[self._out] = self._default
         return SUCCESS
 
 

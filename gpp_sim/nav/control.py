@@ -245,15 +245,16 @@ class _Polyline:
     __slots__ = ("xs", "ys", "s", "n", "length", "end_dir", "_xa", "_ya", "_sa")
 
     def __init__(self, xy: np.ndarray, goal_yaw: float) -> None:
-        self.xs = xy[:, 0].tolist()
-        self.ys = xy[:, 1].tolist()
-        self.n = len(self.xs)
-        xs, ys = self.xs, self.ys
+        self._xa = np.array(xy[:, 0], dtype=np.float64)
+        self._ya = np.array(xy[:, 1], dtype=np.float64)
+        self.xs = xs = self._xa.tolist()
+        self.ys = ys = self._ya.tolist()
+        self.n = len(xs)
         steps = map(math.hypot, map(operator.sub, xs[1:], xs[:-1]), map(operator.sub, ys[1:], ys[:-1]))
         s = list(itertools.accumulate(steps, initial=0.0))
         self.s = s
         self.length = s[-1]
-        self._xa, self._ya, self._sa = (np.asarray(v, dtype=np.float64) for v in (self.xs, self.ys, s))
+        self._sa = np.array(s, dtype=np.float64)
         # Direction of the last non-degenerate segment (for extrapolation past the end).
         self.end_dir = (math.cos(goal_yaw), math.sin(goal_yaw))
         for i in range(self.n - 1, 0, -1):

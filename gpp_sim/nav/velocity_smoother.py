@@ -103,8 +103,9 @@ def apply_constraints(v_curr: float, v_cmd: float, accel: float, decel: float, e
 
 
 def _twist3(v) -> tuple[float, float, float]:
-    t = tuple(float(q) for q in v)
-    return (t[0], 0.0, t[1]) if len(t) == 2 else t
+    if len(v) == 2:
+        return (float(v[0]), 0.0, float(v[1]))
+    return tuple(float(q) for q in v)
 
 
 class VelocitySmoother:
@@ -127,7 +128,7 @@ class VelocitySmoother:
     def command(self, cmd, t: float) -> None:
         """A new input command (vx, wz) or (vx, vy, wz) at time ``t``; a non-finite one is ignored."""
         c = _twist3(cmd)
-        if all(math.isfinite(q) for q in c):
+        if math.isfinite(c[0]) and math.isfinite(c[1]) and math.isfinite(c[2]):
             self._command, self._command_t = c, float(t)
             if self._next_tick is None:
                 self._next_tick = float(t)
@@ -142,7 +143,12 @@ class VelocitySmoother:
         if self.params.feedback == "OPEN_LOOP" or not self._odom:
             return self._last
         n = len(self._odom)
-        return tuple(sum(v[i] for _, v in self._odom) / n for i in range(3))
+        sx = sy = sw = 0
+        for _, (x, y, w) in self._odom:
+            sx += x
+            sy += y
+            sw += w
+        return (sx / n, sy / n, sw / n)
 
     def tick(self, t: float) -> tuple[float, float, float] | None:
         """One timer tick at ``t``: the published command, or None when nothing is published."""
@@ -157,17 +163,22 @@ class VelocitySmoother:
             cmd = self._command = (0.0, 0.0, 0.0)
         self._stopped = False
         cur = self._current()
-        cmd = tuple(min(max(c, lo), hi) for c, lo, hi in zip(cmd, p.min_velocity, p.max_velocity))
-        f = p.smoothing_frequency
+        lo, hi = p.min_velocity, p.max_velocity
+        cmd = (min(max(cmd[0], lo[0]), hi[0]), min(max(cmd[1], lo[1]), hi[1]), min(max(cmd[2], lo[2]), hi[2]))
+        f, acc, dec = p.smoothing_frequency, p.max_accel, p.max_decel
         eta = 1.0
         if p.scale_velocities:
             for i in range(3):
-                e = find_eta_constraint(cur[i], cmd[i], p.max_accel[i], p.max_decel[i], f)
+                e = find_eta_constraint(cur[i], cmd[i], acc[i], dec[i], f)
                 if e > 0.0 and abs(1.0 - e) > abs(1.0 - eta):
                     eta = e
-        out = tuple(apply_constraints(cur[i], cmd[i], p.max_accel[i], p.max_decel[i], eta, f) for i in range(3))
+        out = (apply_constraints(cur[0], cmd[0], acc[0], dec[0], eta, f),
+               apply_constraints(cur[1], cmd[1], acc[1], dec[1], eta, f),
+               apply_constraints(cur[2], cmd[2], acc[2], dec[2], eta, f))
         self._last = out
-        self.output = tuple(0.0 if abs(v) < d else v for v, d in zip(out, p.deadband_velocity))
+        db = p.deadband_velocity
+        self.output = (0.0 if abs(out[0]) < db[0] else out[0], 0.0 if abs(out[1]) < db[1] else out[1],
+                       0.0 if abs(out[2]) < db[2] else out[2])
         return self.output
 
     def update(self, t: float, measured=None) -> tuple[float, float, float]:
