@@ -361,6 +361,10 @@ class Episode:
             self.controller.notify_goal_reached()
             cmd = (0.0, 0.0)
             self._emit(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg", "INFO")
+        elif gc.within_since is not None:
+            # Nav2's controller server checks its goal checker before the progress checker each cycle and
+            # succeeds when it accepts: the tree is done; only the controller brings the robot to rest
+            cmd = nav.settle_command(t, pose, meas)
         else:
             cmd = nav.command(t, pose, meas, dxy)
             if nav.status is not None:

@@ -261,6 +261,24 @@ def test_an_actor_with_a_yield_distance_waits_for_the_robot(monkeypatch):
     assert 0.3 - 0.6 * 0.05 - 0.13 <= out[0.3].min_actor_distance_m <= 0.3 + 0.13
 
 
+@pytest.mark.parametrize("perception", [False, True])
+def test_no_progress_failure_once_the_goal_checker_accepts(monkeypatch, perception):
+    """Nav2's controller server asks its goal checker before its progress checker each cycle and
+    succeeds when the goal checker accepts, so a robot at rest within tolerance arrives (after
+    the settle timeout here: the stub controller never says it is done) instead of failing to
+    make progress, however short the progress checker's allowance."""
+    from mujoco_checks import ConstantController
+
+    from gpp_sim.nav.navigator import NavigatorParams
+
+    monkeypatch.setattr("gpp_sim.episode.make_controller", lambda name, params: ConstantController(0.0, 0.0))
+    params = SimParams(movement_time_allowance=0.5, goal_settle_timeout=2.0,
+                       navigator=NavigatorParams(perception=perception))
+    r = run(SimWorld(_room(4.0, 3.0)), (1.5, 1.5, 0.0), (1.55, 1.5, 0.1), params=params)
+    assert r.status == "arrived", r.message
+    assert 2.0 <= r.sim_time_s <= 2.0 + params.settle_time + 0.2
+
+
 def test_rerun_shows_the_cost_maps_as_they_change_marks_obstacles_and_actors(tmp_path, two_corridors):
     from test_rerun_log import read_rows
 

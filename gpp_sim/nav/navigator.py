@@ -487,6 +487,11 @@ class Navigator:
                             f"({pose[0]:.2f}, {pose[1]:.2f})")
         return cmd
 
+    def settle_command(self, t, pose, meas) -> tuple[float, float]:
+        """The controller's command once the goal checker accepts the pose (Nav2's FollowPath has
+        succeeded then: no tree, no progress checker), while the robot comes to rest at the goal."""
+        return self._command_or_stop(t, pose, meas)
+
     def _command_or_stop(self, t, pose, meas) -> tuple[float, float]:
         """Without recoveries (ground truth) a controller with no legal command stops the robot;
         the progress checker decides."""
