@@ -69,32 +69,35 @@ def main() -> None:
     dt = first.model.opt.timestep
     modes = {"ground truth": NavigatorParams(perception=False), "perception": NavigatorParams()}
     rng = np.random.default_rng(args.seed)
-    stats = {(mode, name): ([], [], []) for mode in modes for name in worlds}
+    stats = {(mode, name): ([], [], [], []) for mode in modes for name in worlds}
     for start, goal in pairs:
         actors = (scene_on_route(first, start, goal, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1]
                   if args.actors else ())
         for mode, nav in modes.items():
             for name, world in worlds.items():  # alternately, so machine load hits both alike
-                rtf, ratio, bare = stats[mode, name]
+                rtf, ratio, bare, net = stats[mode, name]
                 rate = bare_step_rate(world, start)
                 r = run(world.with_scene(actors=actors), start, goal, params=SimParams(lidar=True, navigator=nav))
                 loop_rate = r.physics_steps / r.wall_time_s
                 bare.append(rate)
                 rtf.append(r.real_time_factor)
                 ratio.append(rate / loop_rate)
+                net.append(rate * (r.wall_time_s - r.planning_time_total_s) / r.physics_steps)
                 print(f"  {mode:12s} {name:15s} {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  "
                       f"wall {r.wall_time_s:5.2f} s  RTF {r.real_time_factor:6.1f}  loop/bare cost "
-                      f"{rate / loop_rate:4.2f}", flush=True)
+                      f"{rate / loop_rate:4.2f}  planning out {net[-1]:4.2f} ({r.planning_time_total_s:.2f} s planning)", flush=True)
     s = lambda xs, f="{:.1f}": f"median {f.format(statistics.median(xs))}  min {f.format(min(xs))}  max {f.format(max(xs))}"
     print(f"map {args.map}: timestep {dt} s, {len(pairs)} runs, control 20 Hz, ground-truth localisation, "
           f"lidar 5 Hz, logging off, {args.actors} actors crossing each route")
-    for (mode, name), (rtf, ratio, bare) in stats.items():
+    for (mode, name), (rtf, ratio, bare, net) in stats.items():
         world = worlds[name]
         print(f"{mode}, {name} ({world.model.ngeom} geoms stepped):")
         print(f"  bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
         target = ("300" if mode == "ground truth" else "100 with --actors 2" if args.actors else "none")
         print(f"  closed-loop RTF          {s(rtf)}  (target >= {target})")
         print(f"  closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
+        print(f"  the same, planning out   {s(net, '{:.2f}')}  (run.json planning_time_total_s taken out; "
+              f"issue 25's target <= {'1.4' if mode == 'ground truth' else '1.8'})")
 
 if __name__ == "__main__":
     main()

@@ -173,7 +173,7 @@ def make(folder: Path, out: Path, *, dynamic: bool, subset: tuple[int, ...] | No
             "# blank: the padded 0.05 m map is all free); every Gazebo cylinder (containment U round the start, the",
             "# field) is an obstacle the lidar must find. metric: run.py's score = success x optimal / clip(time,",
             "# 2 optimal, 8 optimal); success = within 1 m of the goal before a collision and the timeout;",
-            f"# optimal = path_length / max_speed with the TurtleBot3 Burger's top speed 0.22 m/s (run.py: the",
+            "# optimal = path_length / max_speed with the TurtleBot3 Burger's top speed 0.22 m/s (run.py: the",
             f"# Jackal's 2 m/s); timeout = run.py's 100 s x 2 / 0.22 = {timeout:.1f} s; path_length = run.py's",
             "# (start, path_N.npy cells at x = 0.15 r - 4.575, y = 0.15 c + 5.075, goal)."]
     if dynamic:

@@ -6,7 +6,7 @@
 (``navfn`` is the faithful ROS port now, whose nx*4 step limit truncates long plans, so it is
 no longer the reference here.)
 """
-import numpy as np, sys
+import numpy as np
 from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.planner import make_planner

@@ -26,7 +26,6 @@ sys.path.insert(0, str(ROOT))
 import mujoco  # noqa: E402
 
 from gpp_sim.map.maps import OccupancyMap  # noqa: E402
-from gpp_sim.world.physics_pool import PoolParams  # noqa: E402
 from gpp_sim.resources import aws_hospital_map  # noqa: E402
 from gpp_sim.world.robot import BURGER, MODEL_FILENAME, RobotHandles  # noqa: E402
 from gpp_sim.sim import SimWorld  # noqa: E402

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported (the video renders)
