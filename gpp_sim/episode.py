@@ -143,7 +143,8 @@ class Episode:
         if isinstance(pp, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
             return make_planner(name, pp)
         names = {f.name for f in fields(PlannerParams)}
-        return make_planner(name, **{k: v for k, v in (pp or {}).items() if k in names})
+        values = {"max_cycles_factor": 4, **{k: v for k, v in (pp or {}).items() if k in names}}  # NavfnPlanner's
+        return make_planner(name, **values)
 
     def _make_controller(self):
         p, cp = self.params, self._controller_params

@@ -47,6 +47,34 @@ def test_step_limit_truncates_and_is_reported():
     assert full.path_length_m == pytest.approx(math.dist(start, goal), rel=0.01)
 
 
+def test_nav2_navfn_counts_cycles_on_the_larger_side_and_fails_when_they_run_out():
+    """Nav2's NavfnPlanner: max_cycles_factor x max(nx, ny) path extraction cycles (the corridor
+    is 12 x 300 cells: 1,200 cycles where navfn_ros allows 48), and a descent that runs out of
+    them is no path, never a plan that starts away from the robot."""
+    from gpp_sim.errors import NoPathError
+
+    cm = corridor_map()
+    start, goal = cm.frame.cell_to_world(5, 6), cm.frame.cell_to_world(290, 6)
+    full = make_planner("navfn", navfn_step_limit=False).plan(cm, start, goal)
+    nav2 = make_planner("navfn", max_cycles_factor=4).plan(cm, start, goal)
+    assert nav2.diagnostics["step_limit"] == 4 * 300 and not nav2.diagnostics["truncated"]
+    assert np.array_equal(nav2.poses, full.poses)          # the same descent, all of it
+    with pytest.raises(NoPathError, match="max_cycles_factor 1 x the larger map side, 300 cells"):
+        make_planner("navfn", max_cycles_factor=1).plan(cm, start, goal)   # 570 half-cell steps > 300
+
+
+def test_the_closed_loop_plans_with_nav2s_navfn_by_default():
+    """The planner server is Nav2's: its NavfnPlanner's cycle limit (4 x the larger side) unless set."""
+    from gpp_sim.errors import ConfigError
+    from gpp_sim.nav.param_tree import config_from_mapping
+    from gpp_sim.planner import PlannerParams
+
+    assert config_from_mapping({"planner": "navfn"}, source="t").planner.params.max_cycles_factor == 4
+    assert PlannerParams().max_cycles_factor is None                    # make_planner: navfn_ros as ROS ships it
+    with pytest.raises(ConfigError, match="max_cycles_factor must be an integer >= 1"):
+        PlannerParams(max_cycles_factor=0)
+
+
 def pairs_on(cm, n, seed, min_dist):
     rng = np.random.default_rng(seed)
     inner = np.zeros(cm.cost.shape, bool)

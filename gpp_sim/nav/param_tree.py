@@ -350,7 +350,8 @@ def parts() -> tuple[Part, ...]:
         Part("local_obstacle_layer", ObstacleLayerParams, _obstacle_source("local_costmap", "voxel_layer")),
         Part("planner", PlannerParams,
              (Source("planner_server", "GridBased", ("planner_plugins",), _planner_types(),
-                     fallback=f"the project's default planner ({SimParams.planner})"),), role="planner"),
+                     fallback=f"the project's default planner ({SimParams.planner})"),), role="planner",
+             base=PlannerParams(max_cycles_factor=4)),     # NavfnPlanner's default, as the planner server runs it
         Part("planner_server", PlannerServerParams,
              (Source("planner_server", "GridBased", ("planner_plugins",), _planner_types()),),
              rules=(Rule("use_astar", _astar_check),)),
@@ -442,7 +443,6 @@ NOTES.update({
     "footprint_padding": "not modelled: the footprint is used as given",
     "expected_planner_frequency": "not modelled: the planner runs when the behaviour tree asks (replan_frequency)",
     "allow_partial_planning": "not modelled: a plan reaches the goal or fails",
-    "max_cycles_factor": "not modelled: NavFn's step limit is navfn_step_limit",
     "min_x_velocity_threshold": "not modelled: odometry is not thresholded",
     "min_y_velocity_threshold": "not modelled: odometry is not thresholded",
     "min_theta_velocity_threshold": "not modelled: odometry is not thresholded",

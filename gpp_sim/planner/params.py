@@ -54,6 +54,9 @@ class PlannerParams:
     path_step: float = 0.5
     # navfn: navfn_ros's calcPath(nx * 4) step limit (long plans truncated, as ROS ships it)
     navfn_step_limit: bool = True
+    # navfn as Nav2's NavfnPlanner: max_cycles_factor x the larger map side path extraction
+    # cycles, and a descent that runs out of them is no path (None: navfn_ros, above)
+    max_cycles_factor: int | None = None
     # Player wavefront driver
     dist_penalty: float = 1.0
     max_radius: float | None = None
@@ -88,6 +91,10 @@ class PlannerParams:
             raise ConfigError(f"dist_penalty must be finite and >= 0, got {self.dist_penalty!r}")
         if self.max_radius is not None and not (math.isfinite(self.max_radius) and self.max_radius >= 0):
             raise ConfigError(f"max_radius must be finite and >= 0 m, got {self.max_radius!r}")
+        f = self.max_cycles_factor
+        if f is not None and (isinstance(f, bool) or not isinstance(f, int) or f < 1):
+            raise ConfigError(f"max_cycles_factor must be an integer >= 1 (cycles = factor x the larger map "
+                              f"side), got {f!r}")
         object.__setattr__(self, "lethal_cost", int(self.lethal_cost))
         object.__setattr__(self, "orientation_window_size", int(self.orientation_window_size))
 

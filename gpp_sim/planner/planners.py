@@ -451,7 +451,11 @@ class NavfnPlanner(Planner):
         h, w = costmap.cost.shape
         st: nv.NavfnState = self._extra["state"]
         si, gi = s[0] * w + s[1], g[0] * w + g[1]
-        nsteps = 4 * w if self.params.navfn_step_limit else (w * h) // 2
+        factor = self.params.max_cycles_factor
+        if factor is not None:              # Nav2's NavfnPlanner: the larger side, and running out fails
+            nsteps = factor * max(w, h)
+        else:
+            nsteps = 4 * w if self.params.navfn_step_limit else (w * h) // 2
         saved = int(costarr[si])
         if 0 < s[0] < h - 1 and 0 < s[1] < w - 1:
             costarr[si] = nv.COST_NEUTRAL          # clearRobotCell: FREE_SPACE, translated (not on the border)
@@ -463,6 +467,10 @@ class NavfnPlanner(Planner):
             raise self._no_path(costmap, sxy, gxy)
         diag["truncated"] = diag["descent_status"] == "step_limit"
         diag["step_limit"] = nsteps
+        if diag["truncated"] and factor is not None:
+            raise NoPathError(f"navfn: the path from ({gxy[0]:.2f}, {gxy[1]:.2f}) back to ({sxy[0]:.2f}, "
+                              f"{sxy[1]:.2f}) needs more than its {nsteps} path extraction cycles (max_cycles_factor "
+                              f"{factor} x the larger map side, {max(w, h)} cells); raise max_cycles_factor")
         diag.update({"expanded_forward": diag["updates"], "expanded_backward": 0, "meeting_cell": None,
                      "cost": float(st.potarr[gi])})
         f = costmap.frame
