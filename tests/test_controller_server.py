@@ -38,3 +38,45 @@ def test_params_and_thresholds():
     t = ControllerServerParams(min_x_velocity_threshold=0.001, min_theta_velocity_threshold=0.01)
     assert thresholded_twist((0.001, 0.0101), t) == (0.0, 0.0101)
     assert thresholded_twist((0.0011, 0.5, -0.01), t) == (0.0011, 0.5, 0.0)
+
+
+def test_collision_check_uses_the_cost_maps_footprint_and_the_robot_polygon_for_turns_in_place():
+    """RPP's check as Nav2 runs it with ``robot_radius``: the cost map's own footprint (here its centre
+    cell) for a moving command; a turn in place with the robot's polygon, whose corners reach past
+    robot_radius. A lethal cell 0.14 m behind-left of the axle: driving on is free (the centre cell is
+    not inscribed), turning in place sweeps the rear corner through it."""
+    import numpy as np
+
+    from gpp_sim.map.costmap import Costmap, CostmapParams
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
+    from gpp_sim.map.costmap import TB3_BURGER_FOOTPRINT
+
+    frame = GridFrame(40, 40, 0.05, -1.0, -1.0)
+    cost = np.zeros((40, 40), np.uint8)
+    r, c = frame.world_to_cell(-0.1, 0.1)
+    cost[r, c] = 254
+    local = Costmap(cost, frame, CostmapParams(robot_radius=0.105))
+    polygon = np.asarray(TB3_BURGER_FOOTPRINT, dtype=np.float64)
+    assert max(np.hypot(polygon[:, 0], polygon[:, 1])) > 0.14 > 0.105
+
+    class Fixed:
+        cross_track_error, failure = 0.0, None
+        carrot = (1.0, 0.0)
+
+        def __init__(self, cmd):
+            self.cmd = cmd
+
+        def command(self, pose, meas, t):
+            return self.cmd
+
+    events = []
+    for cmd, held in (((0.2, 0.0), False), ((0.0, 0.8), True)):
+        server = ControllerServer(Fixed(cmd), ProgressChecker((0.0, 0.0), radius=0.5, allowance=10.0),
+                                  NavigatorParams(), local, polygon, on_event=lambda *e: events.append(e))
+        server.start(0.0, (0.0, 0.0, 0.0))
+        out, code, _ = server.compute(0.05, (0.0, 0.0, 0.0), (0.0, 0.0), 1.0)
+        assert (out == (0.0, 0.0)) is held, (cmd, out)
+        assert code == 0 or (held and code == 106), code      # failure_tolerance 0: NO_VALID_CONTROL
+    assert [e[1] for e in events] == ["collision_ahead"]

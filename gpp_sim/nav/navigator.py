@@ -206,8 +206,11 @@ class ControllerServer:
         if p.use_collision_detection and self.local is not None:   # every command, as RPP checks it
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
+            # the cost map's footprint (robot_radius: its centre cell) as Nav2 checks it; a turn in place
+            # (Nav2's own turning branch) with the robot's polygon, whose corners sweep past robot_radius
+            turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
-                               self.footprint):
+                               self.footprint if turning else None):
                 return self._hold(t, "collision_ahead", "collision ahead")
         self._blocked = False
         self._last_valid = t
