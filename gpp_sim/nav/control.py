@@ -42,9 +42,7 @@ default); the first command after ``reset`` starts from the measured velocity.
 
 from __future__ import annotations
 
-import itertools
 import math
-import operator
 from dataclasses import dataclass, fields
 from types import MappingProxyType
 from typing import Any, Mapping, Protocol
@@ -247,14 +245,13 @@ class _Polyline:
     def __init__(self, xy: np.ndarray, goal_yaw: float) -> None:
         self._xa = np.array(xy[:, 0], dtype=np.float64)
         self._ya = np.array(xy[:, 1], dtype=np.float64)
-        self.xs = xs = self._xa.tolist()
-        self.ys = ys = self._ya.tolist()
-        self.n = len(xs)
-        steps = map(math.hypot, map(operator.sub, xs[1:], xs[:-1]), map(operator.sub, ys[1:], ys[:-1]))
-        s = list(itertools.accumulate(steps, initial=0.0))
-        self.s = s
+        self.xs = self._xa.tolist()
+        self.ys = self._ya.tolist()
+        self.n = len(self.xs)
+        self._sa = np.zeros(self.n, dtype=np.float64)
+        np.cumsum(np.hypot(np.diff(self._xa), np.diff(self._ya)), out=self._sa[1:])
+        self.s = s = self._sa.tolist()
         self.length = s[-1]
-        self._sa = np.array(s, dtype=np.float64)
         # Direction of the last non-degenerate segment (for extrapolation past the end).
         self.end_dir = (math.cos(goal_yaw), math.sin(goal_yaw))
         for i in range(self.n - 1, 0, -1):
