@@ -1,7 +1,7 @@
 """Closed-loop evaluation on reproducible random scenarios (issue 6's 50-scenario target).
 
     python scripts/eval_closed_loop.py [--map MAP] [--pairs 50] [--seed 1] [--planner gpp] [--compare-full] [--ground-truth]
-                                       [--params nav2_params.yaml] [--controller NAME]
+                                       [--params nav2_params.yaml] [--controller NAME] [--out runs.jsonl [--resume]]
 
 Start and goal at least 0.3 m from walls and 5 m apart. Prints every run, the
 share of collision-free arrivals with each failure's reason, traversal time
@@ -10,14 +10,20 @@ against plan length / 0.22 m/s, and the cross-track error over all control steps
 false``) and reports whether status, physics steps and trajectory agree (largest
 position difference), and both real-time factors. ``--params`` reads a parameter file (Nav2's or
 flat) for the cost maps, checkers and controller (Humble's file: DWB); ``--controller`` then
-swaps the controller (e.g. ``regulated_pure_pursuit`` on the same pairs).
+swaps the controller (e.g. ``regulated_pure_pursuit`` on the same pairs). ``--out`` writes each
+run's JSON (with its cross-track errors) as one line as it finishes; ``--resume`` reads the runs
+already there (same map, seed, planner, controller and file) and runs only the others.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import statistics
+import time
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -39,7 +45,11 @@ def main() -> None:
     ap.add_argument("--compare-full", action="store_true", help="also run each scenario in the full-wall world")
     ap.add_argument("--params", help="a parameter file (Nav2 or flat): cost maps, checkers, controller")
     ap.add_argument("--controller", help="the controller to use instead of the file's (or the default)")
+    ap.add_argument("--out", type=Path, help="append each run's JSON line here as it finishes")
+    ap.add_argument("--resume", action="store_true", help="with --out: keep the runs already there, run the rest")
     args = ap.parse_args()
+    if args.resume and (args.out is None or args.compare_full):
+        ap.error("--resume needs --out FILE (and no --compare-full: it compares trajectories)")
     args.map = map_for_script(args.map)
     world = SimWorld.from_map(args.map)
     full = SimWorld.from_map(args.map, {"collision_pool": False}) if args.compare_full else None
@@ -60,8 +70,21 @@ def main() -> None:
     else:
         params = SimParams.from_mapping(chosen)
     rows, cte, ratios = [], [], []
+    ident = {"map": str(args.map), "seed": args.seed, "planner": params.planner, "controller": params.controller,
+             "params": args.params}
+    done = read_done(args.out, ident) if args.resume else {}
+    fh = open(args.out, "a" if args.resume else "w", encoding="utf-8") if args.out is not None else None
     for k, (start, goal) in enumerate(pairs):
-        r = run(world, start, goal, params=params, **extra)
+        if k in done:
+            r = done[k]
+        else:
+            c0 = time.process_time()
+            r = run(world, start, goal, params=params, **extra)
+            r.cpu_time_s = time.process_time() - c0
+            if fh is not None:
+                fh.write(json.dumps({**r.to_json(), **ident, "index": k, "cpu_time_s": r.cpu_time_s,
+                                     "cross_track": r.cross_track.tolist()}) + "\n")
+                fh.flush()
         rows.append(r)
         ratio = r.sim_time_s / (r.path_length_m / 0.22) if r.path_length_m > 0 else float("nan")
         if r.ok:
@@ -69,7 +92,8 @@ def main() -> None:
             cte.append(r.cross_track)
         print(f"{k:3d} {r.status:9s} plan {r.path_length_m:5.1f} m  time {r.sim_time_s:6.1f} s ({ratio:4.2f}x)  "
               f"clear {r.min_clearance_m * 100:5.1f} cm  err {r.final_position_error_m * 100:4.1f} cm  "
-              f"replans {r.replans}  RTF {r.real_time_factor:5.0f}  {r.message}", flush=True)
+              f"replans {r.replans}  RTF {r.real_time_factor:5.1f} (CPU {r.sim_time_s / r.cpu_time_s:5.1f})  {r.message}",
+              flush=True)
         if full is not None:
             f = run(full, start, goal, params=params, **extra)
             rtf_full.append(f.real_time_factor)
@@ -80,6 +104,8 @@ def main() -> None:
             diffs.append(d)
             print(f"    full-wall world: {f.status:9s} steps {f.physics_steps} ({'same' if agree else 'DIFFERENT'}), "
                   f"largest position difference {d:.3g} m, RTF {f.real_time_factor:5.0f}", flush=True)
+    if fh is not None:
+        fh.close()
     ok = [r for r in rows if r.ok and r.collisions == 0]
     allcte = np.concatenate(cte) if cte else np.zeros(1)
     print(f"\nmap {args.map}, {len(rows)} scenarios (seed {args.seed}), planner {params.planner}, "
@@ -95,11 +121,27 @@ def main() -> None:
           f"p95 {np.percentile(allcte, 95) * 100:.2f} cm  max {allcte.max() * 100:.2f} cm")
     clear = [r.min_clearance_m for r in rows if math.isfinite(r.min_clearance_m)]
     print(f"min clearance over all runs {min(clear, default=math.nan) * 100:.1f} cm; "
-          f"RTF median {statistics.median(r.real_time_factor for r in rows):.0f}")
+          f"RTF median {statistics.median(r.real_time_factor for r in rows):.1f} (on CPU time: "
+          f"{statistics.median(r.sim_time_s / r.cpu_time_s for r in rows):.1f})")
     if full is not None:
         print(f"full-wall world: same status and step count in {same}/{len(rows)} scenarios; largest position "
               f"difference over all trajectories {max(diffs):.3g} m; RTF median {statistics.median(rtf_full):.0f} "
               f"(collision pool {statistics.median(r.real_time_factor for r in rows):.0f})")
+
+
+def read_done(path: Path, ident: dict) -> dict:
+    """Runs already in ``path`` with the same identity, by pair index (each a result-like namespace)."""
+    done = {}
+    if path is None or not path.is_file():
+        return done
+    for line in path.read_text(encoding="utf-8").splitlines():
+        row = json.loads(line) if line.strip() else None
+        if row and all(row.get(k) == v for k, v in ident.items()):
+            row["cross_track"] = np.asarray(row["cross_track"], dtype=float)
+            row["trajectory"] = np.zeros((0, 4))
+            row["ok"] = row["status"] == "arrived"
+            done[int(row["index"])] = SimpleNamespace(**{k: (math.nan if v is None else v) for k, v in row.items()})
+    return done
 
 
 if __name__ == "__main__":

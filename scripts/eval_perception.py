@@ -3,7 +3,7 @@ plan and people walking the route.
 
     .venv/bin/python scripts/eval_perception.py [--pairs 50] [--seed 1] [--boxes 3] [--actors 2]
         [--planner gpp] [--workers 2] [--out perception.jsonl] [--resume] [--map MAP] [--yield-distance 0.4]
-        [--behavior waypoints|social_force|orca]
+        [--behavior waypoints|social_force|orca] [--params nav2_params.yaml] [--controller NAME]
 
 Each scenario: a random pair (>= 0.3 m clearance, >= 5 m apart), the first gpp plan on the
 static map, ``--boxes`` 0.3 x 0.3 m boxes centred on that plan where it has >= 0.7 m of
@@ -14,6 +14,8 @@ clearance (evenly spread between 20 % and 80 % of its length), and ``--actors`` 
 with 0 they walk on regardless, and one that walks into the robot is an actor collision.
 ``--behavior`` makes them people who react (gpp_sim/world/pedestrians.py: social force or ORCA with
 their default parameters, walking the same waypoints; ``--yield-distance`` is then unused).
+``--params`` reads a parameter file (Nav2's or flat) for every part (Humble's file: DWB; Nav2
+main's: MPPI); ``--controller`` then swaps the controller (e.g. ``rpp`` on the same scenes).
 Prints every run, then arrived / collisions by what was hit
 (map, obstacle, actor) / stuck / no plan / timeout, recoveries, the real-time factor,
 and the actor collisions one by one.
@@ -52,7 +54,12 @@ def main() -> int:
                     help="people wait this far short of the robot in their way (0: they walk into it)")
     ap.add_argument("--behavior", choices=BEHAVIORS, default="waypoints",
                     help="how the people move: walk their waypoints (default), or react (social_force, orca)")
+    ap.add_argument("--params", help="a parameter file (Nav2 or flat): cost maps, checkers, controller")
+    ap.add_argument("--controller", help="the controller to use instead of the file's (or the default)")
     args = ap.parse_args()
+    if args.params and not Path(args.params).is_file():
+        print(f"eval_perception: error: {args.params}: parameter file not found", file=sys.stderr)
+        return 2
     if not Path(args.map).is_file():
         print(f"eval_perception: error: {args.map}: map not found (the AWS hospital lives in ../shared/extmaps; "
               "pass --map maps/hospital.yaml to use the project's own)", file=sys.stderr)
@@ -66,7 +73,9 @@ def main() -> int:
                                                  yield_distance=args.yield_distance)
             if args.behavior != "waypoints":
                 actors = tuple(replace(a, behavior=args.behavior, yield_distance=0.0) for a in actors)
-            jobs.append(Job(args.map, args.planner, k, s, g, obstacles, actors))
+            jobs.append(Job(args.map, args.planner, k, s, g, obstacles, actors,
+                            params=(("controller", args.controller),) if args.controller else (),
+                            params_file=args.params))
         rows = []
         for row in run_suite(jobs, workers=args.workers, out=Path(args.out), resume=args.resume):
             rows.append(row)
@@ -83,7 +92,8 @@ def main() -> int:
     who = (f"yield distance {args.yield_distance:g} m" if args.behavior == "waypoints"
            else f"behavior {args.behavior}")
     print(f"\n{n} scenarios on {args.map} ({args.boxes} boxes on the first plan, {args.actors} actors on the route, "
-          f"{who}), planner {args.planner}")
+          f"{who}), planner {args.planner}, controller {rows[0].get('controller') if rows else '?'}"
+          + (f", params {args.params}" if args.params else ""))
     print(f"arrived {status['arrived']}/{n} ({100 * status['arrived'] / n:.0f} %); collisions with the map "
           f"{hit.get('map', 0)}, boxes {hit.get('obstacle', 0)}, actors {hit.get('actor', 0)}; stuck "
           f"{status['stuck']}, no plan {status['no_plan']}, timeout {status['timeout']}")

@@ -39,10 +39,21 @@ class Job:
     obstacles: tuple = ()      # gpp_sim.world.obstacles.Obstacle, not in the map
     actors: tuple = ()         # gpp_sim.world.obstacles.Actor
     params: tuple = ()         # (name, value) pairs for SimParams.from_mapping
+    params_file: str | None = None   # a parameter file (Nav2 or flat) read under ``params``
 
     @property
     def key(self) -> str:
-        return f"{self.map}|{self.planner}|{self.index}"
+        tail = f"|{self.params_file}" if self.params_file else ""
+        return f"{self.map}|{self.planner}|{self.index}{tail}"
+
+    def config(self):
+        """The run's SimConfig: the parameter file (if any), then ``params`` and the planner."""
+        from ..nav.param_tree import config_from_mapping, load_config
+
+        values = {**dict(self.params), "planner": self.planner}
+        if self.params_file:
+            return load_config(self.params_file, overrides=values, source=self.params_file)
+        return config_from_mapping(values, source=self.key)
 
 
 def suite_maps(extmaps: Path | None) -> list[Path]:
@@ -86,17 +97,21 @@ def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int
 
 
 def run_chunk(jobs: list[Job]) -> list[dict]:
-    """Run jobs of one map (its SimWorld built once); each row is the run JSON plus the job's identity."""
+    """Run jobs of one map (its SimWorld built once, with the first job's parameter file's cost
+    map and world settings); each row is the run JSON plus the job's identity."""
     from ..episode import setup
-    from ..nav.param_tree import config_from_mapping
     from .scenarios import Scenario
     from ..sim import SimWorld
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     world = SimWorld.from_map(jobs[0].map)
+    if jobs[0].params_file:
+        c = jobs[0].config()
+        world = SimWorld(world.occ, costmap_params=c.global_costmap, world_params=c.world,
+                         physics_timestep=c.sim.physics_timestep, pool_params=c.pool)
     rows = []
     for job in jobs:
-        config = config_from_mapping({**dict(job.params), "planner": job.planner}, source=job.key)
+        config = job.config()
         s = Scenario(job.key, job.map, job.start, job.goal, job.planner, dict(job.params),
                      obstacles=job.obstacles, actors=job.actors)
         run_setup = setup(s, config, world=world)
@@ -110,10 +125,10 @@ def run_chunk(jobs: list[Job]) -> list[dict]:
 
 
 def chunks(jobs: list[Job], size: int) -> list[list[Job]]:
-    """Consecutive jobs of the same map, at most ``size`` a chunk."""
+    """Consecutive jobs of the same map and parameter file, at most ``size`` a chunk."""
     out: list[list[Job]] = []
     for j in jobs:
-        if out and out[-1][0].map == j.map and len(out[-1]) < size:
+        if out and (out[-1][0].map, out[-1][0].params_file) == (j.map, j.params_file) and len(out[-1]) < size:
             out[-1].append(j)
         else:
             out.append([j])

@@ -515,7 +515,7 @@ class BaseObstacle(_Critic):
     params_type = BaseObstacleParams
 
     def score(self, ctx, batch):
-        poses, counts = batch[0], batch[1]
+        counts = batch[1]
         out, bad = np.zeros(counts.size), np.zeros(counts.size, np.int64)
         _base_obstacle(pose_cells(ctx, batch), counts, np.ascontiguousarray(ctx.cost), self.params.sum_scores,
                        out, bad)
