@@ -37,6 +37,40 @@ def test_point_in_polygon_matches_an_independent_test():
     assert (ours == ref).mean() == 1.0
 
 
+def _approach_reference(px, py, poly, v, w, dt, horizon, min_points):
+    """The approach simulation step by step with points_in_polygon (Nav2's loop in numpy)."""
+    if points_in_polygon(px, py, poly).sum() >= min_points:
+        return 0.0
+    x = y = th = t = 0.0
+    vx, vy = v, 0.0
+    while t <= horizon:
+        dth = w * dt
+        x, y, th = x + vx * dt, y + vy * dt, th + dth
+        vx, vy = vx * math.cos(dth) - vy * math.sin(dth), vx * math.sin(dth) + vy * math.cos(dth)
+        dx, dy = px - x, py - y
+        c, s = math.cos(th), math.sin(th)
+        if points_in_polygon(dx * c + dy * s, -dx * s + dy * c, poly).sum() >= min_points:
+            return t
+        t += dt
+    return -1.0
+
+
+def test_approach_kernel_gives_the_step_by_step_times_exactly():
+    from gpp_sim.nav.collision_monitor import _approach_time
+
+    rng = np.random.default_rng(11)
+    poly = radius_footprint(0.22)
+    seen = set()
+    for _ in range(300):
+        pts = rng.uniform(-1.5, 1.5, size=(int(rng.integers(1, 200)), 2))
+        v, w = float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-1.5, 1.5))
+        args = (pts[:, 0].copy(), pts[:, 1].copy(), poly, v, w, 0.1, 1.2, int(rng.integers(1, 8)))
+        t = _approach_time(*args)
+        assert t == _approach_reference(*args)
+        seen.add(t > 0.0 if t >= 0.0 else None)
+    assert seen == {True, False, None}      # collisions later, at once, and none within the horizon
+
+
 def test_stop_needs_min_points_inside():
     z = ZoneParams(name="PolygonStop", action_type="stop", points=STOP_BOX, min_points=4)
     m = monitor(z)

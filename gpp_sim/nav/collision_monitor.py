@@ -36,6 +36,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import ConfigError
+from ..kernels import njit
 
 ACTIONS = ("stop", "slowdown", "limit", "approach", "none")
 ZONE_TYPES = ("polygon", "circle")
@@ -87,6 +88,47 @@ def points_in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.nd
             x_cross = xi + (py - yi) * (xj - xi) / (yj - yi)
         inside ^= spans & (x_cross > px)
     return inside
+
+
+@njit(cache=True)
+def _count_inside(px, py, poly, x, y, cos_t, sin_t):
+    """How many points lie inside ``poly`` placed at (x, y) with heading cos_t, sin_t: the points
+    are moved into its frame and crossing-tested as :func:`points_in_polygon` does."""
+    n, m = px.size, poly.shape[0]
+    count = 0
+    for i in range(n):
+        dx, dy = px[i] - x, py[i] - y
+        qx = dx * cos_t + dy * sin_t
+        qy = -dx * sin_t + dy * cos_t
+        inside = False
+        for j in range(m):
+            xi, yi = poly[j - 1, 0], poly[j - 1, 1]
+            xj, yj = poly[j, 0], poly[j, 1]
+            if (qy <= yi) == (qy > yj) and xi + (qy - yi) * (xj - xi) / (yj - yi) > qx:
+                inside = not inside
+        count += inside
+    return count
+
+
+@njit(cache=True)
+def _approach_time(px, py, poly, v, w, dt, horizon, min_points):
+    """CollisionMonitor's approach simulation for a polygon zone (see ``_collision_time``)."""
+    if _count_inside(px, py, poly, 0.0, 0.0, 1.0, 0.0) >= min_points:
+        return 0.0
+    x = y = th = 0.0
+    vx, vy = v, 0.0
+    time = 0.0
+    while time <= horizon:
+        dth = w * dt
+        x += vx * dt
+        y += vy * dt
+        th += dth
+        c, s = math.cos(dth), math.sin(dth)
+        vx, vy = vx * c - vy * s, vx * s + vy * c
+        if _count_inside(px, py, poly, x, y, math.cos(th), math.sin(th)) >= min_points:
+            return time
+        time += dt
+    return -1.0
 
 
 def _num(where: str, key: str, v: Any, *, lo: float | None = None, positive: bool = False,
@@ -328,7 +370,11 @@ class CollisionMonitor:
         z = self.params.polygons[k]
         if len(pts) == 0:
             return -1.0
-        px, py = pts[:, 0], pts[:, 1]
+        px, py = np.ascontiguousarray(pts[:, 0], dtype=np.float64), np.ascontiguousarray(pts[:, 1], dtype=np.float64)
+        if z.type != "circle":   # one kernel call for the whole horizon
+            return float(_approach_time(px, py, np.ascontiguousarray(self._shapes[k], dtype=np.float64), float(v),
+                                        float(w), float(z.simulation_time_step), float(z.time_before_collision),
+                                        int(z.min_points)))
         if int(self._inside(k, px, py).sum()) >= z.min_points:
             return 0.0
         x = y = th = 0.0
