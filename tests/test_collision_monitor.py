@@ -37,9 +37,11 @@ def test_point_in_polygon_matches_an_independent_test():
     assert (ours == ref).mean() == 1.0
 
 
-def _approach_reference(px, py, poly, v, w, dt, horizon, min_points):
-    """The approach simulation step by step with points_in_polygon (Nav2's loop in numpy)."""
-    if points_in_polygon(px, py, poly).sum() >= min_points:
+def _approach_reference(px, py, poly, radius, v, w, dt, horizon, min_points):
+    """The approach simulation step by step with points_in_polygon or the circle (Nav2's loop in numpy)."""
+    inside = (lambda qx, qy: qx * qx + qy * qy < radius * radius) if len(poly) == 0 else \
+        (lambda qx, qy: points_in_polygon(qx, qy, poly))
+    if inside(px, py).sum() >= min_points:
         return 0.0
     x = y = th = t = 0.0
     vx, vy = v, 0.0
@@ -49,7 +51,7 @@ def _approach_reference(px, py, poly, v, w, dt, horizon, min_points):
         vx, vy = vx * math.cos(dth) - vy * math.sin(dth), vx * math.sin(dth) + vy * math.cos(dth)
         dx, dy = px - x, py - y
         c, s = math.cos(th), math.sin(th)
-        if points_in_polygon(dx * c + dy * s, -dx * s + dy * c, poly).sum() >= min_points:
+        if inside(dx * c + dy * s, -dx * s + dy * c).sum() >= min_points:
             return t
         t += dt
     return -1.0
@@ -59,16 +61,16 @@ def test_approach_kernel_gives_the_step_by_step_times_exactly():
     from gpp_sim.nav.collision_monitor import _approach_time
 
     rng = np.random.default_rng(11)
-    poly = radius_footprint(0.22)
-    seen = set()
-    for _ in range(300):
-        pts = rng.uniform(-1.5, 1.5, size=(int(rng.integers(1, 200)), 2))
-        v, w = float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-1.5, 1.5))
-        args = (pts[:, 0].copy(), pts[:, 1].copy(), poly, v, w, 0.1, 1.2, int(rng.integers(1, 8)))
-        t = _approach_time(*args)
-        assert t == _approach_reference(*args)
-        seen.add(t > 0.0 if t >= 0.0 else None)
-    assert seen == {True, False, None}      # collisions later, at once, and none within the horizon
+    for poly in (radius_footprint(0.22), np.zeros((0, 2))):     # main's footprint polygon; a circle
+        seen = set()
+        for _ in range(300):
+            pts = rng.uniform(-1.5, 1.5, size=(int(rng.integers(1, 200)), 2))
+            v, w = float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-1.5, 1.5))
+            args = (pts[:, 0].copy(), pts[:, 1].copy(), poly, 0.25, v, w, 0.1, 1.2, int(rng.integers(1, 8)))
+            t = _approach_time(*args)
+            assert t == _approach_reference(*args)
+            seen.add(t > 0.0 if t >= 0.0 else None)
+        assert seen == {True, False, None}      # collisions later, at once, and none within the horizon
 
 
 def test_stop_needs_min_points_inside():

@@ -91,15 +91,19 @@ def points_in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.nd
 
 
 @njit(cache=True)
-def _count_inside(px, py, poly, x, y, cos_t, sin_t):
-    """How many points lie inside ``poly`` placed at (x, y) with heading cos_t, sin_t: the points
-    are moved into its frame and crossing-tested as :func:`points_in_polygon` does."""
+def _count_inside(px, py, poly, radius, x, y, cos_t, sin_t):
+    """How many points lie inside ``poly`` (a circle of ``radius`` if it has no vertices) placed
+    at (x, y) with heading cos_t, sin_t: the points are moved into its frame and tested as
+    :func:`points_in_polygon` (crossings) or ``_inside`` (circle) does."""
     n, m = px.size, poly.shape[0]
     count = 0
     for i in range(n):
         dx, dy = px[i] - x, py[i] - y
         qx = dx * cos_t + dy * sin_t
         qy = -dx * sin_t + dy * cos_t
+        if m == 0:
+            count += qx * qx + qy * qy < radius * radius
+            continue
         inside = False
         for j in range(m):
             xi, yi = poly[j - 1, 0], poly[j - 1, 1]
@@ -111,9 +115,10 @@ def _count_inside(px, py, poly, x, y, cos_t, sin_t):
 
 
 @njit(cache=True)
-def _approach_time(px, py, poly, v, w, dt, horizon, min_points):
-    """CollisionMonitor's approach simulation for a polygon zone (see ``_collision_time``)."""
-    if _count_inside(px, py, poly, 0.0, 0.0, 1.0, 0.0) >= min_points:
+def _approach_time(px, py, poly, radius, v, w, dt, horizon, min_points):
+    """CollisionMonitor's approach simulation (see ``_collision_time``); ``poly`` without
+    vertices: a circle of ``radius``."""
+    if _count_inside(px, py, poly, radius, 0.0, 0.0, 1.0, 0.0) >= min_points:
         return 0.0
     x = y = th = 0.0
     vx, vy = v, 0.0
@@ -125,7 +130,7 @@ def _approach_time(px, py, poly, v, w, dt, horizon, min_points):
         th += dth
         c, s = math.cos(dth), math.sin(dth)
         vx, vy = vx * c - vy * s, vx * s + vy * c
-        if _count_inside(px, py, poly, x, y, math.cos(th), math.sin(th)) >= min_points:
+        if _count_inside(px, py, poly, radius, x, y, math.cos(th), math.sin(th)) >= min_points:
             return time
         time += dt
     return -1.0
@@ -371,29 +376,9 @@ class CollisionMonitor:
         if len(pts) == 0:
             return -1.0
         px, py = np.ascontiguousarray(pts[:, 0], dtype=np.float64), np.ascontiguousarray(pts[:, 1], dtype=np.float64)
-        if z.type != "circle":   # one kernel call for the whole horizon
-            return float(_approach_time(px, py, np.ascontiguousarray(self._shapes[k], dtype=np.float64), float(v),
-                                        float(w), float(z.simulation_time_step), float(z.time_before_collision),
-                                        int(z.min_points)))
-        if int(self._inside(k, px, py).sum()) >= z.min_points:
-            return 0.0
-        x = y = th = 0.0
-        vx, vy = v, 0.0
-        dt = z.simulation_time_step
-        time = 0.0
-        while time <= z.time_before_collision:
-            dth = w * dt
-            x += vx * dt
-            y += vy * dt
-            th += dth
-            c, s = math.cos(dth), math.sin(dth)
-            vx, vy = vx * c - vy * s, vx * s + vy * c
-            cos_t, sin_t = math.cos(th), math.sin(th)
-            dx, dy = px - x, py - y
-            if int(self._inside(k, dx * cos_t + dy * sin_t, -dx * sin_t + dy * cos_t).sum()) >= z.min_points:
-                return time
-            time += dt
-        return -1.0
+        shape = np.zeros((0, 2)) if z.type == "circle" else np.ascontiguousarray(self._shapes[k], dtype=np.float64)
+        return float(_approach_time(px, py, shape, float(z.radius or 0.0), float(v), float(w),
+                                    float(z.simulation_time_step), float(z.time_before_collision), int(z.min_points)))
 
     def process(self, t: float, pose, v: float, w: float) -> MonitorAction:
         """The command to send on, given the command ``(v, w)`` in and the robot pose now."""
