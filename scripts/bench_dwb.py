@@ -80,7 +80,7 @@ def main() -> None:
     m = world.model
     data = mujoco.MjData(m)
     n_sub = int(round(1.0 / (config.sim.controller_frequency * m.opt.timestep)))
-    dwb_t, phys_t = [], []
+    dwb_t, phys_t, dwb_c, phys_c = [], [], [], []
     for _ in range(args.repeat):
         ctrl = make_controller("dwb", config.controller.params)
         local = SimpleNamespace(cost=None, frame=None)
@@ -91,16 +91,18 @@ def main() -> None:
                 ctrl.reset(call[1])
                 continue
             _, pose, vel, t, local.cost, local.frame = call
-            t0 = time.perf_counter()
+            c0, t0 = time.thread_time(), time.perf_counter()
             try:
                 ctrl.command(pose, vel, t)
             except Exception:       # a recorded cycle without a legal trajectory: timed as well
                 pass
-            t1 = time.perf_counter()
+            c1, t1 = time.thread_time(), time.perf_counter()
             mujoco.mj_step(m, data, n_sub)
-            t2 = time.perf_counter()
+            c2, t2 = time.thread_time(), time.perf_counter()
             dwb_t.append(t1 - t0)
             phys_t.append(t2 - t1)
+            dwb_c.append(c1 - c0)
+            phys_c.append(c2 - c1)
 
     def fmt(xs) -> str:
         q = np.percentile(xs, [10, 90]) * 1e3
@@ -112,6 +114,10 @@ def main() -> None:
           f"params {args.params}")
     print(f"DWB command ({len(config.controller.params.critics)} critics)      {fmt(dwb_t)}")
     print(f"mj_step x {n_sub} (one control period)  {fmt(phys_t)}")
+    print("on the thread's CPU time (time.thread_time, which the load of a shared machine moves far less):")
+    print(f"DWB command                  {fmt(dwb_c)}")
+    print(f"mj_step x {n_sub}                 {fmt(phys_c)}   ratio of medians "
+          f"{statistics.median(dwb_c) / statistics.median(phys_c):.2f}")
     ratio = np.asarray(dwb_t) / np.asarray(phys_t)
     print(f"ratio DWB / physics period   median of medians {statistics.median(dwb_t) / statistics.median(phys_t):.2f}"
           f"  per-cycle median {np.median(ratio):.2f}  (target: DWB median <= 3 ms)")
