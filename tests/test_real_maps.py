@@ -32,3 +32,24 @@ def test_the_suite_writes_as_it_goes_and_resumes(tmp_path):
     assert rows[0] == first[0]  # read back, not run again
     assert [json.loads(x)["key"] for x in out.read_text().splitlines()] == [j.key for j in jobs]
     assert all(isinstance(j, Job) for j in jobs)
+
+
+def test_a_job_with_a_parameter_file_reads_it_and_keeps_its_own_key_and_chunk(extmaps):
+    import warnings
+
+    from gpp_sim.experiments.real_maps import chunks
+
+    humble = str(extmaps / "nav2_params" / "nav2_params_humble.yaml")
+    m = str(maps_dir() / "small.yaml")
+    plain = Job(m, "gpp", 0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    filed = Job(m, "gpp", 0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), params=(("controller", "regulated_pure_pursuit"),),
+                params_file=humble)
+    assert plain.key != filed.key and filed.key.endswith(humble)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert plain.config().sim.controller == "regulated_pure_pursuit"
+        assert Job(m, "gpp", 0, (0, 0, 0), (1, 0, 0), params_file=humble).config().sim.controller == "dwb"
+        c = filed.config()                  # the file, then the job's own params on top
+    assert c.sim.controller == "regulated_pure_pursuit" and c.sim.planner == "gpp"
+    assert c.sim.xy_goal_tolerance == 0.25 and c.progress_checker.movement_time_allowance == 10.0
+    assert [len(c) for c in chunks([plain, filed, filed, plain], 6)] == [1, 2, 1]
