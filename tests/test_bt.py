@@ -300,6 +300,7 @@ class _Straight:
 
     cross_track_error = 0.0
     carrot = None
+    collision_ahead_check = True       # as RPP
 
     def command(self, pose, meas, t):
         return (0.2, 0.0)

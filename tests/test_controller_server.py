@@ -64,6 +64,7 @@ def test_collision_check_uses_the_cost_maps_footprint_and_the_robot_polygon_for_
     class Fixed:
         cross_track_error, failure = 0.0, None
         carrot = (1.0, 0.0)
+        collision_ahead_check = True       # as RPP
 
         def __init__(self, cmd):
             self.cmd = cmd
@@ -80,3 +81,37 @@ def test_collision_check_uses_the_cost_maps_footprint_and_the_robot_polygon_for_
         assert (out == (0.0, 0.0)) is held, (cmd, out)
         assert code == 0 or (held and code == 106), code      # failure_tolerance 0: NO_VALID_CONTROL
     assert [e[1] for e in events] == ["collision_ahead"]
+
+
+def test_only_rpp_gets_the_collision_hold():
+    """isCollisionImminent is RPP's own check: a controller without it (DWB, MPPI: their critics and the
+    collision monitor judge obstacles) is not held in front of a lethal cell, RPP is."""
+    import numpy as np
+
+    from gpp_sim.map.costmap import Costmap, CostmapParams
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.control import RegulatedPurePursuit
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
+
+    frame = GridFrame(40, 40, 0.05, -1.0, -1.0)
+    cost = np.zeros((40, 40), np.uint8)
+    cost[frame.world_to_cell(0.1, 0.0)] = 254
+    local = Costmap(cost, frame, CostmapParams(robot_radius=0.105))
+    assert RegulatedPurePursuit.collision_ahead_check
+
+    class Sampler:
+        cross_track_error, failure, carrot = 0.0, None, (1.0, 0.0)
+
+        def __init__(self, rpp: bool):
+            self.collision_ahead_check = rpp
+
+        def command(self, pose, meas, t):
+            return (0.2, 0.0)
+
+    for rpp in (False, True):
+        server = ControllerServer(Sampler(rpp), ProgressChecker((0.0, 0.0), radius=0.5, allowance=10.0),
+                                  NavigatorParams(failure_tolerance=1.0), local)
+        server.start(0.0, (0.0, 0.0, 0.0))
+        cmd, code, _ = server.compute(0.05, (0.0, 0.0, 0.0), (0.0, 0.0), 1.0)
+        assert (cmd == (0.0, 0.0)) is rpp and code == 0

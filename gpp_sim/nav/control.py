@@ -328,6 +328,8 @@ class RegulatedPurePursuit:
 
     name = "regulated_pure_pursuit"
     params_type = RegulatedPurePursuitParams
+    #: the controller server runs RPP's isCollisionImminent on its commands (``use_collision_detection``)
+    collision_ahead_check = True
 
     def __init__(self, params: RegulatedPurePursuitParams | None = None, goal_checker=None) -> None:
         """``goal_checker``: the controller server's goal checker, whose tolerances the controller uses

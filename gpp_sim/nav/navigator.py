@@ -203,7 +203,10 @@ class ControllerServer:
         if failure:
             return self._hold(t, "no_valid_control", f"no valid control: {failure}")
         p = self.params
-        if p.use_collision_detection and self.local is not None:   # every command, as RPP checks it
+        # RPP's isCollisionImminent, every command (DWB and MPPI have none: their critics and the
+        # collision monitor judge obstacles, as in Nav2)
+        if p.use_collision_detection and self.local is not None and getattr(self.controller, "collision_ahead_check",
+                                                                            False):
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
             # the cost map's footprint (robot_radius: its centre cell) as Nav2 checks it; a turn in place
