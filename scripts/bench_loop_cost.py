@@ -8,8 +8,9 @@ perception, alternately with this checkout and with the baseline commit (a git w
 a temporary folder), each run in a fresh process with its numba cache warm. Every planner call
 of a run is timed (``make_planner`` wrapped, the same way for both codes), and the loop's cost is
 (wall time - planning time) / simulated time. Prints per route and the median ratio this /
-baseline (issue 21's target: <= 1.05), with the plans per simulated minute and their total
-time apart.
+baseline (issue 21's target: <= 1.05) on wall time and on the process's CPU time (the planner
+calls' CPU time taken out the same way; on a shared machine wall time moves with the other
+load), with the plans per simulated minute and their total time apart.
 """
 
 from __future__ import annotations
@@ -28,17 +29,18 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, sys, time
 import gpp_sim.planner as pl
-spent = {"t": 0.0, "n": 0}
+spent = {"t": 0.0, "n": 0, "cpu": 0.0}
 make = pl.make_planner
 def timed(*a, **k):
     p = make(*a, **k)
     plan = p.plan
     def wrapped(*aa, **kk):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return plan(*aa, **kk)
         finally:
             spent["t"] += time.perf_counter() - t0
+            spent["cpu"] += time.process_time() - c0
             spent["n"] += 1
     p.plan = wrapped
     return p
@@ -52,10 +54,12 @@ job = json.loads(sys.argv[1])
 world = SimWorld.from_map(job["map"])
 actors = tuple(Actor.from_entry(a, "bench") for a in job["actors"])
 run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))      # warm-up
-spent.update(t=0.0, n=0)
+spent.update(t=0.0, n=0, cpu=0.0)
+c0 = time.process_time()
 r = run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
+cpu = time.process_time() - c0
 print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s, "plan": spent["t"],
-                  "plans": spent["n"]}))
+                  "plans": spent["n"], "cpu": cpu, "plan_cpu": spent["cpu"]}))
 """
 
 
@@ -95,7 +99,7 @@ def main() -> None:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline],
                        check=True, capture_output=True)
         try:
-            ratios, rows = [], []
+            ratios, cpu_ratios, rows = [], [], []
             for rnd in range(args.rounds):
                 for k, job in enumerate(jobs):
                     a = child(ROOT, job)
@@ -103,15 +107,21 @@ def main() -> None:
                     ca = (a["wall"] - a["plan"]) / a["sim"]
                     cb = (b["wall"] - b["plan"]) / b["sim"]
                     ratios.append(ca / cb)
+                    ua = (a["cpu"] - a["plan_cpu"]) / a["sim"]
+                    ub = (b["cpu"] - b["plan_cpu"]) / b["sim"]
+                    cpu_ratios.append(ua / ub)
                     rows.append((a, b))
                     print(f"  round {rnd} route {k}: this {a['status']:8s} {ca * 1e3:6.2f} ms/sim-s "
                           f"({a['plans'] / a['sim'] * 60:5.1f} plans/min, {a['plan']:5.2f} s)  baseline "
                           f"{b['status']:8s} {cb * 1e3:6.2f} ms/sim-s ({b['plans'] / b['sim'] * 60:5.1f} plans/min, "
-                          f"{b['plan']:5.2f} s)  ratio {ca / cb:4.2f}", flush=True)
+                          f"{b['plan']:5.2f} s)  ratio {ca / cb:4.2f}; on CPU time {ua * 1e3:6.2f} / {ub * 1e3:6.2f} ms/sim-s, "
+                          f"ratio {ua / ub:4.2f}", flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
     print(f"loop cost per simulated second, planning taken out, this / {args.baseline}: median "
-          f"{statistics.median(ratios):.2f} (min {min(ratios):.2f}, max {max(ratios):.2f}); target <= 1.05")
+          f"{statistics.median(ratios):.2f} (min {min(ratios):.2f}, max {max(ratios):.2f}) on wall time, "
+          f"{statistics.median(cpu_ratios):.2f} (min {min(cpu_ratios):.2f}, max {max(cpu_ratios):.2f}) on the "
+          "process's CPU time (less moved by other load on the machine); target <= 1.05")
     pa = [a["plans"] / a["sim"] * 60 for a, _ in rows]
     pb = [b["plans"] / b["sim"] * 60 for _, b in rows]
     print(f"plans per simulated minute: this median {statistics.median(pa):.1f}, baseline {statistics.median(pb):.1f}")

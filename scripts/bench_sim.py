@@ -31,7 +31,32 @@ from gpp_sim.resources import aws_hospital_map, map_for_script
 AWS = aws_hospital_map()
 
 
-def bare_step_rate(world: SimWorld, start, steps: int = 20000, n_sub: int = 10) -> float:
+class PlannerClock:
+    """Every planner call's CPU time (``make_planner`` wrapped): run.json's planning time is wall
+    time, which other load on a shared machine stretches."""
+
+    def __init__(self):
+        import gpp_sim.planner as pl
+
+        self.cpu = 0.0
+        make = pl.make_planner
+
+        def timed(*a, **k):
+            planner = make(*a, **k)
+            plan = planner.plan
+
+            def wrapped(*aa, **kk):
+                c0 = time.process_time()
+                try:
+                    return plan(*aa, **kk)
+                finally:
+                    self.cpu += time.process_time() - c0
+            planner.plan = wrapped
+            return planner
+        pl.make_planner = timed
+
+
+def bare_step_rate(world: SimWorld, start, steps: int = 20000, n_sub: int = 10, clock=time.perf_counter) -> float:
     """Steps/s of the robot spinning in place at the start pose (1.5 rad/s: the wheels turn and the
     solver works as when driving, but nothing is touched) in the world's stepped model."""
     data = mujoco.MjData(world.model)
@@ -40,12 +65,12 @@ def bare_step_rate(world: SimWorld, start, steps: int = 20000, n_sub: int = 10) 
     pool = world.pool
     if pool is not None:
         world.prepare_pool(n_sub * world.model.opt.timestep)
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(steps // n_sub):
         if pool is not None:
             pool.update(data)
         mujoco.mj_step(world.model, data, n_sub)
-    return (steps // n_sub) * n_sub / (time.perf_counter() - t0)
+    return (steps // n_sub) * n_sub / (clock() - t0)
 
 
 def main() -> None:
@@ -55,7 +80,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--no-full", action="store_true", help="skip the full-wall world")
     ap.add_argument("--actors", type=int, default=0,
-                    help="people crossing each route, waiting 0.4 m short of the robot (the perception suite's scenes)")
+                    help="people crossing each route, waiting 0.4 m short of the robot (the perception suite's scenes; "
+                         "perception runs only)")
     args = ap.parse_args()
     args.map = map_for_script(args.map)
     worlds = {"collision pool": SimWorld.from_map(args.map)}
@@ -69,15 +95,22 @@ def main() -> None:
     dt = first.model.opt.timestep
     modes = {"ground truth": NavigatorParams(perception=False), "perception": NavigatorParams()}
     rng = np.random.default_rng(args.seed)
-    stats = {(mode, name): ([], [], [], []) for mode in modes for name in worlds}
+    stats = {(mode, name): ([], [], [], [], []) for mode in modes for name in worlds}
+    planner_clock = PlannerClock()
     for start, goal in pairs:
         actors = (scene_on_route(first, start, goal, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1]
                   if args.actors else ())
         for mode, nav in modes.items():
             for name, world in worlds.items():  # alternately, so machine load hits both alike
-                rtf, ratio, bare, net = stats[mode, name]
+                rtf, ratio, bare, net, net_cpu = stats[mode, name]
                 rate = bare_step_rate(world, start)
-                r = run(world.with_scene(actors=actors), start, goal, params=SimParams(lidar=True, navigator=nav))
+                rate_cpu = bare_step_rate(world, start, clock=time.process_time)
+                c0, p0 = time.process_time(), planner_clock.cpu
+                # people only where the robot can see them (the ground-truth loop would drive into them)
+                scene = world.with_scene(actors=actors if nav.perception else ())
+                r = run(scene, start, goal, params=SimParams(lidar=True, navigator=nav))
+                cpu = time.process_time() - c0 - (planner_clock.cpu - p0)
+                net_cpu.append(rate_cpu * cpu / r.physics_steps)
                 loop_rate = r.physics_steps / r.wall_time_s
                 bare.append(rate)
                 rtf.append(r.real_time_factor)
@@ -85,11 +118,12 @@ def main() -> None:
                 net.append(rate * (r.wall_time_s - r.planning_time_total_s) / r.physics_steps)
                 print(f"  {mode:12s} {name:15s} {r.status:8s} {r.path_length_m:5.1f} m  sim {r.sim_time_s:6.1f} s  "
                       f"wall {r.wall_time_s:5.2f} s  RTF {r.real_time_factor:6.1f}  loop/bare cost "
-                      f"{rate / loop_rate:4.2f}  planning out {net[-1]:4.2f} ({r.planning_time_total_s:.2f} s planning)", flush=True)
+                      f"{rate / loop_rate:4.2f}  planning out {net[-1]:4.2f} ({r.planning_time_total_s:.2f} s planning), "
+                      f"on CPU time {net_cpu[-1]:4.2f}", flush=True)
     s = lambda xs, f="{:.1f}": f"median {f.format(statistics.median(xs))}  min {f.format(min(xs))}  max {f.format(max(xs))}"
     print(f"map {args.map}: timestep {dt} s, {len(pairs)} runs, control 20 Hz, ground-truth localisation, "
-          f"lidar 5 Hz, logging off, {args.actors} actors crossing each route")
-    for (mode, name), (rtf, ratio, bare, net) in stats.items():
+          f"lidar 5 Hz, logging off, {args.actors} actors crossing each route (perception runs)")
+    for (mode, name), (rtf, ratio, bare, net, net_cpu) in stats.items():
         world = worlds[name]
         print(f"{mode}, {name} ({world.model.ngeom} geoms stepped):")
         print(f"  bare mj_step rate        {s(bare, '{:.0f}')} steps/s (= {statistics.median(bare) * dt:.0f}x real time)")
@@ -98,6 +132,8 @@ def main() -> None:
         print(f"  closed loop / bare step  {s(ratio, '{:.2f}')}  (wall time per physics step)")
         print(f"  the same, planning out   {s(net, '{:.2f}')}  (run.json planning_time_total_s taken out; "
               f"issue 25's target <= {'1.4' if mode == 'ground truth' else '1.8'})")
+        print(f"  the same on CPU time     {s(net_cpu, '{:.2f}')}  (the process's CPU time, the planner calls' "
+              "taken out, over bare mj_step's; less moved by other load)")
 
 if __name__ == "__main__":
     main()
