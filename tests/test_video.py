@@ -435,6 +435,20 @@ def test_yuv420_conversion_matches_ffmpegs_own():
     full = np.empty_like(ours)
     _rgb_to_yuv420(nxt, full, np.empty_like(rgb), True)
     assert np.array_equal(again, full) and not np.array_equal(again, ours) and np.array_equal(prev, nxt)
+    # a width that is no multiple of 8 (compared byte by byte) and changes in several tiles, one a partial last tile
+    w7 = 70
+    a = rng.integers(0, 256, (h, w7, 3), dtype=np.uint8)
+    b = a.copy()
+    b[5, 3] += 1
+    b[30, 69] += 1
+    b[47, 40:45] = 0
+    inc, prev7 = np.empty(w7 * h * 3 // 2, dtype=np.uint8), np.empty_like(a)
+    _rgb_to_yuv420(a, inc, prev7, True)
+    before = inc.copy()
+    _rgb_to_yuv420(b, inc, prev7, False)
+    ref = np.empty_like(inc)
+    _rgb_to_yuv420(b, ref, np.empty_like(a), True)
+    assert np.array_equal(inc, ref) and not np.array_equal(inc, before) and np.array_equal(prev7, b)
     res = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
                           "-s", f"{w}x{h}", "-i", "-", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
                          input=rgb.tobytes(), capture_output=True, check=True)
@@ -465,3 +479,29 @@ def test_video_params_from_mapping_name_the_key_value_and_range():
         VideoParams(encoder_threads=-1)
     with pytest.raises(ConfigError, match=r"person_rgba must be four numbers in \[0, 1\]"):
         VideoParams(person_rgba=(1.0, 0.0, 0.0))
+
+
+def test_chase_view_culls_unseen_walls_and_draws_the_same_pixels(tmp_path):
+    """The chase view leaves out the walls outside its view frustum: the image is the full scene's, pixel for pixel."""
+    from gpp_sim.sim import SimWorld
+
+    world = SimWorld.from_map(ROOT / "maps" / "hospital.yaml")
+    m = world.scene_model
+    params = VideoParams(camera="tracking", **SMALL)
+    culled = VideoRecorder(m, tmp_path / "c.mp4", params=params)
+    full = VideoRecorder(m, tmp_path / "f.mp4", params=params)
+    full._cull.enabled = False
+    data = mujoco.MjData(m)
+    free = np.argwhere(world.costmap.cost == 0)
+    rng = np.random.default_rng(5)
+    walls = int(np.sum(m.geom_bodyid == 0)) - 1          # world-body geoms less the floor
+    for k, cell in enumerate(free[rng.choice(len(free), 6, replace=False)]):
+        x, y = world.costmap.frame.cell_to_world(*cell)
+        world.handles.set_pose(m, data, float(x), float(y), k * 1.1)
+        mujoco.mj_forward(m, data)
+        a = culled.render(data).copy()
+        b = full.render(data)
+        assert np.array_equal(a, b), f"pose {k}: {int((a != b).any(axis=2).sum())} pixels differ"
+        assert culled._cull.culled > walls // 2 and full._cull.culled == 0
+    culled.close()
+    full.close()

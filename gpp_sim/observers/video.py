@@ -387,6 +387,89 @@ def draw_discs(img: np.ndarray, centres: np.ndarray, radii, rgb) -> None:
 OUTLINE_RGB = (20, 20, 20)
 
 
+class _FrustumCull:
+    """Takes the static geoms (walls, obstacles) that a perspective camera cannot see out of its
+    scene before rendering: the chase view sees a few walls of hundreds, and the software rasteriser
+    pays about 10 us for each geom drawn. A geom whose bounding sphere (``modelrbound``, MuJoCo's
+    ``geom_rbound`` about its centre) lies wholly outside one plane of the view frustum reaches no
+    pixel, so the image is unchanged; culled geoms get type ``mjGEOM_NONE``, which ``mjr_render``
+    draws as nothing (``mjv_updateScene`` writes every geom anew each frame). Off with shadows or
+    reflective materials, through which unseen geoms show."""
+
+    MARGIN = 1.05     # frustum half-extents widened by 5 %, bounding radii by 1 cm: conservative
+
+    def __init__(self, model, params: VideoParams):
+        import mujoco
+
+        self._mj = mujoco
+        self.enabled = not params.shadows and not bool(np.any(model.mat_reflectance > 0))
+        self._slots = np.zeros(0, dtype=np.int64)
+        self._objid: tuple[int, ...] = ()
+        self._centre = np.zeros((0, 3))
+        self._radius = np.zeros(0)
+        self.culled = 0
+
+    def _find(self, scene) -> None:
+        """Slots of the scene's static model geoms with a finite bounding sphere, and their spheres."""
+        mj = self._mj
+        slots, centre, radius, objid = [], [], [], []
+        for i in range(scene.ngeom):
+            g = scene.geoms[i]
+            if (g.category == mj.mjtCatBit.mjCAT_STATIC and g.objtype == mj.mjtObj.mjOBJ_GEOM
+                    and g.type != mj.mjtGeom.mjGEOM_PLANE and g.modelrbound > 0):
+                slots.append(i)
+                centre.append(np.array(g.pos, dtype=np.float64))
+                radius.append(float(g.modelrbound))
+                objid.append(int(g.objid))
+        self._slots = np.asarray(slots, dtype=np.int64)
+        self._centre = np.asarray(centre, dtype=np.float64).reshape(-1, 3)
+        self._radius = np.asarray(radius, dtype=np.float64)
+        self._objid = tuple(objid)
+
+    def _current(self, scene) -> bool:
+        """Whether the cached slots still hold the same geoms (checked at both ends)."""
+        s = self._slots
+        if not len(s):
+            return False
+        geoms = scene.geoms
+        return (int(s[-1]) < scene.ngeom and geoms[int(s[0])].objid == self._objid[0]
+                and geoms[int(s[-1])].objid == self._objid[-1])
+
+    def outside(self, scene, aspect: float) -> np.ndarray:
+        """Scene slots of the static geoms wholly outside the view frustum of ``scene.camera[0]``."""
+        cam = scene.camera[0]
+        if not self.enabled or cam.orthographic:
+            return np.zeros(0, dtype=np.int64)
+        if not self._current(scene):
+            self._find(scene)
+        if not len(self._slots):
+            return self._slots
+        fwd = np.array(cam.forward, dtype=np.float64)
+        up = np.array(cam.up, dtype=np.float64)
+        right = np.cross(fwd, up)
+        near = float(cam.frustum_near)
+        top, bottom = self.MARGIN * float(cam.frustum_top), self.MARGIN * float(cam.frustum_bottom)
+        half = self.MARGIN * max(float(cam.frustum_width), 0.5 * aspect * (float(cam.frustum_top) - float(cam.frustum_bottom)))
+        c = float(cam.frustum_center)
+        d = self._centre - np.array(cam.pos, dtype=np.float64)
+        x, y, z = d @ right, d @ up, d @ fwd          # camera frame: right, up, depth
+        r = self._radius + 0.01
+        out = near - z > r                             # behind the near plane
+        for nx, ny, nz in ((near, 0.0, -(c + half)), (-near, 0.0, c - half), (0.0, near, -top), (0.0, -near, bottom)):
+            out |= (nx * x + ny * y + nz * z) / math.sqrt(nx * nx + ny * ny + nz * nz) > r
+        return self._slots[out]
+
+    def apply(self, scene, aspect: float) -> int:
+        """Cull the static geoms outside the frustum; the number culled."""
+        none = self._mj.mjtGeom.mjGEOM_NONE
+        geoms = scene.geoms
+        idx = self.outside(scene, aspect)
+        for i in idx.tolist():
+            geoms[i].type = none
+        self.culled = len(idx)
+        return self.culled
+
+
 class _MovingParts:
     """What moves in a run, drawn over a static image of the scene: plan, trail, people (actors)
     and the robot (a disc with a heading tick, at least ``robot_marker_px`` across its radius so
@@ -543,6 +626,9 @@ class _Hud:
 
 
 # ------------------------------------------------------------------ encoding off the loop's thread
+YUV_TILE = 32       # pixels: the width of the 2-row tiles compared with the previous frame
+
+
 @njit(cache=True, nogil=True)
 def _rgb_to_yuv420(rgb, out, prev, first):
     """BT.601 limited-range YUV 4:2:0 planes of an H x W x 3 image (H, W even) into ``out``
@@ -550,50 +636,63 @@ def _rgb_to_yuv420(rgb, out, prev, first):
     conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it spares
     ffmpeg's process about half its time per frame. Fixed point, 16 fractional bits.
 
-    Unless ``first``, ``out`` holds the conversion of ``prev`` (the previous frame): only the row
-    pairs that differ from it are converted again (most of a frame is the overview's static
-    scene and the repeated chase view), and ``prev`` is updated to ``rgb``."""
+    Unless ``first``, ``out`` holds the conversion of ``prev`` (the previous frame): only the tiles
+    of 2 rows x ``YUV_TILE`` pixels that differ from it are converted again (most of a frame is the
+    overview's static scene and the repeated chase view; the comparison is a byte-wise OR of XORs
+    the compiler vectorises), and ``prev`` is updated to ``rgb``."""
     h, w = rgb.shape[0], rgb.shape[1]
     hw = h * w
     w2 = w // 2
     q = (h // 2) * w2
+    words = w % 8 == 0            # rows and tiles start on 8-byte boundaries: compare 8 bytes at a time
+    a8 = rgb.reshape(hw * 3)
+    p8 = prev.reshape(hw * 3)
+    a64 = a8[:hw * 3 // 8 * 8].view(np.uint64)
+    p64 = p8[:hw * 3 // 8 * 8].view(np.uint64)
     for i in range(0, h, 2):
-        if not first:
-            same = True
-            for di in range(2):
-                for j in range(w):
-                    for c in range(3):
-                        if rgb[i + di, j, c] != prev[i + di, j, c]:
-                            same = False
-                            break
+        for t0 in range(0, w, YUV_TILE):
+            t1 = min(w, t0 + YUV_TILE)
+            if not first:
+                same = True
+                for di in range(2):
+                    k0 = ((i + di) * w + t0) * 3
+                    k1 = ((i + di) * w + t1) * 3
+                    if words:
+                        acc = np.uint64(0)
+                        for k in range(k0 // 8, k1 // 8):
+                            acc |= a64[k] ^ p64[k]
+                        same = acc == 0
+                    else:
+                        for k in range(k0, k1):
+                            if a8[k] != p8[k]:
+                                same = False
+                                break
                     if not same:
                         break
-                if not same:
-                    break
-            if same:
-                continue
-        for j in range(0, w, 2):
-            rs = 0
-            gs = 0
-            bs = 0
-            for di in range(2):
-                for dj in range(2):
-                    r = np.int32(rgb[i + di, j + dj, 0])
-                    g = np.int32(rgb[i + di, j + dj, 1])
-                    b = np.int32(rgb[i + di, j + dj, 2])
-                    out[(i + di) * w + j + dj] = np.uint8((16829 * r + 33039 * g + 6416 * b + 1081344) >> 16)
-                    rs += r
-                    gs += g
-                    bs += b
-                    prev[i + di, j + dj, 0] = rgb[i + di, j + dj, 0]
-                    prev[i + di, j + dj, 1] = rgb[i + di, j + dj, 1]
-                    prev[i + di, j + dj, 2] = rgb[i + di, j + dj, 2]
-            k = (i // 2) * w2 + j // 2
-            # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
-            u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
-            v = (7196 * rs - 6026 * gs - 1170 * bs + 8421376) >> 16
-            out[hw + k] = np.uint8(min(255, max(0, u)))
-            out[hw + q + k] = np.uint8(min(255, max(0, v)))
+                if same:
+                    continue
+            for j in range(t0, t1, 2):
+                rs = 0
+                gs = 0
+                bs = 0
+                for di in range(2):
+                    for dj in range(2):
+                        r = np.int32(rgb[i + di, j + dj, 0])
+                        g = np.int32(rgb[i + di, j + dj, 1])
+                        b = np.int32(rgb[i + di, j + dj, 2])
+                        out[(i + di) * w + j + dj] = np.uint8((16829 * r + 33039 * g + 6416 * b + 1081344) >> 16)
+                        rs += r
+                        gs += g
+                        bs += b
+                        prev[i + di, j + dj, 0] = rgb[i + di, j + dj, 0]
+                        prev[i + di, j + dj, 1] = rgb[i + di, j + dj, 1]
+                        prev[i + di, j + dj, 2] = rgb[i + di, j + dj, 2]
+                m = (i // 2) * w2 + j // 2
+                # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
+                u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
+                v = (7196 * rs - 6026 * gs - 1170 * bs + 8421376) >> 16
+                out[hw + m] = np.uint8(min(255, max(0, u)))
+                out[hw + q + m] = np.uint8(min(255, max(0, v)))
 
 
 class _Encoder:
@@ -727,6 +826,7 @@ class VideoRecorder:
             s = params.chase_scale
             self._chase = self._renderer(params.width // s, params.height // s)
             self._chase.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(params.shadows)
+        self._cull = _FrustumCull(model, params)
         self._geom_type = mujoco.mjtGeom.mjGEOM_LINE if params.line_style == "line" else mujoco.mjtGeom.mjGEOM_CAPSULE
         self._eye = np.eye(3).ravel()
         self._zero = np.zeros(3)
@@ -900,6 +1000,7 @@ class VideoRecorder:
             self.chase_renders += 1
             self._chase.update_scene(data, camera=cid)
             self._match_planes(self._chase.scene)
+            self._cull.apply(self._chase.scene, p.width / p.height)
             self._add_polyline(plan_pts, self._plan_rgba)
             self._add_polyline(trail_pts, self._trail_rgba)
             small = self._chase.render()
