@@ -505,3 +505,22 @@ def test_chase_view_culls_unseen_walls_and_draws_the_same_pixels(tmp_path):
         assert culled._cull.culled > walls // 2 and full._cull.culled == 0
     culled.close()
     full.close()
+
+
+def test_overlay_text_set_from_glyphs_matches_pillows_own_drawing(model):
+    """The box's text is set from glyphs drawn once; Pillow drawing each whole line is the oracle."""
+    from PIL import Image, ImageDraw
+
+    from gpp_sim.observers.video import OUTLINE_RGB, _Hud
+
+    for height in (240, 360, 480):
+        hud = _Hud(model, VideoParams(width=480, height=height, overlay=True))
+        for text in ("t  123.4 s", "speed 0.22 m/s", "to goal 12.34 m", "status turning / stopped", "replans 17",
+                     "chase", "overview", "Wavy jfx/K,;"):
+            ours = hud._text(text, 240, hud.line_h).astype(int)
+            img = Image.new("RGB", (240, hud.line_h), OUTLINE_RGB)
+            ImageDraw.Draw(img).text((6, 0), text, fill=(255, 255, 255), font=hud.font)
+            ref = np.asarray(img).astype(int)
+            assert np.array_equal(ours > 128, ref > 128), (height, text)
+            diff = np.abs(ours - ref).max(axis=2)      # where two glyphs' margins overlap, max vs. blending
+            assert diff.max() <= 40 and (diff > 8).mean() < 0.005, (height, text)

@@ -385,6 +385,7 @@ def draw_discs(img: np.ndarray, centres: np.ndarray, radii, rgb) -> None:
 
 
 OUTLINE_RGB = (20, 20, 20)
+GLYPH_PAD = 3      # pixels each side of a HUD glyph's advance (overhangs of italic or wide glyphs)
 
 
 class _FrustumCull:
@@ -516,6 +517,22 @@ class _MovingParts:
             draw_polyline(img, np.vstack([c[0], tip]), 2.0, OUTLINE_RGB)
 
 
+@njit(cache=True)
+def _set_glyphs(out, atlas, place):
+    """Glyph k (atlas columns ``place[k, 0]`` on, ``place[k, 1]`` wide) into ``out`` from column ``place[k, 2]``;
+    glyphs are light on a dark box, so where their margins overlap the brighter value is kept."""
+    h, w = out.shape[0], out.shape[1]
+    rows = min(h, atlas.shape[0])
+    for k in range(place.shape[0]):
+        a0, n, c0 = place[k, 0], place[k, 1], place[k, 2]
+        for j in range(max(0, -c0), min(n, w - c0)):
+            for i in range(rows):
+                for c in range(3):
+                    v = atlas[i, a0 + j, c]
+                    if v > out[i, c0 + j, c]:
+                        out[i, c0 + j, c] = v
+
+
 class _Hud:
     """The overlay: a text box (time, speed, distance to goal, status, replans), view labels, legend."""
 
@@ -542,6 +559,9 @@ class _Hud:
         self._speed = 0.0
         self._boxes: dict[int, np.ndarray] = {}
         self._texts: dict[tuple[str, int, int], np.ndarray] = {}
+        self._glyphs: dict[str, tuple[int, int, float]] = {}
+        self._atlas = np.zeros((self.line_h, 0, 3), dtype=np.uint8)
+        self._blank: dict[tuple[int, int], np.ndarray] = {}
 
     def legend(self) -> list[tuple[str, tuple[int, int, int], str]]:
         """(label, colour, mark) of each legend entry: ``line`` or ``disc``."""
@@ -588,17 +608,40 @@ class _Hud:
             d.text((x0 + 22, y - self.line_h // 2), label, fill=(255, 255, 255), font=self.font)
         return np.asarray(img)
 
+    def _glyph(self, ch: str) -> tuple[int, int, float]:
+        """(first column in the atlas, width, advance in pixels) of one character: drawn once, in white on
+        the box colour, ``line_h`` rows with ``GLYPH_PAD`` pixels of margin each side for overhangs."""
+        got = self._glyphs.get(ch)
+        if got is None:
+            from PIL import Image, ImageDraw
+
+            advance = float(self.font.getlength(ch))
+            img = Image.new("RGB", (int(math.ceil(advance)) + 2 * GLYPH_PAD, self.line_h), OUTLINE_RGB)
+            ImageDraw.Draw(img).text((GLYPH_PAD, 0), ch, fill=(255, 255, 255), font=self.font)
+            start = self._atlas.shape[1]
+            self._atlas = np.ascontiguousarray(np.concatenate([self._atlas, np.asarray(img)], axis=1))
+            got = self._glyphs[ch] = (start, img.width, advance)
+        return got
+
     def _text(self, text: str, width: int, height: int) -> np.ndarray:
-        """``text`` in white on the box colour, ``width`` x ``height`` pixels (kept for texts seen before:
-        most lines repeat from frame to frame, and drawing text is most of the overlay's cost)."""
+        """``text`` in white on the box colour, ``width`` x ``height`` pixels, from 6 pixels in, set from
+        glyphs drawn once each (a line of the box changes nearly every frame, and Pillow's text drawing
+        was most of the overlay's cost); the same pixels as Pillow's where advances are whole pixels,
+        as the default font's are. Lines seen before are kept."""
         key = (text, width, height)
         out = self._texts.get(key)
         if out is None:
-            from PIL import Image, ImageDraw
-
-            img = Image.new("RGB", (width, height), OUTLINE_RGB)
-            ImageDraw.Draw(img).text((6, 0), text, fill=(255, 255, 255), font=self.font)
-            out = np.asarray(img)
+            place, x = [], 6.0
+            for ch in text:
+                start, n, advance = self._glyph(ch)
+                place.append((start, n, round(x) - GLYPH_PAD))
+                x += advance
+            blank = self._blank.get((width, height))
+            if blank is None:
+                blank = self._blank[(width, height)] = np.full((height, width, 3), OUTLINE_RGB, dtype=np.uint8)
+            out = blank.copy()
+            if place:
+                _set_glyphs(out, self._atlas, np.array(place, dtype=np.int64))
             if len(self._texts) >= 512:
                 self._texts.clear()
             self._texts[key] = out
