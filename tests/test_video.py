@@ -524,3 +524,32 @@ def test_overlay_text_set_from_glyphs_matches_pillows_own_drawing(model):
             assert np.array_equal(ours > 128, ref > 128), (height, text)
             diff = np.abs(ours - ref).max(axis=2)      # where two glyphs' margins overlap, max vs. blending
             assert diff.max() <= 40 and (diff > 8).mean() < 0.005, (height, text)
+
+
+def test_overview_drawn_incrementally_equals_a_frame_drawn_from_scratch(model, tmp_path):
+    """The overview keeps plan and trail drawn between frames; each frame equals a fresh recorder's single frame."""
+    params = VideoParams(camera="overview", **SMALL)
+    video = VideoRecorder(model, tmp_path / "i.mp4", params=params)
+    data = fresh(model)
+    h = RobotHandles.from_model(model)
+    plan_a = np.column_stack([np.linspace(1.0, 4.0, 60), 1.0 + 0.3 * np.sin(np.linspace(0, 3, 60))])
+    plan_b = np.column_stack([np.linspace(1.5, 4.0, 40), np.linspace(1.2, 2.5, 40)])
+    trail = [(1.0, 1.0)]
+    for k in range(12):
+        x, y = 1.0 + 0.12 * k, 1.0 + 0.05 * k * k / 10
+        trail.append((x, y))
+        h.set_pose(model, data, x, y, 0.2 * k)
+        mujoco.mj_forward(model, data)
+        plan = plan_a if k < 6 else plan_b
+        got = video.render(data, plan_xy=plan, trail_xy=trail).copy()
+        once = VideoRecorder(model, tmp_path / f"o{k}.mp4", params=params)
+        want = once.render(data, plan_xy=plan, trail_xy=list(trail))
+        assert np.array_equal(got, want), f"frame {k}: {int((got != want).any(axis=2).sum())} pixels differ"
+        once.close()
+    trail_rgb = np.array(_rgb_of(params.trail_rgba))
+    assert (got == trail_rgb).all(axis=2).sum() > 20       # the trail is there
+    video.close()
+
+
+def _rgb_of(rgba):
+    return tuple(int(round(255 * c)) for c in rgba[:3])

@@ -474,9 +474,14 @@ class _FrustumCull:
 class _MovingParts:
     """What moves in a run, drawn over a static image of the scene: plan, trail, people (actors)
     and the robot (a disc with a heading tick, at least ``robot_marker_px`` across its radius so
-    it stays visible on a whole-map view)."""
+    it stays visible on a whole-map view).
 
-    def __init__(self, model, params: VideoParams, projection: Projection):
+    The plan and the trail are kept drawn on a copy of the static image (``layer``): a new plan
+    redraws it (background, plan, then the whole trail over it); between plans only the trail's new
+    segments are added, since a trail only grows. The trail is drawn from its points as given (every
+    point: the overview's lines are painted in numpy, not MuJoCo geoms with a budget)."""
+
+    def __init__(self, model, params: VideoParams, projection: Projection, background: np.ndarray):
         import mujoco
 
         from ..world.obstacles import ACTOR_PREFIX
@@ -484,6 +489,10 @@ class _MovingParts:
 
         self.params = params
         self.proj = projection
+        self.background = background
+        self.layer = background.copy()
+        self._plan: np.ndarray | None = None      # the plan drawn on the layer (by identity)
+        self._trail = np.zeros((0, 2))           # the trail points drawn on the layer
         try:
             self.base = RobotHandles.from_model(model).base_body
         except Exception:  # noqa: BLE001 - a model without the robot: nothing to mark
@@ -492,11 +501,30 @@ class _MovingParts:
         self.people = np.array([i for i, n in enumerate(names) if n.startswith(ACTOR_PREFIX)], dtype=np.int64)
         self.people_r = model.geom_size[self.people, 0].copy() if len(self.people) else np.zeros(0)
 
-    def draw(self, img: np.ndarray, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> None:
+    def _continues(self, trail: np.ndarray) -> bool:
+        """Whether ``trail`` is the drawn trail with points added at its end."""
+        n = len(self._trail)
+        return n == 0 or (len(trail) >= n and np.array_equal(trail[0], self._trail[0])
+                          and np.array_equal(trail[n - 1], self._trail[-1]))
+
+    def _update_layer(self, plan_pts: np.ndarray, trail: np.ndarray) -> None:
+        p = self.params
+        rgb = _rgb(p.trail_rgba)
+        if plan_pts is not self._plan or not self._continues(trail):
+            self.layer[...] = self.background
+            draw_polyline(self.layer, self.proj(plan_pts), p.line_width, _rgb(p.plan_rgba))
+            draw_polyline(self.layer, self.proj(trail), p.line_width, rgb)
+        elif len(trail) > len(self._trail):
+            draw_polyline(self.layer, self.proj(trail[max(0, len(self._trail) - 1):]), p.line_width, rgb)
+        self._plan, self._trail = plan_pts, trail
+
+    def draw(self, img: np.ndarray, data, plan_pts: np.ndarray, trail: np.ndarray) -> None:
+        """The overview into ``img``: the layer (plan ``plan_pts``, N x 3, and ``trail``, N x 2), then
+        the people and the robot as in ``data``."""
         p = self.params
         proj = self.proj
-        draw_polyline(img, proj(plan_pts), p.line_width, _rgb(p.plan_rgba))
-        draw_polyline(img, proj(trail_pts), p.line_width, _rgb(p.trail_rgba))
+        self._update_layer(plan_pts, trail)
+        img[...] = self.layer
         if len(self.people):
             xyz = np.column_stack([data.geom_xpos[self.people, :2], np.zeros(len(self.people))])
             c = proj(xyz)
@@ -877,6 +905,7 @@ class VideoRecorder:
         self._trail_rgba = np.asarray(params.trail_rgba, dtype=np.float32)
         self._plan_src: np.ndarray | None = None
         self._plan_pts = np.zeros((0, 3))
+        self._no_plan = np.zeros((0, 3))
         self._trail_done = np.zeros((0, 2))   # simplified trail up to raw point self._trail_j
         self._trail_j = 0
         self._trail_list: tuple[np.ndarray, list | None, int] = (np.zeros((0, 2)), None, 0)
@@ -973,12 +1002,10 @@ class VideoRecorder:
         self._trail_list = (buf, xy, len(xy))
         return buf
 
-    def _trail_points(self, xy) -> np.ndarray:
-        """The trail simplified incrementally: the caller's trail only grows, so points up to the
-        last simplified one are kept from the previous frame and only the new ones are processed."""
-        if xy is None:
-            return np.zeros((0, 3))
-        a = _xy(self._trail_array(xy), "trail")
+    def _trail_points(self, a: np.ndarray) -> np.ndarray:
+        """The trail (N x 2, finite) simplified incrementally for the chase view's geoms: the caller's
+        trail only grows, so points up to the last simplified one are kept from the previous frame and
+        only the new ones are processed."""
         n = len(a)
         j = self._trail_j
         done = self._trail_done
@@ -1025,7 +1052,7 @@ class VideoRecorder:
         finally:
             r.close()
 
-    def _render_views(self, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> np.ndarray:
+    def _render_views(self, data, plan_pts: np.ndarray, trail: np.ndarray) -> np.ndarray:
         p = self.params
         w = p.width
         for j, cid in enumerate(self._cam_ids):
@@ -1033,9 +1060,9 @@ class VideoRecorder:
             if self._views[j] == "overview":
                 if self._background is None:
                     self._background = self._overview_background(data, cid)
-                    self._moving = _MovingParts(self.model, p, Projection.of_camera(self.model, data, cid, w, p.height))
-                view[...] = self._background
-                self._moving.draw(view, data, plan_pts, trail_pts)
+                    self._moving = _MovingParts(self.model, p, Projection.of_camera(self.model, data, cid, w, p.height),
+                                                self._background)
+                self._moving.draw(view, data, plan_pts, trail)
                 continue
             if p.chase_every > 1 and self._chase_frame >= 0 and self._next - self._chase_frame < p.chase_every:
                 continue        # the chase view is kept from its last render
@@ -1045,7 +1072,7 @@ class VideoRecorder:
             self._match_planes(self._chase.scene)
             self._cull.apply(self._chase.scene, p.width / p.height)
             self._add_polyline(plan_pts, self._plan_rgba)
-            self._add_polyline(trail_pts, self._trail_rgba)
+            self._add_polyline(self._trail_points(trail), self._trail_rgba)
             small = self._chase.render()
             s = p.chase_scale
             view[...] = small if s == 1 else small.repeat(s, axis=0).repeat(s, axis=1)
@@ -1054,7 +1081,7 @@ class VideoRecorder:
     def render(self, data, *, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> np.ndarray:
         """The frame for ``data`` as an (H, W, 3) uint8 array (a view reused by the next call)."""
         if plan_xy is None:
-            plan_pts = np.zeros((0, 3))
+            plan_pts = self._no_plan
         else:
             src = np.asarray(plan_xy)
             if self._plan_src is None or self._plan_src.shape != src.shape or not np.array_equal(self._plan_src, src):
@@ -1064,8 +1091,8 @@ class VideoRecorder:
                 simple = simplify_polyline(_xy(src, "plan"), self.params.simplify_tolerance_m)
                 self._plan_pts = self._lift(thin_polyline(simple, self.params.max_plan_segments))
             plan_pts = self._plan_pts
-        trail_pts = self._trail_points(trail_xy)
-        frame = self._render_views(data, plan_pts, trail_pts)
+        trail = np.zeros((0, 2)) if trail_xy is None else _xy(self._trail_array(trail_xy), "trail")
+        frame = self._render_views(data, plan_pts, trail)
         if self._hud is not None:
             self._hud.draw(frame, data, self._views)
         return frame
