@@ -5,7 +5,7 @@
 Renders frames of the map's world (robot at a fixed pose, a 300-point plan, a growing
 trail) with: the former default (tracking camera, 640 x 480), both views every frame
 (480 x 360 each), and the current default (both views, overlay, the overview's static scene
-rendered once, the chase view every 3rd frame at half size, as ``gpp-sim run`` builds it). The variants alternate within each repeat, so each ratio
+rendered once, the chase view every 2nd frame at half size, as ``gpp-sim run`` builds it). The variants alternate within each repeat, so each ratio
 compares frames rendered under the same load. Prints median, min and max per frame and
 the ratio of medians (and of means, since the overview's frames are the slow ones) to
 the former default.
@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
     "former default: tracking 640x480": dict(camera="tracking"),
     "both 480x360, every frame": dict(camera="both", width=480, height=360),
-    "run default: both + overlay, chase every 3rd": dict(camera="both", overlay=True, **_video_settings("both")),
+    "run default: both + overlay, chase every 2nd": dict(camera="both", overlay=True, **_video_settings("both")),
 }
 
 

@@ -78,7 +78,7 @@ def test_interrupted_run_keeps_the_previous_run_and_names_its_partial_files(room
     assert "run.partial.mp4" in capsys.readouterr().err
     import imageio.v3 as iio
 
-    assert 5 <= sum(1 for _ in iio.imiter(out / "run.partial.mp4")) <= 12    # 0.5-0.6 s at 15 fps: finished, readable
+    assert 5 <= sum(1 for _ in iio.imiter(out / "run.partial.mp4")) <= 12    # 0.5-0.6 s at 10 fps: finished, readable
 
 
 

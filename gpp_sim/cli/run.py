@@ -177,11 +177,14 @@ def _outputs(args, scenario: Scenario):
 
 
 def _video_settings(camera: str) -> dict:
-    """The default job's video: 15 frames per second of simulated time, the chase view rendered at
-    5 Hz (every 3rd frame; "both": each view 480 x 360, the chase view rendered at half that and
-    scaled up), x264's ultrafast preset. On the CPU renderer this keeps the job a small multiple
-    of the same run without outputs (scripts/bench_default_job.py)."""
-    common = {"fps": 15, "chase_every": 3, "preset": "ultrafast"}
+    """The default job's video: 10 frames per second of simulated time, the chase view rendered at
+    5 Hz (every 2nd frame; "both": each view 480 x 360, the chase view rendered at half that and
+    scaled up), x264's ultrafast preset. The Burger moves at most 2.2 cm between frames at 0.22 m/s
+    (a fifth of an overview pixel on the project's hospital map) and the chase view changes at 5 Hz
+    either way, so 15 frames per second showed the reader nothing more for half again the cost.
+    On the CPU renderer this keeps the job a small multiple of the same run without outputs
+    (scripts/bench_default_job.py)."""
+    common = {"fps": 10, "chase_every": 2, "preset": "ultrafast"}
     return {"width": 480, "height": 360, "chase_scale": 2, **common} if camera == "both" else common
 
 
