@@ -553,3 +553,39 @@ def test_overview_drawn_incrementally_equals_a_frame_drawn_from_scratch(model, t
 
 def _rgb_of(rgba):
     return tuple(int(round(255 * c)) for c in rgba[:3])
+
+
+def test_default_job_video_reads_back_with_its_frames_size_and_legend(tmp_path):
+    """``gpp-sim run``'s video as written: ceil(T * fps) frames of both views side by side, and in them
+    the legend as the overlay draws it (each entry's swatch in its colour, the labels in white)."""
+    import json
+
+    from gpp_sim.cli import main
+    from gpp_sim.cli.run import _video_settings
+    from gpp_sim.observers.video import _Hud
+
+    d = np.zeros((60, 60), np.int8)
+    d[0, :] = d[-1, :] = d[:, 0] = d[:, -1] = 100
+    room = OccupancyMap.from_array(d, resolution=0.05).save(tmp_path / "room.yaml")
+    out = tmp_path / "out"
+    assert main(["run", "--map", str(room), "--start", "0.6", "0.6", "0", "--goal", "1.6", "0.8", "0",
+                 "--out-dir", str(out)]) == 0
+    t = json.loads((out / "run.json").read_text())["sim_time_s"]
+    params = VideoParams(camera="both", overlay=True, **_video_settings("both"))
+    frames = list(iio.imiter(out / "run.mp4"))
+    assert len(frames) == math.ceil(t * params.fps - 1e-6)
+    assert frames[0].shape == (params.height, 2 * params.width, 3)
+    hud = _Hud(build_plane_model(), params)
+    n_lines = 5                                          # time, speed, to goal, status, replans
+    box = hud._box(n_lines).astype(int)
+    legend_rows = slice(3 + n_lines * hud.line_h, box.shape[0])
+    got = np.mean([f[:box.shape[0], :box.shape[1]].astype(int) for f in frames[-3:]], axis=0)
+    labels = [label for label, _, _ in hud.legend()]
+    assert labels == ["plan", "trail", "robot", "person", "obstacle"]
+    for label, rgb, _ in hud.legend():
+        swatch = (box[legend_rows] == rgb).all(axis=2)
+        assert swatch.sum() >= 20, label
+        mean = got[legend_rows][swatch].mean(axis=0)
+        assert np.abs(mean - rgb).max() < 40, (label, mean, rgb)
+    text = (box[legend_rows] > 200).all(axis=2)          # the white labels
+    assert text.sum() > 100 and got[legend_rows][text].mean() > 150
