@@ -353,3 +353,39 @@ def test_connect_streams_to_a_running_viewer(tmp_path, small):
         except subprocess.TimeoutExpired:
             os.killpg(server.pid, signal.SIGKILL)
             server.wait()
+
+
+def test_marks_follow_the_global_cost_map_as_it_changes(tmp_path):
+    """``world/marks`` at each 1 Hz row holds the obstacle layer's marks off static walls then: found again
+    only when the global cost map published a new snapshot, and the same points while it did not."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from gpp_sim.map.costmap import CostmapParams
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.nav.layers import GlobalCostmap, LayeredCostmapParams, ObstacleLayerParams
+    from gpp_sim.world.lidar import LidarScan
+
+    far = ObstacleLayerParams(obstacle_max_range=100.0, raytrace_max_range=100.0, footprint_clearing_enabled=False)
+    static = np.zeros((20, 20), np.uint8)
+    static[0, :] = 254                                   # a wall row: hits on it are not marks
+    g = GlobalCostmap(static, GridFrame(20, 20, 1.0), CostmapParams(robot_radius=0.0, inflation_radius=0.0),
+                      replace(LayeredCostmapParams(), obstacle_layer=far))
+    local = SimpleNamespace(cost=np.zeros((5, 5), np.uint8), frame=GridFrame(5, 5, 1.0))
+
+    def hit(x, y, origin=(10.5, 10.5)):
+        d = np.array([x - origin[0], y - origin[1]])
+        return LidarScan(0.0, np.array([math.atan2(d[1], d[0])]), np.array([math.hypot(*d)]),
+                         np.array([*origin, 0.18]), np.eye(3))
+
+    path = tmp_path / "m.rrd"
+    with RerunLogger(rrd_path=path) as lg:
+        lg.log_costmaps(0.0, g, local)
+        assert g.update([hit(5.5, 7.5), hit(10.5, 0.5)])   # one mark, one hit on the wall
+        lg.log_costmaps(1.0, g, local)
+        lg.log_costmaps(2.0, g, local)                     # nothing changed
+        assert g.update([hit(14.5, 3.5)])
+        lg.log_costmaps(3.0, g, local)
+    marks = {secs(r["sim_time"]): sorted(tuple(np.round(p[:2], 3)) for p in (r["Points3D:positions"] or []))
+             for r in timed(read_rows(path)[f"/{rl.MARKS}"])}
+    assert marks == {0.0: [], 1.0: [(5.5, 7.5)], 2.0: [(5.5, 7.5)], 3.0: [(5.5, 7.5), (14.5, 3.5)]}

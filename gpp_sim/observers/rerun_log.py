@@ -261,6 +261,7 @@ class RerunLogger:
         self._next_candidates = -math.inf
         self._next_global = 0.0
         self._global_seen = None
+        self._marks = None             # (the global cost map snapshot the marks were found in, their points)
         self._last_flush = time.perf_counter()
         self._offset = np.asarray(p.lidar_offset, dtype=np.float64)
         self._clear_buffers()
@@ -532,12 +533,16 @@ class RerunLogger:
         self._rec.log(LOCAL_COSTMAP, self._grid(np.asarray(local.cost, dtype=np.uint8), local.frame,
                                                 rr.components.Colormap.RvizCostmap, z=0.004,
                                                 opacity=p.costmap_opacity, order=2.0))
-        marks = (global_cm.obstacles.grid == 254) & (global_cm.static != 254)
-        rows, cols = np.nonzero(marks)
-        x, y = global_cm.frame.cell_to_world(rows, cols)
-        self._rec.log(MARKS, rr.Points3D(np.column_stack([np.atleast_1d(x), np.atleast_1d(y),
-                                                          np.full(rows.size, 0.03)]).astype(np.float32),
-                                         radii=0.5 * global_cm.frame.resolution, colors=[[220, 30, 30]]))
+        if self._marks is None or self._marks[0] is not global_cm.costmap:
+            # the global cost map publishes a new snapshot whenever its obstacle layer changed a cell,
+            # so the marks are found again (a pass over the whole map) only then
+            marks = (global_cm.obstacles.grid == 254) & (global_cm.static != 254)
+            rows, cols = np.nonzero(marks)
+            x, y = global_cm.frame.cell_to_world(rows, cols)
+            self._marks = (global_cm.costmap, rr.Points3D(
+                np.column_stack([np.atleast_1d(x), np.atleast_1d(y), np.full(rows.size, 0.03)]).astype(np.float32),
+                radii=0.5 * global_cm.frame.resolution, colors=[[220, 30, 30]]))
+        self._rec.log(MARKS, self._marks[1])
         if global_cm.updates and t >= self._next_global - 1e-9 and global_cm.costmap is not self._global_seen:
             self._next_global = t + p.global_costmap_period_s
             self._global_seen = global_cm.costmap
