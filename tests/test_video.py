@@ -435,6 +435,20 @@ def test_yuv420_conversion_matches_ffmpegs_own():
     full = np.empty_like(ours)
     _rgb_to_yuv420(nxt, full, np.empty_like(rgb), True)
     assert np.array_equal(again, full) and not np.array_equal(again, ours) and np.array_equal(prev, nxt)
+    # a width that is no multiple of 8 (compared byte by byte) and changes in several tiles, one a partial last tile
+    w7 = 70
+    a = rng.integers(0, 256, (h, w7, 3), dtype=np.uint8)
+    b = a.copy()
+    b[5, 3] += 1
+    b[30, 69] += 1
+    b[47, 40:45] = 0
+    inc, prev7 = np.empty(w7 * h * 3 // 2, dtype=np.uint8), np.empty_like(a)
+    _rgb_to_yuv420(a, inc, prev7, True)
+    before = inc.copy()
+    _rgb_to_yuv420(b, inc, prev7, False)
+    ref = np.empty_like(inc)
+    _rgb_to_yuv420(b, ref, np.empty_like(a), True)
+    assert np.array_equal(inc, ref) and not np.array_equal(inc, before) and np.array_equal(prev7, b)
     res = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
                           "-s", f"{w}x{h}", "-i", "-", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
                          input=rgb.tobytes(), capture_output=True, check=True)
@@ -465,3 +479,113 @@ def test_video_params_from_mapping_name_the_key_value_and_range():
         VideoParams(encoder_threads=-1)
     with pytest.raises(ConfigError, match=r"person_rgba must be four numbers in \[0, 1\]"):
         VideoParams(person_rgba=(1.0, 0.0, 0.0))
+
+
+def test_chase_view_culls_unseen_walls_and_draws_the_same_pixels(tmp_path):
+    """The chase view leaves out the walls outside its view frustum: the image is the full scene's, pixel for pixel."""
+    from gpp_sim.sim import SimWorld
+
+    world = SimWorld.from_map(ROOT / "maps" / "hospital.yaml")
+    m = world.scene_model
+    params = VideoParams(camera="tracking", **SMALL)
+    culled = VideoRecorder(m, tmp_path / "c.mp4", params=params)
+    full = VideoRecorder(m, tmp_path / "f.mp4", params=params)
+    full._cull.enabled = False
+    data = mujoco.MjData(m)
+    free = np.argwhere(world.costmap.cost == 0)
+    rng = np.random.default_rng(5)
+    walls = int(np.sum(m.geom_bodyid == 0)) - 1          # world-body geoms less the floor
+    for k, cell in enumerate(free[rng.choice(len(free), 6, replace=False)]):
+        x, y = world.costmap.frame.cell_to_world(*cell)
+        world.handles.set_pose(m, data, float(x), float(y), k * 1.1)
+        mujoco.mj_forward(m, data)
+        a = culled.render(data).copy()
+        b = full.render(data)
+        assert np.array_equal(a, b), f"pose {k}: {int((a != b).any(axis=2).sum())} pixels differ"
+        assert culled._cull.culled > walls // 2 and full._cull.culled == 0
+    culled.close()
+    full.close()
+
+
+def test_overlay_text_set_from_glyphs_matches_pillows_own_drawing(model):
+    """The box's text is set from glyphs drawn once; Pillow drawing each whole line is the oracle."""
+    from PIL import Image, ImageDraw
+
+    from gpp_sim.observers.video import OUTLINE_RGB, _Hud
+
+    for height in (240, 360, 480):
+        hud = _Hud(model, VideoParams(width=480, height=height, overlay=True))
+        for text in ("t  123.4 s", "speed 0.22 m/s", "to goal 12.34 m", "status turning / stopped", "replans 17",
+                     "chase", "overview", "Wavy jfx/K,;"):
+            ours = hud._text(text, 240, hud.line_h).astype(int)
+            img = Image.new("RGB", (240, hud.line_h), OUTLINE_RGB)
+            ImageDraw.Draw(img).text((6, 0), text, fill=(255, 255, 255), font=hud.font)
+            ref = np.asarray(img).astype(int)
+            assert np.array_equal(ours > 128, ref > 128), (height, text)
+            diff = np.abs(ours - ref).max(axis=2)      # where two glyphs' margins overlap, max vs. blending
+            assert diff.max() <= 40 and (diff > 8).mean() < 0.005, (height, text)
+
+
+def test_overview_drawn_incrementally_equals_a_frame_drawn_from_scratch(model, tmp_path):
+    """The overview keeps plan and trail drawn between frames; each frame equals a fresh recorder's single frame."""
+    params = VideoParams(camera="overview", **SMALL)
+    video = VideoRecorder(model, tmp_path / "i.mp4", params=params)
+    data = fresh(model)
+    h = RobotHandles.from_model(model)
+    plan_a = np.column_stack([np.linspace(1.0, 4.0, 60), 1.0 + 0.3 * np.sin(np.linspace(0, 3, 60))])
+    plan_b = np.column_stack([np.linspace(1.5, 4.0, 40), np.linspace(1.2, 2.5, 40)])
+    trail = [(1.0, 1.0)]
+    for k in range(12):
+        x, y = 1.0 + 0.12 * k, 1.0 + 0.05 * k * k / 10
+        trail.append((x, y))
+        h.set_pose(model, data, x, y, 0.2 * k)
+        mujoco.mj_forward(model, data)
+        plan = plan_a if k < 6 else plan_b
+        got = video.render(data, plan_xy=plan, trail_xy=trail).copy()
+        once = VideoRecorder(model, tmp_path / f"o{k}.mp4", params=params)
+        want = once.render(data, plan_xy=plan, trail_xy=list(trail))
+        assert np.array_equal(got, want), f"frame {k}: {int((got != want).any(axis=2).sum())} pixels differ"
+        once.close()
+    trail_rgb = np.array(_rgb_of(params.trail_rgba))
+    assert (got == trail_rgb).all(axis=2).sum() > 20       # the trail is there
+    video.close()
+
+
+def _rgb_of(rgba):
+    return tuple(int(round(255 * c)) for c in rgba[:3])
+
+
+def test_default_job_video_reads_back_with_its_frames_size_and_legend(tmp_path):
+    """``gpp-sim run``'s video as written: ceil(T * fps) frames of both views side by side, and in them
+    the legend as the overlay draws it (each entry's swatch in its colour, the labels in white)."""
+    import json
+
+    from gpp_sim.cli import main
+    from gpp_sim.cli.run import _video_settings
+    from gpp_sim.observers.video import _Hud
+
+    d = np.zeros((60, 60), np.int8)
+    d[0, :] = d[-1, :] = d[:, 0] = d[:, -1] = 100
+    room = OccupancyMap.from_array(d, resolution=0.05).save(tmp_path / "room.yaml")
+    out = tmp_path / "out"
+    assert main(["run", "--map", str(room), "--start", "0.6", "0.6", "0", "--goal", "1.6", "0.8", "0",
+                 "--out-dir", str(out)]) == 0
+    t = json.loads((out / "run.json").read_text())["sim_time_s"]
+    params = VideoParams(camera="both", overlay=True, **_video_settings("both"))
+    frames = list(iio.imiter(out / "run.mp4"))
+    assert len(frames) == math.ceil(t * params.fps - 1e-6)
+    assert frames[0].shape == (params.height, 2 * params.width, 3)
+    hud = _Hud(build_plane_model(), params)
+    n_lines = 5                                          # time, speed, to goal, status, replans
+    box = hud._box(n_lines).astype(int)
+    legend_rows = slice(3 + n_lines * hud.line_h, box.shape[0])
+    got = np.mean([f[:box.shape[0], :box.shape[1]].astype(int) for f in frames[-3:]], axis=0)
+    labels = [label for label, _, _ in hud.legend()]
+    assert labels == ["plan", "trail", "robot", "person", "obstacle"]
+    for label, rgb, _ in hud.legend():
+        swatch = (box[legend_rows] == rgb).all(axis=2)
+        assert swatch.sum() >= 20, label
+        mean = got[legend_rows][swatch].mean(axis=0)
+        assert np.abs(mean - rgb).max() < 40, (label, mean, rgb)
+    text = (box[legend_rows] > 200).all(axis=2)          # the white labels
+    assert text.sum() > 100 and got[legend_rows][text].mean() > 150
