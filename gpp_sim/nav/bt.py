@@ -23,6 +23,8 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
+from .path_handler import first_after_integrated_distance as _first_after, path_length_from
+
 
 class Status(enum.Enum):
     IDLE = "IDLE"
@@ -444,20 +446,13 @@ class GoalUpdated(Leaf):
 
 def first_after_integrated_distance(xy: np.ndarray, begin: int, dist: float) -> int:
     """nav2_util's first_after_integrated_distance on poses ``xy[begin:]``: the index of the first
-    pose whose step from the previous one exceeds what is left of ``dist``; ``len(xy)`` if none."""
-    n = len(xy)
-    if begin >= n:
-        return n
-    steps = np.hypot(np.diff(xy[begin:, 0]), np.diff(xy[begin:, 1]))
-    left = dist - np.concatenate(([0.0], np.cumsum(steps)[:-1]))   # what is left before each step
-    over = np.nonzero(steps > left)[0]
-    return begin + 1 + int(over[0]) if over.size else n
+    pose after which the path length from ``begin`` exceeds ``dist``; ``len(xy)`` if none."""
+    return _first_after(xy, begin, len(xy), dist)
 
 
 def path_length(xy: np.ndarray, begin: int = 0) -> float:
     """nav2_util's calculate_path_length from pose ``begin``."""
-    d = np.diff(xy[begin:, :2], axis=0)
-    return float(np.hypot(d[:, 0], d[:, 1]).sum())
+    return path_length_from(xy, begin)
 
 
 class _ClosestPose:

@@ -39,6 +39,7 @@ import numpy as np
 from ..map.costmap import INSCRIBED, LETHAL
 from ..errors import ConfigError, InvalidPoseError
 from ..kernels import njit
+from .path_handler import first_after_integrated_distance as _first_after
 from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, check_fields, footprint_cost, from_mapping_of, score_path_angle
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
@@ -278,11 +279,7 @@ def savitzky_golay(seq: np.ndarray, history: np.ndarray, order: int) -> np.ndarr
 def first_after_integrated_distance(xy: np.ndarray, start: int, distance: float) -> int:
     """nav2_util's first_after_integrated_distance: the first index after ``start`` at which the
     path length from ``start`` exceeds ``distance`` (len(xy) when none does)."""
-    if start >= len(xy) - 1:
-        return len(xy)
-    seg = np.hypot(np.diff(xy[start:, 0]), np.diff(xy[start:, 1]))
-    over = np.nonzero(np.cumsum(seg) > distance)[0]
-    return start + 1 + int(over[0]) if over.size else len(xy)
+    return _first_after(xy, start, len(xy), distance)
 
 
 class PathPruner:

@@ -35,7 +35,7 @@ from .goal_checkers import shortest_angular_distance
 from ..kernels import njit
 from .nav2_plugin_params import PluginParams
 
-__all__ = ["InvalidPathError", "PathHandler", "PathHandlerParams", "first_after_integrated_distance",
+__all__ = ["InvalidPathError", "PathHandler", "PathHandlerParams", "first_after_integrated_distance", "path_length_from",
            "first_path_constraint"]
 
 
@@ -85,6 +85,19 @@ def _first_after(xy, begin, end, dist):
         if d > dist:
             return i + 1
     return end
+
+
+def path_length_from(xy: np.ndarray, begin: int = 0) -> float:
+    """nav2_util calculate_path_length from pose ``begin``: the segment lengths summed in order."""
+    return float(_length_from(np.ascontiguousarray(xy, dtype=np.float64), int(begin)))
+
+
+@njit(cache=True)
+def _length_from(xy, begin):
+    d = 0.0
+    for i in range(max(begin, 0), xy.shape[0] - 1):
+        d += math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
+    return d
 
 
 def first_path_constraint(poses: np.ndarray, enforce_path_inversion: bool, rotation_threshold: float) -> int:
