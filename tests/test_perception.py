@@ -84,6 +84,30 @@ def test_a_corridor_blocked_with_no_detour_ends_after_the_recoveries():
     assert r.trajectory[:, 1].max() < 4.0 - 0.2 - 0.04   # never pushed into the box (face at 3.8 m)
 
 
+@pytest.mark.parametrize("tree", ["main", "humble"])
+def test_the_steady_tick_is_the_full_tick(monkeypatch, two_corridors, tree):
+    """The tree's shortened tick (bt.SteadyTick) against ticking every node: the same trajectory,
+    events and result bit for bit, through a detour and through recoveries to an abort, and the
+    short tick was the one that ran on most control periods."""
+    from gpp_sim.nav import bt
+    from gpp_sim.nav.navigator import NavigatorParams
+
+    blocked = SimWorld(_room(8.0, 1.4)).with_scene([Obstacle("box", (4.0, 0.7), size=(0.4, 1.3))])
+    params = SimParams(max_time=600.0, navigator=NavigatorParams(bt=tree))
+    cases = [(two_corridors.with_scene([BLOCK]), "arrived"), (blocked, "stuck")]
+    steady = bt.SteadyTick._steady
+    taken = []
+    monkeypatch.setattr(bt.SteadyTick, "_steady", lambda self, bb: taken.append(steady(self, bb)) or taken[-1])
+    short = [run(w, START, GOAL, params=params) for w, _ in cases]
+    monkeypatch.setattr(bt.SteadyTick, "tick", lambda self, bb: self.root.tick(bb))
+    full = [run(w, START, GOAL, params=params) for w, _ in cases]
+    for a, b, (_, status) in zip(short, full, cases):
+        assert a.status == b.status == status
+        assert np.array_equal(a.trajectory, b.trajectory) and a.events == b.events
+        assert (a.plans, a.recoveries, a.physics_steps) == (b.plans, b.recoveries, b.physics_steps)
+    assert sum(taken) > 0.6 * len(taken)           # the rest: plans due, recoveries, behaviours
+
+
 def test_an_actor_crossing_the_path_at_walking_speed_is_waited_for():
     w = SimWorld(_room(8.0, 4.0))
     start, goal = (1.0, 2.0, 0.0), (7.0, 2.0, 0.0)

@@ -546,7 +546,12 @@ class ActionNode(Leaf):
     """An action on a server: ``on_start`` when ticked from IDLE (FAILURE refuses), ``on_running``
     every tick after, ``on_halt`` when halted while RUNNING."""
 
+    _pending: Status | None = None    # on_running's result, already computed this tick (SteadyTick)
+
     def _tick(self, bb):
+        if self._pending is not None:
+            s, self._pending = self._pending, None
+            return s
         if self.status is not RUNNING:
             s = self.on_start(bb)
             if s is not RUNNING:
@@ -566,6 +571,60 @@ class ActionNode(Leaf):
 
     def on_halt(self) -> None:
         pass
+
+
+class SteadyTick:
+    """``root.tick(bb)``, shortened while the tree only waits on its follow action.
+
+    Both default trees are RecoveryNode[PipelineSequence[selectors..., RateController(s), RecoveryNode[
+    action, ...]], ...]. While the pipeline runs its last child, every selector has written its
+    constant, no RateController is due and the follow action runs, a full tick changes no node's
+    state and its only effect is the action's ``on_running``: that is called alone. When it does
+    not return RUNNING the full tick follows, with the action answering the result it already
+    computed (the selectors and the rate controllers it ticks first have no effect then either),
+    so the outcome is the full tick's in every case. Another shape ticks in full."""
+
+    def __init__(self, root: Node):
+        self.root = root
+        self._parts = None
+        pipe = root.children[0] if isinstance(root, RecoveryNode) else None
+        if isinstance(pipe, PipelineSequence) and len(pipe.children) >= 2:
+            *before, follow = pipe.children
+            if (isinstance(follow, RecoveryNode) and isinstance(follow.children[0], ActionNode)
+                    and all(isinstance(c, (Selector, RateController)) for c in before)):
+                self._parts = (pipe, follow, follow.children[0], [c for c in before if isinstance(c, Selector)],
+                               [c for c in before if isinstance(c, RateController)])
+
+    def _steady(self, bb) -> bool:
+        root = self.root
+        pipe, follow, action, selectors, rates = self._parts
+        if not (root.status is RUNNING and root.index == 0 and root.retry_count <= root.number_of_retries
+                and pipe.status is RUNNING and pipe.last == len(pipe.children) - 1
+                and follow.status is RUNNING and follow.index == 0
+                and follow.retry_count <= follow.number_of_retries and action.status is RUNNING):
+            return False
+        for sel in selectors:
+            if sel.status is not SUCCESS or (sel._out is not None and bb.get(sel._out) != sel._default):
+                return False
+        now = float(bb["clock"])
+        for rc in rates:
+            if (rc.status is not RUNNING or rc.first_time or rc.child.status is RUNNING
+                    or now - rc.start >= 1.0 / rc.hz - 1e-9):
+                return False
+        return True
+
+    def tick(self, bb) -> Status:
+        if self._parts is not None and self._steady(bb):
+            action = self._parts[2]
+            s = action.on_running(bb)
+            if s is RUNNING:
+                return RUNNING
+            action._pending = s
+            try:
+                return self.root.tick(bb)
+            finally:
+                action._pending = None
+        return self.root.tick(bb)
 
 
 # --------------------------------------------------------------------------- the default tree

@@ -403,6 +403,7 @@ class Navigator:
             backup_speed=backup_speed if params.backup_speed is None else params.backup_speed,
             on_recovery=self._recovery_started)
         self.planner_failed = False     # since the last recovery: an abort is then no_plan
+        self._tick = bt.SteadyTick(self.tree).tick
 
     @property
     def costmap(self):
@@ -458,7 +459,7 @@ class Navigator:
         bb = self.bb
         bb.update(clock=float(t), pose=tuple(float(v) for v in pose), meas=meas, dist_to_goal=float(dist_to_goal),
                   cmd_vel=(0.0, 0.0))
-        s = self.tree.tick(bb)
+        s = self._tick(bb)
         if s is bt.FAILURE:
             self.status = "no_plan" if self.planner_failed else "stuck"
             self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries: {self.message}")
