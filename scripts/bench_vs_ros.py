@@ -8,8 +8,17 @@ Builds ../shared/anchors/ros_planners with its build.sh into ~/.cache/gpp_sim/ro
 (skips with one line where g++ is missing), writes the project's cost map and the pairs in
 the harness format, and alternates, round by round, the C++ harness (navfn as
 NavfnROS::makePlan, global_planner defaults) and the project's gpp / navfn / global-planner
-(warm: numba loaded and the cost map cached before timing). Each timing is the median of
+(warm: numba loaded before timing). Every timed call translates the cost map again on both
+sides, as C++ ``makePlan`` does (``setCostmap`` on each call): the project's planners drop what
+they derived from the cost map before each timed call (``Planner.forget_costmap``), since in
+closed loop the global cost map changes every second. Each timing is the median of
 ``--repeat`` calls; per pair the median over rounds is kept.
+
+Two sets of pairs per map (``--sets``): ``script``, the script's own random pairs
+(``--pairs`` at ``--seed``, at least 40 m apart on the hospital and 35 m on the warehouse), and
+``long``, another draw of long pairs (``--long-pairs`` at ``--long-seed``, at least 35 m apart
+on both). Per set it prints the median, the spread (quartiles and range) and the worst pair of
+gpp / C++ navfn time.
 
 Printed per pair and as medians per map:
 - time ratios: gpp / C++ navfn, navfn / C++ navfn, global-planner / C++ global_planner;
@@ -59,6 +68,9 @@ from gpp_sim.planner.params import HEURISTICS  # noqa: E402
 from gpp_sim.resources import extmaps_dir  # noqa: E402
 
 MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0)}
+#: the ``long`` set's distance (both maps)
+LONG = 35.0
+SETS = ("script", "long")
 PROJECT = ("gpp", "navfn", "global-planner")
 BASE = "gpp-base"
 CPP = ("navfn", "gp-dijkstra")
@@ -94,6 +106,20 @@ def baseline_planner(rev: str):
     return importlib.import_module("gpp_sim_base.planner").make_planner("gpp")
 
 
+def gpp_overrides(args) -> dict:
+    """gpp's parameter overrides from ``--gpp-heuristic`` and ``--gpp NAME=VALUE ...``."""
+    kw = {"heuristic": args.gpp_heuristic} if args.gpp_heuristic else {}
+    for item in args.gpp:
+        k, sep, v = item.partition("=")
+        if not sep:
+            raise SystemExit(f"bench_vs_ros: --gpp: {item!r} is not NAME=VALUE")
+        try:
+            kw[k] = float(v)
+        except ValueError:
+            kw[k] = {"true": True, "false": False}.get(v, v)
+    return kw
+
+
 def timed_plan(planner, cm, s, g):
     """(plan, thread CPU seconds of the call)."""
     t0 = time.thread_time()
@@ -106,20 +132,39 @@ def settled(plan) -> int:
     return int(d.get("expanded_forward", 0) + d.get("expanded_backward", 0))
 
 
-def run_map(name: str, args, binary: Path) -> dict:
+def forget(planner) -> None:
+    """Drop the planner's cost-map caches (a baseline revision without ``forget_costmap``: by hand)."""
+    if hasattr(planner, "forget_costmap"):
+        planner.forget_costmap()
+        return
+    planner._cm = planner._grid = planner._dist = None
+    planner._extra = {k: v for k, v in planner._extra.items() if k == "state"}
+
+
+def run_map(name: str, args, binary: Path) -> list[dict]:
     rel, min_dist = MAPS[name]
     cm = Costmap.from_occupancy(OccupancyMap.load(extmaps_dir() / rel), CostmapParams())
-    pairs = long_pairs(cm, args.pairs, args.seed, min_dist)
-    folder = Path(tempfile.mkdtemp(prefix=f"bench_vs_ros_{name}_"))
-    anchor.write_inputs(folder, cm, pairs)
     planners = {n: make_planner(n) for n in PROJECT}
-    if args.gpp_heuristic:
-        planners["gpp"] = make_planner("gpp", heuristic=args.gpp_heuristic)
+    if args.gpp_heuristic or args.gpp:
+        planners["gpp"] = make_planner("gpp", **gpp_overrides(args))
     if args.baseline:
         planners[BASE] = baseline_planner(args.baseline)
+    out = []
+    for set_name in args.sets.split(","):
+        if set_name == "script":
+            pairs, dist = long_pairs(cm, args.pairs, args.seed, min_dist), min_dist
+        else:
+            pairs, dist = long_pairs(cm, args.long_pairs, args.long_seed, LONG), LONG
+        out.append(run_set(name, set_name, cm, pairs, dist, planners, args, binary))
+    return out
+
+
+def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args, binary: Path) -> dict:
+    folder = Path(tempfile.mkdtemp(prefix=f"bench_vs_ros_{name}_"))
+    anchor.write_inputs(folder, cm, pairs)
     for p in planners.values():
         try:
-            p.plan(cm, *pairs[0])                  # cost-map caches (numba is warm at construction)
+            p.plan(cm, *pairs[0])                  # numba is warm at construction; this loads the rest
         except NoPathError:
             pass
     cpp_t = {c: [[] for _ in pairs] for c in CPP}
@@ -134,6 +179,7 @@ def run_map(name: str, args, binary: Path) -> dict:
             for n, p in planners.items():
                 times, cpu = [], []
                 for _ in range(args.repeat):
+                    forget(p)                      # the cost translation is timed, as in C++ makePlan
                     try:
                         plan, c = timed_plan(p, cm, s, g)
                     except NoPathError:
@@ -147,8 +193,8 @@ def run_map(name: str, args, binary: Path) -> dict:
                 plans[(n, k)] = plan
     res = cm.frame.resolution
     limit = 4 * cm.frame.width
-    print(f"\n== {name}: {cm.frame.width} x {cm.frame.height} cells at {res} m, {len(pairs)} pairs >= {min_dist} m "
-          f"(seed {args.seed}), {args.rounds} rounds x {args.repeat} repeats")
+    print(f"\n== {name}, set {set_name}: {cm.frame.width} x {cm.frame.height} cells at {res} m, {len(pairs)} pairs "
+          f">= {min_dist} m, {args.rounds} rounds x {args.repeat} repeats, cost translation timed per call")
     hdr = ("pair", "Cnavfn ms", "Cgp ms", "gpp/Cn", "nf/Cn", "gp/Cgp", "Lnf/Cn", "Lgp/Cgp", "Lgpp/Cfull",
            "agr nf", "agr gp", "trunc C/P", "nf ns/cell", "Cn ns/cell", "gp ns/cell", "Cgp ns/cell",
            "gpp ns/cell")
@@ -177,7 +223,7 @@ def run_map(name: str, args, binary: Path) -> dict:
             "navfn_ns": t["navfn"] / max(settled(pn), 1) * 1e9, "cnavfn_ns": tc["navfn"] / max(settled(pn), 1) * 1e9,
             "gpp_ns": t["gpp"] / max(settled(pp), 1) * 1e9, "gp_ns": t["global-planner"] / max(settled(pg), 1) * 1e9,
             "cgp_ns": tc["gp-dijkstra"] / max(settled(pg), 1) * 1e9, "t_cgp": tc["gp-dijkstra"],
-            "cpp_ok": (cn.ok, cg.ok),
+            "cpp_ok": (cn.ok, cg.ok), "pair": k,
         }
         rows.append(r)
         vals = (f"{k}", f"{tc['navfn'] * 1e3:.1f}", f"{tc['gp-dijkstra'] * 1e3:.1f}", f"{r['gpp_t']:.3f}",
@@ -188,7 +234,7 @@ def run_map(name: str, args, binary: Path) -> dict:
         print(" ".join(f"{v:>11s}" for v in vals))
     if not rows:
         print("no pair with plans on every side")
-        return {"map": name, "rows": rows, "median": {}}
+        return {"map": name, "set": set_name, "rows": rows, "median": {}}
     med = {key: statistics.median(r[key] for r in rows) for key in
            ("t_cnavfn", "t_cgp", "gpp_t", "navfn_t", "gp_t", "navfn_L", "gp_L", "gpp_L", "navfn_agree", "gp_agree",
             "navfn_ns", "cnavfn_ns", "gp_ns", "cgp_ns", "gpp_ns")}
@@ -208,7 +254,29 @@ def run_map(name: str, args, binary: Path) -> dict:
           f"truncation agrees on {same_trunc}/{len(rows)} pairs ({sum(r['trunc'][0] for r in rows)} truncated by ROS)")
     if args.baseline:
         print_baseline(name, args.baseline, pairs, proj_t, cpu_t, plans)
-    return {"map": name, "rows": rows, "median": med}
+    return {"map": name, "set": set_name, "rows": rows, "median": med}
+
+
+def spread(values) -> str:
+    """``median (quartiles q1-q3, range lo-hi)`` of a list of ratios."""
+    v = sorted(values)
+    q = statistics.quantiles(v, n=4) if len(v) > 1 else [v[0]] * 3
+    return f"{statistics.median(v):.3f} (quartiles {q[0]:.3f}-{q[2]:.3f}, range {v[0]:.3f}-{v[-1]:.3f})"
+
+
+def print_summary(results) -> None:
+    """Per map and set: gpp / C++ navfn time (median, spread, worst pair) and gpp's worst length."""
+    print("\n== gpp / C++ navfn, cost translation timed per call on both sides")
+    for r in results:
+        rows = r["rows"]
+        if not rows:
+            print(f"{r['map']:>9s} {r['set']:>6s}: no pair with plans on every side")
+            continue
+        t = [x["gpp_t"] for x in rows]
+        k = max(range(len(rows)), key=lambda i: t[i])
+        print(f"{r['map']:>9s} {r['set']:>6s}: time {spread(t)}, worst pair {rows[k]['pair']} ({t[k]:.3f}); "
+              f"length / C++ full descent max {max(x['gpp_L'] for x in rows):.4f}; "
+              f"C++ navfn median {r['median']['t_cnavfn'] * 1e3:.1f} ms")
 
 
 def print_baseline(name, rev, pairs, proj_t, cpu_t, plans) -> None:
@@ -238,6 +306,11 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", metavar="REV", help="also time gpp at this git revision (same run)")
     ap.add_argument("--gpp-heuristic", choices=HEURISTICS, help="gpp's heuristic (default: PlannerParams'); "
                     "the gpp columns and --baseline's 'today' then use it")
+    ap.add_argument("--gpp", nargs="*", default=[], metavar="NAME=VALUE",
+                    help="further gpp parameter overrides (PlannerParams names), e.g. heuristic_weight=0.8")
+    ap.add_argument("--sets", default="script,long", help="pair sets: script (--pairs at --seed), long")
+    ap.add_argument("--long-pairs", type=int, default=10)
+    ap.add_argument("--long-seed", type=int, default=2)
     args = ap.parse_args(argv)
     reason = anchor.missing_reason()
     if reason:
@@ -246,7 +319,17 @@ def main(argv=None) -> int:
     binary = anchor.build_harness()
     print(f"harness: {binary}")
     for name in args.maps.split(","):
-        run_map(name, args, binary)
+        if name not in MAPS:
+            print(f"bench_vs_ros: --maps: unknown map {name!r}; use {', '.join(MAPS)}", file=sys.stderr)
+            return 2
+    for name in args.sets.split(","):
+        if name not in SETS:
+            print(f"bench_vs_ros: --sets: unknown set {name!r}; use {', '.join(SETS)}", file=sys.stderr)
+            return 2
+    results = []
+    for name in args.maps.split(","):
+        results += run_map(name, args, binary)
+    print_summary(results)
     return 0
 
 

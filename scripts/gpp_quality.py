@@ -1,15 +1,23 @@
 #!/usr/bin/env python3
-"""gpp against the exact-potential path (gpp ``heuristic: none``) on the random cluttered-map set.
+"""gpp against the exact-potential path (gpp ``heuristic: none``) on random cluttered maps.
 
-    python scripts/gpp_quality.py                        # default gpp
-    python scripts/gpp_quality.py heuristic_weight=0.7   # planner overrides
+    python scripts/gpp_quality.py                                  # the set: seeds 100-118
+    python scripts/gpp_quality.py --seeds 100-399                  # 300 maps, 1,200 pairs
+    python scripts/gpp_quality.py --seeds 100-399 --variant heuristic=coarse --variant heuristic_weight=0.7
+    python scripts/gpp_quality.py heuristic_weight=0.7             # one variant as bare overrides
 
-19 maps from gpp_sim.map.clutter (12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000; seeds
-100..118), 4 reachable pairs each. Prints every pair over the issue-12 bounds (length 1.05x,
-traversal cost 1.02x) and the worst ratios, and gpp's total planning time over the exact one's.
+Maps from gpp_sim.map.clutter, 4 reachable pairs each, map seed ``s`` drawn at the size of the
+set: seeds 100..118 are 12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000 cells;
+with ``--sizes small`` (default) every other seed is 120 x 160 (as the CI test's seed 323),
+with ``--sizes cycle`` seed ``s`` takes the set's size ``(s - 100) % 19``. The exact plan of
+each pair is made once and every variant (``--variant k=v,k=v``; ``default`` is gpp's
+defaults) is compared with it: every pair over the bounds (length 1.05x, integrated traversal
+cost 1.02x) is printed, then per variant the pairs over, the worst ratios and the variant's
+planning time over the exact one's.
 """
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -20,12 +28,17 @@ from gpp_sim.map.grid import GridFrame
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 
+SET = [(120, 160)] * 12 + [(300, 400)] * 4 + [(600, 600)] * 2 + [(1000, 1000)]
+LENGTH_BOUND, COST_BOUND = 1.05, 1.02
 
-def overrides(args):
-    """``name=value`` arguments as planner overrides (numbers, true/false, or text)."""
+
+def overrides(items) -> dict:
+    """``name=value`` items as planner overrides (numbers, true/false, or text)."""
     out = {}
-    for item in args:
-        k, _, v = item.partition("=")
+    for item in items:
+        k, sep, v = item.partition("=")
+        if not sep:
+            raise SystemExit(f"gpp_quality: {item!r} is not NAME=VALUE")
         try:
             out[k] = float(v)
         except ValueError:
@@ -33,26 +46,67 @@ def overrides(args):
     return out
 
 
-kw = overrides(sys.argv[1:])
-sizes = [(120, 160)] * 12 + [(300, 400)] * 4 + [(600, 600)] * 2 + [(1000, 1000)]
-exact = make_planner("gpp", heuristic="none")
-gpp = make_planner("gpp", **kw)
-worstL = worstC = 0
-t_g = t_e = 0
-for k, (h, w) in enumerate(sizes):
-    rng = np.random.default_rng(100 + k)
-    occ = cluttered_map(rng, h, w)
-    cm = Costmap.from_occupancy(occ, CostmapParams(), frame=GridFrame(w, h, 0.05))
-    hf = traversal_cost(cm.cost)
-    for s, g in reachable_pairs(cm, np.isfinite(hf), rng, 4):
-        e = exact.plan(cm, s, g)
-        p = gpp.plan(cm, s, g)
-        t_e += e.planning_time_s
-        t_g += p.planning_time_s
-        L = p.path_length_m / e.path_length_m
-        C = traversal_cost_of_path(p.poses, hf, cm.frame) / traversal_cost_of_path(e.poses, hf, cm.frame)
-        if L > 1.05 or C > 1.02:
-            print(f"over: map seed {100 + k} ({h} x {w}) {s} -> {g}: length {L:.3f}x, cost {C:.3f}x")
-        worstL = max(worstL, L)
-        worstC = max(worstC, C)
-print(f"gpp {kw}: worst length {worstL:.4f}x, worst cost {worstC:.4f}x; time gpp / exact {t_g / t_e:.3f}")
+def map_size(seed: int, sizes: str) -> tuple[int, int]:
+    """(height, width) of map seed ``seed`` (module docstring)."""
+    k = seed - 100
+    if 0 <= k < len(SET):
+        return SET[k]
+    return SET[k % len(SET)] if sizes == "cycle" else SET[0]
+
+
+def seed_range(text: str) -> range:
+    lo, sep, hi = text.partition("-")
+    try:
+        a, b = int(lo), int(hi) if sep else int(lo)
+    except ValueError:
+        raise SystemExit(f"gpp_quality: --seeds {text!r}: expected FIRST-LAST, e.g. 100-399") from None
+    if b < a:
+        raise SystemExit(f"gpp_quality: --seeds {text!r}: LAST is below FIRST")
+    return range(a, b + 1)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("overrides", nargs="*", metavar="NAME=VALUE", help="one variant's overrides")
+    ap.add_argument("--seeds", default="100-118", help="map seeds FIRST-LAST (default: the set, 100-118)")
+    ap.add_argument("--sizes", choices=("small", "cycle"), default="small")
+    ap.add_argument("--variant", action="append", default=[], metavar="K=V[,K=V]",
+                    help="a gpp variant (repeatable; 'default' = gpp's defaults)")
+    args = ap.parse_args(argv)
+    specs = list(args.variant) or [",".join(args.overrides) or "default"]
+    variants = {v: overrides([] if v == "default" else v.split(",")) for v in specs}
+    exact = make_planner("gpp", heuristic="none")
+    planners = {v: make_planner("gpp", **kw) for v, kw in variants.items()}
+    worst = {v: [0.0, 0.0, 0, 0.0] for v in variants}       # length, cost, pairs over, time
+    t_exact = 0.0
+    npairs = 0
+    for seed in seed_range(args.seeds):
+        h, w = map_size(seed, args.sizes)
+        rng = np.random.default_rng(seed)
+        occ = cluttered_map(rng, h, w)
+        cm = Costmap.from_occupancy(occ, CostmapParams(), frame=GridFrame(w, h, 0.05))
+        hf = traversal_cost(cm.cost)
+        for s, g in reachable_pairs(cm, np.isfinite(hf), rng, 4):
+            e = exact.plan(cm, s, g)
+            ce = traversal_cost_of_path(e.poses, hf, cm.frame)
+            t_exact += e.planning_time_s
+            npairs += 1
+            for v, planner in planners.items():
+                p = planner.plan(cm, s, g)
+                L = p.path_length_m / e.path_length_m
+                C = traversal_cost_of_path(p.poses, hf, cm.frame) / ce
+                acc = worst[v]
+                if L > LENGTH_BOUND or C > COST_BOUND:
+                    print(f"over: {v}: map seed {seed} ({h} x {w}) {s} -> {g}: length {L:.3f}x, cost {C:.3f}x",
+                          flush=True)
+                    acc[2] += 1
+                acc[0], acc[1] = max(acc[0], L), max(acc[1], C)
+                acc[3] += p.planning_time_s
+    print(f"{npairs} pairs, map seeds {args.seeds} ({args.sizes} sizes)")
+    for v, (L, C, n, t) in worst.items():
+        print(f"gpp {v}: pairs over {n}, worst length {L:.4f}x, worst cost {C:.4f}x; time gpp / exact {t / t_exact:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -137,6 +137,14 @@ class Planner:
         return f"{type(self).__name__}({self.params!r})"
 
     # ----------------------------------------------------------------- caches
+    def forget_costmap(self) -> None:
+        """Drop what was derived from the last cost map (translated costs, distances, coarse
+        tables; the search buffers stay), so that the next plan translates the cost map again,
+        as ROS's ``makePlan`` does on every call (``setCostmap``): for like-for-like timing."""
+        self._cm = None
+        self._grid = self._dist = None
+        self._extra = {k: v for k, v in self._extra.items() if k == "state"}
+
     def _prepare(self, costmap: Costmap) -> PaddedGrid:
         if self._cm is not costmap:
             src = self._extra.get("source")     # a copy of the values the grid holds (callers may reuse arrays)
