@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import statistics
 import subprocess
 import sys
@@ -54,7 +53,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels import njit
 from ..map.costmap import NO_INFORMATION
 from .params import PlannerParams
 
@@ -65,12 +66,22 @@ class PaddedGrid:
     def from_costmap_values(cls, cost: np.ndarray, params: PlannerParams) -> "PaddedGrid":
         h, w = cost.shape
         pad = np.full((h + 2, w + 2), np.inf, np.float32)
+        grid = cls(pad.ravel(), h, w)
+        grid.translate(cost, params)
+        return grid
+
+    def translate(self, cost: np.ndarray, params: PlannerParams) -> None:
+        """Write the traversal costs of cost map values ``cost`` (this grid's shape) into the
+        interior, in place (the blocked border stays): the whole translation of a cost map,
+        which ROS's ``makePlan`` redoes on every call. uint8 values go through a table of the
+        256 values in one pass (a numba kernel: 1-2 ns per cell)."""
         c = np.asarray(cost)
-        if c.dtype == np.uint8:  # a table of the 256 values: one gather instead of array arithmetic
-            pad[1:-1, 1:-1] = _value_table(params)[c]
+        if c.shape != (self.height, self.width):
+            raise ValueError(f"cost map of shape {c.shape} for a grid of {(self.height, self.width)}")
+        if c.dtype == np.uint8 and c.flags.c_contiguous:
+            _translate(c, _value_table(params), self.cost, self.stride)
         else:
-            pad[1:-1, 1:-1] = traversal_cost(c, params)
-        return cls(pad.ravel(), h, w)
+            self.unpad(self.cost)[:] = traversal_cost(c, params)
 
     def refresh(self, old: np.ndarray, new: np.ndarray, params: PlannerParams) -> bool:
         """Bring the costs from cost map values ``old`` (what this grid was built from) to ``new``
@@ -87,6 +98,17 @@ class PaddedGrid:
             rows, cols = np.divmod(changed, self.width)
             self.cost[(rows + 1) * self.stride + cols + 1] = _value_table(params)[new.ravel()[changed]]
         return True
+
+
+@njit(cache=True)
+def _translate(cost, table, out, stride):
+    """``out[(r + 1) * stride + c + 1] = table[cost[r, c]]`` for every cell (the padded interior)."""
+    h, w = cost.shape
+    for r in range(h):
+        base = (r + 1) * stride + 1
+        for c in range(w):
+            out[base + c] = table[cost[r, c]]
+    return 0
 
 
 def _value_table(params: PlannerParams) -> np.ndarray:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -142,14 +141,16 @@ class Planner:
         tables; the search buffers stay), so that the next plan translates the cost map again,
         as ROS's ``makePlan`` does on every call (``setCostmap``): for like-for-like timing."""
         self._cm = None
-        self._grid = self._dist = None
-        self._extra = {k: v for k, v in self._extra.items() if k == "state"}
+        self._dist = None
+        self._extra = {k: v for k, v in self._extra.items() if k == "state"}   # the padded grid is rewritten in place
 
     def _prepare(self, costmap: Costmap) -> PaddedGrid:
         if self._cm is not costmap:
             src = self._extra.get("source")     # a copy of the values the grid holds (callers may reuse arrays)
-            if src is None or self._grid is None or not self._grid.refresh(src, costmap.cost, self.params):
+            if self._grid is None or (self._grid.height, self._grid.width) != costmap.cost.shape:
                 self._grid = PaddedGrid.from_costmap_values(costmap.cost, self.params)
+            elif src is None or not self._grid.refresh(src, costmap.cost, self.params):
+                self._grid.translate(costmap.cost, self.params)     # in place: no allocation per cost map
             self._dist = None
             self._extra = {"source": np.array(costmap.cost, copy=True)}
             self._cm = costmap
