@@ -3,6 +3,7 @@
 
     python scripts/bench_vs_ros.py                    # AWS hospital + Nav2 warehouse, 2 rounds
     python scripts/bench_vs_ros.py --rounds 2 --repeat 5 --maps hospital
+    python scripts/bench_vs_ros.py --maps willow       # willow_2010 (0.10 m): gpp's length against navfn's
 
 Builds ../shared/anchors/ros_planners with its build.sh into ~/.cache/gpp_sim/ros_planners
 (skips with one line where g++ is missing), writes the project's cost map and the pairs in
@@ -65,7 +66,8 @@ from gpp_sim.planner.costs import traversal_cost  # noqa: E402
 from gpp_sim.planner.params import HEURISTICS  # noqa: E402
 from gpp_sim.resources import extmaps_dir  # noqa: E402
 
-MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0)}
+MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0),
+        "willow": ("ros/willow_2010/willow-2010-02-18-0.10.yaml", 35.0)}
 #: the ``long`` set's distance (both maps)
 LONG = 35.0
 SETS = ("script", "long")

@@ -8,8 +8,10 @@
 
 Maps from gpp_sim.map.clutter, 4 reachable pairs each, map seed ``s`` drawn at the size of the
 set: seeds 100..118 are 12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000 cells;
-with ``--sizes small`` (default) every other seed is 120 x 160 (as the CI test's seed 323),
-with ``--sizes cycle`` seed ``s`` takes the set's size ``(s - 100) % 19``. The exact plan of
+with ``--sizes cycle`` (default) seed ``s`` takes the set's size ``(s - 100) % 19`` (seeds 100-399:
+192 maps of 120 x 160, 63 of 300 x 400, 30 of 600 x 600, 15 of 1000 x 1000), with ``--sizes
+small`` every seed outside the set is 120 x 160 (as the CI test's seed 323 and the earlier
+out-of-set studies). The exact plan of
 each pair is made once and every variant (``--variant k=v,k=v``; ``default`` is gpp's
 defaults) is compared with it: every pair over the bounds (length 1.05x, integrated traversal
 cost 1.02x) is printed, then per variant the pairs over, the worst ratios and the variant's
@@ -69,7 +71,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("overrides", nargs="*", metavar="NAME=VALUE", help="one variant's overrides")
     ap.add_argument("--seeds", default="100-118", help="map seeds FIRST-LAST (default: the set, 100-118)")
-    ap.add_argument("--sizes", choices=("small", "cycle"), default="small")
+    ap.add_argument("--sizes", choices=("small", "cycle"), default="cycle")
     ap.add_argument("--variant", action="append", default=[], metavar="K=V[,K=V]",
                     help="a gpp variant (repeatable; 'default' = gpp's defaults)")
     args = ap.parse_args(argv)

@@ -459,6 +459,47 @@ def test_a_changed_cost_map_is_planned_on_as_if_new(name, wall_map):
     np.testing.assert_array_equal(again.poses, make_planner(name).plan(wall_map, start, goal).poses)
 
 
+def test_translation_in_place_gives_global_planners_costs_with_a_blocked_border():
+    """The padded grid's one-pass translation (a table of the 256 values) against the array
+    formula of ``traversal_cost``; a second cost map rewrites the same array, border untouched."""
+    from gpp_sim.planner.costs import PaddedGrid
+
+    rng = np.random.default_rng(3)
+    params = PlannerParams(cost_factor=0.8, neutral_cost=40, lethal_cost=250)
+    first, second = (rng.integers(0, 256, (13, 17)).astype(np.uint8) for _ in range(2))
+    grid = PaddedGrid.from_costmap_values(first, params)
+    array = grid.cost
+    np.testing.assert_array_equal(grid.unpad(grid.cost), traversal_cost(first, params).astype(np.float32))
+    grid.translate(second, params)
+    assert grid.cost is array
+    np.testing.assert_array_equal(grid.unpad(grid.cost), traversal_cost(second, params).astype(np.float32))
+    border = np.ones((15, 19), bool)
+    border[1:-1, 1:-1] = False
+    assert np.isinf(grid.cost.reshape(15, 19)[border]).all()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_forget_costmap_translates_again_and_changes_no_plan(name, wall_map):
+    """After ``forget_costmap`` the next plan reads the cost map's values anew (a wall written
+    into the same cost map object in place is planned round; without it the cached translation
+    is used), and on an unchanged map it gives the cached plan's poses exactly."""
+    start, goal = (2.5, 30.5, 0.0), (45.5, 30.5, 0.0)
+    cm = Costmap(wall_map.cost.copy(), wall_map.frame, wall_map.params)
+    planner = make_planner(name)
+    first = planner.plan(cm, start, goal)
+    planner.forget_costmap()
+    np.testing.assert_array_equal(planner.plan(cm, start, goal).poses, first.poses)
+    if name == "navfn":         # its cycle cap max(nx ny / 20, nx + ny) ends the detour's propagation here, as in ROS
+        return
+    cm.cost[34:40, 25] = 254                               # close the wall's upper gap, in place
+    cached = planner.plan(cm, start, goal)                 # same object: the cached translation
+    np.testing.assert_array_equal(cached.poses, first.poses)
+    planner.forget_costmap()
+    fresh = planner.plan(cm, start, goal)
+    np.testing.assert_array_equal(fresh.poses, make_planner(name).plan(cm, start, goal).poses)
+    assert fresh.path_length_m > 1.2 * first.path_length_m
+
+
 def test_descent_from_a_cell_centre_next_to_a_blocked_cell_steps_along_the_gradient():
     """At a cell centre (where gpp's two descents start, and where every grid step lands)
     the bilinear gradient is that cell's own: a blocked neighbour of interpolation weight 0
