@@ -108,15 +108,11 @@ def baseline_planner(rev: str):
 
 def gpp_overrides(args) -> dict:
     """gpp's parameter overrides from ``--gpp-heuristic`` and ``--gpp NAME=VALUE ...``."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from gpp_quality import overrides
+
     kw = {"heuristic": args.gpp_heuristic} if args.gpp_heuristic else {}
-    for item in args.gpp:
-        k, sep, v = item.partition("=")
-        if not sep:
-            raise SystemExit(f"bench_vs_ros: --gpp: {item!r} is not NAME=VALUE")
-        try:
-            kw[k] = float(v)
-        except ValueError:
-            kw[k] = {"true": True, "false": False}.get(v, v)
+    kw.update(overrides(args.gpp))
     return kw
 
 
@@ -312,20 +308,19 @@ def main(argv=None) -> int:
     ap.add_argument("--long-pairs", type=int, default=10)
     ap.add_argument("--long-seed", type=int, default=2)
     args = ap.parse_args(argv)
+    for option, names, known in (("--maps", args.maps, MAPS), ("--sets", args.sets, SETS)):
+        for name in names.split(","):
+            if name not in known:
+                print(f"bench_vs_ros: {option}: unknown {option[2:-1]} {name!r}; use {', '.join(known)}",
+                      file=sys.stderr)
+                return 2
+    gpp_overrides(args)                         # NAME=VALUE checked before anything is built
     reason = anchor.missing_reason()
     if reason:
         print(f"bench_vs_ros: skipped: {reason}")
         return 0
     binary = anchor.build_harness()
     print(f"harness: {binary}")
-    for name in args.maps.split(","):
-        if name not in MAPS:
-            print(f"bench_vs_ros: --maps: unknown map {name!r}; use {', '.join(MAPS)}", file=sys.stderr)
-            return 2
-    for name in args.sets.split(","):
-        if name not in SETS:
-            print(f"bench_vs_ros: --sets: unknown set {name!r}; use {', '.join(SETS)}", file=sys.stderr)
-            return 2
     results = []
     for name in args.maps.split(","):
         results += run_map(name, args, binary)

@@ -40,7 +40,7 @@ def overrides(items) -> dict:
     for item in items:
         k, sep, v = item.partition("=")
         if not sep:
-            raise SystemExit(f"gpp_quality: {item!r} is not NAME=VALUE")
+            raise SystemExit(f"{item!r} is not NAME=VALUE (a planner parameter and its value)")
         try:
             out[k] = float(v)
         except ValueError:

@@ -45,3 +45,44 @@ def test_gpp_within_bounds_of_exact_potential_path(seed, h, w):
         e, p = exact.plan(cm, s, g), gpp.plan(cm, s, g)
         assert p.path_length_m <= 1.05 * e.path_length_m, (s, g)
         assert traversal_cost_of_path(p.poses, hf, cm.frame) <= 1.02 * traversal_cost_of_path(e.poses, hf, cm.frame), (s, g)
+
+
+def _script(name):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_quality_script_sizes_seeds_and_a_variant_equal_to_the_reference(capsys):
+    """gpp_quality.py: the set's sizes for seeds 100-118, the cycle through them beyond (seeds
+    100-399: 192 / 63 / 30 / 15 maps of each size), and the exact planner as a variant is the
+    reference itself: no pair over, ratios exactly 1."""
+    q = _script("gpp_quality")
+    assert [q.map_size(s, "cycle") for s in (100, 111, 112, 116, 118, 119, 131, 135, 323)] == [
+        (120, 160), (120, 160), (300, 400), (600, 600), (1000, 1000), (120, 160), (300, 400), (600, 600), (300, 400)]
+    assert q.map_size(323, "small") == (120, 160)
+    from collections import Counter
+    assert Counter(q.map_size(s, "cycle") for s in q.seed_range("100-399")) == {
+        (120, 160): 192, (300, 400): 63, (600, 600): 30, (1000, 1000): 15}
+    with pytest.raises(SystemExit, match="LAST is below FIRST"):
+        q.seed_range("399-100")
+    assert q.main(["--seeds", "100-101", "--variant", "heuristic=none"]) == 0
+    out = capsys.readouterr().out
+    assert "8 pairs, map seeds 100-101" in out
+    assert "gpp heuristic=none: pairs over 0, worst length 1.0000x, worst cost 1.0000x" in out
+
+
+def test_bench_vs_ros_spread_and_a_bad_set_name(capsys):
+    """bench_vs_ros.py's per-set summary (median, quartiles, range) and its bad input (exit 2,
+    one line naming the value and the choices; before any C++ build or map is touched)."""
+    b = _script("bench_vs_ros")
+    assert b.spread([0.5, 0.1, 0.3, 0.2, 0.4]) == "0.300 (quartiles 0.150-0.450, range 0.100-0.500)"
+    assert b.main(["--sets", "short"]) == 2
+    assert "--sets: unknown set 'short'; use script, long" in capsys.readouterr().err
+    assert b.main(["--maps", "hospital,house"]) == 2
+    assert "--maps: unknown map 'house'; use hospital, warehouse, willow" in capsys.readouterr().err
