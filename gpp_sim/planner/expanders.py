@@ -315,6 +315,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 if bn > cur + mask:
                     bn = cur + mask
             push = True
+            so = other_state[n]     # 1 byte per cell: far likelier cached than the other side's potential
             if sn == 1:
                 bo = int((old + h) * inv_w)
                 if bo < cur:
@@ -324,7 +325,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                         bo = cur + mask
                 push = bo != bn
             elif sn == 0:
-                if other_state[n] == 0:
+                if so == 0:
                     touched[nt] = np.int32(n)
                     nt += 1
             pot[n] = p
@@ -340,9 +341,9 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 npool += 1
                 qn += 1
                 pushes += 1
-            if two_sided:
+            if two_sided and so != 0:           # the other side has a potential at n (state 0 <=> inf)
                 q = other_pot[n]
-                if q < INF and p + q < mu:
+                if p + q < mu:
                     mu = p + q
                     meet = np.int64(n)
         if status == OVERFLOW:
