@@ -45,7 +45,7 @@ class PlannerParams:
     use_quadratic: bool = True
     use_grid_path: bool = False
     heuristic: str = "euclidean"
-    heuristic_weight: float = 0.8            # docs/planner.md: the fewest pairs over the quality bound
+    heuristic_weight: float = 1.0            # 0.8 misses the quality bound least: docs/planner.md, issue 23
     stop_rule: str = "proof"
     stop_tolerance: float = 0.0
     reopen: bool = False
