@@ -13,7 +13,9 @@ clearance (evenly spread between 20 % and 80 % of its length), and ``--actors`` 
 ``--yield-distance`` (0.4 m) short of the robot when it stands in their way, as people do;
 with 0 they walk on regardless, and one that walks into the robot is an actor collision.
 ``--behavior`` makes them people who react (gpp_sim/world/pedestrians.py: social force or ORCA with
-their default parameters, walking the same waypoints; ``--yield-distance`` is then unused).
+their default parameters; ``--yield-distance`` is then unused): the same boxes, speeds and start
+times, each person crossing where its line keeps clear of the boxes and walls, since it cannot
+walk through them as a scripted walker does (experiments.real_maps.scene_on_route).
 Prints every run, then arrived / collisions by what was hit
 (map, obstacle, actor) / stuck / no plan / timeout, recoveries, the real-time factor,
 and the actor collisions one by one.
@@ -25,7 +27,6 @@ import argparse
 import statistics
 import sys
 from collections import Counter
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -63,9 +64,7 @@ def main() -> int:
         jobs = []
         for k, (s, g) in enumerate(map_pairs(world, args.pairs, seed=args.seed)):
             obstacles, actors = scene_on_route(world, s, g, boxes=args.boxes, actors=args.actors, rng=rng,
-                                                 yield_distance=args.yield_distance)
-            if args.behavior != "waypoints":
-                actors = tuple(replace(a, behavior=args.behavior, yield_distance=0.0) for a in actors)
+                                                 yield_distance=args.yield_distance, behavior=args.behavior)
             jobs.append(Job(args.map, args.planner, k, s, g, obstacles, actors))
         rows = []
         for row in run_suite(jobs, workers=args.workers, out=Path(args.out), resume=args.resume):

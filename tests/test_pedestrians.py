@@ -287,3 +287,41 @@ def test_a_person_inside_an_obstacle_is_the_batch_rows_error():
     row = run_scenario(s)
     assert row["scenario_id"] == "person-in-box"
     assert "actors[0]" in row["error"] and "inside a wall or obstacle" in row["error"]
+
+
+def test_perception_scenes_give_reacting_people_crossings_clear_of_boxes_and_walls():
+    """eval_perception --behavior: the same boxes, speeds and start times as the walkers' scene,
+    and each person's crossing line keeps its disc clear of every box (distance to the box's
+    outline) and of every occupied map cell (distance to the cell's square), so nobody starts
+    inside a box as a scripted walker may."""
+    from gpp_sim.experiments.real_maps import PEOPLE_MARGIN_M, map_pairs, scene_on_route
+
+    world = SimWorld(_room(8.0, 4.0, island=(2.0, 1.4, 6.0, 2.6)))
+    occ = world.occ
+    f = occ.frame
+    rows, cols = np.nonzero(occ.occupied_mask())
+    lo = np.column_stack([f.origin_x + cols * f.resolution, f.origin_y + rows * f.resolution])
+
+    def gap_to_cells(p):
+        d = np.maximum(np.maximum(lo - p, p - (lo + f.resolution)), 0.0)
+        return float(np.hypot(d[:, 0], d[:, 1]).min())
+
+    def gap_to_box(p, o):
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        q = np.array([c * (p[0] - o.pos[0]) + s * (p[1] - o.pos[1]), -s * (p[0] - o.pos[0]) + c * (p[1] - o.pos[1])])
+        return float(np.hypot(*np.maximum(np.abs(q) - 0.5 * np.array(o.size), 0.0)))
+
+    walker_in_box = 0
+    for k, (s, g) in enumerate(map_pairs(world, 4, seed=3)):
+        walk = scene_on_route(world, s, g, boxes=3, actors=2, rng=np.random.default_rng(k), yield_distance=0.4)
+        react = scene_on_route(world, s, g, boxes=3, actors=2, rng=np.random.default_rng(k), behavior="orca")
+        assert react[0] == walk[0] and len(react[1]) == len(walk[1])
+        for a, b in zip(react[1], walk[1]):
+            assert (a.speed, a.start_time, a.behavior, a.yield_distance) == (b.speed, b.start_time, "orca", 0.0)
+            p, q = np.array(a.waypoints)
+            for t in np.linspace(0.0, 1.0, 41):
+                x = p + t * (q - p)
+                assert gap_to_cells(x) >= a.radius + PEOPLE_MARGIN_M - 1e-9
+                assert min((gap_to_box(x, o) for o in react[0]), default=math.inf) >= a.radius
+            walker_in_box += min((gap_to_box(w, o) for w in b.waypoints for o in walk[0]), default=math.inf) < b.radius
+    assert walker_in_box      # the case this guards against: a walker's scene has one standing in a box

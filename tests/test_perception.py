@@ -398,3 +398,36 @@ def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     cost[29, 32] = 0
     cost[29, 34] = LETHAL                                            # 0.22 m away: out of the sweep
     assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, fp)
+
+
+def test_after_a_clear_the_controller_waits_for_the_local_costmap_to_refill_from_the_buffer():
+    """Nav2: ClearEntireCostmap resets the obstacle layer, which leaves the cost map not current
+    (ObstacleLayer::reset), and the controller server's waitForCostmap computes no command until
+    the next update, which re-marks what the observation buffer (kept by the clear) still holds;
+    so the robot is never driven on a map that has forgotten what the lidar still sees."""
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
+
+    class Straight:
+        cross_track_error, carrot, calls = 0.0, None, 0
+
+        def command(self, pose, meas, t):
+            self.calls += 1
+            return (0.2, 0.0)
+
+    pose, ahead = (1.0, 1.0, 0.0), _scan((1.0, 1.0), [0.0], [0.25])   # a person 0.25 m ahead
+    local = LocalCostmap(CostmapParams())
+    local.update([ahead], pose)
+    ctl = Straight()
+    cs = ControllerServer(ctl, ProgressChecker(pose[:2], radius=0.5, allowance=100.0),
+                          NavigatorParams(failure_tolerance=-1.0), local=local)
+    cs.start(0.0, pose)
+    assert cs.compute(0.05, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 1   # collision ahead: held
+    local.clear()
+    assert not local.current and local.cost_at(1.26, 1.0) == 0
+    assert cs.compute(0.10, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 1   # waits, computes nothing
+    local.update([ahead], pose)                         # the next update: the same scan from the buffer
+    assert local.current and local.cost_at(1.26, 1.0) == LETHAL
+    assert cs.compute(0.15, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 2   # held again
+    local.update([_scan((1.0, 1.0), [0.0], [3.0])], pose)   # the person has gone: the ray clears the cell
+    assert cs.compute(0.20, pose, (0.0, 0.0), 5.0)[:2] == ((0.2, 0.0), 0)

@@ -181,12 +181,19 @@ def summarise(rows: Iterable[dict]) -> list[dict]:
 
 
 def scene_on_route(world, start, goal, *, boxes: int, actors: int, rng,
-                   yield_distance: float = 0.0) -> tuple[tuple, tuple]:
+                   yield_distance: float = 0.0, behavior: str = "waypoints") -> tuple[tuple, tuple]:
     """Unmapped boxes and people for a pair (the perception suite's scenes): ``boxes`` 0.3 m
     boxes centred on the first gpp plan where it has >= 0.7 m of clearance (20-80 % of its
     length), ``actors`` people (radius 0.25 m) walking back and forth across the corridor at
     plan points with >= 0.6 m of clearance, at 0.5-0.8 m/s, waiting ``yield_distance`` short
-    of the robot when it is in their way (0: they walk on regardless)."""
+    of the robot when it is in their way (0: they walk on regardless).
+
+    ``behavior`` other than ``waypoints``: people who react (their model's defaults, no
+    yielding), who cannot walk through a box or stand in a wall as a scripted walker may:
+    each crosses at the plan point nearest its place whose crossing line keeps its disc
+    ``PEOPLE_MARGIN_M`` clear of the walls and boxes (the people's own solid geometry), its
+    ends pulled in as far as needed; the random draws are the same, so the boxes, speeds and
+    start times are those of the ``waypoints`` scene."""
     from ..world.obstacles import Actor, Obstacle
     from ..planner import make_planner
     from ..planner.plan import lethal_distance
@@ -211,17 +218,52 @@ def scene_on_route(world, start, goal, *, boxes: int, actors: int, rng,
                               yaw=float(rng.uniform(0, math.pi))))
     out_a = []
     cross = np.flatnonzero((clear >= 0.6) & far_ends)
+    reacts = behavior != "waypoints"
+    solid = world.with_scene(tuple(out_b), ()).solid_field() if reacts and cross.size else None
     for k in range(actors):
         if cross.size == 0:
             break
         target = s[-1] * (0.3 + 0.5 * k / max(actors - 1, 1))
-        i = cross[np.argmin(np.abs(s[cross] - target))]
-        j = min(i + 1, len(p) - 1) if i + 1 < len(p) else i - 1
-        tx, ty = (p[j] - p[i]) / max(np.hypot(*(p[j] - p[i])), 1e-9)
-        half = float(clear[i]) - 0.3           # walk across the corridor, 0.3 m short of either side
-        a, b = p[i] + half * np.array([-ty, tx]), p[i] - half * np.array([-ty, tx])
-        out_a.append(Actor(radius=0.25, speed=float(rng.uniform(0.5, 0.8)),
-                           waypoints=((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))),
-                           mode="pingpong", start_time=float(rng.uniform(0.0, 10.0)),
-                           yield_distance=yield_distance))
+        line = None
+        for i in cross[np.argsort(np.abs(s[cross] - target), kind="stable")]:
+            j = min(i + 1, len(p) - 1) if i + 1 < len(p) else i - 1
+            tx, ty = (p[j] - p[i]) / max(np.hypot(*(p[j] - p[i])), 1e-9)
+            half = float(clear[i]) - 0.3           # walk across the corridor, 0.3 m short of either side
+            line = (p[i], np.array([-ty, tx]), half, half)
+            if solid is None:
+                break
+            line = _clear_crossing(solid, p[i], np.array([-ty, tx]), half, 0.25 + PEOPLE_MARGIN_M)
+            if line is not None:
+                break
+        if line is None:
+            break
+        c, n, ha, hb = line
+        a, b = c + ha * n, c - hb * n
+        speed, start_time = float(rng.uniform(0.5, 0.8)), float(rng.uniform(0.0, 10.0))
+        actor = Actor(radius=0.25, speed=speed, waypoints=((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))),
+                      mode="pingpong", start_time=start_time, yield_distance=0.0 if reacts else yield_distance,
+                      behavior=behavior)
+        out_a.append(actor)
     return tuple(out_b), tuple(out_a)
+
+
+#: a reacting person's crossing line keeps its disc this far from walls and boxes (m)
+PEOPLE_MARGIN_M = 0.05
+
+
+def _clear_crossing(solid, centre, normal, half: float, need: float, *, step: float = 0.025,
+                    shortest: float = 0.3):
+    """(centre, normal, a, b): the crossing ``centre + [-b, a] x normal`` pulled in from
+    ``half`` each side to where every point keeps ``need`` from ``solid`` (a SolidField), or
+    None when the centre itself is not clear or a side is left shorter than ``shortest``."""
+    if solid.clearance(*centre) < need:
+        return None
+    ends = []
+    for sign in (1.0, -1.0):
+        reach = 0.0
+        while reach + step <= half and solid.clearance(*(centre + sign * (reach + step) * normal)) >= need:
+            reach += step
+        if reach < shortest:
+            return None
+        ends.append(reach)
+    return centre, normal, ends[0], ends[1]

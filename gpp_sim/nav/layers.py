@@ -353,6 +353,7 @@ class LocalCostmap:
         self.cost = np.zeros((self._h, self._w), dtype=np.uint8)
         self._kernel = InflationKernel(res, self.params)
         self.updates = 0
+        self.current = True   # costmap_2d's isCurrent: false from a clear until the next update
 
     @property
     def frame(self) -> GridFrame:
@@ -372,10 +373,14 @@ class LocalCostmap:
         self.obstacles.update(scans, cells)
         self.cost = (inflate(self.obstacles.grid, self.frame.resolution, self.params, kernel=self._kernel)
                      if self.update_params.runs("inflation") else self.obstacles.grid.copy())
+        self.current = True
 
     def clear(self) -> None:
+        """ClearEntireCostmap: the obstacle layer's reset, which also makes the map not current
+        until its next update (re-marked there from the observation buffer, which a clear keeps)."""
         self.obstacles.reset()
         self.cost.fill(FREE_SPACE)
+        self.current = False
 
     def cost_at(self, x: float, y: float) -> int:
         """Cost under (x, y); FREE outside the window."""

@@ -191,6 +191,10 @@ class ControllerServer:
         until that long has passed since the last valid one, then PATIENCE_EXCEEDED; with 0
         NO_VALID_CONTROL at once."""
         codes = bt.FOLLOW_PATH
+        if self.local is not None and not getattr(self.local, "current", True):
+            # waitForCostmap: no command is computed on a just-cleared local cost map (the robot
+            # holds still) until its next update has re-marked what the sensors still see
+            return (0.0, 0.0), codes["NONE"], ""
         if self.progress.update(t, pose, dist_to_goal):
             return (0.0, 0.0), codes["FAILED_TO_MAKE_PROGRESS"], (
                 f"no progress: moved less than {self.progress.radius} m in {self.progress.allowance} s")
