@@ -415,13 +415,13 @@ class Episode:
             hit = self.collision_check.check(data)
         else:
             for _ in range(self.n_sub):
-                w.place_actors(data, walkers.positions(float(data.time)))
+                w.place_actors(data, walkers.positions_array(float(data.time)))
                 mujoco.mj_step(m, data)
                 self.steps += 1
                 hit = self.collision_check.check(data)
                 if hit is not None:
                     break
-        w.place_actors(data, walkers.positions(float(data.time)))
+        w.place_actors(data, walkers.positions_array(float(data.time)))
         if hit is not None:
             r = self._result
             self.collisions += hit.count

@@ -325,3 +325,37 @@ def test_perception_scenes_give_reacting_people_crossings_clear_of_boxes_and_wal
                 assert min((gap_to_box(x, o) for o in react[0]), default=math.inf) >= a.radius
             walker_in_box += min((gap_to_box(w, o) for w in b.waypoints for o in walk[0]), default=math.inf) < b.radius
     assert walker_in_box      # the case this guards against: a walker's scene has one standing in a box
+
+
+def test_social_forces_sum_the_pair_formula_exactly_with_each_symmetric_pair_evaluated_once():
+    """The people's mutual forces are evaluated once per pair when both share their interaction
+    parameters (f_ji = -f_ij exactly) and twice otherwise; either way each person's total is, bit
+    for bit, the desired force plus Moussaid's force from every other person and every source
+    (the robot) summed in order, as ``interaction_force`` gives them one by one."""
+    from gpp_sim.world.pedestrians import SF_A, SF_DESIRED, SF_TAU, _sf_forces, _sf_row, interaction_force
+
+    rng = np.random.default_rng(5)
+    n = 9
+    pos = rng.uniform(0.0, 4.0, (n, 2))
+    vel = rng.normal(0.0, 0.6, (n, 2))
+    goal = rng.normal(0.0, 1.0, (n, 2))
+    goal /= np.hypot(goal[:, 0], goal[:, 1])[:, None]
+    v0 = rng.uniform(0.5, 1.2, n)
+    rows = [_sf_row(SocialForceParams(social_factor=3.0 if k % 3 == 0 else 5.1, gamma=0.5 if k == 4 else 0.35))
+            for k in range(n)]
+    P = np.array(rows)
+    src_pos, src_vel = np.array([[2.0, 2.0]]), np.array([[0.2, -0.1]])
+    wall = np.zeros((n, 3))
+    wall[:, 0] = 10.0                               # far from any wall: no obstacle term
+    got = _sf_forces(pos, vel, goal, v0, np.ones(n, np.bool_), -np.ones(n, np.int64), P, src_pos, src_vel, wall)
+    for i in range(n):
+        p = P[i]
+        fx = (v0[i] * goal[i, 0] - vel[i, 0]) / p[SF_TAU] * p[SF_DESIRED]
+        fy = (v0[i] * goal[i, 1] - vel[i, 1]) / p[SF_TAU] * p[SF_DESIRED]
+        others = [(pos[j], vel[j]) for j in range(n) if j != i] + [(src_pos[0], src_vel[0])]
+        for (xj, yj), (vxj, vyj) in others:
+            gx, gy = interaction_force(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], xj, yj, vxj, vyj,
+                                       *p[SF_A:SF_A + 5])
+            fx += gx
+            fy += gy
+        assert (got[i, 0], got[i, 1]) == (fx, fy)

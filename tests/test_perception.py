@@ -372,6 +372,27 @@ def test_actor_distance_with_a_floor_is_exact_below_it():
             assert min(got, floor) == min(exact, floor) and got <= exact
 
 
+def test_actors_placed_from_an_array_land_where_the_list_puts_them():
+    """place_actors writes an (n, 2) array in one indexed assignment: the same mocap rows and values
+    as the per-actor list, and the drivers' positions_array holds the values of positions."""
+    import mujoco
+
+    from gpp_sim.world.pedestrians import make_driver
+
+    actors = [Actor(radius=0.2, speed=0.5, waypoints=((1.0 + k, 1.0), (1.0 + k, 2.0)), behavior=b)
+              for k, b in enumerate(("waypoints", "social_force", "waypoints", "orca"))]
+    w = SimWorld(_room(6.0, 3.0)).with_scene(actors=actors)
+    drv = make_driver(w.actors, w.reach_m, period=0.05, world=w)
+    drv.period(0.0, (0.5, 0.5))
+    for t in (0.0, 0.02, 0.05):
+        arr = drv.positions_array(t)
+        assert arr.tolist() == [list(p) for p in drv.positions(t)]
+        a, b = mujoco.MjData(w.model), mujoco.MjData(w.model)
+        w.place_actors(a, arr)
+        w.place_actors(b, drv.positions(t))
+        assert np.array_equal(a.mocap_pos, b.mocap_pos) and a.mocap_pos[w.actor_mocap_ids, :2].tolist() == arr.tolist()
+
+
 def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     """RPP projects a turn in place by the angle that moves the footprint's farthest point half
     a cell and checks the footprint's cost at each pose: a lethal cell beyond the robot_radius

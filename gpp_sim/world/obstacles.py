@@ -331,6 +331,10 @@ class ActorDriver:
     def positions(self, t: float) -> list[tuple[float, float]]:
         return [self._at(i, self.walked[i] + self.rate[i] * (t - self.t0)) for i in range(len(self.actors))]
 
+    def positions_array(self, t: float) -> np.ndarray:
+        """``positions(t)`` as an (actors, 2) array."""
+        return np.array(self.positions(t), dtype=np.float64).reshape(len(self.actors), 2)
+
     def velocities(self) -> list[tuple[float, float]]:
         """Each actor's velocity (m/s, map frame) at the start of the current period."""
         out = []

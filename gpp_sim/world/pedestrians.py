@@ -334,6 +334,31 @@ def interaction_force(xi, yi, vxi, vyi, xj, yj, vxj, vyj, A, lam, gamma, n, n_pr
 
 
 @njit(cache=True)
+def _pair_forces(pos, vel, P):
+    """``[i, j]``: the force on person i from person j. D, B and theta of (j, i) are those of
+    (i, j) with D negated, bit for bit (IEEE negation and subtraction are exact under a sign
+    change), so between two people with the same interaction parameters f_ji = -f_ij exactly
+    and each such pair is evaluated once."""
+    n = pos.shape[0]
+    out = np.zeros((n, n, 2))
+    for i in range(n):
+        for j in range(i + 1, n):
+            gx, gy = interaction_force(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], pos[j, 0], pos[j, 1], vel[j, 0],
+                                       vel[j, 1], P[i, SF_A], P[i, SF_LAMBDA], P[i, SF_GAMMA], P[i, SF_N],
+                                       P[i, SF_NP])
+            out[i, j, 0], out[i, j, 1] = gx, gy
+            if (P[j, SF_A] == P[i, SF_A] and P[j, SF_LAMBDA] == P[i, SF_LAMBDA] and P[j, SF_GAMMA] == P[i, SF_GAMMA]
+                    and P[j, SF_N] == P[i, SF_N] and P[j, SF_NP] == P[i, SF_NP]):
+                out[j, i, 0], out[j, i, 1] = -gx, -gy
+            else:
+                gx, gy = interaction_force(pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1], pos[i, 0], pos[i, 1],
+                                           vel[i, 0], vel[i, 1], P[j, SF_A], P[j, SF_LAMBDA], P[j, SF_GAMMA],
+                                           P[j, SF_N], P[j, SF_NP])
+                out[j, i, 0], out[j, i, 1] = gx, gy
+    return out
+
+
+@njit(cache=True)
 def _sf_forces(pos, vel, goal_dir, v0, moving, group, P, src_pos, src_vel, wall):
     """Total force on each person (N x 2): desired, person-person (the other people and the
     sources: robot, walking actors), nearest-solid and group terms. ``wall`` [i] = (gap, nx, ny):
@@ -341,6 +366,7 @@ def _sf_forces(pos, vel, goal_dir, v0, moving, group, P, src_pos, src_vel, wall)
     n = pos.shape[0]
     m = src_pos.shape[0]
     out = np.zeros((n, 2))
+    pair = _pair_forces(pos, vel, P)
     for i in range(n):
         tau = P[i, SF_TAU]
         if moving[i]:
@@ -351,16 +377,14 @@ def _sf_forces(pos, vel, goal_dir, v0, moving, group, P, src_pos, src_vel, wall)
             fy = -vel[i, 1] / tau
         fx *= P[i, SF_DESIRED]
         fy *= P[i, SF_DESIRED]
-        for j in range(n + m):
-            if j == i:
-                continue
-            if j < n:
-                xj, yj, vxj, vyj = pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1]
-            else:
-                xj, yj = src_pos[j - n, 0], src_pos[j - n, 1]
-                vxj, vyj = src_vel[j - n, 0], src_vel[j - n, 1]
-            gx, gy = interaction_force(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], xj, yj, vxj, vyj, P[i, SF_A],
-                                       P[i, SF_LAMBDA], P[i, SF_GAMMA], P[i, SF_N], P[i, SF_NP])
+        for j in range(n):      # summed in the same order as ever: the same bits
+            if j != i:
+                fx += pair[i, j, 0]
+                fy += pair[i, j, 1]
+        for j in range(m):
+            gx, gy = interaction_force(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], src_pos[j, 0], src_pos[j, 1],
+                                       src_vel[j, 0], src_vel[j, 1], P[i, SF_A], P[i, SF_LAMBDA], P[i, SF_GAMMA],
+                                       P[i, SF_N], P[i, SF_NP])
             fx += gx
             fy += gy
         gap = wall[i, 0]
@@ -921,6 +945,20 @@ class PeopleDriver:
         f = min(max(f, 0.0), 1.0)
         p = self._p0 + f * (self._p1 - self._p0)
         return self._mix(list(map(tuple, p.tolist())), self._walk.positions(t) if self.walkers else [])
+
+    def positions_array(self, t: float) -> np.ndarray:
+        """``positions(t)`` as an (actors, 2) array (the same values), for placing the mocap bodies."""
+        f = (t - self.t0) / self.period_s
+        if f >= 1.0 - 1e-9 and not self.walkers:
+            return self._p1.copy()
+        f = min(max(f, 0.0), 1.0)
+        p = self._p0 + f * (self._p1 - self._p0)
+        if not self.walkers:
+            return p
+        out = np.empty((len(self.actors), 2))
+        out[self.people] = p
+        out[self.walkers] = self._walk.positions(t)
+        return out
 
     def velocities(self) -> list[tuple[float, float]]:
         """Each actor's velocity (m/s, map frame) over the current period."""
