@@ -143,7 +143,8 @@ class Episode:
         if isinstance(pp, PlannerParams):   # typed, built at the edge (nav2_params.SimConfig)
             return make_planner(name, pp)
         names = {f.name for f in fields(PlannerParams)}
-        return make_planner(name, **{k: v for k, v in (pp or {}).items() if k in names})
+        values = {"max_cycles_factor": 4, **{k: v for k, v in (pp or {}).items() if k in names}}  # NavfnPlanner's
+        return make_planner(name, **values)
 
     def _make_controller(self):
         p, cp = self.params, self._controller_params
@@ -361,6 +362,10 @@ class Episode:
             self.controller.notify_goal_reached()
             cmd = (0.0, 0.0)
             self._emit(t, f"goal reached: {dxy * 100:.1f} cm, {math.degrees(dyaw):.1f} deg", "INFO")
+        elif gc.within_since is not None:
+            # Nav2's controller server checks its goal checker before the progress checker each cycle and
+            # succeeds when it accepts: the tree is done; only the controller brings the robot to rest
+            cmd = nav.settle_command(t, pose, meas)
         else:
             cmd = nav.command(t, pose, meas, dxy)
             if nav.status is not None:

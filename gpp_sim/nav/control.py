@@ -42,9 +42,7 @@ default); the first command after ``reset`` starts from the measured velocity.
 
 from __future__ import annotations
 
-import itertools
 import math
-import operator
 from dataclasses import dataclass, fields
 from types import MappingProxyType
 from typing import Any, Mapping, Protocol
@@ -245,15 +243,15 @@ class _Polyline:
     __slots__ = ("xs", "ys", "s", "n", "length", "end_dir", "_xa", "_ya", "_sa")
 
     def __init__(self, xy: np.ndarray, goal_yaw: float) -> None:
-        self.xs = xy[:, 0].tolist()
-        self.ys = xy[:, 1].tolist()
+        self._xa = np.array(xy[:, 0], dtype=np.float64)
+        self._ya = np.array(xy[:, 1], dtype=np.float64)
+        self.xs = self._xa.tolist()
+        self.ys = self._ya.tolist()
         self.n = len(self.xs)
-        xs, ys = self.xs, self.ys
-        steps = map(math.hypot, map(operator.sub, xs[1:], xs[:-1]), map(operator.sub, ys[1:], ys[:-1]))
-        s = list(itertools.accumulate(steps, initial=0.0))
-        self.s = s
+        self._sa = np.zeros(self.n, dtype=np.float64)
+        np.cumsum(np.hypot(np.diff(self._xa), np.diff(self._ya)), out=self._sa[1:])
+        self.s = s = self._sa.tolist()
         self.length = s[-1]
-        self._xa, self._ya, self._sa = (np.asarray(v, dtype=np.float64) for v in (self.xs, self.ys, s))
         # Direction of the last non-degenerate segment (for extrapolation past the end).
         self.end_dir = (math.cos(goal_yaw), math.sin(goal_yaw))
         for i in range(self.n - 1, 0, -1):
@@ -330,6 +328,8 @@ class RegulatedPurePursuit:
 
     name = "regulated_pure_pursuit"
     params_type = RegulatedPurePursuitParams
+    #: the controller server runs RPP's isCollisionImminent on its commands (``use_collision_detection``)
+    collision_ahead_check = True
 
     def __init__(self, params: RegulatedPurePursuitParams | None = None, goal_checker=None) -> None:
         """``goal_checker``: the controller server's goal checker, whose tolerances the controller uses

@@ -207,11 +207,17 @@ class ControllerServer:
         if failure:
             return self._hold(t, "no_valid_control", f"no valid control: {failure}")
         p = self.params
-        if p.use_collision_detection and self.local is not None:   # every command, as RPP checks it
+        # RPP's isCollisionImminent, every command (DWB and MPPI have none: their critics and the
+        # collision monitor judge obstacles, as in Nav2)
+        if p.use_collision_detection and self.local is not None and getattr(self.controller, "collision_ahead_check",
+                                                                            False):
             carrot = getattr(self.controller, "carrot", None)
             horizon = math.hypot(carrot[0] - pose[0], carrot[1] - pose[1]) if carrot is not None else math.inf
+            # the cost map's footprint (robot_radius: its centre cell) as Nav2 checks it; a turn in place
+            # (Nav2's own turning branch) with the robot's polygon, whose corners sweep past robot_radius
+            turning = abs(cmd[0]) < 0.01 and abs(cmd[1]) > 0.01
             if collision_ahead(self.local, pose, cmd[0], cmd[1], horizon, p.max_allowed_time_to_collision_up_to_carrot,
-                               self.footprint):
+                               self.footprint if turning else None):
                 return self._hold(t, "collision_ahead", "collision ahead")
         self._blocked = False
         self._last_valid = t
@@ -490,6 +496,11 @@ class Navigator:
             self.message = (f"moved less than {self.progress.radius} m in {self.progress.allowance} s at "
                             f"({pose[0]:.2f}, {pose[1]:.2f})")
         return cmd
+
+    def settle_command(self, t, pose, meas) -> tuple[float, float]:
+        """The controller's command once the goal checker accepts the pose (Nav2's FollowPath has
+        succeeded then: no tree, no progress checker), while the robot comes to rest at the goal."""
+        return self._command_or_stop(t, pose, meas)
 
     def _command_or_stop(self, t, pose, meas) -> tuple[float, float]:
         """Without recoveries (ground truth) a controller with no legal command stops the robot;

@@ -385,14 +385,103 @@ def draw_discs(img: np.ndarray, centres: np.ndarray, radii, rgb) -> None:
 
 
 OUTLINE_RGB = (20, 20, 20)
+GLYPH_PAD = 3      # pixels each side of a HUD glyph's advance (overhangs of italic or wide glyphs)
+
+
+class _FrustumCull:
+    """Takes the static geoms (walls, obstacles) that a perspective camera cannot see out of its
+    scene before rendering: the chase view sees a few walls of hundreds, and the software rasteriser
+    pays about 10 us for each geom drawn. A geom whose bounding sphere (``modelrbound``, MuJoCo's
+    ``geom_rbound`` about its centre) lies wholly outside one plane of the view frustum reaches no
+    pixel, so the image is unchanged; culled geoms get type ``mjGEOM_NONE``, which ``mjr_render``
+    draws as nothing (``mjv_updateScene`` writes every geom anew each frame). Off with shadows or
+    reflective materials, through which unseen geoms show."""
+
+    MARGIN = 1.05     # frustum half-extents widened by 5 %, bounding radii by 1 cm: conservative
+
+    def __init__(self, model, params: VideoParams):
+        import mujoco
+
+        self._mj = mujoco
+        self.enabled = not params.shadows and not bool(np.any(model.mat_reflectance > 0))
+        self._slots = np.zeros(0, dtype=np.int64)
+        self._objid: tuple[int, ...] = ()
+        self._centre = np.zeros((0, 3))
+        self._radius = np.zeros(0)
+        self.culled = 0
+
+    def _find(self, scene) -> None:
+        """Slots of the scene's static model geoms with a finite bounding sphere, and their spheres."""
+        mj = self._mj
+        slots, centre, radius, objid = [], [], [], []
+        for i in range(scene.ngeom):
+            g = scene.geoms[i]
+            if (g.category == mj.mjtCatBit.mjCAT_STATIC and g.objtype == mj.mjtObj.mjOBJ_GEOM
+                    and g.type != mj.mjtGeom.mjGEOM_PLANE and g.modelrbound > 0):
+                slots.append(i)
+                centre.append(np.array(g.pos, dtype=np.float64))
+                radius.append(float(g.modelrbound))
+                objid.append(int(g.objid))
+        self._slots = np.asarray(slots, dtype=np.int64)
+        self._centre = np.asarray(centre, dtype=np.float64).reshape(-1, 3)
+        self._radius = np.asarray(radius, dtype=np.float64)
+        self._objid = tuple(objid)
+
+    def _current(self, scene) -> bool:
+        """Whether the cached slots still hold the same geoms (checked at both ends)."""
+        s = self._slots
+        if not len(s):
+            return False
+        geoms = scene.geoms
+        return (int(s[-1]) < scene.ngeom and geoms[int(s[0])].objid == self._objid[0]
+                and geoms[int(s[-1])].objid == self._objid[-1])
+
+    def outside(self, scene, aspect: float) -> np.ndarray:
+        """Scene slots of the static geoms wholly outside the view frustum of ``scene.camera[0]``."""
+        cam = scene.camera[0]
+        if not self.enabled or cam.orthographic:
+            return np.zeros(0, dtype=np.int64)
+        if not self._current(scene):
+            self._find(scene)
+        if not len(self._slots):
+            return self._slots
+        fwd = np.array(cam.forward, dtype=np.float64)
+        up = np.array(cam.up, dtype=np.float64)
+        right = np.cross(fwd, up)
+        near = float(cam.frustum_near)
+        top, bottom = self.MARGIN * float(cam.frustum_top), self.MARGIN * float(cam.frustum_bottom)
+        half = self.MARGIN * max(float(cam.frustum_width), 0.5 * aspect * (float(cam.frustum_top) - float(cam.frustum_bottom)))
+        c = float(cam.frustum_center)
+        d = self._centre - np.array(cam.pos, dtype=np.float64)
+        x, y, z = d @ right, d @ up, d @ fwd          # camera frame: right, up, depth
+        r = self._radius + 0.01
+        out = near - z > r                             # behind the near plane
+        for nx, ny, nz in ((near, 0.0, -(c + half)), (-near, 0.0, c - half), (0.0, near, -top), (0.0, -near, bottom)):
+            out |= (nx * x + ny * y + nz * z) / math.sqrt(nx * nx + ny * ny + nz * nz) > r
+        return self._slots[out]
+
+    def apply(self, scene, aspect: float) -> int:
+        """Cull the static geoms outside the frustum; the number culled."""
+        none = self._mj.mjtGeom.mjGEOM_NONE
+        geoms = scene.geoms
+        idx = self.outside(scene, aspect)
+        for i in idx.tolist():
+            geoms[i].type = none
+        self.culled = len(idx)
+        return self.culled
 
 
 class _MovingParts:
     """What moves in a run, drawn over a static image of the scene: plan, trail, people (actors)
     and the robot (a disc with a heading tick, at least ``robot_marker_px`` across its radius so
-    it stays visible on a whole-map view)."""
+    it stays visible on a whole-map view).
 
-    def __init__(self, model, params: VideoParams, projection: Projection):
+    The plan and the trail are kept drawn on a copy of the static image (``layer``): a new plan
+    redraws it (background, plan, then the whole trail over it); between plans only the trail's new
+    segments are added, since a trail only grows. The trail is drawn from its points as given (every
+    point: the overview's lines are painted in numpy, not MuJoCo geoms with a budget)."""
+
+    def __init__(self, model, params: VideoParams, projection: Projection, background: np.ndarray):
         import mujoco
 
         from ..world.obstacles import ACTOR_PREFIX
@@ -400,6 +489,10 @@ class _MovingParts:
 
         self.params = params
         self.proj = projection
+        self.background = background
+        self.layer = background.copy()
+        self._plan: np.ndarray | None = None      # the plan drawn on the layer (by identity)
+        self._trail = np.zeros((0, 2))           # the trail points drawn on the layer
         try:
             self.base = RobotHandles.from_model(model).base_body
         except Exception:  # noqa: BLE001 - a model without the robot: nothing to mark
@@ -408,11 +501,30 @@ class _MovingParts:
         self.people = np.array([i for i, n in enumerate(names) if n.startswith(ACTOR_PREFIX)], dtype=np.int64)
         self.people_r = model.geom_size[self.people, 0].copy() if len(self.people) else np.zeros(0)
 
-    def draw(self, img: np.ndarray, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> None:
+    def _continues(self, trail: np.ndarray) -> bool:
+        """Whether ``trail`` is the drawn trail with points added at its end."""
+        n = len(self._trail)
+        return n == 0 or (len(trail) >= n and np.array_equal(trail[0], self._trail[0])
+                          and np.array_equal(trail[n - 1], self._trail[-1]))
+
+    def _update_layer(self, plan_pts: np.ndarray, trail: np.ndarray) -> None:
+        p = self.params
+        rgb = _rgb(p.trail_rgba)
+        if plan_pts is not self._plan or not self._continues(trail):
+            self.layer[...] = self.background
+            draw_polyline(self.layer, self.proj(plan_pts), p.line_width, _rgb(p.plan_rgba))
+            draw_polyline(self.layer, self.proj(trail), p.line_width, rgb)
+        elif len(trail) > len(self._trail):
+            draw_polyline(self.layer, self.proj(trail[max(0, len(self._trail) - 1):]), p.line_width, rgb)
+        self._plan, self._trail = plan_pts, trail
+
+    def draw(self, img: np.ndarray, data, plan_pts: np.ndarray, trail: np.ndarray) -> None:
+        """The overview into ``img``: the layer (plan ``plan_pts``, N x 3, and ``trail``, N x 2), then
+        the people and the robot as in ``data``."""
         p = self.params
         proj = self.proj
-        draw_polyline(img, proj(plan_pts), p.line_width, _rgb(p.plan_rgba))
-        draw_polyline(img, proj(trail_pts), p.line_width, _rgb(p.trail_rgba))
+        self._update_layer(plan_pts, trail)
+        img[...] = self.layer
         if len(self.people):
             xyz = np.column_stack([data.geom_xpos[self.people, :2], np.zeros(len(self.people))])
             c = proj(xyz)
@@ -431,6 +543,22 @@ class _MovingParts:
             ahead = proj(np.array([[x + math.cos(yaw), y + math.sin(yaw), 0.0]]))[0] - c[0]
             tip = c[0] + (rad + 3.0) * ahead / max(float(np.hypot(*ahead)), 1e-9)
             draw_polyline(img, np.vstack([c[0], tip]), 2.0, OUTLINE_RGB)
+
+
+@njit(cache=True)
+def _set_glyphs(out, atlas, place):
+    """Glyph k (atlas columns ``place[k, 0]`` on, ``place[k, 1]`` wide) into ``out`` from column ``place[k, 2]``;
+    glyphs are light on a dark box, so where their margins overlap the brighter value is kept."""
+    h, w = out.shape[0], out.shape[1]
+    rows = min(h, atlas.shape[0])
+    for k in range(place.shape[0]):
+        a0, n, c0 = place[k, 0], place[k, 1], place[k, 2]
+        for j in range(max(0, -c0), min(n, w - c0)):
+            for i in range(rows):
+                for c in range(3):
+                    v = atlas[i, a0 + j, c]
+                    if v > out[i, c0 + j, c]:
+                        out[i, c0 + j, c] = v
 
 
 class _Hud:
@@ -459,6 +587,9 @@ class _Hud:
         self._speed = 0.0
         self._boxes: dict[int, np.ndarray] = {}
         self._texts: dict[tuple[str, int, int], np.ndarray] = {}
+        self._glyphs: dict[str, tuple[int, int, float]] = {}
+        self._atlas = np.zeros((self.line_h, 0, 3), dtype=np.uint8)
+        self._blank: dict[tuple[int, int], np.ndarray] = {}
 
     def legend(self) -> list[tuple[str, tuple[int, int, int], str]]:
         """(label, colour, mark) of each legend entry: ``line`` or ``disc``."""
@@ -505,17 +636,40 @@ class _Hud:
             d.text((x0 + 22, y - self.line_h // 2), label, fill=(255, 255, 255), font=self.font)
         return np.asarray(img)
 
+    def _glyph(self, ch: str) -> tuple[int, int, float]:
+        """(first column in the atlas, width, advance in pixels) of one character: drawn once, in white on
+        the box colour, ``line_h`` rows with ``GLYPH_PAD`` pixels of margin each side for overhangs."""
+        got = self._glyphs.get(ch)
+        if got is None:
+            from PIL import Image, ImageDraw
+
+            advance = float(self.font.getlength(ch))
+            img = Image.new("RGB", (int(math.ceil(advance)) + 2 * GLYPH_PAD, self.line_h), OUTLINE_RGB)
+            ImageDraw.Draw(img).text((GLYPH_PAD, 0), ch, fill=(255, 255, 255), font=self.font)
+            start = self._atlas.shape[1]
+            self._atlas = np.ascontiguousarray(np.concatenate([self._atlas, np.asarray(img)], axis=1))
+            got = self._glyphs[ch] = (start, img.width, advance)
+        return got
+
     def _text(self, text: str, width: int, height: int) -> np.ndarray:
-        """``text`` in white on the box colour, ``width`` x ``height`` pixels (kept for texts seen before:
-        most lines repeat from frame to frame, and drawing text is most of the overlay's cost)."""
+        """``text`` in white on the box colour, ``width`` x ``height`` pixels, from 6 pixels in, set from
+        glyphs drawn once each (a line of the box changes nearly every frame, and Pillow's text drawing
+        was most of the overlay's cost); the same pixels as Pillow's where advances are whole pixels,
+        as the default font's are. Lines seen before are kept."""
         key = (text, width, height)
         out = self._texts.get(key)
         if out is None:
-            from PIL import Image, ImageDraw
-
-            img = Image.new("RGB", (width, height), OUTLINE_RGB)
-            ImageDraw.Draw(img).text((6, 0), text, fill=(255, 255, 255), font=self.font)
-            out = np.asarray(img)
+            place, x = [], 6.0
+            for ch in text:
+                start, n, advance = self._glyph(ch)
+                place.append((start, n, round(x) - GLYPH_PAD))
+                x += advance
+            blank = self._blank.get((width, height))
+            if blank is None:
+                blank = self._blank[(width, height)] = np.full((height, width, 3), OUTLINE_RGB, dtype=np.uint8)
+            out = blank.copy()
+            if place:
+                _set_glyphs(out, self._atlas, np.array(place, dtype=np.int64))
             if len(self._texts) >= 512:
                 self._texts.clear()
             self._texts[key] = out
@@ -543,6 +697,9 @@ class _Hud:
 
 
 # ------------------------------------------------------------------ encoding off the loop's thread
+YUV_TILE = 32       # pixels: the width of the 2-row tiles compared with the previous frame
+
+
 @njit(cache=True, nogil=True)
 def _rgb_to_yuv420(rgb, out, prev, first):
     """BT.601 limited-range YUV 4:2:0 planes of an H x W x 3 image (H, W even) into ``out``
@@ -550,50 +707,63 @@ def _rgb_to_yuv420(rgb, out, prev, first):
     conversion ffmpeg applies to rgb24 input; done here, in the encoder's thread, it spares
     ffmpeg's process about half its time per frame. Fixed point, 16 fractional bits.
 
-    Unless ``first``, ``out`` holds the conversion of ``prev`` (the previous frame): only the row
-    pairs that differ from it are converted again (most of a frame is the overview's static
-    scene and the repeated chase view), and ``prev`` is updated to ``rgb``."""
+    Unless ``first``, ``out`` holds the conversion of ``prev`` (the previous frame): only the tiles
+    of 2 rows x ``YUV_TILE`` pixels that differ from it are converted again (most of a frame is the
+    overview's static scene and the repeated chase view; the comparison is a byte-wise OR of XORs
+    the compiler vectorises), and ``prev`` is updated to ``rgb``."""
     h, w = rgb.shape[0], rgb.shape[1]
     hw = h * w
     w2 = w // 2
     q = (h // 2) * w2
+    words = w % 8 == 0            # rows and tiles start on 8-byte boundaries: compare 8 bytes at a time
+    a8 = rgb.reshape(hw * 3)
+    p8 = prev.reshape(hw * 3)
+    a64 = a8[:hw * 3 // 8 * 8].view(np.uint64)
+    p64 = p8[:hw * 3 // 8 * 8].view(np.uint64)
     for i in range(0, h, 2):
-        if not first:
-            same = True
-            for di in range(2):
-                for j in range(w):
-                    for c in range(3):
-                        if rgb[i + di, j, c] != prev[i + di, j, c]:
-                            same = False
-                            break
+        for t0 in range(0, w, YUV_TILE):
+            t1 = min(w, t0 + YUV_TILE)
+            if not first:
+                same = True
+                for di in range(2):
+                    k0 = ((i + di) * w + t0) * 3
+                    k1 = ((i + di) * w + t1) * 3
+                    if words:
+                        acc = np.uint64(0)
+                        for k in range(k0 // 8, k1 // 8):
+                            acc |= a64[k] ^ p64[k]
+                        same = acc == 0
+                    else:
+                        for k in range(k0, k1):
+                            if a8[k] != p8[k]:
+                                same = False
+                                break
                     if not same:
                         break
-                if not same:
-                    break
-            if same:
-                continue
-        for j in range(0, w, 2):
-            rs = 0
-            gs = 0
-            bs = 0
-            for di in range(2):
-                for dj in range(2):
-                    r = np.int32(rgb[i + di, j + dj, 0])
-                    g = np.int32(rgb[i + di, j + dj, 1])
-                    b = np.int32(rgb[i + di, j + dj, 2])
-                    out[(i + di) * w + j + dj] = np.uint8((16829 * r + 33039 * g + 6416 * b + 1081344) >> 16)
-                    rs += r
-                    gs += g
-                    bs += b
-                    prev[i + di, j + dj, 0] = rgb[i + di, j + dj, 0]
-                    prev[i + di, j + dj, 1] = rgb[i + di, j + dj, 1]
-                    prev[i + di, j + dj, 2] = rgb[i + di, j + dj, 2]
-            k = (i // 2) * w2 + j // 2
-            # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
-            u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
-            v = (7196 * rs - 6026 * gs - 1170 * bs + 8421376) >> 16
-            out[hw + k] = np.uint8(min(255, max(0, u)))
-            out[hw + q + k] = np.uint8(min(255, max(0, v)))
+                if same:
+                    continue
+            for j in range(t0, t1, 2):
+                rs = 0
+                gs = 0
+                bs = 0
+                for di in range(2):
+                    for dj in range(2):
+                        r = np.int32(rgb[i + di, j + dj, 0])
+                        g = np.int32(rgb[i + di, j + dj, 1])
+                        b = np.int32(rgb[i + di, j + dj, 2])
+                        out[(i + di) * w + j + dj] = np.uint8((16829 * r + 33039 * g + 6416 * b + 1081344) >> 16)
+                        rs += r
+                        gs += g
+                        bs += b
+                        prev[i + di, j + dj, 0] = rgb[i + di, j + dj, 0]
+                        prev[i + di, j + dj, 1] = rgb[i + di, j + dj, 1]
+                        prev[i + di, j + dj, 2] = rgb[i + di, j + dj, 2]
+                m = (i // 2) * w2 + j // 2
+                # the block sums are 4x the means: coefficients / 4, offsets 128.5 (rounded)
+                u = (-2428 * rs - 4767 * gs + 7196 * bs + 8421376) >> 16
+                v = (7196 * rs - 6026 * gs - 1170 * bs + 8421376) >> 16
+                out[hw + m] = np.uint8(min(255, max(0, u)))
+                out[hw + q + m] = np.uint8(min(255, max(0, v)))
 
 
 class _Encoder:
@@ -727,6 +897,7 @@ class VideoRecorder:
             s = params.chase_scale
             self._chase = self._renderer(params.width // s, params.height // s)
             self._chase.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(params.shadows)
+        self._cull = _FrustumCull(model, params)
         self._geom_type = mujoco.mjtGeom.mjGEOM_LINE if params.line_style == "line" else mujoco.mjtGeom.mjGEOM_CAPSULE
         self._eye = np.eye(3).ravel()
         self._zero = np.zeros(3)
@@ -734,6 +905,7 @@ class VideoRecorder:
         self._trail_rgba = np.asarray(params.trail_rgba, dtype=np.float32)
         self._plan_src: np.ndarray | None = None
         self._plan_pts = np.zeros((0, 3))
+        self._no_plan = np.zeros((0, 3))
         self._trail_done = np.zeros((0, 2))   # simplified trail up to raw point self._trail_j
         self._trail_j = 0
         self._trail_list: tuple[np.ndarray, list | None, int] = (np.zeros((0, 2)), None, 0)
@@ -830,12 +1002,10 @@ class VideoRecorder:
         self._trail_list = (buf, xy, len(xy))
         return buf
 
-    def _trail_points(self, xy) -> np.ndarray:
-        """The trail simplified incrementally: the caller's trail only grows, so points up to the
-        last simplified one are kept from the previous frame and only the new ones are processed."""
-        if xy is None:
-            return np.zeros((0, 3))
-        a = _xy(self._trail_array(xy), "trail")
+    def _trail_points(self, a: np.ndarray) -> np.ndarray:
+        """The trail (N x 2, finite) simplified incrementally for the chase view's geoms: the caller's
+        trail only grows, so points up to the last simplified one are kept from the previous frame and
+        only the new ones are processed."""
         n = len(a)
         j = self._trail_j
         done = self._trail_done
@@ -882,7 +1052,7 @@ class VideoRecorder:
         finally:
             r.close()
 
-    def _render_views(self, data, plan_pts: np.ndarray, trail_pts: np.ndarray) -> np.ndarray:
+    def _render_views(self, data, plan_pts: np.ndarray, trail: np.ndarray) -> np.ndarray:
         p = self.params
         w = p.width
         for j, cid in enumerate(self._cam_ids):
@@ -890,9 +1060,9 @@ class VideoRecorder:
             if self._views[j] == "overview":
                 if self._background is None:
                     self._background = self._overview_background(data, cid)
-                    self._moving = _MovingParts(self.model, p, Projection.of_camera(self.model, data, cid, w, p.height))
-                view[...] = self._background
-                self._moving.draw(view, data, plan_pts, trail_pts)
+                    self._moving = _MovingParts(self.model, p, Projection.of_camera(self.model, data, cid, w, p.height),
+                                                self._background)
+                self._moving.draw(view, data, plan_pts, trail)
                 continue
             if p.chase_every > 1 and self._chase_frame >= 0 and self._next - self._chase_frame < p.chase_every:
                 continue        # the chase view is kept from its last render
@@ -900,8 +1070,9 @@ class VideoRecorder:
             self.chase_renders += 1
             self._chase.update_scene(data, camera=cid)
             self._match_planes(self._chase.scene)
+            self._cull.apply(self._chase.scene, p.width / p.height)
             self._add_polyline(plan_pts, self._plan_rgba)
-            self._add_polyline(trail_pts, self._trail_rgba)
+            self._add_polyline(self._trail_points(trail), self._trail_rgba)
             small = self._chase.render()
             s = p.chase_scale
             view[...] = small if s == 1 else small.repeat(s, axis=0).repeat(s, axis=1)
@@ -910,7 +1081,7 @@ class VideoRecorder:
     def render(self, data, *, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> np.ndarray:
         """The frame for ``data`` as an (H, W, 3) uint8 array (a view reused by the next call)."""
         if plan_xy is None:
-            plan_pts = np.zeros((0, 3))
+            plan_pts = self._no_plan
         else:
             src = np.asarray(plan_xy)
             if self._plan_src is None or self._plan_src.shape != src.shape or not np.array_equal(self._plan_src, src):
@@ -920,8 +1091,8 @@ class VideoRecorder:
                 simple = simplify_polyline(_xy(src, "plan"), self.params.simplify_tolerance_m)
                 self._plan_pts = self._lift(thin_polyline(simple, self.params.max_plan_segments))
             plan_pts = self._plan_pts
-        trail_pts = self._trail_points(trail_xy)
-        frame = self._render_views(data, plan_pts, trail_pts)
+        trail = np.zeros((0, 2)) if trail_xy is None else _xy(self._trail_array(trail_xy), "trail")
+        frame = self._render_views(data, plan_pts, trail)
         if self._hud is not None:
             self._hud.draw(frame, data, self._views)
         return frame
