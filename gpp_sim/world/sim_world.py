@@ -127,8 +127,7 @@ class SimWorld:
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
         self.actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)   # actor k's row of mocap_pos
-        self._actor_geom_ids = np.array(self.actor_geoms, dtype=np.intp)
-        self._actor_radius = np.array([a.radius for a in self.actors], dtype=np.float64)
+        self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
         walls = self.wall_ids if self.pool is None else np.zeros(0, np.int32)
@@ -182,12 +181,15 @@ class SimWorld:
 
         if not self.actors:
             return math.inf
-        x, y = data.xpos[self.handles.base_body, :2]
-        xy = data.geom_xpos[self._actor_geom_ids, :2]
-        bound = np.hypot(xy[:, 0] - x, xy[:, 1] - y) - self._actor_radius - self.reach_m   # all actors at once
-        near = (bound <= exact_within) & (bound < floor)
-        best = float(bound[~near].min()) if not near.all() else math.inf
-        for g in self._actor_geom_ids[near].tolist():
+        x, y, _ = data.xpos[self.handles.base_body].tolist()
+        gxpos = data.geom_xpos
+        best = math.inf
+        for g, radius in self._actor_radii:   # a loop: at 20 actors numpy's per-call cost is no cheaper
+            ax, ay, _ = gxpos[g].tolist()
+            bound = math.hypot(ax - x, ay - y) - radius - self.reach_m
+            if bound > exact_within or bound >= floor:
+                best = min(best, bound)
+                continue
             for rg in self._robot_collide_list:
                 best = min(best, mujoco.mj_geomDistance(self.model, data, rg, g, exact_within, None))
         return float(best)
