@@ -73,7 +73,11 @@ def test_a_corridor_blocked_with_no_detour_ends_after_the_recoveries():
     r = run(w, START, GOAL, params=SimParams(max_time=600.0))
     # the last failure names the server: each recovery clears the cost maps, so the planner finds the
     # corridor free again and the controller, seeing the box on the local cost map, fails FollowPath
-    assert r.status == "stuck" and "collision ahead" in r.message, r.message
+    # (it waits for the cleared local map to refill first, as Nav2's waitForCostmap does, so the 1 Hz
+    # replanning on the refilled global map may fail in the last round too: the abort is then no_plan)
+    assert "collision ahead" in r.message, r.message
+    last_round = [e[1] for e in r.events[max(i for i, e in enumerate(r.events) if e[1] == "recovery"):]]
+    assert r.status == ("no_plan" if "planner_failed" in last_round else "stuck"), (r.status, last_round)
     assert r.collisions == 0
     assert set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"} and "wait" in r.recovery_kinds
     assert r.sim_time_s < 150.0                    # bounded: six recoveries, not the 600 s limit
