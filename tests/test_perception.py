@@ -453,6 +453,7 @@ def test_after_a_clear_the_controller_waits_for_the_local_costmap_to_refill_from
 
     class Straight:
         cross_track_error, carrot, calls = 0.0, None, 0
+        collision_ahead_check = True     # RPP's isCollisionImminent on its commands
 
         def command(self, pose, meas, t):
             self.calls += 1
