@@ -287,3 +287,75 @@ def test_a_person_inside_an_obstacle_is_the_batch_rows_error():
     row = run_scenario(s)
     assert row["scenario_id"] == "person-in-box"
     assert "actors[0]" in row["error"] and "inside a wall or obstacle" in row["error"]
+
+
+def test_perception_scenes_give_reacting_people_crossings_clear_of_boxes_and_walls():
+    """eval_perception --behavior: the same boxes, speeds and start times as the walkers' scene,
+    and each person's crossing line keeps its disc clear of every box (distance to the box's
+    outline) and of every occupied map cell (distance to the cell's square), so nobody starts
+    inside a box as a scripted walker may."""
+    from gpp_sim.experiments.real_maps import PEOPLE_MARGIN_M, map_pairs, scene_on_route
+
+    world = SimWorld(_room(8.0, 4.0, island=(2.0, 1.4, 6.0, 2.6)))
+    occ = world.occ
+    f = occ.frame
+    rows, cols = np.nonzero(occ.occupied_mask())
+    lo = np.column_stack([f.origin_x + cols * f.resolution, f.origin_y + rows * f.resolution])
+
+    def gap_to_cells(p):
+        d = np.maximum(np.maximum(lo - p, p - (lo + f.resolution)), 0.0)
+        return float(np.hypot(d[:, 0], d[:, 1]).min())
+
+    def gap_to_box(p, o):
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        q = np.array([c * (p[0] - o.pos[0]) + s * (p[1] - o.pos[1]), -s * (p[0] - o.pos[0]) + c * (p[1] - o.pos[1])])
+        return float(np.hypot(*np.maximum(np.abs(q) - 0.5 * np.array(o.size), 0.0)))
+
+    walker_in_box = 0
+    for k, (s, g) in enumerate(map_pairs(world, 4, seed=3)):
+        walk = scene_on_route(world, s, g, boxes=3, actors=2, rng=np.random.default_rng(k), yield_distance=0.4)
+        react = scene_on_route(world, s, g, boxes=3, actors=2, rng=np.random.default_rng(k), behavior="orca")
+        assert react[0] == walk[0] and len(react[1]) == len(walk[1])
+        for a, b in zip(react[1], walk[1]):
+            assert (a.speed, a.start_time, a.behavior, a.yield_distance) == (b.speed, b.start_time, "orca", 0.0)
+            p, q = np.array(a.waypoints)
+            for t in np.linspace(0.0, 1.0, 41):
+                x = p + t * (q - p)
+                assert gap_to_cells(x) >= a.radius + PEOPLE_MARGIN_M - 1e-9
+                assert min((gap_to_box(x, o) for o in react[0]), default=math.inf) >= a.radius
+            walker_in_box += min((gap_to_box(w, o) for w in b.waypoints for o in walk[0]), default=math.inf) < b.radius
+    assert walker_in_box      # the case this guards against: a walker's scene has one standing in a box
+
+
+def test_social_forces_sum_the_pair_formula_exactly_with_each_symmetric_pair_evaluated_once():
+    """The people's mutual forces are evaluated once per pair when both share their interaction
+    parameters (f_ji = -f_ij exactly) and twice otherwise; either way each person's total is, bit
+    for bit, the desired force plus Moussaid's force from every other person and every source
+    (the robot) summed in order, as ``interaction_force`` gives them one by one."""
+    from gpp_sim.world.pedestrians import SF_A, SF_DESIRED, SF_TAU, _sf_forces, _sf_row, interaction_force
+
+    rng = np.random.default_rng(5)
+    n = 9
+    pos = rng.uniform(0.0, 4.0, (n, 2))
+    vel = rng.normal(0.0, 0.6, (n, 2))
+    goal = rng.normal(0.0, 1.0, (n, 2))
+    goal /= np.hypot(goal[:, 0], goal[:, 1])[:, None]
+    v0 = rng.uniform(0.5, 1.2, n)
+    rows = [_sf_row(SocialForceParams(social_factor=3.0 if k % 3 == 0 else 5.1, gamma=0.5 if k == 4 else 0.35))
+            for k in range(n)]
+    P = np.array(rows)
+    src_pos, src_vel = np.array([[2.0, 2.0]]), np.array([[0.2, -0.1]])
+    wall = np.zeros((n, 3))
+    wall[:, 0] = 10.0                               # far from any wall: no obstacle term
+    got = _sf_forces(pos, vel, goal, v0, np.ones(n, np.bool_), -np.ones(n, np.int64), P, src_pos, src_vel, wall)
+    for i in range(n):
+        p = P[i]
+        fx = (v0[i] * goal[i, 0] - vel[i, 0]) / p[SF_TAU] * p[SF_DESIRED]
+        fy = (v0[i] * goal[i, 1] - vel[i, 1]) / p[SF_TAU] * p[SF_DESIRED]
+        others = [(pos[j], vel[j]) for j in range(n) if j != i] + [(src_pos[0], src_vel[0])]
+        for (xj, yj), (vxj, vyj) in others:
+            gx, gy = interaction_force(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], xj, yj, vxj, vyj,
+                                       *p[SF_A:SF_A + 5])
+            fx += gx
+            fy += gy
+        assert (got[i, 0], got[i, 1]) == (fx, fy)

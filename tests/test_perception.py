@@ -73,7 +73,11 @@ def test_a_corridor_blocked_with_no_detour_ends_after_the_recoveries():
     r = run(w, START, GOAL, params=SimParams(max_time=600.0))
     # the last failure names the server: each recovery clears the cost maps, so the planner finds the
     # corridor free again and the controller, seeing the box on the local cost map, fails FollowPath
-    assert r.status == "stuck" and "collision ahead" in r.message, r.message
+    # (it waits for the cleared local map to refill first, as Nav2's waitForCostmap does, so the 1 Hz
+    # replanning on the refilled global map may fail in the last round too: the abort is then no_plan)
+    assert "collision ahead" in r.message, r.message
+    last_round = [e[1] for e in r.events[max(i for i, e in enumerate(r.events) if e[1] == "recovery"):]]
+    assert r.status == ("no_plan" if "planner_failed" in last_round else "stuck"), (r.status, last_round)
     assert r.collisions == 0
     assert set(r.recovery_kinds) <= {"clear_costmaps", "spin", "wait", "backup"} and "wait" in r.recovery_kinds
     assert r.sim_time_s < 150.0                    # bounded: six recoveries, not the 600 s limit
@@ -414,6 +418,27 @@ def test_actor_distance_with_a_floor_is_exact_below_it():
             assert min(got, floor) == min(exact, floor) and got <= exact
 
 
+def test_actors_placed_from_an_array_land_where_the_list_puts_them():
+    """place_actors writes an (n, 2) array in one indexed assignment: the same mocap rows and values
+    as the per-actor list, and the drivers' positions_array holds the values of positions."""
+    import mujoco
+
+    from gpp_sim.world.pedestrians import make_driver
+
+    actors = [Actor(radius=0.2, speed=0.5, waypoints=((1.0 + k, 1.0), (1.0 + k, 2.0)), behavior=b)
+              for k, b in enumerate(("waypoints", "social_force", "waypoints", "orca"))]
+    w = SimWorld(_room(6.0, 3.0)).with_scene(actors=actors)
+    drv = make_driver(w.actors, w.reach_m, period=0.05, world=w)
+    drv.period(0.0, (0.5, 0.5))
+    for t in (0.0, 0.02, 0.05):
+        arr = drv.positions_array(t)
+        assert arr.tolist() == [list(p) for p in drv.positions(t)]
+        a, b = mujoco.MjData(w.model), mujoco.MjData(w.model)
+        w.place_actors(a, arr)
+        w.place_actors(b, drv.positions(t))
+        assert np.array_equal(a.mocap_pos, b.mocap_pos) and a.mocap_pos[w.actor_mocap_ids, :2].tolist() == arr.tolist()
+
+
 def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     """RPP projects a turn in place by the angle that moves the footprint's farthest point half
     a cell and checks the footprint's cost at each pose: a lethal cell beyond the robot_radius
@@ -440,3 +465,37 @@ def test_a_turn_in_place_is_checked_with_the_footprint_corners():
     cost[29, 32] = 0
     cost[29, 34] = LETHAL                                            # 0.22 m away: out of the sweep
     assert not collision_ahead(local, pose, 0.0, 1.0, math.inf, 1.0, fp)
+
+
+def test_after_a_clear_the_controller_waits_for_the_local_costmap_to_refill_from_the_buffer():
+    """Nav2: ClearEntireCostmap resets the obstacle layer, which leaves the cost map not current
+    (ObstacleLayer::reset), and the controller server's waitForCostmap computes no command until
+    the next update, which re-marks what the observation buffer (kept by the clear) still holds;
+    so the robot is never driven on a map that has forgotten what the lidar still sees."""
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, NavigatorParams
+
+    class Straight:
+        cross_track_error, carrot, calls = 0.0, None, 0
+        collision_ahead_check = True     # RPP's isCollisionImminent on its commands
+
+        def command(self, pose, meas, t):
+            self.calls += 1
+            return (0.2, 0.0)
+
+    pose, ahead = (1.0, 1.0, 0.0), _scan((1.0, 1.0), [0.0], [0.25])   # a person 0.25 m ahead
+    local = LocalCostmap(CostmapParams())
+    local.update([ahead], pose)
+    ctl = Straight()
+    cs = ControllerServer(ctl, ProgressChecker(pose[:2], radius=0.5, allowance=100.0),
+                          NavigatorParams(failure_tolerance=-1.0), local=local)
+    cs.start(0.0, pose)
+    assert cs.compute(0.05, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 1   # collision ahead: held
+    local.clear()
+    assert not local.current and local.cost_at(1.26, 1.0) == 0
+    assert cs.compute(0.10, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 1   # waits, computes nothing
+    local.update([ahead], pose)                         # the next update: the same scan from the buffer
+    assert local.current and local.cost_at(1.26, 1.0) == LETHAL
+    assert cs.compute(0.15, pose, (0.0, 0.0), 5.0)[:2] == ((0.0, 0.0), 0) and ctl.calls == 2   # held again
+    local.update([_scan((1.0, 1.0), [0.0], [3.0])], pose)   # the person has gone: the ray clears the cell
+    assert cs.compute(0.20, pose, (0.0, 0.0), 5.0)[:2] == ((0.2, 0.0), 0)

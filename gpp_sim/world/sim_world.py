@@ -157,8 +157,12 @@ class SimWorld:
         return cached[1]
 
     def place_actors(self, data, positions) -> None:
-        """Move the actors' mocap bodies to ``positions`` ((x, y) per actor)."""
+        """Move the actors' mocap bodies to ``positions`` ((x, y) per actor; an (n, 2) array is
+        written in one indexed assignment)."""
         mocap = data.mocap_pos
+        if isinstance(positions, np.ndarray):
+            mocap[self.actor_mocap_ids, :2] = positions
+            return
         for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
             mocap[b, 1] = y
@@ -180,7 +184,7 @@ class SimWorld:
         x, y, _ = data.xpos[self.handles.base_body].tolist()
         gxpos = data.geom_xpos
         best = math.inf
-        for g, radius in self._actor_radii:
+        for g, radius in self._actor_radii:   # a loop: at 20 actors numpy's per-call cost is no cheaper
             ax, ay, _ = gxpos[g].tolist()
             bound = math.hypot(ax - x, ay - y) - radius - self.reach_m
             if bound > exact_within or bound >= floor:
