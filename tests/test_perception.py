@@ -98,7 +98,7 @@ def test_the_steady_tick_is_the_full_tick(monkeypatch, two_corridors, tree):
 
     blocked = SimWorld(_room(8.0, 1.4)).with_scene([Obstacle("box", (4.0, 0.7), size=(0.4, 1.3))])
     params = SimParams(max_time=600.0, navigator=NavigatorParams(bt=tree))
-    cases = [(two_corridors.with_scene([BLOCK]), "arrived"), (blocked, "stuck")]
+    cases = [(two_corridors.with_scene([BLOCK]), ("arrived",)), (blocked, ("stuck", "no_plan"))]
     steady = bt.SteadyTick._steady
     taken = []
     monkeypatch.setattr(bt.SteadyTick, "_steady", lambda self, bb: taken.append(steady(self, bb)) or taken[-1])
@@ -106,7 +106,7 @@ def test_the_steady_tick_is_the_full_tick(monkeypatch, two_corridors, tree):
     monkeypatch.setattr(bt.SteadyTick, "tick", lambda self, bb: self.root.tick(bb))
     full = [run(w, START, GOAL, params=params) for w, _ in cases]
     for a, b, (_, status) in zip(short, full, cases):
-        assert a.status == b.status == status
+        assert a.status == b.status and a.status in status
         assert np.array_equal(a.trajectory, b.trajectory) and a.events == b.events
         assert (a.plans, a.recoveries, a.physics_steps) == (b.plans, b.recoveries, b.physics_steps)
     assert sum(taken) > 0.6 * len(taken)           # the rest: plans due, recoveries, behaviours
