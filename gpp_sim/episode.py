@@ -549,6 +549,6 @@ def setup(scenario, config, *, world=None, resolution: float | None = None, on_s
                          physics_timestep=config.sim.physics_timestep, pool_params=config.pool)
     world = world.with_scene(s.obstacles, s.actors)
     check_pose_on_map(world, s.start, "start")
-    goal = planner_goal(world.costmap, config.planner, s.start, s.goal)
+    goal = planner_goal(world.planning_costmap(config.sim.navigator.perception), config.planner, s.start, s.goal)
     check_pose_on_map(world, goal, "goal")
     return Setup(s, config, world, tuple(float(v) for v in goal))

@@ -193,10 +193,10 @@ class Costmaps:
     when each is due."""
 
     def __init__(self, world: SimWorld, params: SimParams):
-        static = world.costmap
+        static = world.planner_costmap      # Nav2's static layer: unknown cells as the map says
         self.footprint = world.footprint
-        self.global_cm = GlobalCostmap(world.static_layer, static.frame, static.params, params.global_costmap,
-                                       inflated=static.cost)
+        self.global_cm = GlobalCostmap(world.planner_static_layer, static.frame, static.params,
+                                       params.global_costmap, inflated=static.cost)
         self.local = LocalCostmap(params.local_costmap_costs or static.params, params.local_costmap)
         self.persistence = max(params.global_costmap.obstacle_layer.observation_persistence,
                                params.local_costmap.obstacle_layer.observation_persistence)

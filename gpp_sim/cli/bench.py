@@ -14,7 +14,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from ..experiments.bench import DEFAULT_PLANNERS, default_costmap_values, json_ready, plot_paths, run_benchmark, split_params, text_summary, to_markdown
+from ..experiments.bench import (DEFAULT_PLANNERS, bench_costmap, default_costmap_values, json_ready, plot_paths,
+                                 run_benchmark, split_params, text_summary, to_markdown, world_settings)
 from ..nav.param_tree import flat_values
 from ..map.costmap import CostmapParams
 from ..errors import ConfigError
@@ -135,8 +136,10 @@ def build_scenarios(args, params: dict) -> tuple[list[Scenario], dict[str, Occup
         cm_values = {**default_costmap_values(map_path), **split_params(params)[0]}
         cmp = CostmapParams.from_mapping(cm_values, source=args.params or "defaults")
         kwargs = {} if args.max_distance is None else {"max_distance": args.max_distance}
+        wp, perception = world_settings(params, args.params or "defaults")
         pairs = random_pairs(occ, n, seed=args.seed, min_clearance=args.min_clearance,
-                             min_distance=args.min_distance, params=cmp, **kwargs)
+                             min_distance=args.min_distance, params=cmp,
+                             costmap=bench_costmap(map_path, occ, cmp, wp, perception=perception), **kwargs)
         stem = Path(map_path).stem
         scen = [Scenario(f"{stem}-s{args.seed}-{k:03d}", map_path, s, g) for k, (s, g) in enumerate(pairs)]
         source = map_path

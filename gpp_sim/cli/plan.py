@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 from ..errors import ConfigError, JobFailedError
@@ -48,9 +46,20 @@ def point_robot_if_movingai(path: Path, config):
     return cm
 
 
+def costmap_for(path: Path, occ, config):
+    """The cost map ``gpp-sim run`` makes its first plan on for these parameters (``plan``, ``bench``
+    and ``info`` use it): :func:`gpp_sim.world.scene.planning_costmap` with ``perception`` from the
+    parameters. A MovingAI ``.map`` is a grid benchmark: its own cells, a point robot by default."""
+    from ..map.costmap import Costmap
+    from ..world.scene import planning_costmap
+
+    if path.suffix.lower() == ".map":
+        return Costmap.from_occupancy(occ, point_robot_if_movingai(path, config))
+    return planning_costmap(occ, config.world, config.global_costmap, perception=config.sim.navigator.perception)
+
+
 def build(args) -> tuple:
     """Load the parameters, map, cost map and planner the arguments name (parameters read once)."""
-    from ..map.costmap import Costmap
     from ..map.maps import OccupancyMap
     from ..planner import make_planner
     from .common import check_planner_name, load_cli_config, resolve_map_arg
@@ -59,7 +68,7 @@ def build(args) -> tuple:
     name = check_planner_name(args.planner) if args.planner else config.planner.name
     path = resolve_map_arg(args.map)
     occ = OccupancyMap.load(path, resolution=args.resolution)
-    costmap = Costmap.from_occupancy(occ, point_robot_if_movingai(path, config))
+    costmap = costmap_for(path, occ, config)
     planner = make_planner(name, config.planner.params)
     return occ, costmap, planner, config, name
 

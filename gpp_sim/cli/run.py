@@ -298,7 +298,7 @@ def _execute(args, scenario: Scenario, rrd, video_path, json_path, out_dir) -> i
 
     doc = {"scenario_id": scenario.id, "map": scenario.map, "planner": planner,
            "start": list(scenario.start), "goal": list(scenario.goal), "planned_goal": list(goal),
-           **result.to_json(), "config": dict(config.config),
+           **result.to_json(), "world": world.cells, "config": dict(config.config),
            "parameter_warnings": list(config.parameter_warnings)}
     if scenario.metric is not None:
         doc["metric"] = scenario.metric.of_run(result, scenario.start, scenario.goal)

@@ -91,10 +91,32 @@ class MapContext:
 
     @classmethod
     def build(cls, path: str, occupancy: OccupancyMap, costmap_params: CostmapParams,
-              planner_params: PlannerParams) -> "MapContext":
-        cm = Costmap.from_occupancy(occupancy, costmap_params)
+              planner_params: PlannerParams, world_params=None, *, perception: bool = True) -> "MapContext":
+        """The cost map ``gpp-sim run`` plans its first plan on (:func:`bench_costmap`)."""
+        cm = bench_costmap(path, occupancy, costmap_params, world_params, perception=perception)
         return cls(path, occupancy, cm, planner_params, lethal_distance(cm.cost, cm.resolution),
                    cell_traversal_cost(cm.cost, planner_params))
+
+
+def bench_costmap(path: str, occupancy: OccupancyMap, costmap_params: CostmapParams, world_params=None, *,
+                  perception: bool = True) -> Costmap:
+    """:func:`gpp_sim.world.scene.planning_costmap` of a ROS map (what ``run`` and ``plan`` plan on);
+    a MovingAI ``.map`` keeps its own cells (a grid benchmark against published optimal lengths)."""
+    if str(path).lower().endswith(".map"):
+        return Costmap.from_occupancy(occupancy, costmap_params)
+    from ..world.scene import WorldParams, planning_costmap
+
+    return planning_costmap(occupancy, world_params or WorldParams(), costmap_params, perception=perception)
+
+
+def world_settings(values: Mapping[str, Any], source: str):
+    """(WorldParams, perception) from a flat parameter dict, as ``run`` reads them."""
+    from ..world.scene import WorldParams
+
+    perception = values.get("perception", True)
+    if not isinstance(perception, bool):
+        raise ConfigError(f"{source}: perception: expected true or false, got {perception!r}")
+    return WorldParams.from_mapping(values, source=source), perception
 
 
 def default_costmap_values(map_path: str) -> dict[str, Any]:
@@ -297,13 +319,15 @@ def run_benchmark(scenarios: Sequence[Scenario], *, planners: Sequence[str] = DE
         sc_cm, sc_pl = split_params(s.params)
         cm_values = {**default_costmap_values(s.map), **base_cm, **sc_cm}
         pl_values = {**base_pl, **sc_pl}
-        ckey = (s.map, tuple(sorted((k, repr(v)) for k, v in cm_values.items())),
+        ckey = (s.map, tuple(sorted((k, repr(v)) for k, v in {**params, **s.params, **cm_values}.items()
+                                 if k not in pl_values)),
                 tuple(sorted((k, repr(v)) for k, v in pl_values.items())))
         ctx = contexts.get(ckey)
         if ctx is None:
             cmp = CostmapParams.from_mapping(cm_values, source=f"{source}: parameters for {s.map}")
             plp = PlannerParams.from_mapping(pl_values, source=f"{source}: planner parameters")
-            ctx = contexts[ckey] = MapContext.build(s.map, loaded[s.map], cmp, plp)
+            wp, perception = world_settings({**params, **s.params}, f"{source}: parameters for {s.map}")
+            ctx = contexts[ckey] = MapContext.build(s.map, loaded[s.map], cmp, plp, wp, perception=perception)
         for name in planners:
             pkey = (name, ckey[2])
             planner = instances.get(pkey)

@@ -40,7 +40,10 @@ class CostmapParams:
     """Nav2 global cost map parameters (names as in nav2_params.yaml).
 
     ``footprint`` (a polygon) takes precedence over ``robot_radius`` for the
-    inscribed and circumscribed radii, as in costmap_2d.
+    inscribed and circumscribed radii, as in costmap_2d. ``track_unknown_space``,
+    ``unknown_cost_value`` (the map value read as unknown, 0..255 as the byte is read
+    unsigned; -1 is 255) and ``lethal_cost_threshold`` are the cost map node's keys the
+    StaticLayer reads (:func:`static_layer`).
     """
 
     robot_radius: float = 0.105
@@ -50,6 +53,7 @@ class CostmapParams:
     inflate_unknown: bool = False
     track_unknown_space: bool = True
     lethal_cost_threshold: int = 100
+    unknown_cost_value: int = NO_INFORMATION
     solid_cells: bool = False
 
     def __post_init__(self) -> None:
@@ -61,6 +65,10 @@ class CostmapParams:
             raise ConfigError(f"cost_scaling_factor must be finite and >= 0, got {self.cost_scaling_factor!r}")
         if not 1 <= int(self.lethal_cost_threshold) <= 100:
             raise ConfigError(f"lethal_cost_threshold must be in 1..100, got {self.lethal_cost_threshold!r}")
+        if not -1 <= int(self.unknown_cost_value) <= 255:
+            raise ConfigError(f"unknown_cost_value must be in -1..255 (a map byte; -1 is 255), "
+                              f"got {self.unknown_cost_value!r}")
+        object.__setattr__(self, "unknown_cost_value", int(self.unknown_cost_value) & 0xFF)
         if self.footprint is not None:
             try:
                 pts = tuple((float(x), float(y)) for x, y in self.footprint)
@@ -150,16 +158,20 @@ class Costmap:
 
 
 def static_layer(data: np.ndarray, params: CostmapParams = CostmapParams()) -> np.ndarray:
-    """costmap_2d StaticLayer::interpretValue for an occupancy grid (-1, 0..100).
+    """costmap_2d StaticLayer::interpretValue (trinary) for an occupancy grid (-1, 0..100).
 
-    Like costmap_2d the byte is read unsigned: 255 (-1) is unknown and every other
-    value >= ``lethal_cost_threshold`` is lethal, which matters for raw-mode maps
-    whose values 101..254 arrive as negative int8.
+    The byte is read unsigned, as costmap_2d does: the value ``unknown_cost_value`` (255, the
+    map's -1, by default) is NO_INFORMATION with ``track_unknown_space`` and FREE without;
+    any other value >= ``lethal_cost_threshold`` is LETHAL (so with another
+    ``unknown_cost_value`` the map's unknown 255 is lethal, and raw-mode values 101..254 are);
+    the rest is FREE.
     """
     u = np.asarray(data).astype(np.int8, copy=False).view(np.uint8)
     out = np.zeros(u.shape, dtype=np.uint8)
-    out[u == NO_INFORMATION] = NO_INFORMATION if params.track_unknown_space else FREE_SPACE
-    out[(u >= params.lethal_cost_threshold) & (u != NO_INFORMATION)] = LETHAL
+    unknown = u == params.unknown_cost_value
+    out[(u >= params.lethal_cost_threshold) & ~unknown] = LETHAL
+    if params.track_unknown_space:
+        out[unknown] = NO_INFORMATION
     return out
 
 

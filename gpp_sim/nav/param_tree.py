@@ -234,8 +234,10 @@ def _planner_types() -> dict[str, str]:
     return {"NavfnPlanner": "navfn", **{name: name for name in PLANNERS}}
 
 
-#: The cost map node's own keys (costmap_2d reads track_unknown_space and lethal_cost_threshold there).
-_COSTMAP_NODE_KEYS = ("robot_radius", "footprint", "track_unknown_space", "lethal_cost_threshold")
+#: The cost map node's own keys (costmap_2d's StaticLayer reads track_unknown_space, lethal_cost_threshold and
+#: unknown_cost_value there).
+_COSTMAP_NODE_KEYS = ("robot_radius", "footprint", "track_unknown_space", "lethal_cost_threshold",
+                      "unknown_cost_value")
 
 
 def _costmap_sources(node: str, node_fields: tuple[str, ...]) -> tuple[Source, ...]:
@@ -556,13 +558,10 @@ class SimConfig:
         return f"{part}.{key}" in self.explicit
 
     def closed_loop_planner_params(self) -> PlannerParams:
-        """The planner's parameters in a MuJoCo world: where unknown cells are walls there
-        (``world.unknown == 'wall'``), the planner does not cross them unless ``allow_unknown``
-        was set explicitly."""
-        pp = self.planner.params
-        if self.world.unknown == "wall" and not self.given("planner", "allow_unknown"):
-            pp = replace(pp, allow_unknown=False)
-        return pp
+        """The planner's parameters in a MuJoCo world: the file's, ``allow_unknown`` included
+        (Nav2's semantics: with perception the planner may cross the map's unknown cells, which
+        the cost map keeps at NO_INFORMATION, and finds walls there with the lidar)."""
+        return self.planner.params
 
     def footprints(self) -> dict[str, str]:
         """Which footprint the planner (global cost map) and the controller (local cost map) use."""

@@ -2,13 +2,13 @@
 
 One truth for what is solid: the walls are exactly the LETHAL cells of the cost
 map's static layer (:func:`solid_occupancy` maps unknown cells to occupied under
-``unknown='wall'``, the default, and leaves them to the cost map's
-``track_unknown_space`` under ``unknown='free'``). They are merged into a few large
+``unknown='wall'``, the default, except the unknown specks, and leaves them to the cost
+map's ``track_unknown_space`` under ``unknown='free'``). They are merged into a few large
 boxes by a greedy maximal-rectangle cover: every wall cell lies in at least one box,
 boxes may overlap, and a box covers only wall cells plus, up to ``wall_tolerance``
 (default 0.05 m, one cell of a 0.05 m map), the non-wall cells bordering them. The
-simulator's cost map (:func:`sim_costmap`) is built from what the boxes fill, so no
-wall face lies within the robot's inscribed radius of a cell the planner may use
+simulator's cost map (:func:`sim_costmap`, the world's truth) is built from what the boxes
+fill, so no wall face lies within the robot's inscribed radius of a cell the planner may use
 (:func:`check_world_agreement` proves it on a compiled model). Wall geoms cost simulation time every step even when nothing
 touches them (DESIGN.md section 4): on the AWS hospital map the exact cover
 needs 3,648 boxes and steps at about 0.2 x the robot-alone rate, the default
@@ -17,6 +17,20 @@ gives the exact cover. With the collision pool (the default) the closed loop doe
 step this model: it renders it and measures clearance against it, and steps a model
 holding the robot, the floor, the obstacles, the actors and wall slots refilled near
 the robot (physics_pool.py, docs/physics.md).
+
+Two cost maps come from one map: the world's truth (:func:`sim_costmap`), which the
+ground-truth loop (``perception: false``) plans on, and the planner's
+(:func:`planner_costmap`), which a robot with perception starts from: Nav2's StaticLayer
+values where the map says unknown (NO_INFORMATION or FREE as ``track_unknown_space`` says,
+whatever the world builds there), the truth everywhere else. ``gpp-sim plan``, ``bench`` and
+``run`` plan on the one :func:`planning_costmap` chooses.
+
+Unknown specks (:func:`unknown_specks`): an 8-connected cluster of unknown cells of at most
+``unknown_speck_max_area`` m^2 with nothing but free cells within ``unknown_speck_clearance``
+of it (every cell of the square ring ``max(1, ceil(clearance / resolution))`` cells wide round
+the cluster is free and on the map) is what a SLAM map's antialiasing leaves in open floor: it
+is built free under ``unknown='wall'`` (and the truth says FREE there); the planner's cost map
+keeps Nav2's value for it.
 
 World geoms the closed loop can tell apart from the robot: walls are named
 ``wall_<k>``, use default class ``"wall"`` and geom group ``WALL_GROUP`` (1); the
@@ -79,7 +93,9 @@ class WorldParams:
     cell, which merges the ragged edges of scanned maps into far fewer boxes (0 gives
     the exact cover); ``floor_margin`` is floor beyond the map edge;
     ``image_width``/``image_height`` size the offscreen buffer and frame the overview
-    camera (its aspect ratio); ``overview_fovy`` in degrees.
+    camera (its aspect ratio); ``overview_fovy`` in degrees. ``unknown_speck_max_area`` (m^2,
+    0 turns the rule off) and ``unknown_speck_clearance`` (m) are the unknown-speck rule
+    (:func:`unknown_specks`); each must lie between 0 and the map's area / its longer side.
     """
 
     wall_height: float = 0.5
@@ -89,6 +105,8 @@ class WorldParams:
     image_width: int = 640
     image_height: int = 480
     overview_fovy: float = 45.0
+    unknown_speck_max_area: float = 0.01
+    unknown_speck_clearance: float = 0.2
 
     def __post_init__(self) -> None:
         h = self.wall_height
@@ -107,6 +125,10 @@ class WorldParams:
                 raise ConfigError(f"{key} must be an integer >= 16 pixels, got {v!r}")
         if not 1.0 <= self.overview_fovy <= 170.0:
             raise ConfigError(f"overview_fovy must lie in [1, 170] degrees, got {self.overview_fovy!r}")
+        for key, unit in (("unknown_speck_max_area", "m^2"), ("unknown_speck_clearance", "m")):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ConfigError(f"{key} must be a number >= 0 ({unit}), got {v!r}")
 
 
     @classmethod
@@ -116,13 +138,60 @@ class WorldParams:
 
 
 # ---------------------------------------------------------------- wall cells -> boxes
+def check_speck_params(occ: "OccupancyMap", params: WorldParams) -> None:
+    """``unknown_speck_max_area`` within [0, the map's area] and ``unknown_speck_clearance`` within
+    [0, the map's longer side], else a ConfigError naming the parameter, the value and the range."""
+    w, h = occ.frame.size_m
+    where = occ.source or "map"
+    for key, value, top, unit in (("unknown_speck_max_area", params.unknown_speck_max_area, w * h, "m^2"),
+                                  ("unknown_speck_clearance", params.unknown_speck_clearance, max(w, h), "m")):
+        if value > top:
+            raise ConfigError(f"{key} {value:g} {unit} is out of range for {where}: give a value from 0 to "
+                              f"{top:g} {unit} (the map's {'area' if unit == 'm^2' else 'longer side'})")
+
+
+def unknown_specks(occ: "OccupancyMap", params: WorldParams = WorldParams()) -> np.ndarray:
+    """The unknown cells the world builds free under ``unknown='wall'``: 8-connected clusters of
+    the map's unknown cells of at most ``unknown_speck_max_area`` whose surrounding square ring
+    of ``max(1, ceil(unknown_speck_clearance / resolution))`` cells lies on the map and holds
+    only free (0) cells. All False under ``unknown='free'`` (every unknown cell is free there)."""
+    check_speck_params(occ, params)
+    unknown = occ.unknown_mask()
+    out = np.zeros(unknown.shape, dtype=np.bool_)
+    res = occ.resolution
+    max_cells = int(math.floor(params.unknown_speck_max_area / (res * res) + 1e-9))
+    if params.unknown != "wall" or max_cells < 1 or not unknown.any():
+        return out
+    from scipy import ndimage
+
+    ring = max(1, int(math.ceil(params.unknown_speck_clearance / res - 1e-9)))
+    labels, n = ndimage.label(unknown, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    free = occ.free_mask()
+    h, w = unknown.shape
+    for k, box in enumerate(ndimage.find_objects(labels), start=1):
+        if box is None or sizes[k] > max_cells:
+            continue
+        r0, r1 = box[0].start - ring, box[0].stop + ring
+        c0, c1 = box[1].start - ring, box[1].stop + ring
+        if r0 < 0 or c0 < 0 or r1 > h or c1 > w:
+            continue                                   # the ring would leave the map
+        mine = labels[r0:r1, c0:c1] == k
+        around = ndimage.binary_dilation(mine, structure=np.ones((3, 3), dtype=bool), iterations=ring) & ~mine
+        if free[r0:r1, c0:c1][around].all():
+            out[r0:r1, c0:c1] |= mine
+    return out
+
+
 def solid_occupancy(occ: "OccupancyMap", params: WorldParams) -> np.ndarray:
     """The occupancy grid the simulator's cost map is built from: ``occ.data`` with unknown
-    cells made occupied (100) under ``unknown='wall'``, unchanged under ``'free'``."""
+    cells made occupied (100) under ``unknown='wall'``, except the unknown specks (made free, 0),
+    unchanged under ``'free'``."""
     if params.unknown != "wall":
         return occ.data
     out = occ.data.copy()
     out[occ.unknown_mask()] = 100
+    out[unknown_specks(occ, params)] = 0
     return out
 
 
@@ -171,6 +240,74 @@ def sim_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
     cp = replace(costmap_params, solid_cells=True)
     static = sim_static_layer(occ, params, costmap_params, rects=rects)
     return Costmap(inflate(static, occ.resolution, cp), occ.frame, cp)
+
+
+def planner_static_layer(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                         costmap_params: CostmapParams = CostmapParams(), *,
+                         rects: np.ndarray | None = None) -> np.ndarray:
+    """The static layer a robot with perception starts from: costmap_2d's StaticLayer values of the
+    map's unknown cells (NO_INFORMATION with ``track_unknown_space``, else FREE), whatever the
+    world builds there (walls, or free for specks), and the world's truth (:func:`sim_static_layer`)
+    in every known cell: the map's walls, the free cells wall boxes cover and the outer ring."""
+    if rects is None:
+        rects = wall_rects(occ, params, costmap_params)
+    grid = occ.data.copy()
+    solid = rects_mask(rects, grid.shape)
+    solid[1:-1, 1:-1] &= ~occ.unknown_mask()[1:-1, 1:-1]        # the outer ring is solid throughout
+    grid[solid] = 100
+    return static_layer(grid, costmap_params)
+
+
+def planner_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                    costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None,
+                    static: np.ndarray | None = None):
+    """:func:`planner_static_layer` (or ``static``, one computed before) inflated as
+    :func:`sim_costmap` inflates (lethal cells as solid squares): where the map knows, the same
+    cells as the truth."""
+    from dataclasses import replace
+
+    from ..map.costmap import Costmap, inflate
+
+    cp = replace(costmap_params, solid_cells=True)
+    if static is None:
+        static = planner_static_layer(occ, params, costmap_params, rects=rects)
+    return Costmap(inflate(static, occ.resolution, cp), occ.frame, cp)
+
+
+def planning_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                     costmap_params: CostmapParams = CostmapParams(), *, perception: bool = True,
+                     rects: np.ndarray | None = None):
+    """The cost map ``gpp-sim run`` makes its first plan on (before the first scan's marks), so also
+    ``plan``'s and ``bench``'s: :func:`planner_costmap` with perception, the world's truth
+    (:func:`sim_costmap`) in the ground-truth loop."""
+    if rects is None:
+        rects = wall_rects(occ, params, costmap_params)
+    build = planner_costmap if perception else sim_costmap
+    return build(occ, params, costmap_params, rects=rects)
+
+
+def world_cells(occ: "OccupancyMap", params: WorldParams = WorldParams(),
+                costmap_params: CostmapParams = CostmapParams(), *, rects: np.ndarray | None = None) -> dict:
+    """What the world builds of the map's cells (for ``info`` and run.json): the unknown cells
+    built as walls and built free, the unknown specks among the latter (cells and clusters, with
+    the rule's parameters), the cells wall boxes fill and the number of boxes."""
+    if rects is None:
+        rects = wall_rects(occ, params, costmap_params)
+    unknown = occ.unknown_mask()
+    specks = unknown_specks(occ, params)
+    solid = rects_mask(rects, unknown.shape)
+    n_clusters = 0
+    if specks.any():
+        from scipy import ndimage
+
+        n_clusters = int(ndimage.label(specks, structure=np.ones((3, 3), dtype=bool))[1])
+    return {"unknown": params.unknown, "unknown_cells": int(np.count_nonzero(unknown)),
+            "unknown_built_wall": int(np.count_nonzero(unknown & solid)),
+            "unknown_built_free": int(np.count_nonzero(unknown & ~solid)),
+            "unknown_specks_cells": int(np.count_nonzero(specks)), "unknown_specks_clusters": n_clusters,
+            "unknown_speck_max_area": float(params.unknown_speck_max_area),
+            "unknown_speck_clearance": float(params.unknown_speck_clearance),
+            "solid_cells": int(np.count_nonzero(solid)), "wall_boxes": int(len(rects))}
 
 
 def usable_cells(cost: np.ndarray) -> np.ndarray:

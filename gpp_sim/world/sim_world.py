@@ -3,7 +3,9 @@ world, robot handles, collision pool, obstacles and actors, clearance and contac
 checks of a pose on it.
 
 The cost map is the world's own (:func:`gpp_sim.world.scene.sim_costmap`): walls are exactly its
-lethal cells and no wall face lies within the inscribed radius of a usable cell. A collision
+lethal cells and no wall face lies within the inscribed radius of a usable cell. A robot with
+perception starts from the planner's cost map (:func:`gpp_sim.world.scene.planner_costmap`):
+Nav2's values in the map's unknown cells, the truth elsewhere. A collision
 is any contact between a robot collision geom (chassis, wheels, caster, lidar turret) and any
 geom that is not the robot's, except a wheel or the caster on the floor; the chassis or lidar
 on the floor (tipped over) is a collision too.
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -26,7 +29,9 @@ from ..map.maps import OccupancyMap
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
 from .physics_pool import CollisionPool, PoolParams
 from .robot import DiffDriveSpec, RobotHandles
-from .scene import FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement, rects_mask, sim_costmap, sim_static_layer, usable_cells, wall_geom_ids, wall_rects, world_spec
+from .scene import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
+                    planner_costmap, planner_static_layer, rects_mask, sim_costmap, sim_static_layer, usable_cells,
+                    wall_geom_ids, wall_rects, world_cells, world_spec)
 
 CLEARANCE_REACH_M = 0.6      # body clearance is measured up to this distance; farther is reported as null
 
@@ -74,6 +79,29 @@ class SimWorld:
         self.actors: tuple[Actor, ...] = ()
         self.pool: CollisionPool | None = None
         self._bind(self._build())
+
+    @cached_property
+    def planner_static_layer(self) -> np.ndarray:
+        """The static layer a robot with perception starts from (Nav2's values in unknown cells)."""
+        static = planner_static_layer(self.occ, self.world_params, self.costmap_params, rects=self._rects)
+        return self.static_layer if np.array_equal(static, self.static_layer) else static
+
+    @cached_property
+    def planner_costmap(self):
+        """The cost map a robot with perception plans its first plan on (before any scan marks);
+        the truth itself where the map has no unknown cell."""
+        if self.planner_static_layer is self.static_layer:
+            return self.costmap
+        return planner_costmap(self.occ, self.world_params, self.costmap_params, static=self.planner_static_layer)
+
+    def planning_costmap(self, perception: bool):
+        """What the planner starts from: :attr:`planner_costmap` with perception, the truth without."""
+        return self.planner_costmap if perception else self.costmap
+
+    @cached_property
+    def cells(self) -> dict:
+        """What the world builds of the map's cells (:func:`gpp_sim.world.scene.world_cells`)."""
+        return world_cells(self.occ, self.world_params, self.costmap_params, rects=self._rects)
 
     def _build(self, obstacles=(), actors=()):
         model = build_world_model(self.occ, self.world_params, name=Path(self.occ.source or "world").stem,
