@@ -245,14 +245,17 @@ def sim_costmap(occ: "OccupancyMap", params: WorldParams = WorldParams(),
 def planner_static_layer(occ: "OccupancyMap", params: WorldParams = WorldParams(),
                          costmap_params: CostmapParams = CostmapParams(), *,
                          rects: np.ndarray | None = None) -> np.ndarray:
-    """The static layer a robot with perception starts from: costmap_2d's StaticLayer values of the
-    map's unknown cells (NO_INFORMATION with ``track_unknown_space``, else FREE), whatever the
-    world builds there (walls, or free for specks), and the world's truth (:func:`sim_static_layer`)
-    in every known cell: the map's walls, the free cells wall boxes cover and the outer ring."""
+    """The static layer a robot with perception starts from: costmap_2d's StaticLayer of the map
+    (unknown cells NO_INFORMATION with ``track_unknown_space``, else FREE, whatever the world
+    builds there: walls, or free for specks), plus what the world builds round the walls the map
+    knows: the outer ring and the free cells that wall boxes cover within ``wall_tolerance`` of a
+    known wall (those next to unknown cells built as walls stay free: the lidar finds them)."""
     if rects is None:
         rects = wall_rects(occ, params, costmap_params)
     grid = occ.data.copy()
-    solid = rects_mask(rects, grid.shape)
+    known = static_layer(grid, costmap_params) == LETHAL
+    known[0, :] = known[-1, :] = known[:, 0] = known[:, -1] = True
+    solid = rects_mask(rects, grid.shape) & allowed_mask(known, tolerance_cells(occ.resolution, params))
     solid[1:-1, 1:-1] &= ~occ.unknown_mask()[1:-1, 1:-1]        # the outer ring is solid throughout
     grid[solid] = 100
     return static_layer(grid, costmap_params)
