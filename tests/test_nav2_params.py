@@ -164,8 +164,9 @@ def _fake_world():
 
     cm = Costmap(inflate(static, 0.05, params), frame, params)
     fp = ((-0.1, -0.1), (-0.1, 0.1), (0.05, 0.1), (0.05, -0.1))
-    return SimpleNamespace(costmap=cm, static_layer=static, drive=SimpleNamespace(footprint=fp),
-                           footprint=np.asarray(fp, dtype=np.float64))
+    # a map without unknown cells: the planner's cost map is the truth
+    return SimpleNamespace(costmap=cm, static_layer=static, planner_costmap=cm, planner_static_layer=static,
+                           drive=SimpleNamespace(footprint=fp), footprint=np.asarray(fp, dtype=np.float64))
 
 
 @pytest.mark.parametrize("frequency,expected", [(1.0, 10), (2.0, 20), (0.5, 5)])

@@ -149,8 +149,9 @@ def test_global_costmap_reinflates_only_round_the_change_and_matches_a_full_infl
 @pytest.mark.parametrize("inflate_unknown", [False, True])
 def test_global_costmap_marks_inflated_alone_equal_static_and_marks_inflated_together(inflate_unknown):
     """The windowed update inflates only the marks and takes the maximum with the static
-    inflation; oracle: inflating static + marks in one grid, with unknown patches, marks on
-    unknown cells and marks next to walls."""
+    inflation; oracle: costmap_2d's updateWithMax in one grid (a mark or a cleared cell
+    overwrites static unknown), then inflating it, with unknown patches, marks and cleared
+    cells on unknown cells and marks next to walls."""
     from gpp_sim.map.costmap import NO_INFORMATION, inflate
 
     rng = np.random.default_rng(4)
@@ -167,11 +168,15 @@ def test_global_costmap_marks_inflated_alone_equal_static_and_marks_inflated_tog
         n = rng.integers(1, 30)
         rows = np.clip(r + rng.integers(-15, 15, n), 0, 139)
         cols = np.clip(c + rng.integers(-15, 15, n), 0, 179)
-        g.obstacles.grid[rows, cols] = LETHAL
+        g.obstacles.grid[rows, cols] = LETHAL if trial % 3 else 0       # every third trial clears
         g._reinflate((int(rows.min()), int(cols.min()), int(rows.max()) + 1, int(cols.max()) + 1))
-        full = inflate(np.where(g.obstacles.grid == LETHAL, np.uint8(LETHAL), static), 0.05, params)
-        np.testing.assert_array_equal(g.cost, full)
+        grid = g.obstacles.grid
+        master = np.where(grid == LETHAL, np.uint8(LETHAL), static)
+        master = np.where((grid == 0) & (static == NO_INFORMATION), np.uint8(0), master)
+        np.testing.assert_array_equal(g.cost, inflate(master, 0.05, params))
     assert (g.cost == NO_INFORMATION).any() and (g.cost == INSCRIBED).any()
+    cleared = (g.obstacles.grid == 0) & (static == NO_INFORMATION)
+    assert cleared.any() and (g.cost[cleared] != NO_INFORMATION).all()
 
 
 def test_local_costmap_rolls_with_the_robot_and_keeps_what_it_saw():

@@ -14,8 +14,9 @@ map extrudes does) the hit point itself falls in front of it for half the rays u
 1 cm range noise, which would thicken every wall by a cell; rays without a return
 neither clear nor mark (``inf_is_valid`` false); cells under the footprint are cleared
 (``footprint_clearing_enabled``). The layer is combined with the static layer by
-maximum (costmap_2d's updateWithMax: a mark overwrites unknown, clearing never lowers
-a static cost), and the inflation layer runs on top. The global cost map re-inflates
+maximum (costmap_2d's updateWithMax: a mark or a cleared cell overwrites the static layer's
+unknown, clearing never lowers a known static cost; ``combination_method`` 2 leaves unknown
+cells alone), and the inflation layer runs on top. The global cost map re-inflates
 only the window round the cells that changed (inflation is local), so an update costs
 about as much as the scans' ray tracing; the local cost map is a small rolling window
 (obstacle + inflation, no static layer, as in Nav2's default local cost map).
@@ -291,7 +292,16 @@ class GlobalCostmap:
         self.costmap = Costmap(self.cost.copy(), frame, params)
         self._reach = _inflation_cells(params, frame.resolution)
         self._kernel = InflationKernel(frame.resolution, params)
+        self._seen_base: np.ndarray | None = None
         self.updates = 0
+
+    def _base_seen(self) -> np.ndarray:
+        """The static layer's inflation with its unknown cells taken as FREE: what a cell the scans
+        have seen (cleared or marked) over static unknown gets from the static walls."""
+        if self._seen_base is None:
+            known = np.where(self.static == NO_INFORMATION, np.uint8(FREE_SPACE), self.static)
+            self._seen_base = inflate(known, self.frame.resolution, self.params, kernel=self._kernel)
+        return self._seen_base
 
     def _reinflate(self, bbox) -> None:
         """Re-inflate the window round ``bbox``. Inflation is a maximum over lethal cells of a
@@ -305,17 +315,23 @@ class GlobalCostmap:
         a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
         base = self._base[i0:i1, j0:j1]
+        unknown = self.static[i0:i1, j0:j1] == NO_INFORMATION
+        overwrite = self.obstacles.params.combination_method == 1    # 2: MaxWithoutUnknownOverwrite
+        if overwrite and unknown.any():
+            seen = unknown & (self.obstacles.grid[i0:i1, j0:j1] != NO_INFORMATION)
+            if seen.any():            # no longer unknown: the static walls' inflation applies there
+                base = np.where(seen, self._base_seen()[i0:i1, j0:j1], base)
+                unknown &= ~seen
         # a mark on a static lethal cell adds nothing to the static layer's own inflation
         static = self.static[a0:a1, b0:b1]
         marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (static != LETHAL)
-        if self.obstacles.params.combination_method == 2:     # MaxWithoutUnknownOverwrite
+        if not overwrite:
             marks &= static != NO_INFORMATION
         if not marks.any():
             self.cost[i0:i1, j0:j1] = base
             return
         win = np.where(marks, np.uint8(LETHAL), np.uint8(FREE_SPACE))
         nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel)[i0 - a0:i1 - a0, j0 - b0:j1 - b0]
-        unknown = self.static[i0:i1, j0:j1] == NO_INFORMATION
         out = np.maximum(np.where(base == NO_INFORMATION, np.uint8(FREE_SPACE), base), nm)
         keep = out >= (1 if self.params.inflate_unknown else INSCRIBED)
         out[unknown & ~keep] = NO_INFORMATION
