@@ -167,19 +167,25 @@ def unknown_specks(occ: "OccupancyMap", params: WorldParams = WorldParams()) -> 
     ring = max(1, int(math.ceil(params.unknown_speck_clearance / res - 1e-9)))
     labels, n = ndimage.label(unknown, structure=np.ones((3, 3), dtype=bool))
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
-    free = occ.free_mask()
+    # non-free cells in any rectangle from a summed-area table: the square of side 2 ring + 1 round
+    # each cell of a cluster may hold no non-free cell but the cluster's own
+    if not (sizes[1:] <= max_cells).any():
+        return out
+    sat = np.zeros((unknown.shape[0] + 1, unknown.shape[1] + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(~occ.free_mask(), axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
     h, w = unknown.shape
     for k, box in enumerate(ndimage.find_objects(labels), start=1):
         if box is None or sizes[k] > max_cells:
             continue
-        r0, r1 = box[0].start - ring, box[0].stop + ring
-        c0, c1 = box[1].start - ring, box[1].stop + ring
-        if r0 < 0 or c0 < 0 or r1 > h or c1 > w:
+        rr, cc = np.nonzero(labels[box] == k)
+        rr, cc = rr + box[0].start, cc + box[1].start
+        if rr.min() < ring or cc.min() < ring or rr.max() + ring >= h or cc.max() + ring >= w:
             continue                                   # the ring would leave the map
-        mine = labels[r0:r1, c0:c1] == k
-        around = ndimage.binary_dilation(mine, structure=np.ones((3, 3), dtype=bool), iterations=ring) & ~mine
-        if free[r0:r1, c0:c1][around].all():
-            out[r0:r1, c0:c1] |= mine
+        r0, r1, c0, c1 = rr - ring, rr + ring + 1, cc - ring, cc + ring + 1
+        nonfree = sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
+        own = (np.abs(rr[:, None] - rr[None, :]) <= ring) & (np.abs(cc[:, None] - cc[None, :]) <= ring)
+        if np.array_equal(nonfree, own.sum(axis=1)):
+            out[rr, cc] = True
     return out
 
 
