@@ -41,6 +41,7 @@ AOT_KERNELS: dict[str, str] = {
     "gpp_sim.map.costmap:_edge_cells": "UniTuple(i8[::1], 2)(u1[:, ::1])",
     "gpp_sim.map.costmap:_stamp": "u1[:, ::1](u1[:, ::1], i8[::1], i8[::1], u1[:, ::1], b1[:, ::1])",
     "gpp_sim.map.costmap:_combine": "u1[:, ::1](u1[:, ::1], u1[:, ::1], i8)",
+    "gpp_sim.world.scene:_cover_kernel": "i4[:, ::1](b1[:, ::1], b1[:, ::1])",
     "gpp_sim.planner.plan:_path_min_clearance": "f8(i8[::1], i8[::1], u1[:, ::1])",
     "gpp_sim.planner.expanders:bidirectional_search":
         "i8(f4[::1], i8, i8, i8, b1, i8, f8, i8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], f8[::1], "
