@@ -30,10 +30,12 @@ from gpp_sim.map.costmap import Costmap
 from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.nav.param_tree import load_config
 from gpp_sim.planner import PLANNERS, make_planner
+from gpp_sim.world.scene import planning_costmap
 config = load_config(None)
-cm = Costmap.from_occupancy(OccupancyMap.load(mapfile), config.global_costmap)
+occ = OccupancyMap.load(mapfile)
+cm = Costmap.from_occupancy(occ, config.global_costmap)
 report = {"numba_after": {}}
-arrays = {"cost": cm.cost}
+arrays = {"cost": cm.cost, "planning": planning_costmap(occ, config.world, config.global_costmap).cost}   # gpp-sim plan's
 few = np.zeros((40, 40), np.int8)
 few[[5, 20, 33], [7, 20, 30]] = 100                  # few lethal cells: inflated by the stamp
 arrays["few"] = Costmap.from_occupancy(few, config.global_costmap).cost
@@ -120,7 +122,7 @@ def test_aot_plans_equal_jit_plans_bit_for_bit(aot_cache, hospital_pairs, tmp_pa
     # no planner needed numba with the build present (the report imports it afterwards)
     assert not any(aot["numba_after"].values()), aot["numba_after"]
     a, j = np.load(tmp_path / "aot.npz"), np.load(tmp_path / "jit.npz")
-    assert sorted(a.files) == sorted(j.files) and len(a.files) == 2 + len(pairs) * len(aot["numba_after"])
+    assert sorted(a.files) == sorted(j.files) and len(a.files) == 3 + len(pairs) * len(aot["numba_after"])
     for name in a.files:
         assert a[name].shape == j[name].shape and a[name].size > 0, name
         assert a[name].tobytes() == j[name].tobytes(), name
