@@ -58,7 +58,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim.map.costmap import Costmap, CostmapParams  # noqa: E402
+from gpp_sim.map.costmap import CostmapParams  # noqa: E402
+from gpp_sim.world.scene import WorldParams, planning_costmap  # noqa: E402
 from gpp_sim.errors import NoPathError  # noqa: E402
 from gpp_sim.map.maps import OccupancyMap  # noqa: E402
 from gpp_sim.planner import anchor, make_planner  # noqa: E402
@@ -139,7 +140,8 @@ def forget(planner) -> None:
 
 def run_map(name: str, args, binary: Path) -> list[dict]:
     rel, min_dist = MAPS[name]
-    cm = Costmap.from_occupancy(OccupancyMap.load(extmaps_dir() / rel), CostmapParams())
+    # the cost map `gpp-sim run` plans its first plan on (and `plan` and `bench`): both sides get its cells
+    cm = planning_costmap(OccupancyMap.load(extmaps_dir() / rel), WorldParams(), CostmapParams())
     planners = {n: make_planner(n) for n in PROJECT}
     if args.gpp_heuristic or args.gpp:
         planners["gpp"] = make_planner("gpp", **gpp_overrides(args))
