@@ -23,7 +23,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from .path_handler import first_after_integrated_distance as _first_after, path_length_from
+from .path_handler import first_after_integrated_distance, path_length_from
 
 
 class Status(enum.Enum):
@@ -444,17 +444,6 @@ class GoalUpdated(Leaf):
         return FAILURE
 
 
-def first_after_integrated_distance(xy: np.ndarray, begin: int, dist: float) -> int:
-    """nav2_util's first_after_integrated_distance on poses ``xy[begin:]``: the index of the first
-    pose after which the path length from ``begin`` exceeds ``dist``; ``len(xy)`` if none."""
-    return _first_after(xy, begin, len(xy), dist)
-
-
-def path_length(xy: np.ndarray, begin: int = 0) -> float:
-    """nav2_util's calculate_path_length from pose ``begin``."""
-    return path_length_from(xy, begin)
-
-
 class _ClosestPose:
     """The closest-pose search IsGoalNearby and TruncatePathLocal share: from the last closest
     pose, bounded by ``max_robot_pose_search_dist`` of path (pruning) when it is finite and >= 0."""
@@ -468,7 +457,7 @@ class _ClosestPose:
         pruning = math.isfinite(search_dist) and search_dist >= 0.0
         if not pruning or id(path) != self.path_id:
             self.path_id, self.begin = id(path), 0
-        end = first_after_integrated_distance(xy, self.begin, search_dist) if pruning else len(xy)
+        end = first_after_integrated_distance(xy, self.begin, len(xy), search_dist) if pruning else len(xy)
         d = np.hypot(xy[self.begin:end, 0] - pose[0], xy[self.begin:end, 1] - pose[1])
         i = self.begin + int(np.argmin(d))
         if pruning:
@@ -490,7 +479,7 @@ class IsGoalNearby(Leaf):
         if path is None or len(path) == 0:
             return FAILURE
         i = self.closest.find(path, bb["pose"], float(self.get(bb, "max_robot_pose_search_dist", -1.0)))
-        return SUCCESS if path_length(path, i) < float(self.get(bb, "proximity_threshold")) else FAILURE
+        return SUCCESS if path_length_from(path, i) < float(self.get(bb, "proximity_threshold")) else FAILURE
 
 
 class TruncatePathLocal(Leaf):
@@ -508,10 +497,10 @@ class TruncatePathLocal(Leaf):
             return SUCCESS
         i = self.closest.find(path, bb["pose"], float(self.get(bb, "max_robot_pose_search_dist", math.inf)))
         fwd = float(self.get(bb, "distance_forward", 8.0))
-        end = first_after_integrated_distance(path, i, fwd) if fwd >= 0 else len(path)
+        end = first_after_integrated_distance(path, i, len(path), fwd) if fwd >= 0 else len(path)
         back = float(self.get(bb, "distance_backward", 4.0))
         rev = path[i::-1]
-        start = i + 1 - first_after_integrated_distance(rev, 0, back)
+        start = i + 1 - first_after_integrated_distance(rev, 0, len(rev), back)
         self.set(bb, "output_path", path[start:end])
         return SUCCESS
 

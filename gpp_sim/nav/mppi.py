@@ -39,7 +39,7 @@ import numpy as np
 from ..map.costmap import INSCRIBED, LETHAL
 from ..errors import ConfigError, InvalidPoseError
 from ..kernels import njit
-from .path_handler import first_after_integrated_distance as _first_after
+from .path_handler import first_after_integrated_distance
 from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, check_fields, footprint_cost, from_mapping_of, score_path_angle
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
@@ -276,12 +276,6 @@ def savitzky_golay(seq: np.ndarray, history: np.ndarray, order: int) -> np.ndarr
     return out
 
 
-def first_after_integrated_distance(xy: np.ndarray, start: int, distance: float) -> int:
-    """nav2_util's first_after_integrated_distance: the first index after ``start`` at which the
-    path length from ``start`` exceeds ``distance`` (len(xy) when none does)."""
-    return _first_after(xy, start, len(xy), distance)
-
-
 class PathPruner:
     """The controller server's path handling that MPPI relies on (Nav2 main's FeasiblePathHandler,
     without its inversion / rotation options): the closest plan pose to the robot, searched among
@@ -297,10 +291,10 @@ class PathPruner:
     def prune(self, x: float, y: float) -> tuple[int, int]:
         """(closest, end) indices of the local plan for the robot at (x, y)."""
         xy = self.poses[:, :2]
-        upper = first_after_integrated_distance(xy, self.closest, self.max_search)
+        upper = first_after_integrated_distance(xy, self.closest, len(xy), self.max_search)
         window = xy[self.closest:upper]
         self.closest += int(np.argmin(np.hypot(window[:, 0] - x, window[:, 1] - y)))
-        return self.closest, first_after_integrated_distance(xy, self.closest, self.prune_distance)
+        return self.closest, first_after_integrated_distance(xy, self.closest, len(xy), self.prune_distance)
 
 
 # --------------------------------------------------------------------------- kernels
