@@ -98,12 +98,13 @@ class Episode:
     ``planner_params`` / ``controller_params``: the typed objects (PlannerParams, the
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys
     are taken. ``scans``: take lidar scans (None: when something reads them: perception or an
-    observer).
+    observer). ``data``: an MjData of ``world.model`` to reuse (reset to the model's defaults,
+    as a new one starts), so that back-to-back episodes skip allocating one.
     """
 
     def __init__(self, world, *, params=None, planner_params: Mapping[str, Any] | Any = None,
                  controller_params: Mapping[str, Any] | Any = None, observers: Sequence[Observer] = (),
-                 scans: bool | None = None, metrics_params=None):
+                 scans: bool | None = None, metrics_params=None, data=None):
         from .sim import SimParams, contact_guard, CLEARANCE_REACH_M
 
         self.world = world
@@ -134,6 +135,7 @@ class Episode:
         self._planner_params, self._controller_params = planner_params, controller_params
         self.metrics_params = metrics_params if metrics_params is not None else MetricsParams()
         self.data = None
+        self._spare = data if data is not None and data.model is world.model else None
 
     # -- building the parts ------------------------------------------------------------------
     def _make_planner(self):
@@ -181,7 +183,12 @@ class Episode:
         self.monitor = (CollisionMonitor(p.collision_monitor, monitor_footprint(cmp.footprint, cmp.robot_radius))
                         if p.collision_monitor is not None else None)
         self._monitor_action = "none"
-        self.data = data = mujoco.MjData(m)
+        if self._spare is not None:
+            data, self._spare = self._spare, None
+            mujoco.mj_resetData(m, data)
+        else:
+            data = mujoco.MjData(m)
+        self.data = data
         self.walkers = make_driver(w.actors, w.reach_m, period=self.dt_ctrl, world=w, seed=p.seed)
         self.walkers.period(0.0, start[:2])
         w.place_actors(data, self.walkers.positions(0.0))
@@ -261,10 +268,16 @@ class Episode:
         ``command``: (v, w) from outside (a learning agent) instead of the navigator's; then
         the goal checker ends the episode as soon as the robot is within tolerance, and the
         progress checker (as ``stuck``) and the time limit still apply."""
-        if self._done:
+        if self._done or self.begin_step(command):
             return True
-        import mujoco
+        self.physics()
+        return self.end_step()
 
+    # The three phases of :meth:`step`, for batched stepping (the Gymnasium vector environment
+    # runs the physics of N episodes on worker threads while it does the rest in its own).
+    def begin_step(self, command: tuple[float, float] | None = None) -> bool:
+        """The period's decision: the command (or the end of the episode, then True), the wheels,
+        the observers, the people's move and the collision pool's refill."""
         t, true_pose, pose, meas, clear, actor_d, scan = self._now
         if command is None:
             cmd = self._decide(t, pose, meas)
@@ -283,8 +296,50 @@ class Episode:
         ctrl[h.wheel_actuators[1]] = rw
         if self.observers:
             self._observe(t, true_pose, pose, cmd, meas, clear, scan)
-        self._advance(t, clear, actor_d, true_pose, mujoco)
-        if self._status is not None:
+        v = meas[0]                    # people see the robot as it moves (the measured speed)
+        self.walkers.period(t, true_pose[:2], (v * math.cos(true_pose[2]), v * math.sin(true_pose[2])))
+        if w.pool is not None:
+            w.pool.update(data)  # slots hold every wall reachable before the next control step
+        self._hit = None
+        return False
+
+    def physics(self) -> None:
+        """Step the physics one control period. Farther than the guard from every wall and
+        obstacle (and from every actor by its travel too) no point of the robot can touch one
+        within the period, so it is stepped in one call and contacts are checked at its end
+        (tipping onto the floor persists and is seen there); nearer, every step is checked, and
+        actors are moved every step. Touches this episode's own model and data only."""
+        import mujoco
+
+        w, data, m = self.world, self.data, self.world.model
+        clear, actor_d = self._now[4], self._now[5]
+        walkers, check = self.walkers, self.collision_check
+        if clear > self.guard and actor_d > self.actor_reach:
+            mujoco.mj_step(m, data, self.n_sub)
+            self.steps += self.n_sub
+            self._hit = check.check(data)
+        else:
+            for _ in range(self.n_sub):
+                w.place_actors(data, walkers.positions_array(float(data.time)))
+                mujoco.mj_step(m, data)
+                self.steps += 1
+                self._hit = hit = check.check(data)
+                if hit is not None:
+                    break
+
+    def end_step(self) -> bool:
+        """The end of the period: the people where they are now, a contact ends the episode
+        (True), else the next period's sensing."""
+        w, data, hit = self.world, self.data, self._hit
+        w.place_actors(data, self.walkers.positions_array(float(data.time)))
+        if hit is not None:
+            r = self._result
+            self.collisions += hit.count
+            self._status = "collision"
+            p = w.handles.pose(data)
+            r.collision_part, r.collision_geom, r.collided_with = hit.part, hit.geom, hit.kind
+            r.message = f"robot {hit.part} touched {hit.geom} at ({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s"
+            self._emit(float(data.time), r.message, "ERROR")
             return self._finish()
         self._sense()
         return False
@@ -401,41 +456,6 @@ class Episode:
             self._result.message = f"not at the goal after {self.max_time:.1f} s of simulated time"
         return command
 
-    def _advance(self, t: float, clear: float, actor_d: float, true_pose, mujoco) -> None:
-        """Step the physics one control period. Farther than the guard from every wall and
-        obstacle (and from every actor by its travel too) no point of the robot can touch one
-        within the period, so it is stepped in one call and contacts are checked at its end
-        (tipping onto the floor persists and is seen there); nearer, every step is checked, and
-        actors are moved every step."""
-        w, data, m = self.world, self.data, self.world.model
-        hit = None
-        walkers = self.walkers
-        v = self._now[3][0]                    # people see the robot as it moves (the measured speed)
-        walkers.period(t, true_pose[:2], (v * math.cos(true_pose[2]), v * math.sin(true_pose[2])))
-        if w.pool is not None:
-            w.pool.update(data)  # slots hold every wall reachable before the next control step
-        if clear > self.guard and actor_d > self.actor_reach:
-            mujoco.mj_step(m, data, self.n_sub)
-            self.steps += self.n_sub
-            hit = self.collision_check.check(data)
-        else:
-            for _ in range(self.n_sub):
-                w.place_actors(data, walkers.positions_array(float(data.time)))
-                mujoco.mj_step(m, data)
-                self.steps += 1
-                hit = self.collision_check.check(data)
-                if hit is not None:
-                    break
-        w.place_actors(data, walkers.positions_array(float(data.time)))
-        if hit is not None:
-            r = self._result
-            self.collisions += hit.count
-            self._status = "collision"
-            p = w.handles.pose(data)
-            r.collision_part, r.collision_geom, r.collided_with = hit.part, hit.geom, hit.kind
-            r.message = f"robot {hit.part} touched {hit.geom} at ({p[0]:.2f}, {p[1]:.2f}), t = {data.time:.2f} s"
-            self._emit(float(data.time), r.message, "ERROR")
-
     def _observe(self, t, true_pose, pose, cmd, meas, clear, scan) -> None:
         nav, w = self.navigator, self.world
         changed = nav.plan is not self._plan_seen
@@ -523,11 +543,12 @@ class Setup:
     world: Any
     goal: tuple[float, float, float]
 
-    def episode(self, *, observers: Sequence[Observer] = (), params=None, scans: bool | None = None) -> Episode:
+    def episode(self, *, observers: Sequence[Observer] = (), params=None, scans: bool | None = None,
+                data=None) -> Episode:
         c = self.config
         return Episode(self.world, params=params if params is not None else c.sim,
                        planner_params=c.closed_loop_planner_params(), controller_params=c.controller.params,
-                       observers=observers, scans=scans)
+                       observers=observers, scans=scans, data=data)
 
 
 def setup(scenario, config, *, world=None, resolution: float | None = None, on_stage=None) -> Setup:

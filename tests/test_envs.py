@@ -146,3 +146,36 @@ def test_vector_env_batches_and_autoresets_next_step(base):
     assert (obs["velocity"] == 0).all() and (info["sim_time_s"] == 0).all()
     with pytest.raises(ValueError, match="episode 2"):
         v.step(np.array([[0, 0], [0, 0], [np.nan, 0]]))
+
+
+def test_threaded_batch_equals_the_episodes_stepped_one_by_one(base):
+    """The vector env's phases (decisions, physics on worker threads, sensing written into the
+    batch) give each episode exactly what a lone NavEnv gives, autoresets included."""
+    from gpp_sim.envs.vector import NavVectorEnv
+
+    keys = ("scan", "goal", "velocity", "plan")
+    params = {"max_time": 1.0}
+    v = NavVectorEnv(3, physics_threads=2, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
+                     observations=keys)
+    singles = [make(base, params=params, observations=keys) for _ in range(3)]
+    obs, _ = v.reset(seed=20)
+    lone = [e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]
+    ended = [False] * 3
+    rng = np.random.default_rng(3)
+    resets = 0
+    for _ in range(60):
+        a = rng.uniform(-1, 1, (3, 2)) * v.single_action_space.high
+        obs, r, term, trunc, _ = v.step(a)
+        for i, e in enumerate(singles):
+            if ended[i]:
+                lone[i], ri, ti, ui = e.reset()[0], 0.0, False, False
+                ended[i] = False
+                resets += 1
+            else:
+                lone[i], ri, ti, ui, _ = e.step(a[i])
+                ended[i] = ti or ui
+            assert (r[i], term[i], trunc[i]) == (ri, ti, ui)
+            for k in keys:
+                assert np.array_equal(obs[k][i], lone[i][k]), k
+    assert resets >= 3      # every episode timed out and restarted at least once
+    v.close()

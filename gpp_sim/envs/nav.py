@@ -43,6 +43,7 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from ..nav.checkers import angle_diff
+from ..nav.path_handler import closest_point
 from ..errors import ConfigError
 
 OBSERVATIONS = ("scan", "goal", "velocity", "costmap", "plan")
@@ -174,7 +175,8 @@ class NavEnv(gym.Env):
         goal = tuple(float(v) for v in options.get("goal", st.goal))
         noise_seed = int(self.np_random.integers(0, 2**31 - 1))
         params = replace(st.config.sim, seed=noise_seed)
-        self.episode = ep = st.episode(params=params, scans="scan" in self.observation_keys or None)
+        spare = self.episode.data if self.episode is not None else None   # the ended episode's MjData
+        self.episode = ep = st.episode(params=params, scans="scan" in self.observation_keys or None, data=spare)
         try:
             res = ep.reset(start, goal)
         except Exception as exc:  # InvalidPoseError and kin: the pose, not the physics
@@ -191,6 +193,15 @@ class NavEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action):
+        done = self._begin_step(action)
+        if not done:
+            self.episode.physics()
+            done = self.episode.end_step()
+        return self._end_step(done)
+
+    def _begin_step(self, action) -> bool:
+        """The action checked, clipped and given to the episode (its period up to the physics);
+        True when the episode ended before stepping."""
         ep = self.episode
         if ep is None:
             raise RuntimeError("call reset() before step()")
@@ -199,11 +210,20 @@ class NavEnv(gym.Env):
             raise ValueError(f"action must be (v, w), got shape {np.shape(action)}")
         if not np.isfinite(a).all():
             raise ValueError(f"action {a.tolist()} is not finite (NaN or inf): give (v, w) in m/s and rad/s")
-        v = float(min(max(a[0], -self.v_max), self.v_max))
-        w = float(min(max(a[1], -self.w_max), self.w_max))
         if ep.done:
             raise RuntimeError("the episode has ended: call reset()")
-        done = ep.step((v, w))
+        return self._drive(float(a[0]), float(a[1]))
+
+    def _drive(self, v: float, w: float) -> bool:
+        """A finite (v, w), clipped to the robot's limits, to the running episode (:meth:`_begin_step`)."""
+        v = min(max(v, -self.v_max), self.v_max)
+        w = min(max(w, -self.w_max), self.w_max)
+        return self.episode.begin_step((v, w))
+
+    def _end_step(self, done: bool, out: dict[str, np.ndarray] | None = None, row: int = 0):
+        """Reward, ends, observation (into ``out``'s row ``row`` if given) and info of the period
+        just stepped."""
+        ep = self.episode
         before = self._remaining
         self._remaining = self._remaining_now()
         wt = self.weights
@@ -218,7 +238,7 @@ class NavEnv(gym.Env):
         x, y = ep.now[1][:2]
         if math.hypot(x - self._trail[-1][0], y - self._trail[-1][1]) > 0.02:
             self._trail.append((x, y))
-        return self._observation(), float(reward), terminated, truncated, self._info()
+        return self._observation(out, row), float(reward), terminated, truncated, self._info()
 
     def expert_action(self) -> np.ndarray:
         """The navigator's (v, w) for this period, clipped to the action space; pass it to
@@ -250,17 +270,22 @@ class NavEnv(gym.Env):
         x, y = self.episode.now[1][:2]
         k0 = self._route_k
         hi = min(len(self._route), k0 + 60)     # 60 poses (3 m at 0.05 m) ahead: more than a period's travel
-        d = np.hypot(self._route[k0:hi, 0] - x, self._route[k0:hi, 1] - y)
-        self._route_k = k = k0 + int(np.argmin(d))
+        self._route_k = k = closest_point(self._route, k0, hi, x, y)
         return float(self._route_s[-1] - self._route_s[k])
 
-    def _observation(self) -> dict[str, np.ndarray]:
+    def _observation(self, out: dict[str, np.ndarray] | None = None, row: int = 0) -> dict[str, np.ndarray]:
+        """The observation, in new arrays, or written into row ``row`` of the batched arrays ``out``
+        (the vector environment's, so that nothing is allocated and stacked per step)."""
         ep = self.episode
         t, true_pose, pose, meas, _, _, _ = ep.now
         x, y, yaw = pose
         c, s = math.cos(yaw), math.sin(yaw)
-        out: dict[str, np.ndarray] = {}
-        for k in self.observation_keys:
+        spaces_ = self.observation_space.spaces
+        if out is None:
+            obs = {k: np.empty(spaces_[k].shape, spaces_[k].dtype) for k in self.observation_keys}
+        else:
+            obs = {k: out[k][row] for k in self.observation_keys}
+        for k, dst in obs.items():
             if k == "scan":
                 scan = ep.last_scan
                 if scan is not self._scan_src:     # a new scan (5 Hz): convert once, reuse between scans
@@ -270,23 +295,23 @@ class NavEnv(gym.Env):
                         ok = np.isfinite(scan.ranges)
                         r[ok] = np.minimum(scan.ranges[ok], self.range_max)
                     self._scan_obs = r
-                out[k] = self._scan_obs.copy()
+                dst[:] = self._scan_obs
             elif k == "goal":
                 gx, gy, gyaw = ep.goal
                 dx, dy = gx - x, gy - y
                 lim = self._span
-                out[k] = np.array([min(max(c * dx + s * dy, -lim), lim), min(max(-s * dx + c * dy, -lim), lim),
-                                   angle_diff(gyaw, yaw)], np.float32)
+                dst[0] = min(max(c * dx + s * dy, -lim), lim)
+                dst[1] = min(max(-s * dx + c * dy, -lim), lim)
+                dst[2] = angle_diff(gyaw, yaw)
             elif k == "velocity":
                 vl, wl = 2.0 * self.v_max, 2.0 * self.w_max
-                out[k] = np.array([min(max(meas[0], -vl), vl), min(max(meas[1], -wl), wl)], np.float32)
+                dst[0] = min(max(meas[0], -vl), vl)
+                dst[1] = min(max(meas[1], -wl), wl)
             elif k == "costmap":
-                space = self.observation_space[k]
                 cost = ep.costmaps.local.cost
-                grid = np.zeros(space.shape, np.uint8)
-                h, w = min(space.shape[0], cost.shape[0]), min(space.shape[1], cost.shape[1])
-                grid[:h, :w] = cost[:h, :w]
-                out[k] = grid
+                h, w = min(dst.shape[0], cost.shape[0]), min(dst.shape[1], cost.shape[1])
+                dst[:] = 0
+                dst[:h, :w] = cost[:h, :w]
             elif k == "plan":
                 poses = ep.navigator.poses
                 d = np.hypot(poses[:, 0] - x, poses[:, 1] - y)
@@ -295,9 +320,8 @@ class NavEnv(gym.Env):
                 dx, dy = p[:, 0] - x, p[:, 1] - y
                 yaw_err = (p[:, 2] - yaw + math.pi) % (2 * math.pi) - math.pi
                 rel = np.column_stack([c * dx + s * dy, -s * dx + c * dy, yaw_err]).astype(np.float32)
-                space = self.observation_space[k]
-                out[k] = np.clip(rel, space.low, space.high)
-        return out
+                np.clip(rel, spaces_[k].low, spaces_[k].high, out=dst)
+        return obs
 
     def _info(self) -> dict[str, Any]:
         ep = self.episode

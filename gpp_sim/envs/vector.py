@@ -4,10 +4,18 @@ Each episode has a MuJoCo model of its own (:meth:`gpp_sim.sim.SimWorld.replica`
 map, the walls and the compiled world are built once and shared), so the robots neither see
 nor touch each other. Autoreset follows Gymnasium's default (next step): the step after an
 episode ended resets it, ignores its action and returns its first observation with reward 0.
+
+A step runs in three phases over all N episodes: each episode's decision (action, wheels,
+collision pool), then the physics, then each episode's sensing and observation. The physics
+of the episodes runs on ``physics_threads`` worker threads (MuJoCo releases the GIL while it
+steps), so it overlaps the Python of the other phases; each episode's physics touches its own
+model and data only, so the results are the same with any number of threads (0: none).
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -19,13 +27,20 @@ from .nav import NavEnv
 
 
 class NavVectorEnv(VectorEnv):
-    """N :class:`~gpp_sim.envs.nav.NavEnv` episodes stepped together (same keyword arguments)."""
+    """N :class:`~gpp_sim.envs.nav.NavEnv` episodes stepped together (same keyword arguments).
+
+    ``physics_threads``: worker threads for the physics (None: one fewer than the CPUs this
+    process may use, at least one; 0: step in the calling thread)."""
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, **kwargs: Any):
+    def __init__(self, num_envs: int = 1, *, physics_threads: int | None = None, **kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if physics_threads is None:
+            physics_threads = max(1, len(os.sched_getaffinity(0)) - 1) if num_envs > 1 else 0
+        if isinstance(physics_threads, bool) or not isinstance(physics_threads, int) or physics_threads < 0:
+            raise ValueError(f"physics_threads must be an integer >= 0, got {physics_threads!r}")
         kwargs.pop("vectorization_mode", None)
         first = NavEnv(**kwargs)
         kwargs.pop("world", None)
@@ -38,6 +53,9 @@ class NavVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._obs = create_empty_array(self.single_observation_space, n=num_envs, fn=np.zeros)
         self._ended = np.zeros(num_envs, dtype=bool)
+        self.physics_threads = physics_threads
+        self._pool = ThreadPoolExecutor(physics_threads, thread_name_prefix="gpp_sim-physics") \
+            if physics_threads else None
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         if seed is None or isinstance(seed, int):
@@ -69,19 +87,35 @@ class NavVectorEnv(VectorEnv):
         truncated = np.zeros(n, dtype=bool)
         status = np.full(n, None, dtype=object)
         sim_time, remaining = np.zeros(n), np.zeros(n)
-        results, obs = {}, []
-        for i, env in enumerate(self.envs):
-            if self._ended[i]:
-                o, info = env.reset()
-                self._ended[i] = False
-            else:
-                o, rewards[i], terminated[i], truncated[i], info = env.step(a[i])
-                self._ended[i] = terminated[i] or truncated[i]
-            obs.append(o)
+        results = {}
+        envs, ended = self.envs, self._ended
+        acts = a.tolist()                  # checked above: finite, one (v, w) per episode
+        done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
+        stepping = [i for i in range(n) if not done[i]]
+        pool = self._pool
+        jobs = {i: pool.submit(envs[i].episode.physics) for i in stepping} if pool is not None else None
+        infos_of = [None] * n
+        for i in range(n):       # resets run here while the physics runs on the workers
+            if ended[i]:
+                o, infos_of[i] = envs[i].reset()
+                for k, x in o.items():
+                    self._obs[k][i] = x
+        for i, env in enumerate(envs):
+            if ended[i]:
+                ended[i] = False
+                continue
+            if not done[i]:
+                if jobs is None:
+                    env.episode.physics()
+                else:
+                    jobs[i].result()
+                done[i] = env.episode.end_step()
+            _, rewards[i], terminated[i], truncated[i], infos_of[i] = env._end_step(done[i], self._obs, i)
+            ended[i] = terminated[i] or truncated[i]
+        for i, info in enumerate(infos_of):
             status[i], sim_time[i], remaining[i] = info["status"], info["sim_time_s"], info["remaining_m"]
             if "result" in info:
                 results[i] = info["result"]
-        self._obs = concatenate(self.single_observation_space, obs, self._obs)
         every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
         infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
                  "remaining_m": remaining, "_remaining_m": every}
@@ -101,5 +135,8 @@ class NavVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
         for env in self.envs:
             env.close()

@@ -92,10 +92,12 @@ def footprint_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) 
     return cells[:, 0], cells[:, 1]
 
 
-def footprint_hits(frame: GridFrame, mask: np.ndarray, polygon, pose) -> tuple[list[tuple[int, int]], bool]:
-    """(cells of ``mask`` under the footprint at ``pose``, whether part of it lies off the map)."""
+def footprint_hits(frame: GridFrame, mask: np.ndarray, polygon, pose, *,
+                   value=None) -> tuple[list[tuple[int, int]], bool]:
+    """(cells of ``mask`` under the footprint at ``pose``, whether part of it lies off the map);
+    ``value``: the cells of ``mask`` equal to it (no whole-map mask made for one footprint)."""
     rows, cols = footprint_cells(frame, polygon, pose)
     on = (rows >= 0) & (rows < frame.height) & (cols >= 0) & (cols < frame.width)
     r, c = rows[on], cols[on]
-    hit = mask[r, c]
+    hit = mask[r, c] if value is None else mask[r, c] == value
     return list(zip(r[hit].tolist(), c[hit].tolist())), bool((~on).any())

@@ -21,9 +21,7 @@ import math
 import xml.etree.ElementTree as ET
 from typing import Any, Callable, Iterable
 
-import numpy as np
-
-from .path_handler import first_after_integrated_distance, path_length_from
+from .path_handler import closest_point, first_after_integrated_distance, path_length_from
 
 
 class Status(enum.Enum):
@@ -458,8 +456,7 @@ class _ClosestPose:
         if not pruning or id(path) != self.path_id:
             self.path_id, self.begin = id(path), 0
         end = first_after_integrated_distance(xy, self.begin, len(xy), search_dist) if pruning else len(xy)
-        d = np.hypot(xy[self.begin:end, 0] - pose[0], xy[self.begin:end, 1] - pose[1])
-        i = self.begin + int(np.argmin(d))
+        i = closest_point(xy, self.begin, end, pose[0], pose[1])
         if pruning:
             self.begin = i
         return i

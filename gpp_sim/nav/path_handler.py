@@ -72,7 +72,7 @@ class PathHandlerParams(PluginParams):
 def first_after_integrated_distance(xy: np.ndarray, begin: int, end: int, dist: float) -> int:
     """geometry_utils first_after_integrated_distance: the index of the first pose in [begin, end)
     after which the path length from ``begin`` exceeds ``dist``; ``end`` if none does."""
-    return int(_first_after(np.ascontiguousarray(xy, dtype=np.float64), int(begin), int(end), float(dist)))
+    return int(_first_after(np.asarray(xy, dtype=np.float64), int(begin), int(end), float(dist)))
 
 
 @njit(cache=True)
@@ -87,9 +87,25 @@ def _first_after(xy, begin, end, dist):
     return end
 
 
+def closest_point(xy: np.ndarray, begin: int, end: int, x: float, y: float) -> int:
+    """The index in [begin, end) of the pose of ``xy`` nearest (x, y), the first of equals
+    (``begin`` if the range is empty): argmin of the hypot distances without the arrays."""
+    return int(_closest(np.asarray(xy, dtype=np.float64), int(begin), int(end), float(x), float(y)))
+
+
+@njit(cache=True)
+def _closest(xy, begin, end, x, y):
+    best, k = np.inf, begin
+    for i in range(begin, end):
+        d = math.hypot(xy[i, 0] - x, xy[i, 1] - y)
+        if d < best:
+            best, k = d, i
+    return k
+
+
 def path_length_from(xy: np.ndarray, begin: int = 0) -> float:
     """nav2_util calculate_path_length from pose ``begin``: the segment lengths summed in order."""
-    return float(_length_from(np.ascontiguousarray(xy, dtype=np.float64), int(begin)))
+    return float(_length_from(np.asarray(xy, dtype=np.float64), int(begin)))
 
 
 @njit(cache=True)
@@ -190,8 +206,7 @@ class PathHandler:
         upper = first_after_integrated_distance(plan, 0, n, self.search_dist)
         closest = upper
         if upper > 0:
-            d = np.hypot(plan[:upper, 0] - self.robot_pose[0], plan[:upper, 1] - self.robot_pose[1])
-            closest = int(np.argmin(d))
+            closest = closest_point(plan, 0, upper, *self.robot_pose[:2])
         if n > 1 and closest == n - 1:
             closest = n - 2
         return closest, first_after_integrated_distance(plan, closest, n, self.params.prune_distance)

@@ -173,6 +173,8 @@ class SimWorld:
                              else _contact_table(model, RobotHandles.from_model(model)))
         self.reach_m = self._robot_reach()
         self._reach_3d = self._robot_reach(planar=False)
+        self._scene_scratch = None      # pose_contacts' MjData of the scene, made at first use
+        self._valid_poses: set[tuple[float, float, float]] = set()   # check_pose_on_map's passes in this scene
 
     def solid_field(self):
         """The static geometry people who react avoid (``pedestrians.SolidField``): built at first
@@ -266,7 +268,9 @@ class SimWorld:
         import mujoco
 
         sm = self.scene_model
-        d = mujoco.MjData(sm)
+        if self._scene_scratch is None:
+            self._scene_scratch = mujoco.MjData(sm)
+        d = self._scene_scratch
         self.handles.set_pose(sm, d, x, y, yaw)
         n, first = self.contacts(d, scene=True)
         return n, (None if first is None else (self.geom_name(first[0], scene=True),
@@ -399,6 +403,9 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
         raise InvalidPoseError(f"{name} pose {tuple(pose)} is not finite")
     x, y = float(pose[0]), float(pose[1])
     yaw = float(pose[2]) if len(pose) > 2 else 0.0
+    passed = getattr(world, "_valid_poses", None)     # a built world's scene never changes: a pass holds
+    if passed is not None and (x, y, yaw) in passed:
+        return
     f = world.occ.frame
     r, c = f.world_to_cell(x, y)
     if not f.contains(r, c):
@@ -412,7 +419,7 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
         return
     desc = f"{name} pose ({x:g}, {y:g}, yaw {yaw:g})"
     polygon = cm.params.footprint or world.drive.footprint
-    hits, off = footprint_hits(f, cm.cost == LETHAL, polygon, (x, y, yaw))
+    hits, off = footprint_hits(f, cm.cost, polygon, (x, y, yaw), value=LETHAL)
     if hits:
         hr, hc = min(hits, key=lambda rc: math.dist(f.cell_to_world(*rc), (x, y)))
         hx, hy = f.cell_to_world(hr, hc)
@@ -424,3 +431,7 @@ def check_pose_on_map(world: SimWorld, pose, name: str) -> None:
     n, first = world.pose_contacts(x, y, yaw)
     if n:
         raise InvalidPoseError(f"{desc}: the robot's {first[0]} overlaps {first[1]}; move the pose away from it")
+    if passed is not None:
+        if len(passed) >= 4096:
+            passed.clear()
+        passed.add((x, y, yaw))
