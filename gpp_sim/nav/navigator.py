@@ -130,7 +130,7 @@ class PlannerServer:
         if self._last is not None and self._last[0] == key and self._last[1] is cm:
             return self._last[2], codes["NONE"], ""
         try:
-            plan = self.planner.plan(robot_cell_cleared(cm, pose), start=pose, goal=goal)
+            plan = self.planner.plan(robot_cell_cleared(cm, pose), start=pose, goal=goal, clearance=False)
         except NoPathError as exc:
             return None, codes["NO_VALID_PATH"], str(exc)
         except InvalidPoseError as exc:
@@ -440,7 +440,7 @@ class Navigator:
         """The first plan (NoPathError propagates: the run is ``no_plan``); the tree's first tick
         at the same instant and pose gets this plan from the planner server."""
         if not self.params.perception:
-            plan = self.planner.plan(self.costmap, start=pose, goal=self.goal)
+            plan = self.planner.plan(self.costmap, start=pose, goal=self.goal, clearance=False)
             self._set_ground_truth_plan(plan)
             self.plans, self.planning_time_total_s = 1, float(plan.planning_time_s)
             return plan
@@ -483,7 +483,7 @@ class Navigator:
         if err > self.replan_distance and self.replans < self.max_replans:
             self.replans += 1
             try:
-                plan = self.planner.plan(self.costmap, start=pose, goal=self.goal)
+                plan = self.planner.plan(self.costmap, start=pose, goal=self.goal, clearance=False)
             except (NoPathError, InvalidPoseError) as exc:
                 self.on_event(t, "replan_failed", f"replan {self.replans} failed: {exc}")
             else:

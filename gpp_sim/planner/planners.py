@@ -202,8 +202,10 @@ class Planner:
         return row, col
 
     # ------------------------------------------------------------------- plan
-    def plan(self, costmap: Costmap, start, goal) -> Plan:
-        """Plan from ``start`` to ``goal`` ((x, y[, yaw]) in metres); raises on bad input / no path."""
+    def plan(self, costmap: Costmap, start, goal, *, clearance: bool = True) -> Plan:
+        """Plan from ``start`` to ``goal`` ((x, y[, yaw]) in metres); raises on bad input / no path.
+        ``clearance``: measure the plan's ``min_clearance_m`` (after the timed part; the closed
+        loop, which never reads it, skips it)."""
         t0 = time.perf_counter()
         sr, sc = self._cell_of(costmap, start, "start")
         gr, gc = self._cell_of(costmap, goal, "goal")
@@ -230,8 +232,8 @@ class Planner:
         poses = apply_orientation(poses, self.params.orientation_mode, start_yaw=start_yaw, goal_yaw=goal_yaw,
                                   window_size=self.params.orientation_window_size)
         elapsed = time.perf_counter() - t0
-        clearance = path_min_clearance(poses, costmap.cost, costmap.frame)
-        return Plan(poses, self.name, elapsed, diagnostics, min_clearance_m=clearance)
+        return Plan(poses, self.name, elapsed, diagnostics,
+                    min_clearance_m=path_min_clearance(poses, costmap.cost, costmap.frame) if clearance else None)
 
     @staticmethod
     def _to_world(grid_xy: np.ndarray, costmap: Costmap) -> np.ndarray:
