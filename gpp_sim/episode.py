@@ -296,8 +296,9 @@ class Episode:
         ctrl[h.wheel_actuators[1]] = rw
         if self.observers:
             self._observe(t, true_pose, pose, cmd, meas, clear, scan)
-        v = meas[0]                    # people see the robot as it moves (the measured speed)
-        self.walkers.period(t, true_pose[:2], (v * math.cos(true_pose[2]), v * math.sin(true_pose[2])))
+        if self._people:
+            v = meas[0]                # people see the robot as it moves (the measured speed)
+            self.walkers.period(t, true_pose[:2], (v * math.cos(true_pose[2]), v * math.sin(true_pose[2])))
         if w.pool is not None:
             w.pool.update(data)  # slots hold every wall reachable before the next control step
         self._hit = None
@@ -313,14 +314,15 @@ class Episode:
 
         w, data, m = self.world, self.data, self.world.model
         clear, actor_d = self._now[4], self._now[5]
-        walkers, check = self.walkers, self.collision_check
+        walkers, check, people = self.walkers, self.collision_check, self._people
         if clear > self.guard and actor_d > self.actor_reach:
             mujoco.mj_step(m, data, self.n_sub)
             self.steps += self.n_sub
             self._hit = check.check(data)
         else:
             for _ in range(self.n_sub):
-                w.place_actors(data, walkers.positions_array(float(data.time)))
+                if people:
+                    w.place_actors(data, walkers.positions_array(float(data.time)))
                 mujoco.mj_step(m, data)
                 self.steps += 1
                 self._hit = hit = check.check(data)
@@ -331,7 +333,8 @@ class Episode:
         """The end of the period: the people where they are now, a contact ends the episode
         (True), else the next period's sensing."""
         w, data, hit = self.world, self.data, self._hit
-        w.place_actors(data, self.walkers.positions_array(float(data.time)))
+        if self._people:
+            w.place_actors(data, self.walkers.positions_array(float(data.time)))
         if hit is not None:
             r = self._result
             self.collisions += hit.count
