@@ -93,7 +93,7 @@ def test_a_wall_on_a_block_edge_keeps_the_block_potential_out():
     direct = (44 - 20) * 50.0                   # straight across, at the cheapest cost
     assert pot[bound.coarse_cell(right)] > 2.0 * direct
     # and gpp with it goes round through the gap as the exact potential does
-    exact, coarse = make_planner("gpp", heuristic="none"), make_planner("gpp", heuristic="coarse")
+    exact, coarse = make_planner("gpp", heuristic="none"), make_planner("gpp", heuristic="coarse", search="astar")
     s, g = centre(cm, 40, 20), centre(cm, 40, 44)
     e, p = exact.plan(cm, s, g), coarse.plan(cm, s, g)
     assert p.poses[:, 1].min() < 8.0 * cm.resolution + cm.frame.origin_y     # through rows 0..7
@@ -111,7 +111,7 @@ def test_coarse_settles_far_fewer_cells_in_inflated_aisles(extmaps):
     occ = OccupancyMap.load(extmaps / "ros" / "nav2_warehouse" / "warehouse.yaml")
     cm = Costmap.from_occupancy(occ, CostmapParams())
     hf = traversal_cost(cm.cost)
-    eu, coarse, exact = (make_planner("gpp", heuristic=h) for h in ("euclidean", "coarse", "none"))
+    eu, coarse, exact = (make_planner("gpp", heuristic=h, search="astar") for h in ("euclidean", "coarse", "none"))
     free = np.argwhere(cm.cost == 0)
     rng = np.random.default_rng(5)
     ratios = []

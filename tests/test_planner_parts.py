@@ -377,7 +377,7 @@ def test_astar_ordering_potential_error_is_bounded(heuristic, bound):
     Dijkstra's: 7 % here; the paths' own bound is tests/test_planner_quality.py's)."""
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
-    planner = make_planner("gpp", heuristic=heuristic)
+    planner = make_planner("gpp", heuristic=heuristic, search="astar")
     planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
     pots = planner.last_potentials()
     oracle = fmm_oracle(hf, (5, 5))
@@ -414,7 +414,7 @@ def test_reopen_under_astar_order_completes_and_corrects():
     hf = traversal_cost(cm.cost)
     errors = {}
     for reopen in (False, True):
-        planner = make_planner("gpp", reopen=reopen)
+        planner = make_planner("gpp", reopen=reopen, search="astar", heuristic="euclidean")
         plan = planner.plan(cm, centre(cm, 5, 5), centre(cm, 60, 85))
         pots = planner.last_potentials()
         settled = pots["forward_settled"]
@@ -544,7 +544,7 @@ def test_reopen_plans_on_small_maps(heuristic, weight):
     from scipy import ndimage
 
     rng = np.random.default_rng(12)
-    planner = make_planner("gpp", reopen=True, heuristic=heuristic, heuristic_weight=weight)
+    planner = make_planner("gpp", reopen=True, heuristic=heuristic, heuristic_weight=weight, search="astar")
     planned = 0
     for _ in range(300):
         h, w = int(rng.integers(2, 25)), int(rng.integers(2, 25))

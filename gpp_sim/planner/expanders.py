@@ -60,8 +60,8 @@ NO_TABLE = np.zeros(1)
 STOP_PROOF = 0
 STOP_CODES = {"proof": STOP_PROOF}
 
-#: diagnostics written to ``out`` (float64[8]) by the potential kernels
-D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED, D_NCAND = range(8)
+#: diagnostics written to ``out`` (float64[9]) by the potential kernels
+D_EXPANDED_F, D_EXPANDED_B, D_TOUCHED, D_MEET, D_MU, D_PUSHES, D_REEXPANDED, D_NCAND, D_PRUNED = range(9)
 #: meeting candidates whose sum ``Pf + Pb`` is within this fraction of ``mu``: the A*-order
 #: potentials are off by a few per cent, so they cannot rank routes closer than that; the planner
 #: compares the paths through them (see ``GppPlanner``)
@@ -218,7 +218,7 @@ def update(pl, pr, pd, pu, hf, quadratic):
 @njit(cache=True, error_model="numpy")
 def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
            pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc,
-           tab, cs, blk):
+           tab, cs, blk, bound, lbw, lr, lc, lbtab):
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
@@ -230,6 +230,10 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     this (relative) is queued again (label-correcting); < 0: never.
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
+    ``bound`` < inf prunes: a neighbour whose new potential plus a lower bound of its potential
+    from the other end (``lbtab`` interpolated as ``tab`` is when it has more than one value,
+    else ``lbw`` x its straight distance to (``lr``, ``lc``)) exceeds ``bound`` gets neither
+    potential nor entry; ``acc[1]`` keeps the least such sum.
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
@@ -252,6 +256,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ust = np.uintp(stride)
     inv_stride = 1.0 / stride
     useh = hmode != H_NONE
+    prune = bound < INF
+    use_lbtab = lbtab.shape[0] > 1
     off = 0.5 * (blk - 1)
     inv = 1.0 / blk
     while True:
@@ -301,6 +307,17 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 if p > old - reopen * (1.0 + old):
                     continue
                 reexp += 1
+            if prune and sn == 0:       # a queued / settled cell passed at a higher potential
+                if use_lbtab:
+                    lb = _htab(r, c, lbtab, cs, off, inv)
+                else:
+                    dr = r - lr
+                    dcl = c - lc
+                    lb = lbw * math.sqrt(dr * dr + dcl * dcl)
+                if p + lb > bound:
+                    if p + lb < acc[1]:
+                        acc[1] = p + lb
+                    continue
             h = 0.0
             if tab is not None:
                 h = a * _htab(r, c, tab, cs, off, inv)
@@ -361,16 +378,17 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
 
 @njit(cache=True)
 def _sweep_side(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-                pot, state, heads, pcell, pnext, ctr, other_pot, other_state, touched, acc, tab, cs, blk):
+                pot, state, heads, pcell, pnext, ctr, other_pot, other_state, touched, acc, tab, cs, blk,
+                bound, lbw, lr, lc, lbtab):
     """One side's ``_sweep`` of the bidirectional search: with the table for ``H_COARSE``, else
     the sweep compiled without it."""
     if hmode == H_COARSE:
         return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
                       pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                      tab, cs, blk)
+                      tab, cs, blk, bound, lbw, lr, lc, lbtab)
     return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
                   pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                  None, cs, blk)
+                  None, cs, blk, bound, lbw, lr, lc, lbtab)
 
 
 @njit(cache=True)
@@ -464,7 +482,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
                         pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc,
-                        None, 0, 1)
+                        None, 0, 1, INF, 0.0, 0, 0, NO_TABLE)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -485,7 +503,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
                          potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
-                         touched, ntouched_prev, out, tab, cs, blk):
+                         touched, ntouched_prev, out, tab, cs, blk, bound, lbw, lbtabF, lbtabB):
     """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
     Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
@@ -509,6 +527,11 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can
     give a smaller sum (bidirectional Dijkstra's rule in reduced costs; exact for
     ``H_NONE``).
+
+    Pruning (``bound`` < inf; gpp's ``search: pruned``): a forward cell whose ``Pf`` plus a lower
+    bound of its ``Pb`` (``lbtabF`` interpolated when it has more than one value, else ``lbw`` x
+    its straight distance to ``g``) exceeds ``bound`` is not entered, nor a backward one by
+    ``lbtabB`` / its distance to ``s``; ``out[D_PRUNED]`` is the least sum pruned (inf: none).
     Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.
     """
     _reset_cells(touched, ntouched_prev, potF, stF)
@@ -516,7 +539,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     inv_w = 1.0 / width
     ctrF = np.zeros(8, np.int64)
     ctrB = np.zeros(8, np.int64)
-    acc = np.full(1, INF)
+    acc = np.full(2, INF)
     sr = s // stride
     sc = s - sr * stride
     gr = g // stride
@@ -566,14 +589,16 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
             ctrF[C_NT] = nt
             ctrF[C_MEET] = meet
             status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
-                                 potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, touched, acc, tab, cs, blk)
+                                 potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, touched, acc, tab, cs, blk,
+                                 bound, lbw, gr, gc, lbtabF)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
         else:
             ctrB[C_NT] = nt
             ctrB[C_MEET] = meet
             status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
-                                 potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, touched, acc, tab, cs, blk)
+                                 potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, touched, acc, tab, cs, blk,
+                                 bound, lbw, sr, sc, lbtabB)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
@@ -589,6 +614,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     out[D_PUSHES] = ctrF[C_PUSH] + ctrB[C_PUSH]
     out[D_REEXPANDED] = ctrF[C_REEXP] + ctrB[C_REEXP]
     out[D_NCAND] = ncand
+    out[D_PRUNED] = acc[1]
     if status == OVERFLOW:
         return OVERFLOW
     if meet < 0:

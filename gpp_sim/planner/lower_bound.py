@@ -59,21 +59,29 @@ def pool(cost, stride, rows, k, ccost, opened):
     Returns the coarse stride ``wc + 2``."""
     wc = (stride + k - 1) // k
     cs = wc + 2
+    # block by block along each row: no division per cell (that took 5 ns per cell, 3 ms on the
+    # AWS hospital, redone per cost map)
     for r in range(rows):
         row = (r // k + 1) * cs + 1
         base = r * stride
         last_row = (r + 1) % k == 0 and r + 1 < rows
-        for c in range(stride):
-            v = cost[base + c]
-            if v == np.inf:
-                continue
-            j = row + c // k
-            if v < ccost[j]:
-                ccost[j] = v
-            if (c + 1) % k == 0 and c + 1 < stride and cost[base + c + 1] < np.inf:
+        for jb in range(wc):
+            c0 = jb * k
+            c1 = min(c0 + k, stride)
+            j = row + jb
+            m = ccost[j]
+            for c in range(c0, c1):
+                v = cost[base + c]
+                if v < m:
+                    m = v
+            ccost[j] = m
+            if c1 < stride and cost[base + c1 - 1] < np.inf and cost[base + c1] < np.inf:
                 opened[j] |= _OPEN_RIGHT
-            if last_row and cost[base + stride + c] < np.inf:
-                opened[j] |= _OPEN_DOWN
+            if last_row:
+                for c in range(c0, c1):
+                    if cost[base + c] < np.inf and cost[base + stride + c] < np.inf:
+                        opened[j] |= _OPEN_DOWN
+                        break
     for j in range(ccost.shape[0]):
         ccost[j] *= k
     return cs
@@ -258,6 +266,37 @@ class CoarseBound:
         # blocked blocks amid blocked blocks (inf - inf): no cell there or beside them is passable
         np.nan_to_num(to_goal, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
         return to_goal
+
+    def lower_bounds(self, goal_index: int, start_index: int, factor: float):
+        """The pruned search's tables: ``factor`` x the estimates to the goal and to the start at
+        the block centres (less a cell's way to its block centre, never below 0); None when the
+        coarse grid does not join the two blocks."""
+        to_goal = self.field(goal_index, start_index)
+        if to_goal is None:
+            return None
+        to_start = self.field(start_index, goal_index)
+        slack = 0.5 * self.block * self.neutral
+        out = []
+        for t in (to_goal, to_start):
+            np.subtract(t, slack, out=t)
+            np.maximum(t, 0.0, out=t)
+            t *= factor
+            np.nan_to_num(t, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+            out.append(t)
+        return out[0], out[1]
+
+    def at(self, tab: np.ndarray, fine_index: int) -> float:
+        """``tab`` interpolated at padded fine cell ``fine_index`` as the kernels do
+        (``expanders._htab``), in Python: no numba for one value."""
+        r, c = divmod(int(fine_index), self.stride)
+        off, inv, cs = 0.5 * (self.block - 1), 1.0 / self.block, self.cs
+        fr, fc = (r - off) * inv + 1.0, (c - off) * inv + 1.0
+        i, j = int(fr), int(fc)
+        u, v = fr - i, fc - j
+        q = i * cs + j
+        top = tab[q] + v * (tab[q + 1] - tab[q])
+        bot = tab[q + cs] + v * (tab[q + cs + 1] - tab[q + cs])
+        return float(top + u * (bot - top))
 
     def field(self, fine_index: int, other_index: int) -> np.ndarray | None:
         """The coarse potential from the block of padded fine cell ``fine_index``, as far as the

@@ -15,6 +15,7 @@ ORIENTATION_MODES = ("none", "forward", "interpolate", "forward_then_interpolate
 #: ROS global_planner's integer codes for ``orientation_mode``.
 ORIENTATION_CODES = {i: name for i, name in enumerate(ORIENTATION_MODES)}
 STOP_RULES = ("proof",)
+SEARCHES = ("astar", "pruned")
 
 
 @dataclass(frozen=True)
@@ -26,12 +27,17 @@ class PlannerParams:
     ``lethal_cost - 1``); unknown (255) costs ``lethal_cost - 1`` when
     ``allow_unknown``; anything else is never entered.
 
-    ``heuristic`` / ``heuristic_weight`` set the A* key ``P + weight *
-    neutral_cost * distance`` (cells; ``manhattan`` is the paper's choice), or for
-    ``coarse`` (gpp only) ``P + weight * estimate``, the estimate being the
-    potential solved first on a grid of 8 x 8-cell blocks (:mod:`.lower_bound`:
-    it knows the walls, so inflated aisles cost it little; not the default, as
-    it misses gpp's quality bound on some small cluttered maps).
+    ``search`` (gpp only): ``pruned`` (default) is the exact search (Dijkstra order,
+    label-correcting) pruned where the potential plus ``heuristic``'s lower bound of the
+    rest exceeds a bound on the route's cost (so gpp's path is the exact potential's,
+    issue 23); ``astar`` is the paper's Bidirectional A* with the heuristic in the keys
+    (approximate potentials). ``heuristic`` / ``heuristic_weight`` set the A* key ``P + weight *
+    neutral_cost * distance`` (cells; ``manhattan`` is the paper's choice, A* only), or for
+    ``coarse`` (gpp only; the default) ``P + weight * estimate``, the estimate being the
+    potential solved first on a grid of 8 x 8-cell blocks (:mod:`.lower_bound`: it knows the
+    walls, so inflated aisles cost it little); ``pruned`` uses the same estimates as lower
+    bounds (the weight does not apply). Planners that take no heuristic ignore both; astar-pf
+    has its own default (manhattan).
     ``stop_rule`` and ``stop_tolerance`` set when the bidirectional search
     stops (see ``expanders.bidirectional_search``). Searches in Dijkstra
     order (``heuristic: none``, navfn) re-expand cells whose potential dropped
@@ -44,11 +50,12 @@ class PlannerParams:
     allow_unknown: bool = True
     use_quadratic: bool = True
     use_grid_path: bool = False
-    heuristic: str = "euclidean"
-    heuristic_weight: float = 1.0            # 0.8 misses the quality bound least: docs/planner.md, issue 23
+    heuristic: str = "coarse"
+    heuristic_weight: float = 1.0
     stop_rule: str = "proof"
     stop_tolerance: float = 0.0
     reopen: bool = False
+    search: str = "pruned"
     orientation_mode: str | int = "interpolate"   # a name, or ROS global_planner's integer code
     orientation_window_size: int = 1
     path_step: float = 0.5
@@ -81,6 +88,8 @@ class PlannerParams:
             raise ConfigError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {self.heuristic!r}")
         if not (math.isfinite(self.heuristic_weight) and 0 <= self.heuristic_weight <= 2):
             raise ConfigError(f"heuristic_weight must be in 0..2, got {self.heuristic_weight!r}")
+        if self.search not in SEARCHES:
+            raise ConfigError(f"search must be one of {', '.join(SEARCHES)}, got {self.search!r}")
         if self.stop_rule not in STOP_RULES:
             raise ConfigError(f"stop_rule must be one of {', '.join(STOP_RULES)}, got {self.stop_rule!r}")
         if not (math.isfinite(self.stop_tolerance) and 0 <= self.stop_tolerance <= 100):

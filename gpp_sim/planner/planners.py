@@ -36,6 +36,19 @@ MEET_ROUTES = 4
 #: its integrated cost is lower by more than this (the potentials' own error; a cheaper but much
 #: longer route within it would trade length for noise)
 ROUTE_GAIN = 0.02
+#: ``search: pruned``, ``heuristic: euclidean``: the lower bound of a cell's potential from the
+#: other end per cell of straight distance, in neutral costs (the quadratic update gives 0.996
+#: along a diagonal)
+LOWER_BOUND_FACTOR = 0.98
+#: ``search: pruned``, ``heuristic: coarse``: the coarse estimate (``lower_bound``) times this is
+#: taken as the lower bound (the estimate itself can exceed the exact potential by ~2 %)
+COARSE_FACTOR = 0.95
+#: ``search: pruned``: the first bound's slack over the estimate of mu, and its growth when a
+#: search does not meet
+BOUND_SLACK = 0.02
+BOUND_GROWTH = 1.2
+#: ``search: pruned``: cells are pruned only this many neutral costs above the bound
+PRUNE_MARGIN = 4.0
 
 
 class _Buffers:
@@ -69,7 +82,7 @@ class _Buffers:
         if parents:
             self.parent = np.full(n, -1, np.int32)
         self.path = np.empty((4096, 2))
-        self.out = np.zeros(8)
+        self.out = np.zeros(9)
 
     def ensure_buckets(self, count: int) -> None:
         """At least ``count`` buckets (a power of two) per direction."""
@@ -282,6 +295,13 @@ class GppPlanner(Planner):
     two_sided = True
     buckets = True
 
+    def __init__(self, params: PlannerParams | None = None, **overrides: Any):
+        probe = (params or PlannerParams()).replace(**overrides) if overrides else (params or PlannerParams())
+        if probe.search == "pruned" and probe.heuristic == "manhattan":
+            raise ConfigError("gpp: search 'pruned' needs a lower bound of the potential and heuristic "
+                              "'manhattan' overestimates diagonals; use coarse, euclidean or none, or search: astar")
+        super().__init__(params, **overrides)
+
     def _search(self, costmap, grid, s, g, sxy, gxy):
         p = self.params
         b = self._buf
@@ -296,11 +316,12 @@ class GppPlanner(Planner):
             if tab is None:                     # not even the coarse grid joins them
                 raise self._no_path(costmap, sxy, gxy)
             cs, blk, weight = bound.cs, bound.block, p.heuristic_weight
-        status = self._until_fits(lambda b: ex.bidirectional_search(
-            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, weight,
-            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE),
-            b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-            b.touched, b.ntouched, b.out, tab, cs, blk))
+        if p.search == "pruned" and hmode != ex.H_NONE:
+            status, retries = self._pruned(costmap, grid, si, gi, hmode, sxy, gxy)
+        else:
+            retries = 0
+            reopen = ex.reopen_tolerance(p.reopen, hmode == ex.H_NONE)
+            status = self._bidirectional(grid, si, gi, hmode, weight, reopen, tab, cs, blk)
         if status == ex.NOT_FOUND:
             raise self._no_path(costmap, sxy, gxy)
         ncand = int(b.out[ex.D_NCAND])            # listed backwards at the end of ``touched``
@@ -334,7 +355,62 @@ class GppPlanner(Planner):
             "touched": b.ntouched,
             "reexpanded": int(b.out[ex.D_REEXPANDED]),
         }
+        if p.search == "pruned":
+            diagnostics["bound_retries"] = retries
         return path, diagnostics
+
+    def _bidirectional(self, grid, si, gi, hmode, weight, reopen, tab, cs, blk, bound=ex.INF, lbw=0.0,
+                       lbtabs=(ex.NO_TABLE, ex.NO_TABLE)) -> int:
+        """``expanders.bidirectional_search`` on this planner's buffers (grown until they fit)."""
+        p = self.params
+        return self._until_fits(lambda b: ex.bidirectional_search(
+            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, weight,
+            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, reopen,
+            b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
+            b.touched, b.ntouched, b.out, tab, cs, blk, bound, lbw, lbtabs[0], lbtabs[1]))
+
+    def _pruned(self, costmap, grid, si, gi, hmode, sxy, gxy) -> tuple[int, int]:
+        """``search: pruned``: the exact search (Dijkstra order, label-correcting), pruned by a
+        bound ``B`` on ``Pf + lower bound of Pb`` (and mirrored; pruned above ``B`` plus
+        ``PRUNE_MARGIN`` neutral costs, so that the cells upstream of a route cell near the bound,
+        whose lower bound can rise faster than their potential falls, keep theirs). ``B`` starts at the lower
+        bound's own estimate of ``mu`` plus ``BOUND_SLACK``; a search that meets with
+        ``mu <= B`` is exact (every cell of the exact optimal route has ``Pf + Pb = mu`` and was
+        not pruned); one that meets above ``B`` is run again at ``B = mu`` (potentials are never
+        below the exact ones, so the exact ``mu`` is within it); one that does not meet, at
+        ``BOUND_GROWTH`` x the least pruned sum. Returns (status, reruns)."""
+        p = self.params
+        b = self._buf
+        stride = grid.stride
+        sr, sc = divmod(si, stride)
+        gr, gc = divmod(gi, stride)
+        lbw = LOWER_BOUND_FACTOR * p.neutral_cost
+        tabs = (ex.NO_TABLE, ex.NO_TABLE)
+        cs, blk = 0, 1
+        if hmode == ex.H_COARSE:
+            cb = self._extra.get("coarse")
+            if cb is None:
+                cb = self._extra["coarse"] = CoarseBound(grid, p.neutral_cost)
+            tabs = cb.lower_bounds(gi, si, COARSE_FACTOR)
+            if tabs is None:
+                return ex.NOT_FOUND, 0
+            cs, blk = cb.cs, cb.block
+            guess = max(cb.at(tabs[0], si), cb.at(tabs[1], gi)) / COARSE_FACTOR
+        else:
+            guess = lbw * math.hypot(sr - gr, sc - gc)
+        bound = (1.0 + BOUND_SLACK) * guess
+        margin = PRUNE_MARGIN * p.neutral_cost
+        retries = 0
+        while True:
+            status = self._bidirectional(grid, si, gi, ex.H_NONE, 0.0, ex.REOPEN_TOL, ex.NO_TABLE, cs, blk,
+                                         bound + margin, lbw, tabs)
+            mu = float(b.out[ex.D_MU])
+            if status != ex.NOT_FOUND and mu <= bound:
+                return status, retries
+            if status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF:
+                return ex.NOT_FOUND, retries         # nothing pruned: the whole reachable region was searched
+            bound = mu if status != ex.NOT_FOUND else BOUND_GROWTH * max(float(b.out[ex.D_PRUNED]) - margin, bound)
+            retries += 1
 
     def _path_cost(self, costmap, grid, path, sxy, gxy) -> float:
         """Integrated traversal cost of a padded-grid path with the plan's pinned ends."""
