@@ -370,15 +370,15 @@ class GppPlanner(Planner):
             b.touched, b.ntouched, b.out, tab, cs, blk, bound, lbw, lbtabs[0], lbtabs[1]))
 
     def _pruned(self, costmap, grid, si, gi, hmode, sxy, gxy) -> tuple[int, int]:
-        """``search: pruned``: the exact search (Dijkstra order, label-correcting), pruned by a
-        bound ``B`` on ``Pf + lower bound of Pb`` (and mirrored; pruned above ``B`` plus
+        """``search: pruned``: the exact search (Dijkstra order, label-correcting), pruned where
+        ``Pf`` plus a lower bound of ``Pb`` (and mirrored) exceeds ``B + m`` (``m``:
         ``PRUNE_MARGIN`` neutral costs, so that the cells upstream of a route cell near the bound,
-        whose lower bound can rise faster than their potential falls, keep theirs). ``B`` starts at the lower
-        bound's own estimate of ``mu`` plus ``BOUND_SLACK``; a search that meets with
-        ``mu <= B`` is exact (every cell of the exact optimal route has ``Pf + Pb = mu`` and was
-        not pruned); one that meets above ``B`` is run again at ``B = mu`` (potentials are never
-        below the exact ones, so the exact ``mu`` is within it); one that does not meet, at
-        ``BOUND_GROWTH`` x the least pruned sum. Returns (status, reruns)."""
+        whose lower bound can rise faster than their potential falls, keep theirs). ``B`` starts
+        at the lower bound's own estimate of ``mu`` plus ``BOUND_SLACK``. A search that meets
+        with ``mu <= B + m / 2`` is exact: every cell of the exact optimal route has
+        ``Pf + Pb = mu`` and was not pruned. One that meets above is run again at ``B = mu``
+        (potentials are never below the exact ones, so the exact ``mu`` is within it); one that
+        does not meet, at ``BOUND_GROWTH`` x the least pruned sum. Returns (status, reruns)."""
         p = self.params
         b = self._buf
         stride = grid.stride
@@ -405,7 +405,7 @@ class GppPlanner(Planner):
             status = self._bidirectional(grid, si, gi, ex.H_NONE, 0.0, ex.REOPEN_TOL, ex.NO_TABLE, cs, blk,
                                          bound + margin, lbw, tabs)
             mu = float(b.out[ex.D_MU])
-            if status != ex.NOT_FOUND and mu <= bound:
+            if status != ex.NOT_FOUND and mu <= bound + 0.5 * margin:
                 return status, retries
             if status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF:
                 return ex.NOT_FOUND, retries         # nothing pruned: the whole reachable region was searched
