@@ -619,3 +619,67 @@ def test_meeting_routes_are_one_per_side_of_an_obstacle():
     cost[:] = 50.0                                         # no wall: one route
     assert meeting_routes(cand, len(cand), pot_f, pot_b, 300.0, cost, stride, meet, routes) == 1
     assert meeting_routes(cand, 0, pot_f, pot_b, 300.0, cost, stride, meet, routes) == 1
+
+
+@pytest.mark.parametrize("heuristic", ["coarse", "euclidean"])
+def test_pruned_search_is_exact_on_the_routes_and_settles_fewer_cells(heuristic):
+    """gpp's default ``search: pruned``: the exact search pruned by a lower bound. Its mu is the
+    exact search's (``heuristic: none``), every cell it settles on a route within 0.1 % of that
+    (the sum of the full-map oracle's potentials from both ends) has the oracle's potential, and
+    its plan is the exact search's."""
+    cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
+    s, g = (5, 5), (60, 85)
+    planner = make_planner("gpp", heuristic=heuristic)
+    assert planner.params.search == "pruned"
+    plan = planner.plan(cm, centre(cm, *s), centre(cm, *g))
+    exact = make_planner("gpp", heuristic="none").plan(cm, centre(cm, *s), centre(cm, *g))
+    of, ob = fmm_oracle(hf, s), fmm_oracle(hf, g)
+    mu = exact.diagnostics["cost"]
+    assert plan.diagnostics["cost"] == pytest.approx(mu, rel=1e-9)
+    pots = planner.last_potentials()
+    route = of + ob <= 1.001 * mu
+    covered = np.zeros_like(route)
+    for key, oracle in (("forward", of), ("backward", ob)):
+        cells = route & pots[key + "_settled"]
+        covered |= cells
+        assert np.max(np.abs(pots[key][cells] - oracle[cells])) <= 1e-6
+    assert covered.sum() >= 0.9 * route.sum()
+    assert plan.path_length_m == pytest.approx(exact.path_length_m, rel=1e-9)
+
+
+def test_pruned_search_settles_a_band_in_open_space():
+    """Across an open room the pruned search settles a band round the straight route, counting
+    every rerun: under half of the exact search's two disks, and the same mu."""
+    occ = np.zeros((200, 240), np.int8)
+    occ[90:110, 100:110] = 100
+    cm = grid_costmap(occ, CostmapParams(robot_radius=0.1, inflation_radius=0.5, cost_scaling_factor=3.0), 0.05)
+    a, b = centre(cm, 100, 10), centre(cm, 100, 230)
+    settled = lambda p: p.diagnostics["expanded_forward"] + p.diagnostics["expanded_backward"]  # noqa: E731
+    exact = make_planner("gpp", heuristic="none").plan(cm, a, b)
+    for heuristic in ("coarse", "euclidean"):
+        plan = make_planner("gpp", heuristic=heuristic).plan(cm, a, b)
+        assert plan.diagnostics["cost"] == pytest.approx(exact.diagnostics["cost"], rel=1e-9)
+        assert settled(plan) < settled(exact) / 2, heuristic
+
+
+def test_pruned_search_reruns_when_its_bound_is_low(monkeypatch):
+    """A first bound below the route's cost prunes the route; the search runs again with a
+    larger bound (``bound_retries``) and still gives the exact search's mu."""
+    from gpp_sim.planner import planners
+
+    cm = inflated_test_map()
+    a, b = centre(cm, 5, 5), centre(cm, 60, 85)
+    want = make_planner("gpp", heuristic="none").plan(cm, a, b).diagnostics["cost"]
+    monkeypatch.setattr(planners, "BOUND_SLACK", -0.5)
+    plan = make_planner("gpp").plan(cm, a, b)
+    assert plan.diagnostics["bound_retries"] >= 1
+    assert plan.diagnostics["cost"] == pytest.approx(want, rel=1e-9)
+
+
+def test_search_parameter_errors():
+    with pytest.raises(ConfigError, match="search must be one of astar, pruned"):
+        PlannerParams(search="exhaustive")
+    with pytest.raises(ConfigError, match="manhattan"):
+        make_planner("gpp", heuristic="manhattan")
+    assert make_planner("gpp", heuristic="manhattan", search="astar").params.heuristic == "manhattan"

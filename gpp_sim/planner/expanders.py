@@ -195,6 +195,19 @@ def _htab(r, c, tab, cs, off, inv):
     return top + u * (bot - top)
 
 
+@njit(cache=True)
+def _htab_low(r, c, tab, cs, off, inv):
+    """The least of the four block-centre values of ``tab`` that ``_htab`` interpolates between
+    at cell (r, c): the pruned search's lower bound (an interpolation beside a wall mixes in the
+    block beyond it, which can exceed the cell's own potential)."""
+    i = int((r - off) * inv + 1.0)
+    j = int((c - off) * inv + 1.0)
+    q = i * cs + j
+    a = min(tab[q], tab[q + 1])
+    b = min(tab[q + cs], tab[q + cs + 1])
+    return a if a < b else b
+
+
 @njit(cache=True, error_model="numpy")
 def update(pl, pr, pd, pu, hf, quadratic):
     """The potential of a cell of cost ``hf`` from its four neighbours' (left, right, down, up):
@@ -231,7 +244,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ``two_sided``: track the meeting sum ``acc[0] = min(pot + other_pot)`` and
     its cell ``ctr[C_MEET]``; touched cells are those new to both sides.
     ``bound`` < inf prunes: a neighbour whose new potential plus a lower bound of its potential
-    from the other end (``lbtab`` interpolated as ``tab`` is when it has more than one value,
+    from the other end (``lbtab``'s least value round it, ``_htab_low``, when it has more than one value,
     else ``lbw`` x its straight distance to (``lr``, ``lc``)) exceeds ``bound`` gets neither
     potential nor entry; ``acc[1]`` keeps the least such sum.
     Returns OK or OVERFLOW (pool full).
@@ -309,7 +322,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 reexp += 1
             if prune and sn == 0:       # a queued / settled cell passed at a higher potential
                 if use_lbtab:
-                    lb = _htab(r, c, lbtab, cs, off, inv)
+                    lb = _htab_low(r, c, lbtab, cs, off, inv)
                 else:
                     dr = r - lr
                     dcl = c - lc
@@ -529,7 +542,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     ``H_NONE``).
 
     Pruning (``bound`` < inf; gpp's ``search: pruned``): a forward cell whose ``Pf`` plus a lower
-    bound of its ``Pb`` (``lbtabF`` interpolated when it has more than one value, else ``lbw`` x
+    bound of its ``Pb`` (``lbtabF``'s least value round it when it has more than one, else ``lbw`` x
     its straight distance to ``g``) exceeds ``bound`` is not entered, nor a backward one by
     ``lbtabB`` / its distance to ``s``; ``out[D_PRUNED]`` is the least sum pruned (inf: none).
     Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.

@@ -378,7 +378,9 @@ class GppPlanner(Planner):
         with ``mu <= B + m / 2`` is exact: every cell of the exact optimal route has
         ``Pf + Pb = mu`` and was not pruned. One that meets above is run again at ``B = mu``
         (potentials are never below the exact ones, so the exact ``mu`` is within it); one that
-        does not meet, at ``BOUND_GROWTH`` x the least pruned sum. Returns (status, reruns)."""
+        does not meet, at ``BOUND_GROWTH`` x the least pruned sum; one that does not meet and pruned
+        nothing searched the whole reachable region: no path. Returns (status, reruns); the
+        expansion counts in ``out`` are those of every run."""
         p = self.params
         b = self._buf
         stride = grid.stride
@@ -401,14 +403,17 @@ class GppPlanner(Planner):
         bound = (1.0 + BOUND_SLACK) * guess
         margin = PRUNE_MARGIN * p.neutral_cost
         retries = 0
+        spent = np.zeros(2)                     # the expansions of the runs before the last
         while True:
             status = self._bidirectional(grid, si, gi, ex.H_NONE, 0.0, ex.REOPEN_TOL, ex.NO_TABLE, cs, blk,
                                          bound + margin, lbw, tabs)
             mu = float(b.out[ex.D_MU])
-            if status != ex.NOT_FOUND and mu <= bound + 0.5 * margin:
+            if status != ex.NOT_FOUND and mu <= bound + 0.5 * margin or (
+                    status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF):
+                b.out[ex.D_EXPANDED_F] += spent[0]      # the diagnostics count every run
+                b.out[ex.D_EXPANDED_B] += spent[1]
                 return status, retries
-            if status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF:
-                return ex.NOT_FOUND, retries         # nothing pruned: the whole reachable region was searched
+            spent += b.out[ex.D_EXPANDED_F], b.out[ex.D_EXPANDED_B]
             bound = mu if status != ex.NOT_FOUND else BOUND_GROWTH * max(float(b.out[ex.D_PRUNED]) - margin, bound)
             retries += 1
 
