@@ -40,9 +40,11 @@ ROUTE_GAIN = 0.02
 #: other end per cell of straight distance, in neutral costs (the quadratic update gives 0.996
 #: along a diagonal)
 LOWER_BOUND_FACTOR = 0.98
-#: ``search: pruned``, ``heuristic: coarse``: the coarse estimate (``lower_bound``) times this is
-#: taken as the lower bound (the estimate itself can exceed the exact potential by ~2 %)
-COARSE_FACTOR = 0.95
+#: ``search: pruned``, ``heuristic: coarse``: the coarse estimates (``lower_bound``; the least of
+#: the four block values round a cell) times this are the lower bounds. The estimate is not a
+#: proven bound; 1.0 held gpp's quality bound on all 3,521 cluttered-map pairs of docs/planner.md
+#: and gave the exact path on the 60 bench_vs_ros pairs; 0.95 took 1.15-1.3 x the time there
+COARSE_FACTOR = 1.0
 #: ``search: pruned``: the first bound's slack over the estimate of mu, and its growth when a
 #: search does not meet
 BOUND_SLACK = 0.02
