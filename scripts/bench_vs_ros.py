@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import statistics
 import subprocess
 import sys
@@ -214,7 +215,8 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
             "t_cnavfn": tc["navfn"], "gpp_t": t["gpp"] / tc["navfn"], "navfn_t": t["navfn"] / tc["navfn"],
             "gp_t": t["global-planner"] / tc["gp-dijkstra"],
             "navfn_L": pn.path_length_m / cn.length_m, "gp_L": pg.path_length_m / cg.length_m,
-            "gpp_L": pp.path_length_m / cn.extra["long_limit_len"],
+            # C++ navfn's descent without the step limit can fail (length 0): no ratio for that pair
+            "gpp_L": pp.path_length_m / full if (full := float(cn.extra.get("long_limit_len", 0.0))) > 0 else math.nan,
             "navfn_agree": anchor.agreement_cells(pn.poses, cn.path, res),
             "gp_agree": anchor.agreement_cells(pg.poses, cg.path, res),
             "trunc": (c_trunc, bool(pn.diagnostics.get("truncated"))),
@@ -233,7 +235,7 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
     if not rows:
         print("no pair with plans on every side")
         return {"map": name, "set": set_name, "rows": rows, "median": {}}
-    med = {key: statistics.median(r[key] for r in rows) for key in
+    med = {key: _median(r[key] for r in rows) for key in
            ("t_cnavfn", "t_cgp", "gpp_t", "navfn_t", "gp_t", "navfn_L", "gp_L", "gpp_L", "navfn_agree", "gp_agree",
             "navfn_ns", "cnavfn_ns", "gp_ns", "cgp_ns", "gpp_ns")}
     vals = ("median", f"{med['t_cnavfn'] * 1e3:.1f}", f"{med['t_cgp'] * 1e3:.1f}", f"{med['gpp_t']:.3f}",
@@ -242,7 +244,7 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
             f"{med['navfn_ns']:.1f}", f"{med['cnavfn_ns']:.1f}", f"{med['gp_ns']:.1f}", f"{med['cgp_ns']:.1f}",
             f"{med['gpp_ns']:.1f}")
     print(" ".join(f"{v:>11s}" for v in vals))
-    worst = lambda key: max(r[key] for r in rows)  # noqa: E731
+    worst = lambda key: _max(r[key] for r in rows)  # noqa: E731
     dev = lambda key: max(abs(r[key] - 1.0) for r in rows)  # noqa: E731
     same_trunc = sum(r["trunc"][0] == r["trunc"][1] for r in rows)
     print(f"max: gpp/Cnavfn time {worst('gpp_t'):.3f}; gpp length / C++ full descent {worst('gpp_L'):.4f}; "
@@ -253,6 +255,21 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
     if args.baseline:
         print_baseline(name, args.baseline, pairs, proj_t, cpu_t, plans)
     return {"map": name, "set": set_name, "rows": rows, "median": med}
+
+
+def _finite(values) -> list[float]:
+    """The values that are not nan (a pair whose C++ full descent failed has no length ratio)."""
+    return [v for v in values if not math.isnan(v)]
+
+
+def _median(values) -> float:
+    v = _finite(values)
+    return statistics.median(v) if v else math.nan
+
+
+def _max(values) -> float:
+    v = _finite(values)
+    return max(v) if v else math.nan
 
 
 def spread(values) -> str:
@@ -273,7 +290,7 @@ def print_summary(results) -> None:
         t = [x["gpp_t"] for x in rows]
         k = max(range(len(rows)), key=lambda i: t[i])
         print(f"{r['map']:>9s} {r['set']:>6s}: time {spread(t)}, worst pair {rows[k]['pair']} ({t[k]:.3f}); "
-              f"length / C++ full descent max {max(x['gpp_L'] for x in rows):.4f}; "
+              f"length / C++ full descent max {_max(x['gpp_L'] for x in rows):.4f}; "
               f"C++ navfn median {r['median']['t_cnavfn'] * 1e3:.1f} ms")
 
 
