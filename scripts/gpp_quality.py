@@ -5,6 +5,8 @@
     python scripts/gpp_quality.py --seeds 100-399                  # 300 maps, 1,200 pairs
     python scripts/gpp_quality.py --seeds 100-399 --variant heuristic=coarse --variant heuristic_weight=0.7
     python scripts/gpp_quality.py heuristic_weight=0.7             # one variant as bare overrides
+    python scripts/gpp_quality.py --seeds 100-399 --variant default --variant search=astar,heuristic=euclidean
+                                   # gpp's default (the pruned exact search) and the A* default before issue 23
 
 Maps from gpp_sim.map.clutter, 4 reachable pairs each, map seed ``s`` drawn at the size of the
 set: seeds 100..118 are 12 x 120 x 160, 4 x 300 x 400, 2 x 600 x 600, 1 x 1000 x 1000 cells;
