@@ -21,7 +21,7 @@ from .nav.checkers import angle_diff
 from .nav.collision_monitor import CollisionMonitorParams
 from .map.costmap import CostmapParams
 from .errors import ConfigError
-from .map.footprint import footprint_fill_cells
+from .map.footprint import convex_fill_cells, footprint_from_radius
 from .nav.goal_checkers import DEFAULT_GOAL_CHECKER
 from .nav.layers import GLOBAL_COSTMAP, LOCAL_COSTMAP, GlobalCostmap, LayeredCostmapParams, LocalCostmap
 from .param_reader import read_dataclass
@@ -186,6 +186,14 @@ class _Odometry:
         return self.x, self.y, self.yaw
 
 
+def _costmap_footprint(params) -> np.ndarray:
+    """The footprint a Nav2 cost map with these parameters uses: ``footprint``, else
+    makeFootprintFromRadius(``robot_radius``)."""
+    if params.footprint is not None:
+        return np.asarray(params.footprint, dtype=np.float64)
+    return footprint_from_radius(params.robot_radius)
+
+
 class Costmaps:
     """The perception cost maps and their schedule: scans are buffered as they come (costmap_2d's
     ObservationBuffer: the newest one, or those within ``observation_persistence`` of it) and the
@@ -195,9 +203,13 @@ class Costmaps:
     def __init__(self, world: SimWorld, params: SimParams):
         static = world.planner_costmap      # Nav2's static layer: unknown cells as the map says
         self.footprint = world.footprint
+        local_costs = params.local_costmap_costs or static.params
+        # what each cost map's footprint clearing clears: its own footprint as Costmap2DROS makes it
+        # (``footprint``, else the 16-point circle of ``robot_radius``), not the drive's polygon
+        self.clearing = {"global": _costmap_footprint(static.params), "local": _costmap_footprint(local_costs)}
         self.global_cm = GlobalCostmap(world.planner_static_layer, static.frame, static.params,
                                        params.global_costmap, inflated=static.cost)
-        self.local = LocalCostmap(params.local_costmap_costs or static.params, params.local_costmap)
+        self.local = LocalCostmap(local_costs, params.local_costmap)
         self.persistence = max(params.global_costmap.obstacle_layer.observation_persistence,
                                params.local_costmap.obstacle_layer.observation_persistence)
         self.observations: list = []       # the buffer, oldest first
@@ -212,13 +224,14 @@ class Costmaps:
     def update(self, t: float, pose) -> bool:
         """Fold the buffer into the cost maps that are due; whether the global one changed."""
         changed = False
-        fp = lambda frame: footprint_fill_cells(frame, self.footprint, pose)
         if t >= self._next_local - 1e-9:
             self._next_local = t + 1.0 / self.local.update_params.update_frequency
-            self.local.update(self._buffer(self.local), pose, fp)
+            self.local.update(self._buffer(self.local), pose,
+                              lambda frame: convex_fill_cells(frame, self.clearing["local"], pose))
         if t >= self._next_global - 1e-9:
             self._next_global = t + 1.0 / self.global_cm.update_params.update_frequency
-            changed = self.global_cm.update(self._buffer(self.global_cm), fp(self.global_cm.frame))
+            changed = self.global_cm.update(self._buffer(self.global_cm),
+                                            convex_fill_cells(self.global_cm.frame, self.clearing["global"], pose))
         return changed
 
     def _buffer(self, costmap) -> list:

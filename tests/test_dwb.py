@@ -701,3 +701,82 @@ def test_nested_critic_blocks_read_as_dotted_keys():
                                                                               "forward_point_distance": 0.1}})
     assert flat == nested
     assert (nested.critic_params[0][2].scale, nested.critic_params[0][2].forward_point_distance) == (32.0, 0.1)
+
+
+def test_footprint_from_radius_is_costmap_2ds_sixteen_point_circle():
+    """makeFootprintFromRadius: 16 points at angles 2 pi i / 16 on the circle of the radius."""
+    from gpp_sim.map.footprint import footprint_from_radius
+
+    fp = footprint_from_radius(0.22)
+    assert fp.shape == (16, 2)
+    np.testing.assert_allclose(fp[0], [0.22, 0.0])
+    np.testing.assert_allclose(fp[4], [0.0, 0.22], atol=1e-15)
+    np.testing.assert_allclose(np.hypot(fp[:, 0], fp[:, 1]), 0.22)
+    np.testing.assert_allclose(np.diff(np.unwrap(np.arctan2(fp[:, 1], fp[:, 0]))), 2 * math.pi / 16)
+
+
+def test_convex_fill_cells_is_the_outline_and_the_columns_between():
+    """Costmap2D::convexFillCells, worked by hand: a square whose corners lie in cells (10, 10)
+    and (15, 15) fills the 6 x 6 block; a triangle fills each column from its lowest to its
+    highest outline cell (Bresenham from (2, 2) to (8, 5): y steps at x 3, 5, 7 with error
+    3 + 3k against 6); a vertex off the map clears nothing, as setConvexPolygonCost fails."""
+    from gpp_sim.map.footprint import convex_fill_cells
+
+    f = GridFrame(20, 20, 0.05, 0.0, 0.0)
+    sq = [(0.52, 0.52), (0.78, 0.52), (0.78, 0.78), (0.52, 0.78)]
+    r, c = convex_fill_cells(f, sq, (0.0, 0.0, 0.0))
+    assert set(zip(r.tolist(), c.tolist())) == {(y, x) for y in range(10, 16) for x in range(10, 16)}
+    tri = [(0.125, 0.125), (0.425, 0.275), (0.125, 0.275)]     # cells (2, 2), (8, 5), (2, 5)
+    r, c = convex_fill_cells(f, tri, (0.0, 0.0, 0.0))
+    low = {2: 2, 3: 3, 4: 3, 5: 4, 6: 4, 7: 5, 8: 5}             # the hypotenuse's Bresenham cells
+    want = {(y, x) for x, lo in low.items() for y in range(lo, 6)}
+    assert set(zip(r.tolist(), c.tolist())) == want
+    r, _ = convex_fill_cells(f, sq, (-0.6, 0.0, 0.0))
+    assert r.size == 0
+
+
+def test_footprint_clearing_clears_the_robot_radius_circle_as_nav2(tmp_path):
+    """Costmap2DROS builds the footprint from robot_radius when none is given, and the obstacle
+    layer clears that polygon under the robot (ObstacleLayer::updateCosts). With Humble's
+    robot_radius 0.22 a hit 0.18 m ahead (outside the Burger's polygon, inside the circle) is
+    cleared and the robot's own cell stays below INSCRIBED, so DWB keeps its rotations in place
+    (every trajectory starts there); a hit 0.35 m ahead is kept."""
+    import textwrap
+    from gpp_sim.nav.nav2_params import load_config
+    from gpp_sim.sim import Costmaps
+    from gpp_sim.world.lidar import LidarScan
+    from gpp_sim.map.costmap import Costmap, CostmapParams, inflate
+
+    path = tmp_path / "p.yaml"
+    path.write_text(textwrap.dedent("""
+        local_costmap:
+          local_costmap:
+            ros__parameters:
+              robot_radius: 0.22
+    """))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = load_config(path).sim
+    static = np.zeros((60, 60), np.uint8)
+    cm = Costmap(inflate(static, 0.05, CostmapParams()), GridFrame(60, 60, 0.05), CostmapParams())
+    burger = np.array([(-0.105, -0.105), (-0.105, 0.105), (0.041, 0.105), (0.041, -0.105)])
+    world = SimpleNamespace(costmap=cm, static_layer=static, planner_costmap=cm, planner_static_layer=static,
+                            drive=SimpleNamespace(footprint=burger), footprint=burger)
+    maps = Costmaps(world, sim)
+    pose = (1.5, 1.5, 0.0)
+    maps.add_scan(LidarScan(0.0, np.array([0.0, math.pi / 2]), np.array([0.18, 0.35]), np.array([1.5, 1.5, 0.18]),
+                            np.eye(3)))
+    maps.update(0.0, pose)
+    def marks_within(m, reach):
+        f = m.local.frame
+        rc = np.argwhere(m.local.obstacles.grid == LETHAL)
+        xy = np.column_stack([f.origin_x + (rc[:, 1] + 0.5) * 0.05, f.origin_y + (rc[:, 0] + 0.5) * 0.05])
+        return int(np.count_nonzero(np.hypot(xy[:, 0] - 1.5, xy[:, 1] - 1.5) < reach)), len(rc)
+
+    assert marks_within(maps, 0.3) == (0, 1)                   # the 0.18 m hit cleared, the 0.35 m one kept
+    assert maps.local.cost_at(1.5, 1.5) < INSCRIBED
+    # the project's default cost map (robot_radius 0.105, no footprint) clears its own circle only
+    maps = Costmaps(world, sim.__class__())
+    maps.add_scan(LidarScan(0.0, np.array([0.0]), np.array([0.18]), np.array([1.5, 1.5, 0.18]), np.eye(3)))
+    maps.update(0.0, pose)
+    assert marks_within(maps, 0.3) == (1, 1)

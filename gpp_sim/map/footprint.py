@@ -64,8 +64,8 @@ def _fill_cells(poly, ox, oy, res):
 
 
 def footprint_fill_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
-    """Cells whose centre lies inside the footprint at ``pose`` (what costmap_2d's footprint
-    clearing fills); cheap enough to run at every cost-map update."""
+    """Cells whose centre lies inside the footprint at ``pose`` (the cost maps' footprint
+    clearing takes :func:`convex_fill_cells`, which adds the cells the edges pass through)."""
     poly = footprint_at(polygon, pose)
     return _fill_cells(poly, float(frame.origin_x), float(frame.origin_y), float(frame.resolution))
 
@@ -99,3 +99,89 @@ def footprint_hits(frame: GridFrame, mask: np.ndarray, polygon, pose) -> tuple[l
     r, c = rows[on], cols[on]
     hit = mask[r, c]
     return list(zip(r[hit].tolist(), c[hit].tolist())), bool((~on).any())
+
+
+def footprint_from_radius(radius: float, points: int = 16) -> np.ndarray:
+    """costmap_2d's makeFootprintFromRadius: ``points`` (16) vertices on the circle of ``radius``,
+    the first on the +x axis, counter-clockwise (the footprint a cost map with ``robot_radius``
+    and no ``footprint`` clears and publishes)."""
+    a = np.arange(points) * (2.0 * math.pi / points)
+    return np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+
+
+@njit(cache=True)
+def _outline_and_fill(mx, my):
+    """Costmap2D::convexFillCells on map vertices (mx, my): the outline from Bresenham lines
+    (raytraceLine, both ends included) between consecutive vertices and back to the first,
+    then every cell of each column between the outline's lowest and highest cell there."""
+    n = mx.size
+    cap = 4 * n
+    for i in range(n):
+        j = (i + 1) % n
+        cap += abs(mx[j] - mx[i]) + abs(my[j] - my[i]) + 1
+    ox = np.empty(cap, np.int64)
+    oy = np.empty(cap, np.int64)
+    m = 0
+    for i in range(n):
+        j = (i + 1) % n
+        x, y = mx[i], my[i]
+        dx, dy = mx[j] - x, my[j] - y
+        adx, ady = abs(dx), abs(dy)
+        sx = 1 if dx > 0 else (-1 if dx < 0 else 0)
+        sy = 1 if dy > 0 else (-1 if dy < 0 else 0)
+        # raytraceLine: one cell per step along the dominant axis, the other axis moved when the
+        # error (starting at half the dominant span) reaches that span
+        if adx >= ady:
+            big, small, ax, ay, bx, by = adx, ady, sx, 0, 0, sy
+        else:
+            big, small, ax, ay, bx, by = ady, adx, 0, sy, sx, 0
+        err = big // 2
+        for _ in range(big):
+            ox[m], oy[m] = x, y
+            m += 1
+            x += ax
+            y += ay
+            err += small
+            if err >= big:
+                x += bx
+                y += by
+                err -= big
+        ox[m], oy[m] = x, y
+        m += 1
+    x0, x1 = ox[:m].min(), ox[:m].max()
+    lo = np.full(x1 - x0 + 1, np.iinfo(np.int64).max, np.int64)
+    hi = np.full(x1 - x0 + 1, np.iinfo(np.int64).min, np.int64)
+    for k in range(m):
+        c = ox[k] - x0
+        lo[c] = min(lo[c], oy[k])
+        hi[c] = max(hi[c], oy[k])
+    total = 0
+    for c in range(lo.size):
+        if hi[c] >= lo[c]:
+            total += hi[c] - lo[c] + 1
+    rows = np.empty(total, np.int64)
+    cols = np.empty(total, np.int64)
+    k = 0
+    for c in range(lo.size):
+        for r in range(lo[c], hi[c] + 1):
+            rows[k], cols[k] = r, x0 + c
+            k += 1
+    return rows, cols
+
+
+def convex_fill_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose) -> tuple[np.ndarray, np.ndarray]:
+    """The cells costmap_2d's ``setConvexPolygonCost`` sets (footprint clearing): the footprint at
+    ``pose`` rasterised as Costmap2D::convexFillCells does (its Bresenham outline and every cell
+    between in each column), so the cells its edges pass through are cleared too, not only those
+    whose centre lies inside. Nothing when a vertex is off the map (worldToMap fails: Nav2 then
+    clears nothing)."""
+    poly = footprint_at(polygon, pose)
+    res = float(frame.resolution)
+    fx = (poly[:, 0] - frame.origin_x) / res
+    fy = (poly[:, 1] - frame.origin_y) / res
+    if (fx < 0).any() or (fy < 0).any():
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    mx, my = fx.astype(np.int64), fy.astype(np.int64)
+    if (mx >= frame.width).any() or (my >= frame.height).any():
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return _outline_and_fill(mx, my)
