@@ -535,24 +535,29 @@ def test_nav2_file_selects_dwb(extmaps):
 
 
 def test_transform_plan_bounds():
+    """Humble's transformGlobalPlan: the robot is looked for among the poses before the first
+    one more than prune_distance of path from the start (Humble's prune_point; Iron's code
+    bounds it by forward_prune_distance instead), the part starts at the first of them nearer
+    than min(half window, prune_distance) and ends before the first after it farther than
+    min(half window, forward_prune_distance), Euclidean distances from the robot."""
     plan = np.column_stack([0.15 * np.arange(60), np.zeros(60), np.zeros(60)])     # x = 0.15 i
     frame = GridFrame(60, 60, 0.05, 0.0, 0.0)                                       # 3 m: half 1.5 m
-    # forward_prune_distance 2 m of path: the robot is looked for among poses 0..13 (14 is 2.1 m
-    # along); the first of them nearer than 1.5 m to (3, 0.5) is x = 1.65 (i 11); the first after
-    # it farther than 1.5 m is x = 4.5 (i 30)
+    # prune_distance 2 m of path: poses 0..13 are searched (14 is 2.1 m along); the first nearer
+    # than 1.5 m to (3, 0.5) is x = 1.65 (i 11, |x - 3| < 1.414); the first after it farther
+    # than 1.5 m is x = 4.5 (i 30)
     assert transform_plan(plan, (3.0, 0.5), frame, DWBParams()) == (11, 30)
     assert transform_plan(plan, (6.0, 0.0), frame, DWBParams()) == (14, 14)        # none near: empty
-    # prune_distance 1 m: none of poses 0..13 is within 1 m, so the part starts at 14 (x 2.1)
-    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(prune_distance=1.0)) == (14, 30)
-    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(prune_plan=False, prune_distance=1.0)) == (11, 30)
-    # forward_prune_distance 2.2 m: the search reaches i 14 (2.25 m along: i 15 is the first past it);
-    # the end threshold stays the window's 1.5 m
+    # prune_distance 1 m: poses 0..6 are searched (7 is 1.05 m along), none within 1 m (nor 1.5 m
+    # without prune_plan), so the part starts at 7, already farther than 1.5 m: empty
+    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(prune_distance=1.0)) == (7, 7)
+    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(prune_plan=False, prune_distance=1.0)) == (7, 7)
+    # forward_prune_distance moves only the end: 2.2 m is cut to the window's 1.5 m; 1.2 m ends the
+    # part at once, since i 11 is 1.44 m from the robot; without shorten_transformed_plan the
+    # window's 1.5 m holds
     assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(forward_prune_distance=2.2)) == (11, 30)
-    # ... and cuts there when smaller than the window: 1.2 m -> search poses 0..8 (x <= 1.2), none
-    # within 1.5 m of the robot; the part starts at 9 (x 1.35), which is already farther than 1.2 m
-    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(forward_prune_distance=1.2)) == (9, 9)
+    assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(forward_prune_distance=1.2)) == (11, 11)
     assert transform_plan(plan, (3.0, 0.5), frame, DWBParams(forward_prune_distance=1.2,
-                                                              shorten_transformed_plan=False)) == (9, 9)  # 1.72 m
+                                                              shorten_transformed_plan=False)) == (11, 30)
 
 
 def open_local(x0=0.0, y0=0.0, n=60):

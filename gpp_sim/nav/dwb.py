@@ -502,8 +502,8 @@ def transform_plan(plan: np.ndarray, pose, frame: GridFrame, params: DWBParams) 
     ``(begin, end)`` such that ``plan[begin:end]`` is the part handed to the critics and
     ``plan[:begin]`` what ``prune_plan`` removes.
 
-    The search for the robot stops at the first pose more than ``forward_prune_distance`` of
-    path from the plan's start; the part kept starts at the first pose nearer the robot than
+    The search for the robot stops at the first pose more than ``prune_distance`` of path from
+    the plan's start (Humble's code; Nav2 from Iron on bounds it by ``forward_prune_distance``); the part kept starts at the first pose nearer the robot than
     half the local cost map's larger side (or ``prune_distance`` with ``prune_plan``, whichever
     is smaller) and ends before the first pose after it farther than that half side (or
     ``forward_prune_distance`` with ``shorten_transformed_plan``), Euclidean distances from
@@ -514,7 +514,7 @@ def transform_plan(plan: np.ndarray, pose, frame: GridFrame, params: DWBParams) 
     start_thr = min(half, params.prune_distance) if params.prune_plan else half
     end_thr = min(half, params.forward_prune_distance) if params.shorten_transformed_plan else half
     b, e = _transform_bounds(np.ascontiguousarray(plan[:, 0]), np.ascontiguousarray(plan[:, 1]), float(pose[0]),
-                             float(pose[1]), params.forward_prune_distance, start_thr, end_thr)
+                             float(pose[1]), params.prune_distance, start_thr, end_thr)
     return int(b), int(e)
 
 
