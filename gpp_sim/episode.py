@@ -312,22 +312,31 @@ class Episode:
         actors are moved every step. Touches this episode's own model and data only."""
         import mujoco
 
+        if self.steps_in_one_call:
+            mujoco.mj_step(self.world.model, self.data, self.n_sub)
+            self.stepped_in_one_call()
+            return
         w, data, m = self.world, self.data, self.world.model
-        clear, actor_d = self._now[4], self._now[5]
         walkers, check, people = self.walkers, self.collision_check, self._people
-        if clear > self.guard and actor_d > self.actor_reach:
-            mujoco.mj_step(m, data, self.n_sub)
-            self.steps += self.n_sub
-            self._hit = check.check(data)
-        else:
-            for _ in range(self.n_sub):
-                if people:
-                    w.place_actors(data, walkers.positions_array(float(data.time)))
-                mujoco.mj_step(m, data)
-                self.steps += 1
-                self._hit = hit = check.check(data)
-                if hit is not None:
-                    break
+        for _ in range(self.n_sub):
+            if people:
+                w.place_actors(data, walkers.positions_array(float(data.time)))
+            mujoco.mj_step(m, data)
+            self.steps += 1
+            self._hit = hit = check.check(data)
+            if hit is not None:
+                break
+
+    @property
+    def steps_in_one_call(self) -> bool:
+        """Whether this period's physics is one ``mj_step(model, data, n_sub)`` call (nothing within
+        reach of the robot in the period), followed by :meth:`stepped_in_one_call`."""
+        return self._now[4] > self.guard and self._now[5] > self.actor_reach
+
+    def stepped_in_one_call(self) -> None:
+        """The bookkeeping after the period's one ``mj_step`` call: the step count and the contacts."""
+        self.steps += self.n_sub
+        self._hit = self.collision_check.check(self.data)
 
     def end_step(self) -> bool:
         """The end of the period: the people where they are now, a contact ends the episode

@@ -48,6 +48,14 @@ def main() -> None:
     ap.add_argument("--out", type=Path, help="append each run's JSON line here as it finishes")
     ap.add_argument("--resume", action="store_true", help="with --out: keep the runs already there, run the rest")
     args = ap.parse_args()
+    if args.controller:      # rpp | dwb | mppi, as on gpp-sim's command line, or a registry name
+        from gpp_sim.cli.common import check_controller_name
+        from gpp_sim.errors import ConfigError
+
+        try:
+            args.controller = check_controller_name(args.controller)
+        except ConfigError as exc:
+            ap.error(str(exc))
     if args.resume and (args.out is None or args.compare_full):
         ap.error("--resume needs --out FILE (and no --compare-full: it compares trajectories)")
     args.map = map_for_script(args.map)

@@ -58,6 +58,14 @@ def main() -> int:
     ap.add_argument("--params", help="a parameter file (Nav2 or flat): cost maps, checkers, controller")
     ap.add_argument("--controller", help="the controller to use instead of the file's (or the default)")
     args = ap.parse_args()
+    if args.controller:      # rpp | dwb | mppi, as on gpp-sim's command line, or a registry name
+        from gpp_sim.cli.common import check_controller_name
+        from gpp_sim.errors import ConfigError
+
+        try:
+            args.controller = check_controller_name(args.controller)
+        except ConfigError as exc:
+            ap.error(str(exc))
     if args.params and not Path(args.params).is_file():
         print(f"eval_perception: error: {args.params}: parameter file not found", file=sys.stderr)
         return 2

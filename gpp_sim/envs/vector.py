@@ -15,9 +15,11 @@ model and data only, so the results are the same with any number of threads (0: 
 from __future__ import annotations
 
 import os
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -33,6 +35,8 @@ class NavVectorEnv(VectorEnv):
     process may use, at least one; 0: step in the calling thread)."""
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    #: the interpreter's switch interval while a step runs with worker threads (s)
+    gil_handoff_s = 1e-4
 
     def __init__(self, num_envs: int = 1, *, physics_threads: int | None = None, **kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -74,6 +78,19 @@ class NavVectorEnv(VectorEnv):
         return self._obs, infos
 
     def step(self, actions):
+        if self._pool is None:
+            return self._step(actions)
+        # A worker whose mj_step returned waits for the GIL until this thread gives it up, at the
+        # latest after the switch interval (5 ms by default, longer than a whole period's Python
+        # here): a short interval while the batch steps hands it over promptly.
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(interval, self.gil_handoff_s))
+        try:
+            return self._step(actions)
+        finally:
+            sys.setswitchinterval(interval)
+
+    def _step(self, actions):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
@@ -93,7 +110,12 @@ class NavVectorEnv(VectorEnv):
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
         pool = self._pool
-        jobs = {i: pool.submit(envs[i].episode.physics) for i in stepping} if pool is not None else None
+        jobs = {}
+        if pool is not None:     # the workers run bare mj_step calls; all Python stays in this thread
+            for i in stepping:
+                ep = envs[i].episode
+                if ep.steps_in_one_call:
+                    jobs[i] = pool.submit(mujoco.mj_step, ep.world.model, ep.data, ep.n_sub)
         infos_of = [None] * n
         for i in range(n):       # resets run here while the physics runs on the workers
             if ended[i]:
@@ -105,10 +127,12 @@ class NavVectorEnv(VectorEnv):
                 ended[i] = False
                 continue
             if not done[i]:
-                if jobs is None:
+                job = jobs.get(i)
+                if job is None:
                     env.episode.physics()
                 else:
-                    jobs[i].result()
+                    job.result()
+                    env.episode.stepped_in_one_call()
                 done[i] = env.episode.end_step()
             _, rewards[i], terminated[i], truncated[i], infos_of[i] = env._end_step(done[i], self._obs, i)
             ended[i] = terminated[i] or truncated[i]
