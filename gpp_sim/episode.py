@@ -274,7 +274,7 @@ class Episode:
         return self.end_step()
 
     # The three phases of :meth:`step`, for batched stepping (the Gymnasium vector environment
-    # runs the physics of N episodes on worker threads while it does the rest in its own).
+    # runs each phase over its N episodes in turn).
     def begin_step(self, command: tuple[float, float] | None = None) -> bool:
         """The period's decision: the command (or the end of the episode, then True), the wheels,
         the observers, the people's move and the collision pool's refill."""
@@ -312,12 +312,14 @@ class Episode:
         actors are moved every step. Touches this episode's own model and data only."""
         import mujoco
 
-        if self.steps_in_one_call:
-            mujoco.mj_step(self.world.model, self.data, self.n_sub)
-            self.stepped_in_one_call()
-            return
         w, data, m = self.world, self.data, self.world.model
-        walkers, check, people = self.walkers, self.collision_check, self._people
+        check = self.collision_check
+        if self._now[4] > self.guard and self._now[5] > self.actor_reach:
+            mujoco.mj_step(m, data, self.n_sub)
+            self.steps += self.n_sub
+            self._hit = check.check(data)
+            return
+        walkers, people = self.walkers, self._people
         for _ in range(self.n_sub):
             if people:
                 w.place_actors(data, walkers.positions_array(float(data.time)))
@@ -326,17 +328,6 @@ class Episode:
             self._hit = hit = check.check(data)
             if hit is not None:
                 break
-
-    @property
-    def steps_in_one_call(self) -> bool:
-        """Whether this period's physics is one ``mj_step(model, data, n_sub)`` call (nothing within
-        reach of the robot in the period), followed by :meth:`stepped_in_one_call`."""
-        return self._now[4] > self.guard and self._now[5] > self.actor_reach
-
-    def stepped_in_one_call(self) -> None:
-        """The bookkeeping after the period's one ``mj_step`` call: the step count and the contacts."""
-        self.steps += self.n_sub
-        self._hit = self.collision_check.check(self.data)
 
     def end_step(self) -> bool:
         """The end of the period: the people where they are now, a contact ends the episode

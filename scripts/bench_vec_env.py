@@ -1,17 +1,15 @@
 """Batched episodes: wall time per episode-step of ``gpp_sim/Nav-v0`` against bare mj_step.
 
     python scripts/bench_vec_env.py [--scenario ID] [--sizes 1,4,16] [--steps 200] [--rounds 3]
-                                    [--perception on|off] [--threads auto,0]
+                                    [--perception on|off]
 
 For each N the vector environment (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``)
 steps random actions; its wall time per step divided by N is the cost of one episode-step
 (one control period of one robot, observations and checkers included). The baseline, timed in
 the same process right before, is bare ``mj_step`` of the same robot world for one control
 period (the robot spinning in place, the collision pool refilled each period as the loop does).
-Target (issue 25): N = 16 at <= 2x the baseline. ``--threads`` lists the vector environment's
-``physics_threads`` settings to time side by side (``auto``: its default, one fewer than the
-CPUs; ``0``: the physics in the calling thread too); CPU time per episode-step is printed beside
-the wall time, since worker threads trade CPU for wall time only where a core is free.
+Target (issue 25): N = 16 at <= 2x the baseline. CPU time per episode-step over the baseline's
+is printed beside the wall time (less moved by other load on a shared machine).
 """
 
 from __future__ import annotations
@@ -51,14 +49,11 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--perception", choices=("on", "off"), default="on")
-    ap.add_argument("--threads", default="auto", help="physics_threads settings, comma-separated (auto, 0, 1, ...)")
     args = ap.parse_args()
     params = {"perception": args.perception == "on"}
     sizes = [int(x) for x in args.sizes.split(",")]
-    threads = [None if t == "auto" else int(t) for t in args.threads.split(",")]
-    envs = {(n, t): gym.make_vec("gpp_sim/Nav-v0", num_envs=n, scenario=args.scenario, params=params,
-                                 vectorization_mode="vector_entry_point", physics_threads=t)
-            for n in sizes for t in threads}
+    envs = {n: gym.make_vec("gpp_sim/Nav-v0", num_envs=n, scenario=args.scenario, params=params,
+                            vectorization_mode="vector_entry_point") for n in sizes}
     first = next(iter(envs.values())).envs[0]
     world, start = first.setup.world, first.scenario.start
     n_sub = first.setup.episode().n_sub
@@ -66,7 +61,7 @@ def main() -> None:
     ratios = {k: [] for k in envs}
     cpu_ratios = {k: [] for k in envs}
     for _ in range(args.rounds):
-        for (n, t), v in envs.items():
+        for n, v in envs.items():
             c0 = time.process_time()
             base = bare_period(world, start, n_sub)
             base_cpu = (time.process_time() - c0) / 400
@@ -77,16 +72,16 @@ def main() -> None:
                 v.step(a)
             per = (time.perf_counter() - t0) / (args.steps * n)
             per_cpu = (time.process_time() - c0) / (args.steps * n)
-            ratios[n, t].append(per / base)
-            cpu_ratios[n, t].append(per_cpu / base_cpu)
-            print(f"  N={n:2d} threads {v.physics_threads}: {per * 1e6:7.1f} us per episode-step "
+            ratios[n].append(per / base)
+            cpu_ratios[n].append(per_cpu / base_cpu)
+            print(f"  N={n:2d}: {per * 1e6:7.1f} us per episode-step "
                   f"(CPU {per_cpu * 1e6:7.1f}), bare period {base * 1e6:6.1f} us (CPU {base_cpu * 1e6:6.1f}), "
                   f"ratio {per / base:5.2f} (CPU {per_cpu / base_cpu:5.2f})", flush=True)
     print(f"scenario {args.scenario}, perception {args.perception}, {n_sub} physics steps per period, "
           f"{args.steps} random steps per round, {args.rounds} rounds")
-    for (n, t), v in envs.items():
-        r, c = ratios[n, t], cpu_ratios[n, t]
-        print(f"N={n:2d} physics_threads {v.physics_threads}: episode-step / bare period median {statistics.median(r):.2f} "
+    for n in sizes:
+        r, c = ratios[n], cpu_ratios[n]
+        print(f"N={n:2d}: episode-step / bare period median {statistics.median(r):.2f} "
               f"(min {min(r):.2f}, max {max(r):.2f}); CPU time {statistics.median(c):.2f} "
               f"(min {min(c):.2f}, max {max(c):.2f})  target <= 2 at N = 16")
 

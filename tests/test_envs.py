@@ -148,14 +148,14 @@ def test_vector_env_batches_and_autoresets_next_step(base):
         v.step(np.array([[0, 0], [0, 0], [np.nan, 0]]))
 
 
-def test_threaded_batch_equals_the_episodes_stepped_one_by_one(base):
-    """The vector env's phases (decisions, physics on worker threads, sensing written into the
-    batch) give each episode exactly what a lone NavEnv gives, autoresets included."""
+def test_the_batch_equals_the_episodes_stepped_one_by_one(base):
+    """The vector env's phases (all decisions, all physics, all sensing written into the batch's
+    rows) give each episode exactly what a lone NavEnv gives, autoresets included."""
     from gpp_sim.envs.vector import NavVectorEnv
 
     keys = ("scan", "goal", "velocity", "plan")
     params = {"max_time": 1.0}
-    v = NavVectorEnv(3, physics_threads=2, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
+    v = NavVectorEnv(3, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
                      observations=keys)
     singles = [make(base, params=params, observations=keys) for _ in range(3)]
     obs, _ = v.reset(seed=20)

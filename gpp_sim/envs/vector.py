@@ -6,20 +6,19 @@ nor touch each other. Autoreset follows Gymnasium's default (next step): the ste
 episode ended resets it, ignores its action and returns its first observation with reward 0.
 
 A step runs in three phases over all N episodes: each episode's decision (action, wheels,
-collision pool), then the physics, then each episode's sensing and observation. The physics
-of the episodes runs on ``physics_threads`` worker threads (MuJoCo releases the GIL while it
-steps), so it overlaps the Python of the other phases; each episode's physics touches its own
-model and data only, so the results are the same with any number of threads (0: none).
+collision pool), the physics, then each episode's sensing and observation, written into the
+batch's arrays (nothing stacked per step). The episodes that ended are reset in between.
+
+Worker threads for the physics were tried and dropped: MuJoCo releases the GIL while it steps,
+but a worker needs it back after every ``mj_step`` call, and the calling thread, busy with the
+other episodes' Python, hands it over only at the interpreter's switch interval; on the 2-core
+machines this ran slower than stepping in the calling thread (``scripts/bench_vec_env.py``).
 """
 
 from __future__ import annotations
 
-import os
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -29,22 +28,13 @@ from .nav import NavEnv
 
 
 class NavVectorEnv(VectorEnv):
-    """N :class:`~gpp_sim.envs.nav.NavEnv` episodes stepped together (same keyword arguments).
-
-    ``physics_threads``: worker threads for the physics (None: one fewer than the CPUs this
-    process may use, at least one; 0: step in the calling thread)."""
+    """N :class:`~gpp_sim.envs.nav.NavEnv` episodes stepped together (same keyword arguments)."""
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
-    #: the interpreter's switch interval while a step runs with worker threads (s)
-    gil_handoff_s = 1e-4
 
-    def __init__(self, num_envs: int = 1, *, physics_threads: int | None = None, **kwargs: Any):
+    def __init__(self, num_envs: int = 1, **kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if physics_threads is None:
-            physics_threads = max(1, len(os.sched_getaffinity(0)) - 1) if num_envs > 1 else 0
-        if isinstance(physics_threads, bool) or not isinstance(physics_threads, int) or physics_threads < 0:
-            raise ValueError(f"physics_threads must be an integer >= 0, got {physics_threads!r}")
         kwargs.pop("vectorization_mode", None)
         first = NavEnv(**kwargs)
         kwargs.pop("world", None)
@@ -57,9 +47,6 @@ class NavVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._obs = create_empty_array(self.single_observation_space, n=num_envs, fn=np.zeros)
         self._ended = np.zeros(num_envs, dtype=bool)
-        self.physics_threads = physics_threads
-        self._pool = ThreadPoolExecutor(physics_threads, thread_name_prefix="gpp_sim-physics") \
-            if physics_threads else None
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         if seed is None or isinstance(seed, int):
@@ -78,19 +65,6 @@ class NavVectorEnv(VectorEnv):
         return self._obs, infos
 
     def step(self, actions):
-        if self._pool is None:
-            return self._step(actions)
-        # A worker whose mj_step returned waits for the GIL until this thread gives it up, at the
-        # latest after the switch interval (5 ms by default, longer than a whole period's Python
-        # here): a short interval while the batch steps hands it over promptly.
-        interval = sys.getswitchinterval()
-        sys.setswitchinterval(min(interval, self.gil_handoff_s))
-        try:
-            return self._step(actions)
-        finally:
-            sys.setswitchinterval(interval)
-
-    def _step(self, actions):
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 2):
             raise ValueError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
@@ -109,15 +83,10 @@ class NavVectorEnv(VectorEnv):
         acts = a.tolist()                  # checked above: finite, one (v, w) per episode
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
-        pool = self._pool
-        jobs = {}
-        if pool is not None:     # the workers run bare mj_step calls; all Python stays in this thread
-            for i in stepping:
-                ep = envs[i].episode
-                if ep.steps_in_one_call:
-                    jobs[i] = pool.submit(mujoco.mj_step, ep.world.model, ep.data, ep.n_sub)
         infos_of = [None] * n
-        for i in range(n):       # resets run here while the physics runs on the workers
+        for i in stepping:
+            envs[i].episode.physics()
+        for i in range(n):
             if ended[i]:
                 o, infos_of[i] = envs[i].reset()
                 for k, x in o.items():
@@ -127,12 +96,6 @@ class NavVectorEnv(VectorEnv):
                 ended[i] = False
                 continue
             if not done[i]:
-                job = jobs.get(i)
-                if job is None:
-                    env.episode.physics()
-                else:
-                    job.result()
-                    env.episode.stepped_in_one_call()
                 done[i] = env.episode.end_step()
             _, rewards[i], terminated[i], truncated[i], infos_of[i] = env._end_step(done[i], self._obs, i)
             ended[i] = terminated[i] or truncated[i]
@@ -159,8 +122,5 @@ class NavVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
         for env in self.envs:
             env.close()
