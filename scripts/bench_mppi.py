@@ -5,14 +5,14 @@
 The controller (batch_size 2000, time_steps 56, iteration_count 1, regenerate_noises true, main's
 eight critics; read from Nav2 main's bringup file when it is there) follows a plan down a 3 x 3 m
 local cost map with walls and a box in it, its rollouts integrated by the commands it gives.
-Each round times, alternately: one ``command`` call; one 50 ms control period of ``mj_step`` of
-the robot in a walled room (what the closed loop spends on physics per cycle in a small world);
-the noise draw of one cycle (2 x batch_size x time_steps float32 normals, scaled), which the
-controller leaves to a worker thread as Nav2 does, so that it is not in the ``command`` figure
-(it overlaps the rest of the loop's period when a core is free). Prints median, p10-p90 and
-ratios. On a machine shared with other work the wall-clock medians move with the load;
-"mppi cpu" is the calling thread's CPU time in the cycle (``time.thread_time``), which the load
-moves far less.
+Each round times, alternately: one ``command`` call, which includes the cycle's noise draw
+(2 x batch_size x time_steps float32 normals, the ziggurat of ``fill_normal``, on the calling
+thread); one 50 ms control period of ``mj_step`` of the robot in a walled room (what the closed
+loop spends on physics per cycle in a small world); the same noise draw alone ("noise draw",
+its share of the cycle) and numpy's ``Generator.standard_normal`` drawing as much ("numpy draw",
+the generator the controller used before). Prints median, p10-p90 and ratios. On a machine
+shared with other work the wall-clock medians move with the load; "mppi cpu" is the calling
+thread's CPU time in the cycle (``time.thread_time``), which the load moves far less.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.map.grid import GridFrame
 from gpp_sim.map.maps import OccupancyMap
-from gpp_sim.nav.mppi import MPPIController, MPPIParams
+from gpp_sim.nav.mppi import MPPIController, MPPIParams, fill_normal, rng_state
 
 BRINGUP = Path(__file__).resolve().parents[1] / "../shared/anchors/nav2/nav2_bringup/params/nav2_params.yaml"
 
@@ -89,36 +89,39 @@ def main() -> None:
     ctrl.reset(plan, cm)
     step = physics_period()
     rng = np.random.default_rng(0)
+    state = rng_state(1)
     bufs = (np.empty((p.batch_size, p.time_steps), np.float32), np.empty((p.batch_size, p.time_steps), np.float32))
 
-    def ref():      # what the noise worker draws per cycle
+    def draw():     # the cycle's noise, as the controller draws it
+        for b, std in zip(bufs, (p.vx_std, p.wz_std)):
+            fill_normal(state, b, np.float32(std))
+
+    def numpy_draw():
         for b, std in zip(bufs, (p.vx_std, p.wz_std)):
             rng.standard_normal(dtype=np.float32, out=b)
             b *= np.float32(std)
 
     def drive(n: int, record: bool):
         x, y, th, v, w = -1.2, 0.0, 0.0, 0.0, 0.0
-        ts = {"mppi": [], "mppi cpu": [], "physics": [], "noise draw": []}
+        names = ("mppi", "physics", "noise draw", "numpy draw")
+        ts = {k: [] for name in names for k in (name, name + " cpu")}
         for k in range(n):
             if x > 1.2:
                 x, y, th = -1.2, 0.0, 0.0
-            c0 = time.thread_time()
-            t0 = time.perf_counter()
+            marks = [(time.perf_counter(), time.thread_time())]
             v, w = ctrl.command((x, y, th), (v, w), 0.05 * k)
-            t1 = time.perf_counter()
-            c1 = time.thread_time()
+            marks.append((time.perf_counter(), time.thread_time()))
             step()
-            if ctrl.optimizer._pending is not None:   # the worker's draw, done while the loop goes on
-                ctrl.optimizer._pending.result()
-            t2 = time.perf_counter()
-            ref()
-            t3 = time.perf_counter()
+            marks.append((time.perf_counter(), time.thread_time()))
+            draw()
+            marks.append((time.perf_counter(), time.thread_time()))
+            numpy_draw()
+            marks.append((time.perf_counter(), time.thread_time()))
             x, y, th = x + v * math.cos(th) * 0.05, y + v * math.sin(th) * 0.05, th + w * 0.05
             if record:
-                ts["mppi"].append(t1 - t0)
-                ts["mppi cpu"].append(c1 - c0)
-                ts["physics"].append(t2 - t1)
-                ts["noise draw"].append(t3 - t2)
+                for name, a, b in zip(names, marks, marks[1:]):
+                    ts[name].append(b[0] - a[0])
+                    ts[name + " cpu"].append(b[1] - a[1])
         return ts
 
     drive(5, False)                                   # compile / warm up
@@ -131,11 +134,12 @@ def main() -> None:
     print(f"MPPI batch_size {p.batch_size}, time_steps {p.time_steps}, iteration_count {p.iteration_count}, "
           f"regenerate_noises {p.regenerate_noises}, critics {len(p.critics)}; {args.cycles} cycles")
     for k, xs in ts.items():
-        print(f"  {k:10s} {fmt(xs)}")
-    for k in ("physics", "noise draw"):
-        r = [a / b for a, b in zip(ts["mppi"], ts[k])]
-        print(f"  ratio mppi / {k:9s} median {statistics.median(r):.2f}  p10 {np.percentile(r, 10):.2f}  "
-              f"p90 {np.percentile(r, 90):.2f}")
+        print(f"  {k:15s} {fmt(xs)}")
+    for clock in ("", " cpu"):
+        for k in ("physics", "noise draw", "numpy draw"):
+            r = [a / b for a, b in zip(ts["mppi" + clock], ts[k + clock])]
+            print(f"  ratio mppi{clock} / {k}{clock}: median {statistics.median(r):.2f}  "
+                  f"p10 {np.percentile(r, 10):.2f}  p90 {np.percentile(r, 90):.2f}")
 
 
 if __name__ == "__main__":

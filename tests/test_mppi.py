@@ -22,7 +22,7 @@ from gpp_sim.map.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError
 from gpp_sim.map.grid import GridFrame
 from gpp_sim.nav.mppi import (MPPIController, MPPIFailure, MPPIOptimizer, MPPIParams, PathPruner, clamp_velocity_by_accel,
-                          integrate, savitzky_golay, trajectory_valid)
+                          fill_normal, integrate, rng_state, savitzky_golay, trajectory_valid)
 from gpp_sim.nav.mppi_critics import (ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams,
                                   GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams,
                                   PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams,
@@ -386,6 +386,48 @@ def test_noise_generator_nav2_cases_and_statistics(regenerate):
         assert vx2[0, 0] != vx1[0, 0] and wz2[0, 0] != wz1[0, 0] and vx2[0, 9] != vx1[0, 9]
     else:
         assert np.array_equal(vx2, vx1) and np.array_equal(wz2, wz1)
+
+
+def _normal_cdf(x: np.ndarray, std: float) -> np.ndarray:
+    return 0.5 * (1.0 + np.vectorize(math.erf)(np.asarray(x, np.float64) / (std * math.sqrt(2.0))))
+
+
+def test_noise_draws_follow_the_normal_law_in_the_body_and_the_tails():
+    # the oracle is the normal distribution itself: Kolmogorov-Smirnov distance to N(0, std)'s
+    # CDF (erf), and the share of draws beyond the ziggurat's base (r = 3.654, the tail branch)
+    # and beyond 4.5 std against 2 (1 - Phi), within 4 binomial standard deviations
+    std, n = 0.4, 400_000
+    x = np.empty(n, np.float32)
+    fill_normal(rng_state(11), x, np.float32(std))
+    xs = np.sort(x.astype(np.float64))
+    cdf = _normal_cdf(xs, std)
+    i = np.arange(1, n + 1)
+    ks = max(np.max(i / n - cdf), np.max(cdf - (i - 1) / n))
+    assert ks < 1.63 / math.sqrt(n)                  # the 1 % critical value
+    assert abs(x.mean()) < 4 * std / math.sqrt(n)
+    assert x.std() == pytest.approx(std, rel=4 * math.sqrt(0.5 / n))
+    for z in (1.0, 3.6541528853610088, 4.5):
+        p = 2.0 * (1.0 - _normal_cdf(np.array([z * std]), std)[0])
+        assert abs(np.mean(np.abs(x) > z * std) - p) < 4 * math.sqrt(p * (1 - p) / n) + 1.0 / n
+    # one layer of 256 leaves no gap: each of 16 equal-probability bins near the centre filled as expected
+    edges = np.linspace(-0.1, 0.1, 17) * std
+    counts = np.histogram(x, edges)[0]
+    expect = n * np.diff(_normal_cdf(edges, std))
+    assert np.all(np.abs(counts - expect) < 5 * np.sqrt(expect))
+
+
+def test_noise_draws_repeat_with_the_seed_and_advance_the_state():
+    a, b, c = (np.empty((50, 7), np.float32) for _ in range(3))
+    s1, s2 = rng_state(3), rng_state(3)
+    fill_normal(s1, a, np.float32(0.2))
+    fill_normal(s2, b, np.float32(0.2))
+    assert np.array_equal(a, b) and np.array_equal(s1, s2)
+    fill_normal(s1, c, np.float32(0.2))
+    assert not np.array_equal(a, c)
+    assert not np.array_equal(rng_state(3), rng_state(4))
+    odd = np.empty(7, np.float32)                   # an odd count uses half of the last 64 bits
+    fill_normal(rng_state(3), odd, np.float32(0.2))
+    assert np.array_equal(odd, a.reshape(-1)[:7])
 
 
 # ------------------------------------------------------------------------- optimizer_unit_tests.cpp

@@ -43,7 +43,7 @@ from .path_handler import first_after_integrated_distance
 from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, check_fields, footprint_cost, from_mapping_of, score_path_angle
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
-           "TrajectoryValidatorParams", "savitzky_golay", "clamp_velocity_by_accel"]
+           "TrajectoryValidatorParams", "savitzky_golay", "clamp_velocity_by_accel", "fill_normal", "rng_state"]
 
 #: main's bringup file (nav2_bringup/params/nav2_params.yaml, FollowPath.critics)
 MAIN_CRITICS = ("ConstraintCritic", "CostCritic", "GoalCritic", "GoalAngleCritic", "PathAlignCritic",
@@ -297,6 +297,128 @@ class PathPruner:
         return self.closest, first_after_integrated_distance(xy, self.closest, len(xy), self.prune_distance)
 
 
+# --------------------------------------------------------------------------- noise
+
+_M64 = (1 << 64) - 1
+
+
+def rng_state(seed: int) -> np.ndarray:
+    """The four 64-bit words of a xoshiro256++ generator seeded from ``seed`` by SplitMix64
+    (the seeding its authors recommend)."""
+    s, out = int(seed) & _M64, []
+    for _ in range(4):
+        s = (s + 0x9E3779B97F4A7C15) & _M64
+        z = s
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _M64
+        out.append(z ^ (z >> 31))
+    return np.array(out, np.uint64)
+
+
+def _ziggurat_tables(n: int = 256, r: float = 3.6541528853610088, v: float = 4.92867323399e-3):
+    """Layer edges x_0 > x_1 = r > ... > x_n = 0 of the normal density's ziggurat (Marsaglia and
+    Tsang's 256 layers of area ``v``; x_0 = v / f(r) is the base strip's width with its tail)
+    and the ratios x_(i+1) / x_i under which a point is inside without evaluating the density."""
+    x = np.zeros(n + 1)
+    x[0], x[1] = v / math.exp(-0.5 * r * r), r
+    for i in range(1, n - 1):
+        x[i + 1] = math.sqrt(-2.0 * math.log(v / x[i] + math.exp(-0.5 * x[i] * x[i])))
+    ratio = x[1:] / x[:-1]
+    x.setflags(write=False)
+    ratio.setflags(write=False)
+    return x, ratio
+
+
+_ZIG_X, _ZIG_RATIO = _ziggurat_tables()
+_ZIG_X32, _ZIG_RATIO32 = _ZIG_X.astype(np.float32), _ZIG_RATIO.astype(np.float32)
+_U = np.uint64
+_TO_UNIT = 1.0 / 9007199254740992.0       # 2^-53
+
+
+@njit(cache=True, inline="always")
+def _rotl(x, k):
+    return (x << _U(k)) | (x >> _U(64 - k))
+
+
+@njit(cache=True, inline="always")
+def _next_u64(s):
+    """xoshiro256++ (Blackman and Vigna): the next 64 random bits; ``s`` is the state, in place."""
+    s0, s1, s2, s3 = s[0], s[1], s[2], s[3]
+    out = _rotl(s0 + s3, 23) + s0
+    t = s1 << _U(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, 45)
+    s[0], s[1], s[2], s[3] = s0, s1, s2, s3
+    return out
+
+
+@njit(cache=True, inline="always")
+def _unit(z):
+    """A uniform double in (0, 1) from the top 53 bits of ``z``."""
+    return (np.float64(z >> _U(11)) + 0.5) * _TO_UNIT
+
+
+@njit(cache=True)
+def _slow_normal(s, i, u):
+    """The ziggurat's rare branches for layer ``i`` and abscissa ``u`` in (-1, 1) outside the
+    layer's rectangle: the tail beyond r (Marsaglia's method) or the wedge's density test (a
+    new layer and abscissa from fresh bits when it fails)."""
+    x, ratio = _ZIG_X, _ZIG_RATIO
+    r = x[1]
+    while True:
+        if abs(u) < ratio[i]:
+            return u * x[i]
+        if i == 0:
+            while True:
+                a = math.log(_unit(_next_u64(s))) / r
+                b = math.log(_unit(_next_u64(s)))
+                if -2.0 * b >= a * a:
+                    return a - r if u < 0.0 else r - a
+        val = u * x[i]
+        f0 = math.exp(-0.5 * (x[i] * x[i] - val * val))
+        f1 = math.exp(-0.5 * (x[i + 1] * x[i + 1] - val * val))
+        if f1 + _unit(_next_u64(s)) * (f0 - f1) < 1.0:
+            return val
+        z = _next_u64(s)
+        i = np.int64(z & _U(255))
+        u = 2.0 * _unit(z) - 1.0
+
+
+@njit(cache=True)
+def fill_normal(state, out, std):
+    """``out`` (float32, any shape) filled with N(0, ``std``) draws of the ziggurat method
+    (Marsaglia and Tsang's 256 layers, Doornik's layer bits apart from the abscissa's, exact
+    wedge and tail tests). Each 64 random bits of the xoshiro256++ generator ``state``
+    (advanced in place) give two draws, 8 bits of layer and 24 of signed abscissa each, as
+    float32 needs; the rare draws outside a layer's rectangle take fresh bits in float64."""
+    x32, ratio32 = _ZIG_X32, _ZIG_RATIO32
+    flat = out.reshape(-1)
+    n = flat.size
+    s = state.copy()
+    k = 0
+    scale = np.float32(1.0 / 8388608.0)          # 2^-23
+    one = np.float32(1.0)
+    mask = _U(0xFFFFFFFF)
+    while k < n:
+        z = _next_u64(s)
+        for half in range(2):
+            w = (z >> _U(32 * half)) & mask
+            i = np.int64(w & _U(255))
+            u = np.float32(w >> _U(8)) * scale - one
+            if abs(u) < ratio32[i]:
+                val = u * x32[i]
+            else:
+                val = np.float32(_slow_normal(s, i, np.float64(u)))
+            if k < n:
+                flat[k] = val * std
+                k += 1
+    state[:] = s
+
+
 # --------------------------------------------------------------------------- kernels
 
 @njit(cache=True)
@@ -477,14 +599,12 @@ class MPPIOptimizer:
         self.offsets = (_steps(p.model_delay_vx, p.model_dt), _steps(p.model_delay_wz, p.model_dt))
         self.validator_steps = min(int(np.float32(p.TrajectoryValidator.collision_lookahead_time) /
                                        np.float32(p.model_dt)), p.time_steps)
-        self.rng = np.random.default_rng(p.seed)
+        self.rng_state = rng_state(p.seed)
         self._fallbacks = 0
         self.speed = (0.0, 0.0)
         self.vx = None
         self.noise_vx = None
         self.rollout_sums = None
-        self._executor = None
-        self._pending = None
         self.reset()
 
     # -- state ------------------------------------------------------------------
@@ -509,41 +629,20 @@ class MPPIOptimizer:
         self._generate_noise()
 
     def _draw(self, bufs: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """N(0, vx_std) and N(0, wz_std) drawn into ``bufs`` (batch_size x time_steps each)."""
+        """N(0, vx_std) and N(0, wz_std) drawn into ``bufs`` (batch_size x time_steps each), in
+        that order, from the optimizer's own generator (:func:`fill_normal`)."""
         p = self.params
         for buf, std in zip(bufs, (p.vx_std, p.wz_std)):
-            self.rng.standard_normal(dtype=np.float32, out=buf)
-            buf *= np.float32(std)
+            fill_normal(self.rng_state, buf, np.float32(std))
         return bufs
 
     def _generate_noise(self) -> None:
-        """New noise now (a draw under way is finished first, keeping the draws in order)."""
+        """New noise now (NoiseGenerator::generateNoisedControls)."""
         p = self.params
         shape = (p.batch_size, p.time_steps)
-        if self._pending is not None:
-            self._pending.result()
-            self._pending = None
         if self.noise_vx is None or self.noise_vx.shape != shape:
             self.noise_vx, self.noise_wz = np.empty(shape, np.float32), np.empty(shape, np.float32)
-            self._spare = (np.empty(shape, np.float32), np.empty(shape, np.float32))
         self._draw((self.noise_vx, self.noise_wz))
-
-    def _next_noise(self) -> None:
-        """The next iteration's noise, drawn meanwhile by a worker thread into the spare buffers,
-        as Nav2's noise thread does (numpy releases the GIL while it fills them; one generator,
-        draws in order, so seeded runs repeat exactly)."""
-        if self._executor is None:
-            from concurrent.futures import ThreadPoolExecutor
-            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mppi-noise")
-        self._pending = self._executor.submit(self._draw, self._spare)
-
-    def _take_noise(self) -> None:
-        """Swap in the noise the worker drew (waiting for it if it is not done)."""
-        if self._pending is not None:
-            drawn = self._pending.result()
-            self._pending = None
-            self._spare = (self.noise_vx, self.noise_wz)
-            self.noise_vx, self.noise_wz = drawn
 
     def fallback(self, fail: bool) -> bool:
         """Nav2's Optimizer::fallback: on failure reset and retry, up to ``retry_attempt_limit`` times."""
@@ -585,7 +684,6 @@ class MPPIOptimizer:
         """Noised controls, their velocity rollout and the integrated poses (and, without input
         delays, the critics' velocity sums: ``rollout_sums``)."""
         self.inter_iteration_constraints()
-        self._take_noise()
         f32 = np.float32
         p = self.params
         self.rollout_sums = None
@@ -602,8 +700,8 @@ class MPPIOptimizer:
                             f32(self.az_max), self.cvx, self.cwz, self.vx, self.wz, f32(pose[2]), self.traj_yaw,
                             self._work[0], f32(self.vx_max), f32(self.vx_min), f32(abs(dead[0])), f32(abs(dead[2])),
                             self._sums)
-        if p.regenerate_noises:
-            self._next_noise()
+        if p.regenerate_noises:     # the next iteration's noise (the controls hold this one's)
+            self._generate_noise()
         if p.clamp_raw_controls or any(self.offsets):
             for vel, off, hist in ((self.vx, self.offsets[0], self.cmd_history[0]),
                                    (self.wz, self.offsets[1], self.cmd_history[1])):
@@ -799,6 +897,12 @@ class MPPIController:
         self._poses = poses
         self._seg = np.hypot(np.diff(poses[:, 0]), np.diff(poses[:, 1]))
         self._clear_outputs()
+
+    def on_goal_exit(self) -> None:
+        """Nav2's MPPIController::reset, which the controller server calls whenever a FollowPath
+        goal ends (onGoalExit: failure, cancel or success): the optimizer starts over (its control
+        sequence, history and last command zeroed, new noise); the path and goal are kept."""
+        self.optimizer.reset()
 
     def notify_goal_reached(self) -> None:
         """The goal checker says the goal is reached: every later command is (0, 0)."""

@@ -184,6 +184,13 @@ class ControllerServer:
     def set_path(self, poses, costmap) -> None:
         self.controller.reset(poses, costmap)
 
+    def goal_exit(self) -> None:
+        """ControllerServer::onGoalExit: a FollowPath goal ends (failed or cancelled); the
+        controller's own reset (nav2_core::Controller::reset), where it has one."""
+        exit_hook = getattr(self.controller, "on_goal_exit", None)
+        if exit_hook is not None:
+            exit_hook()
+
     def compute(self, t: float, pose, meas, dist_to_goal: float):
         """(command, error code, message); code NONE while following. No valid control (the
         controller has no legal command: DWB's NoValidControl, MPPI's failure, or RPP's collision
@@ -284,8 +291,12 @@ class FollowPath(bt.ActionNode):
             self.set(bb, "error_msg", msg)
             nav.message = msg
             nav.on_event(bb["clock"], "controller_failed", f"FollowPath failed (code {code}): {msg}")
+            nav.controller_server.goal_exit()
             return bt.FAILURE
         return bt.RUNNING
+
+    def on_halt(self):
+        self.nav.controller_server.goal_exit()
 
 
 class ClearEntireCostmap(bt.ActionNode):
