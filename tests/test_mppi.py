@@ -807,3 +807,35 @@ def test_burger_clamp_warns_for_speeds_and_for_a_std_beyond_the_clamped_range():
     assert out["vx_std"] == 0.3 and out["wz_std"] == 0.4                 # kept as given
     assert [k for k, _ in said] == ["vx_max", "vx_min", "wz_max", "vx_std"]
     assert "0.3" in said[-1][1] and "0.22" in said[-1][1]
+
+
+def test_a_followpath_goal_that_ends_resets_the_optimizer_as_nav2s_controller_server():
+    # ControllerServer::onGoalExit calls MPPIController::reset -> Optimizer::reset on every FollowPath
+    # exit (failure, cancel): the control sequence, its history and the last command start from zero
+    from types import SimpleNamespace
+
+    from gpp_sim.nav import bt
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, FollowPath, NavigatorParams
+
+    cm, plan = _corridor()
+    c = MPPIController(MPPIParams(batch_size=200, regenerate_noises=True, seed=1))
+    c.reset(plan, cm)
+    server = ControllerServer(c, ProgressChecker((0.5, 1.0), radius=0.5, allowance=10.0), NavigatorParams())
+    nav = SimpleNamespace(controller_server=server, costmap=cm, message="", on_event=lambda *a: None)
+    node = FollowPath(nav, path="{path}")
+    bb = {"path": plan, "clock": 0.0, "pose": (0.5, 1.0, 0.0), "meas": (0.0, 0.0), "dist_to_goal": 3.0}
+    for k in range(5):
+        bb["clock"] = 0.05 * k
+        assert node.tick(bb) is bt.RUNNING
+    o = c.optimizer
+    assert o.seq_vx.any() and o.history.any() and o.last_cmd != (0.0, 0.0)
+    node.halt()                                           # cancelled by the tree
+    assert not o.seq_vx.any() and not o.seq_wz.any() and not o.history.any() and o.last_cmd == (0.0, 0.0)
+    for k in range(5, 10):                                # running again, then failing (no progress)
+        bb["clock"] = 0.05 * k
+        node.tick(bb)
+    assert o.seq_vx.any()
+    bb["clock"] = 20.0
+    assert node.tick(bb) is bt.FAILURE
+    assert not o.seq_vx.any() and o.last_cmd == (0.0, 0.0)
