@@ -839,3 +839,23 @@ def test_a_followpath_goal_that_ends_resets_the_optimizer_as_nav2s_controller_se
     bb["clock"] = 20.0
     assert node.tick(bb) is bt.FAILURE
     assert not o.seq_vx.any() and o.last_cmd == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("clamp", [False, True])
+def test_control_cost_is_gammas_term_of_the_noised_controls(clamp):
+    # Optimizer::updateControlSequence: costs += gamma / std^2 * sum_t (cvx - vx) * vx (and wz),
+    # whether the rollout summed it (the fused kernel) or the update does (clamp_raw_controls)
+    o = _opt(batch_size=300, time_steps=30, gamma=0.015, vx_std=0.2, wz_std=0.4, regenerate_noises=True,
+             clamp_raw_controls=clamp)
+    rng = np.random.default_rng(5)
+    o.seq_vx[:] = rng.uniform(-0.2, 0.2, 30).astype(np.float32)
+    o.seq_wz[:] = rng.uniform(-1.0, 1.0, 30).astype(np.float32)
+    o.speed = (float(o.seq_vx[0]), float(o.seq_wz[0]))
+    o.generate_noised_trajectories((0.0, 0.0, 0.0))
+    seq_vx, seq_wz = o.seq_vx.astype(np.float64), o.seq_wz.astype(np.float64)
+    cvx, cwz = o.cvx.astype(np.float64), o.cwz.astype(np.float64)
+    expect = (0.015 / 0.2 ** 2 * ((cvx - seq_vx) * seq_vx).sum(axis=1)
+              + 0.015 / 0.4 ** 2 * ((cwz - seq_wz) * seq_wz).sum(axis=1))
+    o.costs[:] = 0.0
+    o.update_control_sequence()
+    assert np.allclose(o.costs, expect, rtol=1e-4, atol=1e-5)

@@ -40,7 +40,7 @@ from ..map.costmap import INSCRIBED, LETHAL
 from ..errors import ConfigError, InvalidPoseError
 from ..kernels import njit
 from .path_handler import first_after_integrated_distance
-from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, check_fields, footprint_cost, from_mapping_of, score_path_angle
+from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, cells_cost, check_fields, footprint_cost, from_mapping_of, score_path_angle
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
            "TrajectoryValidatorParams", "savitzky_golay", "clamp_velocity_by_accel", "fill_normal", "rng_state"]
@@ -450,7 +450,8 @@ def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_m
     """In one pass over the batch: the noised controls (noise + sequence), their DiffDrive rollout
     (:func:`_predict`), the yaws it integrates to (:func:`_accumulate_yaw`) and, per trajectory,
     the velocity sums the critics read (``CriticData.velocity_sums``: excess beyond [vmin, vmax],
-    reverse speed, |wz|, shortfall below the deadband (dvx, dwz))."""
+    reverse speed, |wz|, shortfall below the deadband (dvx, dwz)) and the control cost's sums
+    of (noised - sequence) * sequence for vx and wz (rows 4 and 5 of ``sums``)."""
     b, t = vx.shape
     dmax, dmin, dw = dt * ax_max, dt * ax_min, dt * az_max
     zero = np.float32(0.0)
@@ -458,11 +459,14 @@ def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_m
         p, pw = v0, w0
         vx[r, 0], wz[r, 0] = p, pw
         yaw = yaw0
-        o = bk = sp = de = zero
+        o = bk = sp = de = gv = gw = zero
         for i in range(t):
-            c = noise_vx[r, i] + seq_vx[i]
-            cw = noise_wz[r, i] + seq_wz[i]
+            sv, sw = seq_vx[i], seq_wz[i]
+            c = noise_vx[r, i] + sv
+            cw = noise_wz[r, i] + sw
             cvx[r, i], cwz[r, i] = c, cw
+            gv += (c - sv) * sv
+            gw += (cw - sw) * sw
             prev_yaw[r, i] = yaw
             yaw += pw * dt
             out_yaw[r, i] = yaw
@@ -480,6 +484,7 @@ def _noised_rollout(noise_vx, noise_wz, seq_vx, seq_wz, v0, w0, dt, ax_max, ax_m
                 vx[r, i + 1] = p
                 wz[r, i + 1] = pw
         sums[0, r], sums[1, r], sums[2, r], sums[3, r] = o, bk, sp, de
+        sums[4, r], sums[5, r] = gv, gw
 
 
 @njit(cache=True)
@@ -605,6 +610,7 @@ class MPPIOptimizer:
         self.vx = None
         self.noise_vx = None
         self.rollout_sums = None
+        self._control_dots = None
         self.reset()
 
     # -- state ------------------------------------------------------------------
@@ -618,7 +624,7 @@ class MPPIOptimizer:
             self.vx, self.wz, self.cvx, self.cwz = z(), z(), z(), z()
             self.traj_x, self.traj_y, self.traj_yaw = z(), z(), z()
             self._work = (z(), z(), z())
-            self._sums = np.zeros((4, b), np.float32)
+            self._sums = np.zeros((6, b), np.float32)
             self.costs = np.zeros(b, np.float32)
         for a in (self.vx, self.wz, self.cvx, self.cwz, self.traj_x, self.traj_y, self.traj_yaw, self.costs):
             a.fill(0.0)
@@ -687,6 +693,7 @@ class MPPIOptimizer:
         f32 = np.float32
         p = self.params
         self.rollout_sums = None
+        self._control_dots = None
         if p.clamp_raw_controls:
             np.add(self.noise_vx, self.seq_vx, out=self.cvx)
             np.add(self.noise_wz, self.seq_wz, out=self.cwz)
@@ -700,6 +707,7 @@ class MPPIOptimizer:
                             f32(self.az_max), self.cvx, self.cwz, self.vx, self.wz, f32(pose[2]), self.traj_yaw,
                             self._work[0], f32(self.vx_max), f32(self.vx_min), f32(abs(dead[0])), f32(abs(dead[2])),
                             self._sums)
+            self._control_dots = self._sums[4:]
         if p.regenerate_noises:     # the next iteration's noise (the controls hold this one's)
             self._generate_noise()
         if p.clamp_raw_controls or any(self.offsets):
@@ -709,7 +717,7 @@ class MPPIOptimizer:
             _integrate(self.vx, self.wz, float(pose[0]), float(pose[1]), float(pose[2]), self.model_dt,
                        self.traj_x, self.traj_y, self.traj_yaw, self._work)
             return
-        self.rollout_sums = tuple(self._sums)
+        self.rollout_sums = tuple(self._sums[:4])
         prev, c, s = self._work
         np.cos(prev, out=c)
         np.sin(prev, out=s)
@@ -731,8 +739,12 @@ class MPPIOptimizer:
         p = self.params
         f32 = np.float32
         g_wz = f32(p.gamma / (f32(p.wz_std) * f32(p.wz_std))) if p.wz_std > 0.0 else f32(0.0)
-        _add_control_costs(self.costs, self.cvx, self.cwz, self.seq_vx, self.seq_wz,
-                           f32(p.gamma / (f32(p.vx_std) * f32(p.vx_std))), g_wz)
+        g_vx = f32(p.gamma / (f32(p.vx_std) * f32(p.vx_std)))
+        if self._control_dots is not None:     # summed by the rollout from the same controls
+            self.costs += g_vx * self._control_dots[0] + g_wz * self._control_dots[1]
+            self._control_dots = None
+        else:
+            _add_control_costs(self.costs, self.cvx, self.cwz, self.seq_vx, self.seq_wz, g_vx, g_wz)
         w = np.exp(np.float32(-1.0 / p.temperature) * (self.costs - self.costs.min()))
         w /= w.sum()
         self.weights = w
@@ -978,11 +990,8 @@ def trajectory_valid(traj: np.ndarray, steps: int, cost: np.ndarray, frame, foot
     if consider_footprint:
         origin = (frame.origin_x, frame.origin_y)
         return not any(footprint_cost(cost, origin, frame.resolution, footprint, q) == LETHAL for q in pts)
-    fx = (pts[:, 0] - frame.origin_x) / frame.resolution
-    fy = (pts[:, 1] - frame.origin_y) / frame.resolution
-    h, w = cost.shape
-    on = (pts[:, 0] >= frame.origin_x) & (pts[:, 1] >= frame.origin_y) & (fx < w) & (fy < h)
-    c = cost[fy[on].astype(np.int64), fx[on].astype(np.int64)]
+    c = cells_cost(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), cost, float(frame.origin_x),
+                   float(frame.origin_y), float(frame.resolution))
     return not bool(np.any((c == INSCRIBED) | (c == LETHAL)))
 
 

@@ -445,22 +445,33 @@ def furthest_reached_path_point(data: CriticData) -> int:
     return data.furthest_reached
 
 
+@njit(cache=True)
+def cells_cost(xs, ys, cost, ox, oy, res):
+    """Costmap2D::worldToMap + getCost for each point (x, y) in double: the cell's cost, or -1
+    off the map (left of / below the origin or past the last cell)."""
+    h, w = cost.shape
+    out = np.full(xs.size, -1, np.int64)
+    for i in range(xs.size):
+        x, y = np.float64(xs[i]), np.float64(ys[i])
+        if x < ox or y < oy:
+            continue
+        mx, my = int((x - ox) / res), int((y - oy) / res)
+        if mx < w and my < h:
+            out[i] = cost[my, mx]
+    return out
+
+
 def path_points_valid(data: CriticData) -> np.ndarray:
     """Nav2's findPathCosts: for each path point but the last, whether it is on the cost map and
     neither LETHAL nor INSCRIBED (unknown is valid when the cost map tracks unknown space)."""
     if data.path_pts_valid is None:
         n = max(data.path_x.size - 1, 0)
-        valid = np.zeros(n, bool)
-        if data.cost is not None and n:
-            h, w = data.cost.shape
-            fx = (data.path_x[:n].astype(np.float64) - data.origin[0]) / data.resolution
-            fy = (data.path_y[:n].astype(np.float64) - data.origin[1]) / data.resolution
-            on = (fx >= 0) & (fy >= 0) & (fx < w) & (fy < h)
-            c = np.full(n, LETHAL, np.uint8)
-            c[on] = data.cost[fy[on].astype(np.int64), fx[on].astype(np.int64)]
-            valid = (c < INSCRIBED) | ((c == NO_INFORMATION) & data.track_unknown)
-            valid &= on
-        data.path_pts_valid = valid
+        if data.cost is None or not n:
+            data.path_pts_valid = np.zeros(n, bool)
+        else:
+            c = cells_cost(data.path_x[:n], data.path_y[:n], data.cost, data.origin[0], data.origin[1],
+                           data.resolution)
+            data.path_pts_valid = (c >= 0) & ((c < INSCRIBED) | ((c == NO_INFORMATION) & data.track_unknown))
     return data.path_pts_valid
 
 
