@@ -22,7 +22,7 @@ from gpp_sim.map.costmap import INSCRIBED, LETHAL, Costmap, CostmapParams
 from gpp_sim.errors import ConfigError
 from gpp_sim.map.grid import GridFrame
 from gpp_sim.nav.mppi import (MPPIController, MPPIFailure, MPPIOptimizer, MPPIParams, PathPruner, clamp_velocity_by_accel,
-                          integrate, savitzky_golay, trajectory_valid)
+                          fill_normal, integrate, rng_state, savitzky_golay, trajectory_valid)
 from gpp_sim.nav.mppi_critics import (ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams,
                                   GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams,
                                   PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams,
@@ -386,6 +386,48 @@ def test_noise_generator_nav2_cases_and_statistics(regenerate):
         assert vx2[0, 0] != vx1[0, 0] and wz2[0, 0] != wz1[0, 0] and vx2[0, 9] != vx1[0, 9]
     else:
         assert np.array_equal(vx2, vx1) and np.array_equal(wz2, wz1)
+
+
+def _normal_cdf(x: np.ndarray, std: float) -> np.ndarray:
+    return 0.5 * (1.0 + np.vectorize(math.erf)(np.asarray(x, np.float64) / (std * math.sqrt(2.0))))
+
+
+def test_noise_draws_follow_the_normal_law_in_the_body_and_the_tails():
+    # the oracle is the normal distribution itself: Kolmogorov-Smirnov distance to N(0, std)'s
+    # CDF (erf), and the share of draws beyond the ziggurat's base (r = 3.654, the tail branch)
+    # and beyond 4.5 std against 2 (1 - Phi), within 4 binomial standard deviations
+    std, n = 0.4, 400_000
+    x = np.empty(n, np.float32)
+    fill_normal(rng_state(11), x, np.float32(std))
+    xs = np.sort(x.astype(np.float64))
+    cdf = _normal_cdf(xs, std)
+    i = np.arange(1, n + 1)
+    ks = max(np.max(i / n - cdf), np.max(cdf - (i - 1) / n))
+    assert ks < 1.63 / math.sqrt(n)                  # the 1 % critical value
+    assert abs(x.mean()) < 4 * std / math.sqrt(n)
+    assert x.std() == pytest.approx(std, rel=4 * math.sqrt(0.5 / n))
+    for z in (1.0, 3.6541528853610088, 4.5):
+        p = 2.0 * (1.0 - _normal_cdf(np.array([z * std]), std)[0])
+        assert abs(np.mean(np.abs(x) > z * std) - p) < 4 * math.sqrt(p * (1 - p) / n) + 1.0 / n
+    # one layer of 256 leaves no gap: each of 16 equal-probability bins near the centre filled as expected
+    edges = np.linspace(-0.1, 0.1, 17) * std
+    counts = np.histogram(x, edges)[0]
+    expect = n * np.diff(_normal_cdf(edges, std))
+    assert np.all(np.abs(counts - expect) < 5 * np.sqrt(expect))
+
+
+def test_noise_draws_repeat_with_the_seed_and_advance_the_state():
+    a, b, c = (np.empty((50, 7), np.float32) for _ in range(3))
+    s1, s2 = rng_state(3), rng_state(3)
+    fill_normal(s1, a, np.float32(0.2))
+    fill_normal(s2, b, np.float32(0.2))
+    assert np.array_equal(a, b) and np.array_equal(s1, s2)
+    fill_normal(s1, c, np.float32(0.2))
+    assert not np.array_equal(a, c)
+    assert not np.array_equal(rng_state(3), rng_state(4))
+    odd = np.empty(7, np.float32)                   # an odd count uses half of the last 64 bits
+    fill_normal(rng_state(3), odd, np.float32(0.2))
+    assert np.array_equal(odd, a.reshape(-1)[:7])
 
 
 # ------------------------------------------------------------------------- optimizer_unit_tests.cpp
@@ -765,3 +807,55 @@ def test_burger_clamp_warns_for_speeds_and_for_a_std_beyond_the_clamped_range():
     assert out["vx_std"] == 0.3 and out["wz_std"] == 0.4                 # kept as given
     assert [k for k, _ in said] == ["vx_max", "vx_min", "wz_max", "vx_std"]
     assert "0.3" in said[-1][1] and "0.22" in said[-1][1]
+
+
+def test_a_followpath_goal_that_ends_resets_the_optimizer_as_nav2s_controller_server():
+    # ControllerServer::onGoalExit calls MPPIController::reset -> Optimizer::reset on every FollowPath
+    # exit (failure, cancel): the control sequence, its history and the last command start from zero
+    from types import SimpleNamespace
+
+    from gpp_sim.nav import bt
+    from gpp_sim.nav.checkers import ProgressChecker
+    from gpp_sim.nav.navigator import ControllerServer, FollowPath, NavigatorParams
+
+    cm, plan = _corridor()
+    c = MPPIController(MPPIParams(batch_size=200, regenerate_noises=True, seed=1))
+    c.reset(plan, cm)
+    server = ControllerServer(c, ProgressChecker((0.5, 1.0), radius=0.5, allowance=10.0), NavigatorParams())
+    nav = SimpleNamespace(controller_server=server, costmap=cm, message="", on_event=lambda *a: None)
+    node = FollowPath(nav, path="{path}")
+    bb = {"path": plan, "clock": 0.0, "pose": (0.5, 1.0, 0.0), "meas": (0.0, 0.0), "dist_to_goal": 3.0}
+    for k in range(5):
+        bb["clock"] = 0.05 * k
+        assert node.tick(bb) is bt.RUNNING
+    o = c.optimizer
+    assert o.seq_vx.any() and o.history.any() and o.last_cmd != (0.0, 0.0)
+    node.halt()                                           # cancelled by the tree
+    assert not o.seq_vx.any() and not o.seq_wz.any() and not o.history.any() and o.last_cmd == (0.0, 0.0)
+    for k in range(5, 10):                                # running again, then failing (no progress)
+        bb["clock"] = 0.05 * k
+        node.tick(bb)
+    assert o.seq_vx.any()
+    bb["clock"] = 20.0
+    assert node.tick(bb) is bt.FAILURE
+    assert not o.seq_vx.any() and o.last_cmd == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("clamp", [False, True])
+def test_control_cost_is_gammas_term_of_the_noised_controls(clamp):
+    # Optimizer::updateControlSequence: costs += gamma / std^2 * sum_t (cvx - vx) * vx (and wz),
+    # whether the rollout summed it (the fused kernel) or the update does (clamp_raw_controls)
+    o = _opt(batch_size=300, time_steps=30, gamma=0.015, vx_std=0.2, wz_std=0.4, regenerate_noises=True,
+             clamp_raw_controls=clamp)
+    rng = np.random.default_rng(5)
+    o.seq_vx[:] = rng.uniform(-0.2, 0.2, 30).astype(np.float32)
+    o.seq_wz[:] = rng.uniform(-1.0, 1.0, 30).astype(np.float32)
+    o.speed = (float(o.seq_vx[0]), float(o.seq_wz[0]))
+    o.generate_noised_trajectories((0.0, 0.0, 0.0))
+    seq_vx, seq_wz = o.seq_vx.astype(np.float64), o.seq_wz.astype(np.float64)
+    cvx, cwz = o.cvx.astype(np.float64), o.cwz.astype(np.float64)
+    expect = (0.015 / 0.2 ** 2 * ((cvx - seq_vx) * seq_vx).sum(axis=1)
+              + 0.015 / 0.4 ** 2 * ((cwz - seq_wz) * seq_wz).sum(axis=1))
+    o.costs[:] = 0.0
+    o.update_control_sequence()
+    assert np.allclose(o.costs, expect, rtol=1e-4, atol=1e-5)
