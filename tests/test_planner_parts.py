@@ -683,3 +683,30 @@ def test_search_parameter_errors():
     with pytest.raises(ConfigError, match="manhattan"):
         make_planner("gpp", heuristic="manhattan")
     assert make_planner("gpp", heuristic="manhattan", search="astar").params.heuristic == "manhattan"
+
+
+def test_pruned_search_without_coarse_tables_keeps_the_exact_path(monkeypatch):
+    """When the coarse grid does not join the start's block to the goal's (as a robot cell cleared
+    amid marks can pool; a perception run of Humble's file crashed here), the pruned search takes
+    the straight-line bound and still plans the exact search's route, and a coarse field missing on
+    either side gives no table at all (no arithmetic on None)."""
+    from gpp_sim.planner.lower_bound import CoarseBound
+
+    cm = inflated_test_map()
+    a, b = centre(cm, 5, 5), centre(cm, 60, 85)
+    exact = make_planner("gpp", heuristic="none").plan(cm, a, b)
+    calls = []
+    real = CoarseBound.field
+
+    def one_sided(self, fine_index, other_index):
+        calls.append(fine_index)
+        return real(self, fine_index, other_index) if len(calls) % 2 else None   # the second field is missing
+
+    pruned, astar = make_planner("gpp"), make_planner("gpp", search="astar", heuristic="coarse")
+    monkeypatch.setattr(CoarseBound, "field", one_sided)
+    plan = pruned.plan(cm, a, b)
+    assert len(calls) == 2                                   # the pruned search asked once for both fields
+    assert plan.diagnostics["cost"] == pytest.approx(exact.diagnostics["cost"], rel=1e-9)
+    assert plan.path_length_m == pytest.approx(exact.path_length_m, rel=1e-9)
+    with pytest.raises(NoPathError):                         # the A* option's table: None, its no-path rule
+        astar.plan(cm, a, b)

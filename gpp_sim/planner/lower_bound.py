@@ -255,6 +255,8 @@ class CoarseBound:
         if to_goal is None:
             return None
         to_start = self.field(start_index, goal_index)
+        if to_start is None:
+            return None
         slack = 0.5 * self.block * self.neutral       # a cell to its block's centre, at the cheapest cost
         np.subtract(to_goal, slack, out=to_goal)
         np.maximum(to_goal, 0.0, out=to_goal)
@@ -275,6 +277,8 @@ class CoarseBound:
         if to_goal is None:
             return None
         to_start = self.field(start_index, goal_index)
+        if to_start is None:
+            return None
         slack = 0.5 * self.block * self.neutral
         out = []
         for t in (to_goal, to_start):

@@ -312,7 +312,7 @@ class GppPlanner(Planner):
         si, gi = grid.index(*s), grid.index(*g)
         hmode = ex.HEURISTIC_CODES[p.heuristic]
         tab, cs, blk, weight = ex.NO_TABLE, 0, 1, p.heuristic_weight * p.neutral_cost
-        if hmode == ex.H_COARSE:
+        if hmode == ex.H_COARSE and p.search != "pruned":    # the pruned search makes its own tables
             bound = self._extra.get("coarse")
             if bound is None:
                 bound = self._extra["coarse"] = CoarseBound(grid, p.neutral_cost)
@@ -397,12 +397,13 @@ class GppPlanner(Planner):
             cb = self._extra.get("coarse")
             if cb is None:
                 cb = self._extra["coarse"] = CoarseBound(grid, p.neutral_cost)
-            tabs = cb.lower_bounds(gi, si, COARSE_FACTOR)
-            if tabs is None:
-                return ex.NOT_FOUND, 0
-            cs, blk = cb.cs, cb.block
-            guess = max(cb.at(tabs[0], si), cb.at(tabs[1], gi)) / COARSE_FACTOR
-        else:
+            coarse = cb.lower_bounds(gi, si, COARSE_FACTOR)
+            if coarse is not None:
+                tabs, cs, blk = coarse, cb.cs, cb.block
+                guess = max(cb.at(tabs[0], si), cb.at(tabs[1], gi)) / COARSE_FACTOR
+        if cs == 0:     # no coarse tables, or the coarse grid does not join the two blocks (a start or
+            # goal block that pools impassable, e.g. the robot's cleared cell amid marks): the
+            # straight-line bound, and the search itself says whether a path exists
             guess = lbw * math.hypot(sr - gr, sc - gc)
         bound = (1.0 + BOUND_SLACK) * guess
         margin = PRUNE_MARGIN * p.neutral_cost
