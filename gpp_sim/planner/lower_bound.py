@@ -246,11 +246,10 @@ class CoarseBound:
         r, c = divmod(int(fine_index), self.stride)
         return (r // self.block + 1) * self.cs + c // self.block + 1
 
-    def table(self, goal_index: int, start_index: int) -> np.ndarray | None:
-        """The bidirectional search's table: at each block centre, half the difference of the
-        estimates to the goal and to the start (``bidirectional_search``'s ``p(v)``, ``H_COARSE``);
-        None when the coarse grid does not join the start's block to the goal's (then no fine
-        path does either)."""
+    def _estimates(self, goal_index: int, start_index: int):
+        """The coarse estimates to the goal and to the start at the block centres, less a cell's
+        way to its block centre (never below 0), as new arrays; None when the coarse grid does not
+        join the two blocks (a field missing from either side)."""
         to_goal = self.field(goal_index, start_index)
         if to_goal is None:
             return None
@@ -258,10 +257,20 @@ class CoarseBound:
         if to_start is None:
             return None
         slack = 0.5 * self.block * self.neutral       # a cell to its block's centre, at the cheapest cost
-        np.subtract(to_goal, slack, out=to_goal)
-        np.maximum(to_goal, 0.0, out=to_goal)
-        np.subtract(to_start, slack, out=to_start)
-        np.maximum(to_start, 0.0, out=to_start)
+        for t in (to_goal, to_start):
+            np.subtract(t, slack, out=t)
+            np.maximum(t, 0.0, out=t)
+        return to_goal, to_start
+
+    def table(self, goal_index: int, start_index: int) -> np.ndarray | None:
+        """The bidirectional search's table: at each block centre, half the difference of the
+        estimates to the goal and to the start (``bidirectional_search``'s ``p(v)``, ``H_COARSE``);
+        None when the coarse grid does not join the start's block to the goal's (then no fine
+        path does either)."""
+        est = self._estimates(goal_index, start_index)
+        if est is None:
+            return None
+        to_goal, to_start = est
         with np.errstate(invalid="ignore"):
             np.subtract(to_goal, to_start, out=to_goal)
         to_goal *= 0.5
@@ -270,24 +279,15 @@ class CoarseBound:
         return to_goal
 
     def lower_bounds(self, goal_index: int, start_index: int, factor: float):
-        """The pruned search's tables: ``factor`` x the estimates to the goal and to the start at
-        the block centres (less a cell's way to its block centre, never below 0); None when the
-        coarse grid does not join the two blocks."""
-        to_goal = self.field(goal_index, start_index)
-        if to_goal is None:
+        """The pruned search's tables: ``factor`` x :meth:`_estimates` (to the goal, to the start);
+        None when the coarse grid does not join the two blocks."""
+        est = self._estimates(goal_index, start_index)
+        if est is None:
             return None
-        to_start = self.field(start_index, goal_index)
-        if to_start is None:
-            return None
-        slack = 0.5 * self.block * self.neutral
-        out = []
-        for t in (to_goal, to_start):
-            np.subtract(t, slack, out=t)
-            np.maximum(t, 0.0, out=t)
+        for t in est:
             t *= factor
             np.nan_to_num(t, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-            out.append(t)
-        return out[0], out[1]
+        return est
 
     def at(self, tab: np.ndarray, fine_index: int) -> float:
         """``tab`` interpolated at padded fine cell ``fine_index`` as the kernels do
