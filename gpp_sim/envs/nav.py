@@ -314,8 +314,8 @@ class NavEnv(gym.Env):
                 dst[:h, :w] = cost[:h, :w]
             elif k == "plan":
                 poses = ep.navigator.poses
-                d = np.hypot(poses[:, 0] - x, poses[:, 1] - y)
-                idx = np.minimum(int(np.argmin(d)) + self.plan_stride * np.arange(self.plan_poses), len(poses) - 1)
+                near = closest_point(poses, 0, len(poses), x, y)
+                idx = np.minimum(near + self.plan_stride * np.arange(self.plan_poses), len(poses) - 1)
                 p = poses[idx]
                 dx, dy = p[:, 0] - x, p[:, 1] - y
                 yaw_err = (p[:, 2] - yaw + math.pi) % (2 * math.pi) - math.pi

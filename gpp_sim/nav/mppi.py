@@ -39,7 +39,7 @@ import numpy as np
 from ..map.costmap import INSCRIBED, LETHAL
 from ..errors import ConfigError, InvalidPoseError
 from ..kernels import njit
-from .path_handler import first_after_integrated_distance
+from .path_handler import closest_point, first_after_integrated_distance
 from .mppi_critics import CRITICS, ConstraintCriticParams, CostCriticParams, CriticData, GoalAngleCriticParams, GoalCriticParams, ObstaclesCriticParams, PathAlignCriticParams, PathAngleCriticParams, PathFollowCriticParams, PreferForwardCriticParams, TwirlingCriticParams, VelocityDeadbandCriticParams, cells_cost, check_fields, footprint_cost, from_mapping_of, score_path_angle
 
 __all__ = ["MPPIController", "MPPIFailure", "MPPIOptimizer", "MPPIParams", "PathPruner",
@@ -292,8 +292,7 @@ class PathPruner:
         """(closest, end) indices of the local plan for the robot at (x, y)."""
         xy = self.poses[:, :2]
         upper = first_after_integrated_distance(xy, self.closest, len(xy), self.max_search)
-        window = xy[self.closest:upper]
-        self.closest += int(np.argmin(np.hypot(window[:, 0] - x, window[:, 1] - y)))
+        self.closest = closest_point(xy, self.closest, upper, x, y)
         return self.closest, first_after_integrated_distance(xy, self.closest, len(xy), self.prune_distance)
 
 
