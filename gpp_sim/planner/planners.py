@@ -393,6 +393,10 @@ class GppPlanner(Planner):
         lbw = LOWER_BOUND_FACTOR * p.neutral_cost
         tabs = (ex.NO_TABLE, ex.NO_TABLE)
         cs, blk = 0, 1
+        # the straight-line bound, unless coarse tables give a better one; also when the coarse grid
+        # does not join the two blocks (a start or goal block that pools impassable, e.g. the robot's
+        # cleared cell amid marks): then the search itself says whether a path exists
+        guess = lbw * math.hypot(sr - gr, sc - gc)
         if hmode == ex.H_COARSE:
             cb = self._extra.get("coarse")
             if cb is None:
@@ -401,10 +405,6 @@ class GppPlanner(Planner):
             if coarse is not None:
                 tabs, cs, blk = coarse, cb.cs, cb.block
                 guess = max(cb.at(tabs[0], si), cb.at(tabs[1], gi)) / COARSE_FACTOR
-        if cs == 0:     # no coarse tables, or the coarse grid does not join the two blocks (a start or
-            # goal block that pools impassable, e.g. the robot's cleared cell amid marks): the
-            # straight-line bound, and the search itself says whether a path exists
-            guess = lbw * math.hypot(sr - gr, sc - gc)
         bound = (1.0 + BOUND_SLACK) * guess
         margin = PRUNE_MARGIN * p.neutral_cost
         retries = 0
