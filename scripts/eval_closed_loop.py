@@ -27,6 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from gpp_sim.cli.common import controller_arg
 from gpp_sim.experiments.scenarios import random_pairs
 from gpp_sim.sim import SimParams, SimWorld, run
 from gpp_sim.resources import aws_hospital_map, map_for_script
@@ -44,18 +45,11 @@ def main() -> None:
                     help="off: the ground-truth loop (the planner sees the static map only)")
     ap.add_argument("--compare-full", action="store_true", help="also run each scenario in the full-wall world")
     ap.add_argument("--params", help="a parameter file (Nav2 or flat): cost maps, checkers, controller")
-    ap.add_argument("--controller", help="the controller to use instead of the file's (or the default)")
+    ap.add_argument("--controller", type=controller_arg,
+                    help="the controller to use instead of the file's (or the default): rpp, dwb or mppi")
     ap.add_argument("--out", type=Path, help="append each run's JSON line here as it finishes")
     ap.add_argument("--resume", action="store_true", help="with --out: keep the runs already there, run the rest")
     args = ap.parse_args()
-    if args.controller:      # rpp | dwb | mppi, as on gpp-sim's command line, or a registry name
-        from gpp_sim.cli.common import check_controller_name
-        from gpp_sim.errors import ConfigError
-
-        try:
-            args.controller = check_controller_name(args.controller)
-        except ConfigError as exc:
-            ap.error(str(exc))
     if args.resume and (args.out is None or args.compare_full):
         ap.error("--resume needs --out FILE (and no --compare-full: it compares trajectories)")
     args.map = map_for_script(args.map)

@@ -35,6 +35,7 @@ import numpy as np
 
 from gpp_sim.errors import GppSimError
 from gpp_sim.world.pedestrians import BEHAVIORS
+from gpp_sim.cli.common import controller_arg
 from gpp_sim.experiments.real_maps import Job, map_pairs, run_suite, scene_on_route
 from gpp_sim.resources import aws_hospital_map
 from gpp_sim.sim import SimWorld
@@ -56,16 +57,9 @@ def main() -> int:
     ap.add_argument("--behavior", choices=BEHAVIORS, default="waypoints",
                     help="how the people move: walk their waypoints (default), or react (social_force, orca)")
     ap.add_argument("--params", help="a parameter file (Nav2 or flat): cost maps, checkers, controller")
-    ap.add_argument("--controller", help="the controller to use instead of the file's (or the default)")
+    ap.add_argument("--controller", type=controller_arg,
+                    help="the controller to use instead of the file's (or the default): rpp, dwb or mppi")
     args = ap.parse_args()
-    if args.controller:      # rpp | dwb | mppi, as on gpp-sim's command line, or a registry name
-        from gpp_sim.cli.common import check_controller_name
-        from gpp_sim.errors import ConfigError
-
-        try:
-            args.controller = check_controller_name(args.controller)
-        except ConfigError as exc:
-            ap.error(str(exc))
     if args.params and not Path(args.params).is_file():
         print(f"eval_perception: error: {args.params}: parameter file not found", file=sys.stderr)
         return 2

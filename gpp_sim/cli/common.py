@@ -53,16 +53,28 @@ def check_planner_name(name: str, option: str = "--planner") -> str:
 CONTROLLER_ALIASES = {"rpp": "regulated_pure_pursuit", "dwb": "dwb", "mppi": "mppi"}
 
 
-def check_controller_name(name: str, option: str = "--controller") -> str:
-    """The registry name of a controller given as rpp | dwb | mppi (or its registry name)."""
+def check_controller_name(name: str, option: str | None = "--controller") -> str:
+    """The registry name of a controller given as rpp | dwb | mppi (or its registry name); the
+    error names ``option`` and the value (None: the reason alone, for argparse to prefix)."""
     from ..nav.control import CONTROLLERS
     from ..nav.param_tree import did_you_mean
 
     full = CONTROLLER_ALIASES.get(name, name)
     if full not in CONTROLLERS:
         exc = did_you_mean("controller", name, sorted(CONTROLLER_ALIASES))
-        raise ConfigError(f"{option} {name}: {exc}")
+        raise ConfigError(f"{option} {name}: {exc}" if option else str(exc))
     return full
+
+
+def controller_arg(name: str) -> str:
+    """:func:`check_controller_name` as an argparse ``type`` (the scripts' ``--controller``):
+    a bad name is argparse's one-line usage error, exit 2."""
+    import argparse
+
+    try:
+        return check_controller_name(name, option=None)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def say(text: str, *, json_to_stdout: bool) -> None:
