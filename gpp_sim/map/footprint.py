@@ -177,13 +177,29 @@ def convex_fill_cells(frame: GridFrame, polygon: Sequence[Sequence[float]], pose
     between in each column), so the cells its edges pass through are cleared too, not only those
     whose centre lies inside. Nothing when a vertex is off the map (worldToMap fails: Nav2 then
     clears nothing)."""
-    poly = footprint_at(polygon, pose)
-    res = float(frame.resolution)
-    fx = (poly[:, 0] - frame.origin_x) / res
-    fy = (poly[:, 1] - frame.origin_y) / res
-    if (fx < 0).any() or (fy < 0).any():
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    mx, my = fx.astype(np.int64), fy.astype(np.int64)
-    if (mx >= frame.width).any() or (my >= frame.height).any():
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    poly = polygon if type(polygon) is np.ndarray and polygon.dtype == np.float64 else \
+        np.asarray(polygon, dtype=np.float64)
+    yaw = float(pose[2])
+    return _convex_fill(poly, float(pose[0]), float(pose[1]), math.cos(yaw), math.sin(yaw),
+                        float(frame.origin_x), float(frame.origin_y), float(frame.resolution),
+                        int(frame.width), int(frame.height))
+
+
+@njit(cache=True)
+def _convex_fill(p, x, y, c, s, ox, oy, res, w, h):
+    """:func:`convex_fill_cells` on the base-frame polygon ``p`` at (x, y, cos, sin): its
+    vertices on the map (worldToMap), then :func:`_outline_and_fill`; nothing off the map."""
+    placed = _placed(p, x, y, c, s)
+    n = placed.shape[0]
+    mx = np.empty(n, np.int64)
+    my = np.empty(n, np.int64)
+    for i in range(n):
+        fx = (placed[i, 0] - ox) / res
+        fy = (placed[i, 1] - oy) / res
+        if fx < 0 or fy < 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        mx[i], my[i] = int(fx), int(fy)
+    for i in range(n):
+        if mx[i] >= w or my[i] >= h:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
     return _outline_and_fill(mx, my)

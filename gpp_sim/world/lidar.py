@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
+from ..kernels import njit
 from .raycast import RayCaster
 from .robot import BASE_BODY, LIDAR_SITE
 
@@ -132,10 +133,17 @@ class Lidar:
             caster = self._casters[id(m)] = RayCaster(m, self._groups, self._exclude)
         caster.cast(d, origin, self._vec, self._local, p.angle_increment, p.cutoff,
                     self._geomid, self._dist)
-        ranges = self._dist.copy()
-        hit = self._geomid >= 0
-        if p.noise_std > 0.0:
-            ranges += self._rng.normal(0.0, p.noise_std, p.samples)
-        valid = hit & (ranges >= p.range_min) & (ranges <= p.range_max)
-        ranges[~valid] = np.inf
+        ranges = np.empty(p.samples)
+        noisy = p.noise_std > 0.0
+        _readings(self._dist, self._geomid, self._rng.normal(0.0, p.noise_std, p.samples) if noisy else self._dist,
+                  noisy, p.range_min, p.range_max, ranges)
         return LidarScan(float(data.time), self._angles, ranges, origin, rot)
+
+
+@njit(cache=True)
+def _readings(dist, geomid, noise, noisy, range_min, range_max, out):
+    """The scan's readings into ``out``: each ray's distance (plus its ``noise`` when ``noisy``),
+    ``inf`` without a hit or outside [range_min, range_max]."""
+    for k in range(dist.shape[0]):
+        r = dist[k] + noise[k] if noisy else dist[k]
+        out[k] = r if geomid[k] >= 0 and range_min <= r <= range_max else np.inf

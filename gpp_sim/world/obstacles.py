@@ -333,7 +333,11 @@ class ActorDriver:
 
     def positions_array(self, t: float) -> np.ndarray:
         """``positions(t)`` as an (actors, 2) array."""
-        return np.array(self.positions(t), dtype=np.float64).reshape(len(self.actors), 2)
+        out = np.empty((len(self.actors), 2))
+        walked, rate, dt = self.walked, self.rate, t - self.t0
+        for i in range(len(self.actors)):
+            out[i] = self._at(i, walked[i] + rate[i] * dt)
+        return out
 
     def velocities(self) -> list[tuple[float, float]]:
         """Each actor's velocity (m/s, map frame) at the start of the current period."""

@@ -495,6 +495,8 @@ class CollisionPool:
         self.mover_map = _body_geom_map(self.model, scene_model)
         self._movers = np.flatnonzero(self.mover_map >= 0)
         self._ray_map = _body_geom_map(self.model, self.ray_model)[self._movers]
+        # the same rows as slices where they are consecutive (the usual case): cheaper to copy
+        self._ray_rows = (rows_slice(self._ray_map), rows_slice(self._movers))
         # scene geoms of moving bodies the physics model lacks (the robot's visuals): posed for rendering
         moving = np.flatnonzero(scene_model.geom_bodyid > 0)
         self._scene_only = np.setdiff1d(moving, self.mover_map[self._movers]).astype(np.int32)
@@ -605,11 +607,12 @@ class CollisionPool:
         x, y = float(origin[0]), float(origin[1])
         if not self.rays.within(x, y, self.ray_cutoff):
             self.rays.fill(x, y)
-        rd, movers = self.ray_data, self._movers
+        rd = self.ray_data
         for name in _BODY_POSE:  # the ray cast culls by body frames too: bodies share ids
             getattr(rd, name)[:] = getattr(data, name)
-        rd.geom_xpos[self._ray_map] = data.geom_xpos[movers]
-        rd.geom_xmat[self._ray_map] = data.geom_xmat[movers]
+        to, frm = self._ray_rows
+        rd.geom_xpos[to] = data.geom_xpos[frm]
+        rd.geom_xmat[to] = data.geom_xmat[frm]
         return self.ray_model, rd
 
     # ------------------------------------------------------------ queries
@@ -660,6 +663,14 @@ class CollisionPool:
 
 
 # mjData body poses (the ray model has the physics model's bodies).
+def rows_slice(ids: np.ndarray):
+    """``ids`` as the slice it equals when they are consecutive ascending, else ``ids`` itself."""
+    ids = np.asarray(ids)
+    if len(ids) and (np.diff(ids) == 1).all():
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
+
+
 _BODY_POSE = ("xpos", "xquat", "xmat", "xipos", "ximat")
 # mjData fields sized by bodies, sites, cameras, lights or joints: equal between scene and physics model.
 _STATE_COPY = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "xpos", "xquat", "xmat", "xipos", "ximat", "subtree_com",

@@ -184,10 +184,12 @@ def _wedge(t, pos, mat, size, rbound, px, py):
 
 @njit(cache=True)
 def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, inc, spread, geomid, dist):
-    """Nearest hit of each of ``n`` rays (``vec`` (n, 3)); geoms in id order, ties to the lower id as
-    mj_multiRay. ``inc``: azimuth step between rays; ``spread``: the most a ray's azimuth strays
-    from ray 0's plus k steps (negative: rays not evenly spread, every eligible geom is tested
-    with every ray)."""
+    """Nearest hit of each of ``n`` rays (``vec`` (n, 3)); ties to the lower geom id, as mj_multiRay.
+    ``inc``: azimuth step between rays; ``spread``: the most a ray's azimuth strays from ray 0's
+    plus k steps (negative: rays not evenly spread, every eligible geom is tested with every ray).
+    Geoms are visited nearest first by the lower bound of any hit on them (xy distance to the
+    centre less the bounding radius), and a ray that already hit nearer than a geom's bound skips
+    it: the nearest hit, and its tie rule, are those of testing every geom."""
     px, py, pz = origin[0], origin[1], origin[2]
     for k in range(n):
         geomid[k] = -1
@@ -195,14 +197,25 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
     psi0 = math.atan2(vec[0, 1], vec[0, 0])
     two_pi = 2.0 * math.pi
     slack = spread / inc + 1.0 if spread >= 0 else 0.0     # rays of slack on each side
-    for gi in range(eligible.shape[0]):
+    ne = eligible.shape[0]
+    bound = np.empty(ne)
+    for gi in range(ne):
+        g = eligible[gi]
+        if gtype[g] == _PLANE:
+            bound[gi] = -1.0
+        else:
+            dx, dy = gpos[g, 0] - px, gpos[g, 1] - py
+            bound[gi] = math.sqrt(dx * dx + dy * dy) - grbound[g]
+    order = np.argsort(bound)
+    for oi in range(ne):
+        gi = order[oi]
         g = eligible[gi]
         t = gtype[g]
         pos, mat, size = gpos[g], gmat[g], gsize[g]
+        lb = bound[gi]
         k0, k1 = 0, n - 1
         if t != _PLANE and spread >= 0:
-            dx, dy = pos[0] - px, pos[1] - py
-            if math.sqrt(dx * dx + dy * dy) - grbound[g] > cutoff:
+            if lb > cutoff:
                 continue
             a0, width = _wedge(t, pos, mat, size, grbound[g], px, py)
             if width >= 0:
@@ -213,8 +226,11 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
                     k0, k1 = 0, n - 1
         for kk in range(k0, k1 + 1):
             k = kk % n
+            best = dist[k]
+            if best >= 0 and lb > best:
+                continue
             x = _ray_geom(t, pos, mat, size, px, py, pz, vec[k, 0], vec[k, 1], vec[k, 2])
-            if x >= 0 and (dist[k] < 0 or x < dist[k]):   # geoms in ascending id: a tie keeps the lower id
+            if x >= 0 and (best < 0 or x < best or (x == best and g < geomid[k])):
                 dist[k] = x
                 geomid[k] = g
 
@@ -276,12 +292,23 @@ class RayCaster:
         import mujoco
 
         n = vec.shape[0]
-        ids = self.eligible()
-        spread = _azimuth_spread(vec, local, n) if inc > 0 and n > 1 else -1.0
-        if ids is None or spread < 0:
-            mujoco.mj_multiRay(self.model, data, origin, vec.ravel(), self._groups, 1, self._exclude,
-                               geomid, dist, None, n, cutoff)
+        ggroup, gtype, gsize, grbound = self._arrays
+        if _eligible_cast(self._base, self._plane, self._supported, ggroup, self._groups, self._ids, origin, vec,
+                          local, n, gtype, data.geom_xpos, data.geom_xmat, gsize, grbound, float(cutoff), float(inc),
+                          geomid, dist):
             return
-        _, gtype, gsize, grbound = self._arrays
-        _cast(origin, vec, n, ids, gtype, data.geom_xpos, data.geom_xmat, gsize, grbound,
-              float(cutoff), float(inc), float(spread), geomid, dist)
+        mujoco.mj_multiRay(self.model, data, origin, vec.ravel(), self._groups, 1, self._exclude,
+                           geomid, dist, None, n, cutoff)
+
+
+@njit(cache=True)
+def _eligible_cast(base, plane, supported, ggroup, groups, ids, origin, vec, local, n, gtype, gpos, gmat, gsize,
+                   grbound, cutoff, inc, geomid, dist):
+    """:func:`_eligible`, :func:`_azimuth_spread` and :func:`_cast` in one call; False (nothing
+    cast) where ``mj_multiRay`` must cast instead (an unsupported eligible geom, rays not evenly spread)."""
+    m = _eligible(base, plane, supported, ggroup, groups, ids)
+    spread = _azimuth_spread(vec, local, n) if inc > 0 and n > 1 else -1.0
+    if m < 0 or spread < 0:
+        return False
+    _cast(origin, vec, n, ids[:m], gtype, gpos, gmat, gsize, grbound, cutoff, inc, spread, geomid, dist)
+    return True

@@ -27,7 +27,7 @@ from ..map.footprint import footprint_hits
 from ..kernels import njit
 from ..map.maps import OccupancyMap
 from .obstacles import ACTOR_PREFIX, OBSTACLE_PREFIX, Actor, Obstacle
-from .physics_pool import CollisionPool, PoolParams
+from .physics_pool import CollisionPool, PoolParams, rows_slice
 from .robot import DiffDriveSpec, RobotHandles
 from .scene import (FLOOR_GEOM, WALL_CLASS, WALL_GROUP, WorldParams, build_world_model, check_world_agreement,
                     planner_costmap, planner_static_layer, rects_mask, sim_costmap, sim_static_layer, usable_cells,
@@ -155,6 +155,7 @@ class SimWorld:
         self.actor_geoms = np.array([name(ACTOR_PREFIX, k) for k in range(len(self.actors))], dtype=np.int32)
         self._actor_mocap = [int(m.body_mocapid[m.geom_bodyid[g]]) for g in self.actor_geoms]
         self.actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)   # actor k's row of mocap_pos
+        self._actor_rows = rows_slice(self.actor_mocap_ids)
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
@@ -191,7 +192,7 @@ class SimWorld:
         written in one indexed assignment)."""
         mocap = data.mocap_pos
         if isinstance(positions, np.ndarray):
-            mocap[self.actor_mocap_ids, :2] = positions
+            mocap[self._actor_rows, :2] = positions
             return
         for b, (x, y) in zip(self._actor_mocap, positions):
             mocap[b, 0] = x
