@@ -54,7 +54,7 @@ from ..map.costmap import FREE_SPACE, NO_INFORMATION
 from ..param_reader import read_dataclass
 from ..errors import ConfigError, InvalidPoseError
 from .goal_checkers import DEFAULT_GOAL_CHECKER, SimpleGoalChecker
-from .rpp_functions import approach_scaling, approach_velocity_constraint, calculate_curvature, cost_constraint, curvature_constraint, lookahead_distance, rotate_to_heading, should_rotate_to_path
+from .rpp_functions import _cost_scaled, _heading_rate, _lookahead, approach_scaling, calculate_curvature, curvature_constraint
 
 __all__ = [
     "CONTROLLERS",
@@ -78,20 +78,6 @@ class Controller(Protocol):
 #: The final rotation ends when the yaw error is within this fraction of
 #: yaw_goal_tolerance and the robot has stopped, leaving margin for the goal checker.
 _FINAL_YAW_SETTLE = 0.25
-
-
-def _angle_diff(a: float, b: float) -> float:
-    """Shortest signed angle a - b in (-pi, pi]."""
-    d = math.fmod(a - b, 2.0 * math.pi)
-    if d > math.pi:
-        d -= 2.0 * math.pi
-    elif d <= -math.pi:
-        d += 2.0 * math.pi
-    return d
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
 
 
 # --------------------------------------------------------------------------- params
@@ -237,83 +223,283 @@ def _project(xs, ys, s, x, y, seg0, u0, s_max):
     return best_i, best_u, best_d
 
 
-class _Polyline:
-    """Plan positions with cumulative arc length, as plain floats for fast scalar loops."""
+@njit(cache=True)
+def _arc_lengths(xs, ys):
+    """Cumulative arc length at each vertex of the polyline (xs, ys)."""
+    s = np.zeros(xs.size)
+    for i in range(1, xs.size):
+        s[i] = s[i - 1] + np.hypot(xs[i] - xs[i - 1], ys[i] - ys[i - 1])
+    return s
 
-    __slots__ = ("xs", "ys", "s", "n", "length", "end_dir", "_xa", "_ya", "_sa")
+
+@njit(cache=True, inline="always")
+def _arc(s, n, seg, u, length):
+    if seg >= n - 1:
+        return length
+    return s[seg] + u * (s[seg + 1] - s[seg])
+
+
+@njit(cache=True)
+def _carrot(xs, ys, s, length, x, y, seg, u, lookahead):
+    """First point after (seg, u) at distance ``lookahead`` from (x, y): (cx, cy, arc length,
+    is_path_end). Interpolates on the segment that crosses the lookahead circle; the projection
+    point itself when the robot is already farther than ``lookahead`` from the path."""
+    n = xs.size
+    if seg >= n - 1:
+        px, py = xs[n - 1], ys[n - 1]
+    else:
+        px, py = xs[seg] + u * (xs[seg + 1] - xs[seg]), ys[seg] + u * (ys[seg + 1] - ys[seg])
+    if math.hypot(px - x, py - y) >= lookahead:
+        return px, py, _arc(s, n, seg, u, length), seg >= n - 1
+    l2 = lookahead * lookahead
+    for j in range(seg + 1, n):
+        bx, by = xs[j], ys[j]
+        if (bx - x) ** 2 + (by - y) ** 2 >= l2:
+            # |P + t (B - P) - c| = L, with |P - c| < L <= |B - c|: the larger root.
+            dx, dy = bx - px, by - py
+            fx, fy = px - x, py - y
+            a = dx * dx + dy * dy
+            b = 2.0 * (fx * dx + fy * dy)
+            c = fx * fx + fy * fy - l2
+            t = min(max((-b + math.sqrt(max(0.0, b * b - 4.0 * a * c))) / (2.0 * a), 0.0), 1.0)
+            s_prev = _arc(s, n, seg, u, length) if j == seg + 1 else s[j - 1]
+            return px + t * dx, py + t * dy, s_prev + t * (s[j] - s_prev), False
+        px, py = bx, by
+    return xs[n - 1], ys[n - 1], length, True
+
+
+# The compiled controller's arrays. P: the parameters (RegulatedPurePursuitParams, in this order).
+_P_NAMES = ("desired_linear_vel", "lookahead_dist", "min_lookahead_dist", "max_lookahead_dist", "lookahead_time",
+            "use_velocity_scaled_lookahead_dist", "rotate_to_heading_angular_vel", "max_angular_vel",
+            "use_regulated_linear_velocity_scaling", "regulated_linear_scaling_min_radius",
+            "regulated_linear_scaling_min_speed", "use_cost_regulated_linear_velocity_scaling", "cost_scaling_dist",
+            "cost_scaling_gain", "approach_velocity_scaling_dist", "min_approach_linear_velocity",
+            "use_rotate_to_heading", "rotate_to_heading_min_angle", "max_angular_accel", "max_linear_accel",
+            "max_linear_decel", "max_robot_pose_search_dist", "interpolate_curvature_after_goal", "stateful",
+            "approach_goal_within_tolerance", "controller_frequency")
+(_VMAX, _LA, _LA_MIN, _LA_MAX, _LA_TIME, _LA_SCALED, _HEADING_W, _WMAX, _CURV_REG, _CURV_R, _REG_VMIN, _COST_REG,
+ _COST_DIST, _COST_GAIN, _APPROACH_DIST, _APPROACH_VMIN, _ROTATE, _ROTATE_ANGLE, _WACC, _VACC, _VDEC, _SEARCH,
+ _INTERP, _STATEFUL, _APPROACH_TOL, _FREQ) = range(len(_P_NAMES))
+# S: the state: projection (segment, parameter), previous time (nan before the first command),
+# previous command, the final-rotation latch, settle cycles, done; the path's length, end direction
+# and goal yaw.
+_SEG, _U, _T_PREV, _CMD_V, _CMD_W, _AT_GOAL, _SETTLE, _DONE, _LENGTH, _END_X, _END_Y, _GOAL_YAW = range(12)
+# O: what the last command computed (the logging attributes): carrot (nan: none), its arc length,
+# lookahead, curvature, cross-track error, progress, remaining, obstacle distance (nan: none), dt, mode.
+_CX, _CY, _CARC, _LOOK, _CURV, _CTE, _PROG, _REM, _OBST, _DT, _MODE = range(11)
+_MODES = ("idle", "track", "rotate_to_path", "approach_goal", "rotate_to_goal", "done")
+_IDLE, _TRACK, _ROTATE_PATH, _APPROACH, _ROTATE_GOAL, _MODE_DONE = range(len(_MODES))
+
+
+@njit(cache=True, inline="always")
+def _clampf(x, lo, hi):
+    return lo if x < lo else hi if x > hi else x
+
+
+@njit(cache=True, inline="always")
+def _windows(P, v0, w0, dt):
+    v_lo, v_hi = v0 - P[_VDEC] * dt, v0 + P[_VACC] * dt
+    w_lo = max(w0 - P[_WACC] * dt, -P[_WMAX])
+    w_hi = min(w0 + P[_WACC] * dt, P[_WMAX])
+    if w_lo > w_hi:  # previous w beyond the limit: get back as fast as allowed
+        w_lo = w_hi = _clampf(w0, -P[_WMAX], P[_WMAX])
+        w_lo = w_hi = _clampf(w_lo, w0 - P[_WACC] * dt, w0 + P[_WACC] * dt)
+    return v_lo, v_hi, w_lo, w_hi
+
+
+@njit(cache=True)
+def _rotate(P, err, v0, w0, dt):
+    """Rotate in place towards ``err`` (rad): Nav2's rotateToHeading from the previous command, then
+    no farther than ``err`` in one period and inside the feasible window."""
+    v_lo, v_hi, w_lo, w_hi = _windows(P, v0, w0, dt)
+    w = _heading_rate(P[_HEADING_W], P[_WACC], err, w0, dt)
+    if dt > 0.0 and abs(w) > abs(err) / dt:
+        w = math.copysign(abs(err) / dt, w)
+    return _clampf(0.0, v_lo, v_hi), _clampf(w, w_lo, w_hi)
+
+
+@njit(cache=True)
+def _feasible_tracking(P, v_target, k, v0, w0, dt):
+    """The fastest v <= v_target inside the limits with w = v k; if none keeps k, the closest."""
+    v_lo, v_hi, w_lo, w_hi = _windows(P, v0, w0, dt)
+    lo = max(v_lo, 0.0)
+    hi = min(v_hi, max(v_target, v_lo))
+    if hi < lo:  # only when the previous speed was negative (measured, first command)
+        lo = hi = v_hi
+    # v interval on which v * k stays inside [w_lo, w_hi]
+    if abs(k) < 1e-12:
+        if w_lo <= 0.0 <= w_hi:
+            k_lo, k_hi = -math.inf, math.inf
+        else:
+            k_lo, k_hi = math.inf, -math.inf
+    elif k > 0.0:
+        k_lo, k_hi = w_lo / k, w_hi / k
+    else:
+        k_lo, k_hi = w_hi / k, w_lo / k
+    c_lo, c_hi = max(lo, k_lo), min(hi, k_hi)
+    if c_lo <= c_hi:
+        v = c_hi  # hi <= v_target, so the fastest feasible speed
+    else:
+        v = lo if k_hi < lo else hi  # nearest end of the speed window to the curvature-keeping set
+    return v, _clampf(v * k, w_lo, w_hi)
+
+
+@njit(cache=True)
+def _regulated_speed(P, O, x, y, curvature, dist_to_goal, cost, cm):
+    """Nav2 RPP applyConstraints: curvature, cost and approach scaling of the linear speed. ``cm``:
+    the cost map's (origin x, origin y, resolution, inscribed radius, cost scaling factor) for
+    ``cost``, its grid (cost regulation only)."""
+    v = P[_VMAX]
+    curvature_vel = cost_vel = v
+    if P[_CURV_REG] != 0.0:
+        curvature_vel = curvature_constraint(v, curvature, P[_CURV_R])
+    O[_OBST] = np.nan
+    if P[_COST_REG] != 0.0:
+        col = int(math.floor((x - cm[0]) / cm[2]))
+        row = int(math.floor((y - cm[1]) / cm[2]))
+        c = float(cost[row, col]) if 0 <= row < cost.shape[0] and 0 <= col < cost.shape[1] else float(FREE_SPACE)
+        if c != float(FREE_SPACE) and c != float(NO_INFORMATION):
+            cost_vel = _cost_scaled(v, c, cm[3], cm[4], P[_COST_DIST], P[_COST_GAIN])
+            O[_OBST] = cm[3] + (math.log(253.0) - math.log(c)) / cm[4]
+    v = max(min(curvature_vel, cost_vel), P[_REG_VMIN])
+    scaling = approach_scaling(O[_REM], dist_to_goal, P[_APPROACH_DIST])
+    v = min(v, max(v * scaling, P[_APPROACH_VMIN]))
+    return _clampf(v, 0.0, P[_VMAX])
+
+
+@njit(cache=True)
+def _rpp_command(P, S, O, xs, ys, s, x, y, yaw, v_meas, w_meas, t, xy_tol, yaw_tol, cost, cm):
+    """One RegulatedPurePursuit.command (see the module docstring) on the arrays above: the state
+    ``S`` and the outputs ``O`` are updated in place. Returns (ok, v, w); ok False when the robot
+    state is not finite (nothing changed)."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw) and math.isfinite(v_meas)
+            and math.isfinite(w_meas) and math.isfinite(t)):
+        return False, 0.0, 0.0
+    if math.isnan(S[_T_PREV]):
+        dt = 1.0 / P[_FREQ]
+        v0, w0 = v_meas, w_meas
+    else:
+        dt = max(0.0, t - S[_T_PREV])
+        v0, w0 = S[_CMD_V], S[_CMD_W]
+    S[_T_PREV] = t
+    O[_DT] = dt
+    v, w = 0.0, 0.0
+    if S[_DONE] != 0.0:
+        S[_CMD_V] = S[_CMD_W] = 0.0
+        return True, 0.0, 0.0
+    n = xs.size
+    length = S[_LENGTH]
+    seg, u = int(S[_SEG]), S[_U]
+    if n == 1:
+        seg, u, cte = 0, 0.0, math.hypot(x - xs[0], y - ys[0])
+    else:
+        seg, u, cte = _project(xs, ys, s, x, y, seg, u, _arc(s, n, seg, u, length) + P[_SEARCH])
+    S[_SEG], S[_U], O[_CTE] = seg, u, cte
+    O[_PROG] = _arc(s, n, seg, u, length)
+    O[_REM] = length - O[_PROG]
+    gx, gy = xs[n - 1], ys[n - 1]
+    dist_to_goal = math.hypot(gx - x, gy - y)
+    # The end must also lie within the search window ahead, so that a loop
+    # (goal at the start) is followed rather than taken as already done.
+    near_end = dist_to_goal <= xy_tol and O[_REM] <= P[_SEARCH]
+    cos_y, sin_y = math.cos(yaw), math.sin(yaw)
+    if near_end and S[_AT_GOAL] == 0.0 and P[_STATEFUL] != 0.0 and P[_APPROACH_TOL] != 0.0:
+        # Keep closing on the goal point while it lies ahead (more than one step), then latch
+        # the final rotation: the robot stops near the goal, not on the tolerance circle.
+        gxr = cos_y * (gx - x) + sin_y * (gy - y)
+        gyr = -sin_y * (gx - x) + cos_y * (gy - y)
+        if gxr > P[_APPROACH_VMIN] * dt and abs(math.atan2(gyr, gxr)) <= P[_ROTATE_ANGLE]:
+            O[_MODE] = _APPROACH
+            O[_CX], O[_CY], O[_CARC], O[_LOOK] = gx, gy, length, dist_to_goal
+            O[_CURV] = 2.0 * gyr / (dist_to_goal * dist_to_goal)
+            v_target = min(_regulated_speed(P, O, x, y, O[_CURV], dist_to_goal, cost, cm),
+                           gxr / dt if dt > 0.0 else math.inf)
+            v, w = _feasible_tracking(P, v_target, O[_CURV], v0, w0, dt)
+            S[_CMD_V], S[_CMD_W] = v, w
+            return True, v, w
+    if S[_AT_GOAL] != 0.0 or near_end:
+        S[_AT_GOAL] = P[_STATEFUL]
+        O[_MODE] = _ROTATE_GOAL
+        O[_CX], O[_CY], O[_CARC], O[_CURV] = gx, gy, length, 0.0
+        err = np.fmod(S[_GOAL_YAW] - yaw, 2.0 * math.pi)    # shortest signed angle in (-pi, pi]
+        if err > math.pi:
+            err -= 2.0 * math.pi
+        elif err <= -math.pi:
+            err += 2.0 * math.pi
+        v_stop, w_stop = P[_VDEC] * dt + 1e-12, P[_WACC] * dt + 1e-12
+        at_rest = abs(v_meas) <= v_stop and abs(w_meas) <= w_stop
+        stopped = at_rest and abs(v0) <= v_stop and abs(w0) <= w_stop
+        # Settle well inside the yaw tolerance; accept the tolerance itself after a second at
+        # rest there (a robot that does not respond to the last small turn).
+        S[_SETTLE] = S[_SETTLE] + 1.0 if at_rest and abs(err) <= yaw_tol else 0.0
+        if (stopped and abs(err) <= _FINAL_YAW_SETTLE * yaw_tol) or S[_SETTLE] > P[_FREQ]:
+            S[_DONE] = 1.0
+            O[_MODE] = _MODE_DONE
+            S[_CMD_V] = S[_CMD_W] = 0.0
+            return True, 0.0, 0.0
+        v, w = _rotate(P, err, v0, w0, dt)
+        S[_CMD_V], S[_CMD_W] = v, w
+        return True, v, w
+    lookahead = _lookahead(P[_LA_SCALED] != 0.0, P[_LA], P[_LA_TIME], P[_LA_MIN], P[_LA_MAX], v_meas)
+    O[_LOOK] = lookahead
+    cx, cy, c_arc, at_end = _carrot(xs, ys, s, length, x, y, seg, u, lookahead)
+    O[_CX], O[_CY], O[_CARC] = cx, cy, c_arc
+    if at_end and P[_INTERP] != 0.0:
+        # Extend the last segment to a point at the lookahead distance (curvature only).
+        ex, ey = S[_END_X], S[_END_Y]
+        fx, fy = cx - x, cy - y
+        b = fx * ex + fy * ey
+        c = fx * fx + fy * fy - lookahead * lookahead
+        if c < 0.0:
+            tt = -b + math.sqrt(b * b - c)
+            cx, cy = cx + tt * ex, cy + tt * ey
+            O[_CX], O[_CY] = cx, cy
+    dx, dy = cx - x, cy - y
+    xr, yr = cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy
+    curvature = calculate_curvature(xr, yr)
+    O[_CURV] = curvature
+    angle = math.atan2(yr, xr)      # shouldRotateToPath (forward)
+    if P[_ROTATE] != 0.0 and abs(angle) > P[_ROTATE_ANGLE]:
+        O[_MODE] = _ROTATE_PATH
+        v, w = _rotate(P, angle, v0, w0, dt)
+    else:
+        O[_MODE] = _TRACK
+        v, w = _feasible_tracking(P, _regulated_speed(P, O, x, y, curvature, dist_to_goal, cost, cm),
+                                  curvature, v0, w0, dt)
+    S[_CMD_V], S[_CMD_W] = v, w
+    return True, v, w
+
+
+_NO_COST = np.zeros((1, 1), dtype=np.uint8)
+
+
+class _Path:
+    """Plan positions with cumulative arc length (C-contiguous float64, for the compiled controller)."""
+
+    __slots__ = ("xs", "ys", "s", "n", "length", "end_dir")
 
     def __init__(self, xy: np.ndarray, goal_yaw: float) -> None:
-        self._xa = np.array(xy[:, 0], dtype=np.float64)
-        self._ya = np.array(xy[:, 1], dtype=np.float64)
-        self.xs = self._xa.tolist()
-        self.ys = self._ya.tolist()
-        self.n = len(self.xs)
-        self._sa = np.zeros(self.n, dtype=np.float64)
-        np.cumsum(np.hypot(np.diff(self._xa), np.diff(self._ya)), out=self._sa[1:])
-        self.s = s = self._sa.tolist()
-        self.length = s[-1]
+        self.xs = np.ascontiguousarray(xy[:, 0], dtype=np.float64)
+        self.ys = np.ascontiguousarray(xy[:, 1], dtype=np.float64)
+        self.n = self.xs.size
+        self.s = _arc_lengths(self.xs, self.ys)
+        self.length = float(self.s[-1])
         # Direction of the last non-degenerate segment (for extrapolation past the end).
         self.end_dir = (math.cos(goal_yaw), math.sin(goal_yaw))
+        xs, ys = self.xs, self.ys
         for i in range(self.n - 1, 0, -1):
-            dx, dy = self.xs[i] - self.xs[i - 1], self.ys[i] - self.ys[i - 1]
+            dx, dy = float(xs[i] - xs[i - 1]), float(ys[i] - ys[i - 1])
             d = math.hypot(dx, dy)
             if d > 1e-9:
                 self.end_dir = (dx / d, dy / d)
                 break
 
-    def point(self, seg: int, u: float) -> tuple[float, float]:
-        if seg >= self.n - 1:
-            return self.xs[-1], self.ys[-1]
-        xs, ys = self.xs, self.ys
-        return xs[seg] + u * (xs[seg + 1] - xs[seg]), ys[seg] + u * (ys[seg + 1] - ys[seg])
-
-    def arc(self, seg: int, u: float) -> float:
-        if seg >= self.n - 1:
-            return self.length
-        return self.s[seg] + u * (self.s[seg + 1] - self.s[seg])
-
-    def project(self, x: float, y: float, seg0: int, u0: float, window: float) -> tuple[int, float, float]:
-        """Closest point to (x, y) on the path from (seg0, u0) to ``window`` m of arc ahead.
-
-        Returns (segment, parameter, distance); ties go to the earliest point.
-        """
-        if self.n == 1:
-            return 0, 0.0, math.hypot(x - self.xs[0], y - self.ys[0])
-        seg, u, d = _project(self._xa, self._ya, self._sa, x, y, seg0, u0, self.arc(seg0, u0) + window)
-        return int(seg), float(u), float(d)
-
-    def carrot(self, x: float, y: float, seg: int, u: float, lookahead: float) -> tuple[float, float, float, bool]:
-        """First point after (seg, u) at distance ``lookahead`` from (x, y).
-
-        Returns (cx, cy, arc length, is_path_end). Interpolates on the segment that
-        crosses the lookahead circle; the projection point itself when the robot is
-        already farther than ``lookahead`` from the path.
-        """
-        px, py = self.point(seg, u)
-        if math.hypot(px - x, py - y) >= lookahead:
-            return px, py, self.arc(seg, u), seg >= self.n - 1
-        xs, ys = self.xs, self.ys
-        l2 = lookahead * lookahead
-        for j in range(seg + 1, self.n):
-            bx, by = xs[j], ys[j]
-            if (bx - x) ** 2 + (by - y) ** 2 >= l2:
-                # |P + t (B - P) - c| = L, with |P - c| < L <= |B - c|: the larger root.
-                dx, dy = bx - px, by - py
-                fx, fy = px - x, py - y
-                a = dx * dx + dy * dy
-                b = 2.0 * (fx * dx + fy * dy)
-                c = fx * fx + fy * fy - l2
-                t = _clamp((-b + math.sqrt(max(0.0, b * b - 4.0 * a * c))) / (2.0 * a), 0.0, 1.0)
-                s_prev = self.arc(seg, u) if j == seg + 1 else self.s[j - 1]
-                return px + t * dx, py + t * dy, s_prev + t * (self.s[j] - s_prev), False
-            px, py = bx, by
-        return xs[-1], ys[-1], self.length, True
-
 
 # --------------------------------------------------------------------------- controller
 
 class RegulatedPurePursuit:
-    """Nav2 Regulated Pure Pursuit with feasibility limits (see the module docstring).
+    """Nav2 Regulated Pure Pursuit with feasibility limits (see the module docstring), compiled
+    (:func:`_rpp_command`): it runs every control period.
 
     Logging attributes, updated by every ``command`` call: ``carrot`` (x, y) world
     point or None, ``carrot_arc_m``, ``lookahead`` (m), ``curvature`` (1/m),
@@ -338,39 +524,48 @@ class RegulatedPurePursuit:
         if not isinstance(self.params, RegulatedPurePursuitParams):
             raise ConfigError(f"params must be RegulatedPurePursuitParams, got {type(self.params).__name__}")
         self.goal_checker = goal_checker if goal_checker is not None else SimpleGoalChecker(DEFAULT_GOAL_CHECKER)
-        self._path: _Polyline | None = None
+        self._P = np.array([float(getattr(self.params, k)) for k in _P_NAMES])
+        self._S = np.zeros(12)
+        self._O = np.zeros(11)
+        self._path: _Path | None = None
         self._costmap = None
+        self._cost, self._cm = _NO_COST, np.ones(5)
         self._clear_state()
 
     # -- state --------------------------------------------------------------
     def _clear_state(self) -> None:
-        self._seg, self._u = 0, 0.0
-        self._t_prev: float | None = None
-        self._cmd = (0.0, 0.0)
-        self._at_goal_xy = False
-        self._settle_cycles = 0
-        self._done = False
-        self.carrot: tuple[float, float] | None = None
-        self.carrot_arc_m = 0.0
-        self.lookahead = self.params.lookahead_dist
-        self.curvature = 0.0
-        self.cross_track_error = 0.0
-        self.progress_m = 0.0
-        self.remaining_m = 0.0 if self._path is None else self._path.length
-        self.path_length_m = self.remaining_m
-        self.obstacle_distance_m: float | None = None
-        self.dt = 0.0
-        self.mode = "idle"
+        S, O = self._S, self._O
+        S[_SEG] = S[_U] = S[_CMD_V] = S[_CMD_W] = S[_AT_GOAL] = S[_SETTLE] = S[_DONE] = 0.0
+        S[_T_PREV] = np.nan
+        length = 0.0 if self._path is None else self._path.length
+        O[:] = 0.0
+        O[_CX] = O[_CY] = O[_OBST] = np.nan
+        O[_LOOK] = self.params.lookahead_dist
+        O[_REM] = length
+        self.path_length_m = length
+        O[_MODE] = _IDLE
+
+    carrot = property(lambda self: None if math.isnan(self._O[_CX]) else (float(self._O[_CX]), float(self._O[_CY])),
+                      doc="The carrot (x, y) of the last command, or None.")
+    carrot_arc_m = property(lambda self: float(self._O[_CARC]))
+    lookahead = property(lambda self: float(self._O[_LOOK]))
+    curvature = property(lambda self: float(self._O[_CURV]))
+    cross_track_error = property(lambda self: float(self._O[_CTE]))
+    progress_m = property(lambda self: float(self._O[_PROG]))
+    remaining_m = property(lambda self: float(self._O[_REM]))
+    obstacle_distance_m = property(lambda self: None if math.isnan(self._O[_OBST]) else float(self._O[_OBST]))
+    dt = property(lambda self: float(self._O[_DT]))
+    mode = property(lambda self: _MODES[int(self._O[_MODE])])
 
     @property
     def goal_reached(self) -> bool:
-        return self._done
+        return self._S[_DONE] != 0.0
 
     @property
     def goal_pose(self) -> tuple[float, float, float] | None:
         if self._path is None:
             return None
-        return self._path.xs[-1], self._path.ys[-1], self._goal_yaw
+        return float(self._path.xs[-1]), float(self._path.ys[-1]), self._goal_yaw
 
     def reset(self, plan_poses, costmap=None) -> None:
         """Start following ``plan_poses`` (N x 3: x, y, yaw; metres, radians).
@@ -381,191 +576,49 @@ class RegulatedPurePursuit:
         poses = np.asarray(plan_poses, dtype=np.float64)
         if poses.ndim != 2 or poses.shape[0] < 1 or poses.shape[1] not in (2, 3):
             raise ValueError(f"plan_poses must be an N x 3 array of (x, y, yaw), got shape {poses.shape}")
-        if not np.all(np.isfinite(poses)):
+        if not np.isfinite(poses).all():
             bad = int(np.argwhere(~np.isfinite(poses))[0, 0])
             raise InvalidPoseError(f"plan pose {bad} is not finite: {poses[bad].tolist()}")
-        if self.params.use_cost_regulated_linear_velocity_scaling and costmap is None:
+        p = self.params
+        if p.use_cost_regulated_linear_velocity_scaling and costmap is None:
             raise ConfigError("use_cost_regulated_linear_velocity_scaling needs a costmap: pass costmap= to reset()")
         if poses.shape[1] == 3:
             self._goal_yaw = float(poses[-1, 2])
         else:
             self._goal_yaw = math.atan2(poses[-1, 1] - poses[max(0, len(poses) - 2), 1],
                                         poses[-1, 0] - poses[max(0, len(poses) - 2), 0])
-        self._path = _Polyline(poses[:, :2], self._goal_yaw)
+        self._path = path = _Path(poses[:, :2], self._goal_yaw)
         self._costmap = costmap
+        if p.use_cost_regulated_linear_velocity_scaling:
+            f, cp = costmap.frame, costmap.params
+            factor = p.inflation_cost_scaling_factor
+            self._cost = np.ascontiguousarray(costmap.cost, dtype=np.uint8)
+            self._cm = np.array([f.origin_x, f.origin_y, f.resolution, cp.inscribed_radius,
+                                 cp.cost_scaling_factor if factor is None else factor], dtype=np.float64)
+        S = self._S
+        S[_LENGTH], (S[_END_X], S[_END_Y]), S[_GOAL_YAW] = path.length, path.end_dir, self._goal_yaw
         self.goal_checker.reset()      # a new plan: the controller server resets its goal checker
         self._clear_state()
 
     def notify_goal_reached(self) -> None:
         """The goal checker says the goal is reached: every later command is (0, 0)."""
-        self._done = True
-        self.mode = "done"
-        self._cmd = (0.0, 0.0)
+        S = self._S
+        S[_DONE] = 1.0
+        self._O[_MODE] = _MODE_DONE
+        S[_CMD_V] = S[_CMD_W] = 0.0
 
     # -- control ------------------------------------------------------------
     def command(self, pose, velocity, t: float) -> tuple[float, float]:
         """Velocity command (v m/s, w rad/s) for the robot at ``pose`` moving at ``velocity`` at time ``t``."""
-        if self._path is None:
-            raise RuntimeError("RegulatedPurePursuit.command() called before reset(plan_poses)")
-        x, y, yaw = (float(pose[0]), float(pose[1]), float(pose[2]))
-        v_meas, w_meas = float(velocity[0]), float(velocity[1])
-        t = float(t)
-        if not all(math.isfinite(q) for q in (x, y, yaw, v_meas, w_meas, t)):
-            raise InvalidPoseError(f"robot state is not finite: pose {pose!r}, velocity {velocity!r}, t {t!r}")
-        p = self.params
-        if self._t_prev is None:
-            dt = 1.0 / p.controller_frequency
-            v0, w0 = v_meas, w_meas
-        else:
-            dt = max(0.0, t - self._t_prev)
-            v0, w0 = self._cmd
-        self._t_prev = t
-        self.dt = dt
-        if self._done:
-            self._cmd = (0.0, 0.0)
-            return 0.0, 0.0
-
         path = self._path
-        self._seg, self._u, self.cross_track_error = path.project(x, y, self._seg, self._u,
-                                                                  p.max_robot_pose_search_dist)
-        self.progress_m = path.arc(self._seg, self._u)
-        self.remaining_m = path.length - self.progress_m
-        gx, gy = path.xs[-1], path.ys[-1]
-        dist_to_goal = math.hypot(gx - x, gy - y)
-
-        # The end must also lie within the search window ahead, so that a loop
-        # (goal at the start) is followed rather than taken as already done.
-        xy_tol, yaw_tol = self.goal_checker.xy_goal_tolerance, self.goal_checker.yaw_goal_tolerance
-        near_end = dist_to_goal <= xy_tol and self.remaining_m <= p.max_robot_pose_search_dist
-        cos_y, sin_y = math.cos(yaw), math.sin(yaw)
-        if near_end and not self._at_goal_xy and p.stateful and p.approach_goal_within_tolerance:
-            # Keep closing on the goal point while it lies ahead (more than one step),
-            # then latch the final rotation: the robot stops near the goal, not on the
-            # tolerance circle.
-            gxr = cos_y * (gx - x) + sin_y * (gy - y)
-            gyr = -sin_y * (gx - x) + cos_y * (gy - y)
-            if (gxr > p.min_approach_linear_velocity * dt
-                    and abs(math.atan2(gyr, gxr)) <= p.rotate_to_heading_min_angle):
-                self.mode = "approach_goal"
-                self.carrot, self.carrot_arc_m, self.lookahead = (gx, gy), path.length, dist_to_goal
-                self.curvature = 2.0 * gyr / (dist_to_goal * dist_to_goal)
-                v_target = min(self._regulated_speed(x, y, self.curvature, dist_to_goal),
-                               gxr / dt if dt > 0.0 else math.inf)
-                return self._set(*self._feasible_tracking(v_target, self.curvature, v0, w0, dt))
-        if self._at_goal_xy or near_end:
-            self._at_goal_xy = p.stateful
-            self.mode = "rotate_to_goal"
-            self.carrot, self.carrot_arc_m, self.curvature = (gx, gy), path.length, 0.0
-            err = _angle_diff(self._goal_yaw, yaw)
-            v_stop, w_stop = p.max_linear_decel * dt + 1e-12, p.max_angular_accel * dt + 1e-12
-            at_rest = abs(v_meas) <= v_stop and abs(w_meas) <= w_stop
-            stopped = at_rest and abs(v0) <= v_stop and abs(w0) <= w_stop
-            # Settle well inside the yaw tolerance; accept the tolerance itself after a
-            # second at rest there (a robot that does not respond to the last small turn).
-            self._settle_cycles = self._settle_cycles + 1 if at_rest and abs(err) <= yaw_tol else 0
-            if ((stopped and abs(err) <= _FINAL_YAW_SETTLE * yaw_tol)
-                    or self._settle_cycles > p.controller_frequency):
-                self.notify_goal_reached()
-                return 0.0, 0.0
-            return self._set(*self._rotate(err, v0, w0, dt))
-
-        lookahead = lookahead_distance(p, v_meas)
-        self.lookahead = lookahead
-        cx, cy, c_arc, at_end = path.carrot(x, y, self._seg, self._u, lookahead)
-        self.carrot, self.carrot_arc_m = (cx, cy), c_arc
-        if at_end and p.interpolate_curvature_after_goal:
-            # Extend the last segment to a point at the lookahead distance (curvature only).
-            ex, ey = path.end_dir
-            fx, fy = cx - x, cy - y
-            b = fx * ex + fy * ey
-            c = fx * fx + fy * fy - lookahead * lookahead
-            if c < 0.0:
-                tt = -b + math.sqrt(b * b - c)
-                cx, cy = cx + tt * ex, cy + tt * ey
-                self.carrot = (cx, cy)
-        dx, dy = cx - x, cy - y
-        xr, yr = cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy
-        curvature = calculate_curvature(xr, yr)
-        self.curvature = curvature
-        rotate, angle = should_rotate_to_path(p, (xr, yr))
-
-        if rotate:
-            self.mode = "rotate_to_path"
-            return self._set(*self._rotate(angle, v0, w0, dt))
-
-        self.mode = "track"
-        v_target = self._regulated_speed(x, y, curvature, dist_to_goal)
-        return self._set(*self._feasible_tracking(v_target, curvature, v0, w0, dt))
-
-    def _set(self, v: float, w: float) -> tuple[float, float]:
-        self._cmd = (v, w)
-        return v, w
-
-    def _regulated_speed(self, x: float, y: float, curvature: float, dist_to_goal: float) -> float:
-        """Nav2 RPP applyConstraints: curvature, cost and approach scaling of the linear speed."""
-        p = self.params
-        v = p.desired_linear_vel
-        curvature_vel = cost_vel = v
-        if p.use_regulated_linear_velocity_scaling:
-            curvature_vel = curvature_constraint(v, curvature, p.regulated_linear_scaling_min_radius)
-        self.obstacle_distance_m = None
-        if p.use_cost_regulated_linear_velocity_scaling and self._costmap is not None:
-            cm = self._costmap
-            row, col = cm.frame.world_to_cell(x, y)
-            cost = float(cm.cost[row, col]) if cm.frame.contains(row, col) else float(FREE_SPACE)
-            factor = p.inflation_cost_scaling_factor
-            if factor is None:
-                factor = cm.params.cost_scaling_factor
-            cost_vel = cost_constraint(v, cost, cm.params.inscribed_radius, p, factor)
-            if cost not in (float(FREE_SPACE), float(NO_INFORMATION)):
-                self.obstacle_distance_m = cm.params.inscribed_radius + (math.log(253.0) - math.log(cost)) / factor
-        v = max(min(curvature_vel, cost_vel), p.regulated_linear_scaling_min_speed)
-        v = approach_velocity_constraint(v, None, p.min_approach_linear_velocity, p.approach_velocity_scaling_dist,
-                                         scaling=approach_scaling(self.remaining_m, dist_to_goal,
-                                                                  p.approach_velocity_scaling_dist))
-        return _clamp(v, 0.0, p.desired_linear_vel)
-
-    def _windows(self, v0: float, w0: float, dt: float) -> tuple[float, float, float, float]:
-        p = self.params
-        v_lo, v_hi = v0 - p.max_linear_decel * dt, v0 + p.max_linear_accel * dt
-        w_lo = max(w0 - p.max_angular_accel * dt, -p.max_angular_vel)
-        w_hi = min(w0 + p.max_angular_accel * dt, p.max_angular_vel)
-        if w_lo > w_hi:  # previous w beyond the limit: get back as fast as allowed
-            w_lo = w_hi = _clamp(w0, -p.max_angular_vel, p.max_angular_vel)
-            w_lo = w_hi = _clamp(w_lo, w0 - p.max_angular_accel * dt, w0 + p.max_angular_accel * dt)
-        return v_lo, v_hi, w_lo, w_hi
-
-    def _rotate(self, err: float, v0: float, w0: float, dt: float) -> tuple[float, float]:
-        """Rotate in place towards ``err`` (rad): Nav2's rotateToHeading from the previous command, then
-        no farther than ``err`` in one period and inside the feasible window."""
-        v_lo, v_hi, w_lo, w_hi = self._windows(v0, w0, dt)
-        _, w = rotate_to_heading(self.params, err, w0, dt)
-        if dt > 0.0 and abs(w) > abs(err) / dt:
-            w = math.copysign(abs(err) / dt, w)
-        w = _clamp(w, w_lo, w_hi)
-        v = _clamp(0.0, v_lo, v_hi)
-        return v, w
-
-    def _feasible_tracking(self, v_target: float, k: float, v0: float, w0: float, dt: float) -> tuple[float, float]:
-        """The fastest v <= v_target inside the limits with w = v k; if none keeps k, the closest."""
-        v_lo, v_hi, w_lo, w_hi = self._windows(v0, w0, dt)
-        lo = max(v_lo, 0.0)
-        hi = min(v_hi, max(v_target, v_lo))
-        if hi < lo:  # only when the previous speed was negative (measured, first command)
-            lo = hi = v_hi
-        # v interval on which v * k stays inside [w_lo, w_hi]
-        if abs(k) < 1e-12:
-            k_lo, k_hi = (-math.inf, math.inf) if w_lo <= 0.0 <= w_hi else (math.inf, -math.inf)
-        elif k > 0.0:
-            k_lo, k_hi = w_lo / k, w_hi / k
-        else:
-            k_lo, k_hi = w_hi / k, w_lo / k
-        c_lo, c_hi = max(lo, k_lo), min(hi, k_hi)
-        if c_lo <= c_hi:
-            v = c_hi  # hi <= v_target, so the fastest feasible speed
-        else:
-            v = lo if k_hi < lo else hi  # nearest end of the speed window to the curvature-keeping set
-        w = _clamp(v * k, w_lo, w_hi)
+        if path is None:
+            raise RuntimeError("RegulatedPurePursuit.command() called before reset(plan_poses)")
+        gc = self.goal_checker
+        ok, v, w = _rpp_command(self._P, self._S, self._O, path.xs, path.ys, path.s, float(pose[0]), float(pose[1]),
+                                float(pose[2]), float(velocity[0]), float(velocity[1]), float(t),
+                                float(gc.xy_goal_tolerance), float(gc.yaw_goal_tolerance), self._cost, self._cm)
+        if not ok:
+            raise InvalidPoseError(f"robot state is not finite: pose {pose!r}, velocity {velocity!r}, t {t!r}")
         return v, w
 
 

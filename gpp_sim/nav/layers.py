@@ -177,10 +177,15 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
         sc = 1 if c1 >= c else -1
         sr = 1 if r1 >= r else -1
         err = dc - dr
+        entered = False
         while True:
-            if 0 <= r < h and 0 <= c < w and grid[r, c] != FREE_SPACE:
-                grid[r, c] = FREE_SPACE
-                _grow(bbox, r, c)
+            if 0 <= r < h and 0 <= c < w:
+                entered = True
+                if grid[r, c] != FREE_SPACE:
+                    grid[r, c] = FREE_SPACE
+                    _grow(bbox, r, c)
+            elif entered:
+                break  # row and column only move one way: a line that left the grid never comes back
             if c == c1 and r == r1:
                 break
             e2 = 2 * err

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from ..kernels import njit
 from ..map.costmap import FREE_SPACE, NO_INFORMATION
 
 __all__ = ["apply_constraints", "approach_scaling", "approach_velocity_constraint", "approach_velocity_scaling_factor",
@@ -23,11 +24,19 @@ __all__ = ["apply_constraints", "approach_scaling", "approach_velocity_constrain
 def lookahead_distance(params, speed: float) -> float:
     """getLookAheadDistance: ``lookahead_dist``, or |v| ``lookahead_time`` clamped to
     [``min_lookahead_dist``, ``max_lookahead_dist``] with a velocity-scaled lookahead."""
-    if not params.use_velocity_scaled_lookahead_dist:
-        return params.lookahead_dist
-    return min(max(abs(speed) * params.lookahead_time, params.min_lookahead_dist), params.max_lookahead_dist)
+    return _lookahead(params.use_velocity_scaled_lookahead_dist, params.lookahead_dist, params.lookahead_time,
+                      params.min_lookahead_dist, params.max_lookahead_dist, float(speed))
 
 
+@njit(cache=True)
+def _lookahead(scaled, lookahead_dist, lookahead_time, lo, hi, speed):
+    """:func:`lookahead_distance` on the parameters' values (the compiled controller calls it)."""
+    if not scaled:
+        return lookahead_dist
+    return min(max(abs(speed) * lookahead_time, lo), hi)
+
+
+@njit(cache=True)
 def calculate_curvature(x: float, y: float) -> float:
     """calculateCurvature: 2 y / d^2 for the carrot at (x, y) in the robot frame; 0 when d^2 <= 0.001."""
     d2 = x * x + y * y
@@ -51,15 +60,22 @@ def should_rotate_to_goal_heading(params, goal_checker, robot_pose, goal_pose, s
 def rotate_to_heading(params, angle_to_path: float, angular_speed: float, dt: float) -> tuple[float, float]:
     """rotateToHeading: (0, w) with w = ±``rotate_to_heading_angular_vel`` kept within ``max_angular_accel``
     dt of the current angular speed, then no faster than sqrt(2 a |angle|), so it can stop in time."""
+    return 0.0, _heading_rate(params.rotate_to_heading_angular_vel, params.max_angular_accel, float(angle_to_path),
+                              float(angular_speed), float(dt))
+
+
+@njit(cache=True)
+def _heading_rate(heading_vel, a, angle_to_path, angular_speed, dt):
+    """The w of :func:`rotate_to_heading` on the parameters' values."""
     sign = 1.0 if angle_to_path > 0.0 else -1.0
-    a = params.max_angular_accel
-    w = min(max(sign * params.rotate_to_heading_angular_vel, angular_speed - a * dt), angular_speed + a * dt)
+    w = min(max(sign * heading_vel, angular_speed - a * dt), angular_speed + a * dt)
     stop = math.sqrt(2.0 * a * abs(angle_to_path))
     if abs(w) > stop:
         w = sign * stop
-    return 0.0, w
+    return w
 
 
+@njit(cache=True)
 def curvature_constraint(linear_vel: float, curvature: float, min_radius: float) -> float:
     """curvatureConstraint: v r / r_min on turns tighter than ``min_radius``."""
     radius = abs(1.0 / curvature) if curvature != 0.0 else math.inf
@@ -77,9 +93,16 @@ def cost_constraint(linear_vel: float, pose_cost: float, inscribed_radius: float
     k = inflation_cost_scaling_factor if inflation_cost_scaling_factor is not None else params.inflation_cost_scaling_factor
     if k is None:
         raise ValueError("cost regulation needs inflation_cost_scaling_factor (or the cost map's cost_scaling_factor)")
+    return _cost_scaled(float(linear_vel), float(pose_cost), float(inscribed_radius), float(k),
+                        params.cost_scaling_dist, params.cost_scaling_gain)
+
+
+@njit(cache=True)
+def _cost_scaled(linear_vel, pose_cost, inscribed_radius, k, cost_scaling_dist, cost_scaling_gain):
+    """:func:`cost_constraint` of a cost that is neither free nor unknown, on the parameters' values."""
     d = (k * inscribed_radius - math.log(pose_cost) + math.log(253.0)) / k
-    if d < params.cost_scaling_dist:
-        return linear_vel * (params.cost_scaling_gain * d / params.cost_scaling_dist)
+    if d < cost_scaling_dist:
+        return linear_vel * (cost_scaling_gain * d / cost_scaling_dist)
     return linear_vel
 
 
@@ -88,6 +111,7 @@ def _path_length(path) -> float:
     return float(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])).sum()) if len(p) > 1 else 0.0
 
 
+@njit(cache=True)
 def approach_scaling(remaining_m: float, dist_to_end_m: float, approach_velocity_scaling_dist: float) -> float:
     """The approach factor from the remaining path length and the straight distance to its end."""
     if remaining_m < approach_velocity_scaling_dist:
