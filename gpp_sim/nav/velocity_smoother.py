@@ -28,7 +28,10 @@ from collections import deque
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from ..errors import ConfigError
+from ..kernels import njit
 from .nav2_plugin_params import PluginParams
 
 __all__ = ["VelocitySmoother", "VelocitySmootherParams", "apply_constraints", "find_eta_constraint"]
@@ -77,6 +80,7 @@ class VelocitySmootherParams(PluginParams):
                               f"{list(self.max_velocity)} on any axis")
 
 
+@njit(cache=True, inline="always")
 def _bounds(v_curr: float, v_cmd: float, accel: float, decel: float, freq: float) -> tuple[float, float]:
     """(lowest, highest) change of one axis in one tick: acceleration limits while speeding up in the
     same direction, deceleration limits otherwise."""
@@ -85,6 +89,7 @@ def _bounds(v_curr: float, v_cmd: float, accel: float, decel: float, freq: float
     return decel / freq, -decel / freq
 
 
+@njit(cache=True)
 def find_eta_constraint(v_curr: float, v_cmd: float, accel: float, decel: float, freq: float) -> float:
     """findEtaConstraint: the factor that brings this axis' change within its bound, or -1 when it is within."""
     dv = v_cmd - v_curr
@@ -96,10 +101,33 @@ def find_eta_constraint(v_curr: float, v_cmd: float, accel: float, decel: float,
     return -1.0
 
 
+@njit(cache=True)
 def apply_constraints(v_curr: float, v_cmd: float, accel: float, decel: float, eta: float, freq: float) -> float:
     """applyConstraints: the next velocity of one axis, its change scaled by ``eta`` and bounded."""
     lo, hi = _bounds(v_curr, v_cmd, accel, decel, freq)
     return v_curr + min(max(eta * (v_cmd - v_curr), lo), hi)
+
+
+@njit(cache=True)
+def _smooth(cur, c0, c1, c2, P):
+    """One tick's arithmetic: the command (c0, c1, c2) clamped to the velocity range, the change
+    from ``cur`` scaled by the one eta (``scale_velocities``) and bounded per axis; returns the
+    result before and after the deadband. ``P``: per axis min, max velocity, max accel and decel,
+    deadband (rows), then the frequency and scale_velocities."""
+    cmd = (min(max(c0, P[0, 0]), P[1, 0]), min(max(c1, P[0, 1]), P[1, 1]), min(max(c2, P[0, 2]), P[1, 2]))
+    f = P[5, 0]
+    eta = 1.0
+    if P[5, 1] != 0.0:
+        for i in range(3):
+            e = find_eta_constraint(cur[i], cmd[i], P[2, i], P[3, i], f)
+            if e > 0.0 and abs(1.0 - e) > abs(1.0 - eta):
+                eta = e
+    out = (apply_constraints(cur[0], cmd[0], P[2, 0], P[3, 0], eta, f),
+           apply_constraints(cur[1], cmd[1], P[2, 1], P[3, 1], eta, f),
+           apply_constraints(cur[2], cmd[2], P[2, 2], P[3, 2], eta, f))
+    db = (0.0 if abs(out[0]) < P[4, 0] else out[0], 0.0 if abs(out[1]) < P[4, 1] else out[1],
+          0.0 if abs(out[2]) < P[4, 2] else out[2])
+    return out, db
 
 
 def _twist3(v) -> tuple[float, float, float]:
@@ -112,8 +140,10 @@ class VelocitySmoother:
     """One smoother: :meth:`command` stores the input, :meth:`update` runs the timer up to a time."""
 
     def __init__(self, params: VelocitySmootherParams | None = None):
-        self.params = params if params is not None else VelocitySmootherParams()
-        self.period = 1.0 / self.params.smoothing_frequency
+        self.params = p = params if params is not None else VelocitySmootherParams()
+        self.period = 1.0 / p.smoothing_frequency
+        self._P = np.array([p.min_velocity, p.max_velocity, p.max_accel, p.max_decel, p.deadband_velocity,
+                            (p.smoothing_frequency, float(p.scale_velocities), 0.0)], dtype=np.float64)
         self.reset()
 
     def reset(self) -> None:
@@ -162,23 +192,7 @@ class VelocitySmoother:
                 return None
             cmd = self._command = (0.0, 0.0, 0.0)
         self._stopped = False
-        cur = self._current()
-        lo, hi = p.min_velocity, p.max_velocity
-        cmd = (min(max(cmd[0], lo[0]), hi[0]), min(max(cmd[1], lo[1]), hi[1]), min(max(cmd[2], lo[2]), hi[2]))
-        f, acc, dec = p.smoothing_frequency, p.max_accel, p.max_decel
-        eta = 1.0
-        if p.scale_velocities:
-            for i in range(3):
-                e = find_eta_constraint(cur[i], cmd[i], acc[i], dec[i], f)
-                if e > 0.0 and abs(1.0 - e) > abs(1.0 - eta):
-                    eta = e
-        out = (apply_constraints(cur[0], cmd[0], acc[0], dec[0], eta, f),
-               apply_constraints(cur[1], cmd[1], acc[1], dec[1], eta, f),
-               apply_constraints(cur[2], cmd[2], acc[2], dec[2], eta, f))
-        self._last = out
-        db = p.deadband_velocity
-        self.output = (0.0 if abs(out[0]) < db[0] else out[0], 0.0 if abs(out[1]) < db[1] else out[1],
-                       0.0 if abs(out[2]) < db[2] else out[2])
+        self._last, self.output = _smooth(self._current(), cmd[0], cmd[1], cmd[2], self._P)
         return self.output
 
     def update(self, t: float, measured=None) -> tuple[float, float, float]:
