@@ -187,9 +187,10 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
     """Nearest hit of each of ``n`` rays (``vec`` (n, 3)); ties to the lower geom id, as mj_multiRay.
     ``inc``: azimuth step between rays; ``spread``: the most a ray's azimuth strays from ray 0's
     plus k steps (negative: rays not evenly spread, every eligible geom is tested with every ray).
-    Geoms are visited nearest first by the lower bound of any hit on them (xy distance to the
-    centre less the bounding radius), and a ray that already hit nearer than a geom's bound skips
-    it: the nearest hit, and its tie rule, are those of testing every geom."""
+    Geoms are visited nearest first by a lower bound of any hit on them (xy distance to the
+    centre less the bounding radius; for an upright box, to its footprint), and a ray that
+    already hit nearer than a geom's bound skips it: the nearest hit, and its tie rule, are
+    those of testing every geom."""
     px, py, pz = origin[0], origin[1], origin[2]
     for k in range(n):
         geomid[k] = -1
@@ -199,13 +200,25 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
     slack = spread / inc + 1.0 if spread >= 0 else 0.0     # rays of slack on each side
     ne = eligible.shape[0]
     bound = np.empty(ne)
+    sphere = np.empty(ne)       # the bounding sphere's bound: the cutoff's test, as before
     for gi in range(ne):
         g = eligible[gi]
-        if gtype[g] == _PLANE:
-            bound[gi] = -1.0
-        else:
-            dx, dy = gpos[g, 0] - px, gpos[g, 1] - py
-            bound[gi] = math.sqrt(dx * dx + dy * dy) - grbound[g]
+        t = gtype[g]
+        if t == _PLANE:
+            bound[gi] = sphere[gi] = -1.0
+            continue
+        dx, dy = gpos[g, 0] - px, gpos[g, 1] - py
+        bound[gi] = sphere[gi] = math.sqrt(dx * dx + dy * dy) - grbound[g]
+        mat, size = gmat[g], gsize[g]
+        if t == _BOX and abs(mat[8]) > 1.0 - 1e-9:
+            # an upright box: any hit lies over its footprint rectangle, so no nearer than the
+            # rectangle's xy distance (less the tilt's reach and a rounding margin)
+            lx = mat[0] * -dx + mat[3] * -dy
+            ly = mat[1] * -dx + mat[4] * -dy
+            ex, ey = max(abs(lx) - size[0], 0.0), max(abs(ly) - size[1], 0.0)
+            tilt = size[2] * math.sqrt(mat[2] * mat[2] + mat[5] * mat[5])
+            d = math.sqrt(ex * ex + ey * ey)
+            bound[gi] = max(bound[gi], d - tilt - 1e-6 * (1.0 + d))
     order = np.argsort(bound)
     for oi in range(ne):
         gi = order[oi]
@@ -215,7 +228,7 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
         lb = bound[gi]
         k0, k1 = 0, n - 1
         if t != _PLANE and spread >= 0:
-            if lb > cutoff:
+            if sphere[gi] > cutoff:
                 continue
             a0, width = _wedge(t, pos, mat, size, grbound[g], px, py)
             if width >= 0:
