@@ -221,6 +221,50 @@ def _clear_cells(grid, rows, cols, bbox):
             _grow(bbox, r, c)
 
 
+@njit(cache=True)
+def _any_seen_unknown(static, grid, i0, i1, j0, j1):
+    """Whether a cell of the window is unknown in the static layer but seen (marked or cleared) by the scans."""
+    for r in range(i0, i1):
+        for c in range(j0, j1):
+            if static[r, c] == NO_INFORMATION and grid[r, c] != NO_INFORMATION:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _marks_window(static, grid, a0, a1, b0, b1, overwrite):
+    """The window's scan marks off the static layer's lethal cells (and, without ``overwrite``, off
+    its unknown cells) as LETHAL on FREE, and whether there is any."""
+    win = np.zeros((a1 - a0, b1 - b0), np.uint8)
+    found = False
+    for r in range(a0, a1):
+        for c in range(b0, b1):
+            st = static[r, c]
+            if grid[r, c] == LETHAL and st != LETHAL and (overwrite or st != NO_INFORMATION):
+                win[r - a0, c - b0] = LETHAL
+                found = True
+    return win, found
+
+
+@njit(cache=True)
+def _fold_window(cost, base, seen_base, static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite, any_marks, unknown_min):
+    """The window's costs: the static layer's inflation (``seen_base`` where the scans saw a static
+    unknown cell, with ``overwrite``), combined by maximum with the marks' inflation ``nm`` (its
+    window's origin at (a0, b0)); a cell still unknown stays unknown unless that reaches ``unknown_min``."""
+    for r in range(i0, i1):
+        for c in range(j0, j1):
+            unknown = static[r, c] == NO_INFORMATION
+            b = base[r, c]
+            if overwrite and unknown and grid[r, c] != NO_INFORMATION:
+                b = seen_base[r, c]
+                unknown = False
+            if not any_marks:
+                cost[r, c] = b
+                continue
+            o = max(FREE_SPACE if b == NO_INFORMATION else b, nm[r - a0, c - b0])
+            cost[r, c] = NO_INFORMATION if unknown and o < unknown_min else o
+
+
 class ObstacleLayer:
     """Marks and clears from scans on a grid of ``frame`` (LETHAL / FREE / NO_INFORMATION)."""
 
@@ -319,28 +363,15 @@ class GlobalCostmap:
         R = self._reach
         a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
-        base = self._base[i0:i1, j0:j1]
-        unknown = self.static[i0:i1, j0:j1] == NO_INFORMATION
         overwrite = self.obstacles.params.combination_method == 1    # 2: MaxWithoutUnknownOverwrite
-        if overwrite and unknown.any():
-            seen = unknown & (self.obstacles.grid[i0:i1, j0:j1] != NO_INFORMATION)
-            if seen.any():            # no longer unknown: the static walls' inflation applies there
-                base = np.where(seen, self._base_seen()[i0:i1, j0:j1], base)
-                unknown &= ~seen
-        # a mark on a static lethal cell adds nothing to the static layer's own inflation
-        static = self.static[a0:a1, b0:b1]
-        marks = (self.obstacles.grid[a0:a1, b0:b1] == LETHAL) & (static != LETHAL)
-        if not overwrite:
-            marks &= static != NO_INFORMATION
-        if not marks.any():
-            self.cost[i0:i1, j0:j1] = base
-            return
-        win = np.where(marks, np.uint8(LETHAL), np.uint8(FREE_SPACE))
-        nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel)[i0 - a0:i1 - a0, j0 - b0:j1 - b0]
-        out = np.maximum(np.where(base == NO_INFORMATION, np.uint8(FREE_SPACE), base), nm)
-        keep = out >= (1 if self.params.inflate_unknown else INSCRIBED)
-        out[unknown & ~keep] = NO_INFORMATION
-        self.cost[i0:i1, j0:j1] = out
+        grid = self.obstacles.grid
+        # scan-seen cells over static unknown: no longer unknown, the static walls' inflation applies there
+        seen = (self._base_seen() if overwrite and _any_seen_unknown(self.static, grid, i0, i1, j0, j1)
+                else self._base)
+        win, any_marks = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
+        nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel) if any_marks else win
+        _fold_window(self.cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite,
+                     any_marks, 1 if self.params.inflate_unknown else INSCRIBED)
 
     def update(self, scans, footprint_cells=None) -> bool:
         """Fold ``scans`` in and publish a new snapshot; whether any cost changed."""
