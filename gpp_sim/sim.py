@@ -221,18 +221,21 @@ class Costmaps:
         keep = self.observations if self.persistence > 0 else []
         self.observations = [s for s in keep if scan.time - s.time <= self.persistence] + [scan]
 
-    def update(self, t: float, pose) -> bool:
-        """Fold the buffer into the cost maps that are due; whether the global one changed."""
-        changed = False
+    def update(self, t: float, pose) -> None:
+        """Queue the buffer's fold into the cost maps that are due (each runs when first read:
+        :class:`gpp_sim.nav.layers.GlobalCostmap`'s ``defer``)."""
+        pose = (float(pose[0]), float(pose[1]), float(pose[2]))
         if t >= self._next_local - 1e-9:
             self._next_local = t + 1.0 / self.local.update_params.update_frequency
-            self.local.update(self._buffer(self.local), pose,
-                              lambda frame: convex_fill_cells(frame, self.clearing["local"], pose))
+            self.local.defer(self._buffer(self.local), pose, self._clearing("local", pose))
         if t >= self._next_global - 1e-9:
             self._next_global = t + 1.0 / self.global_cm.update_params.update_frequency
-            changed = self.global_cm.update(self._buffer(self.global_cm),
-                                            convex_fill_cells(self.global_cm.frame, self.clearing["global"], pose))
-        return changed
+            self.global_cm.defer(self._buffer(self.global_cm), self._clearing("global", pose))
+
+    def _clearing(self, which: str, pose):
+        """The footprint cells ``which`` cost map clears at ``pose``, as a function of its frame."""
+        polygon = self.clearing[which]
+        return lambda frame: convex_fill_cells(frame, polygon, pose)
 
     def _buffer(self, costmap) -> list:
         """The scans ``costmap``'s own obstacle layer keeps: the newest, or those within its persistence."""

@@ -217,6 +217,40 @@ def test_local_costmap_rolls_with_the_robot_and_keeps_what_it_saw():
     assert not local.obstacles.grid.any()
 
 
+def test_deferred_cost_map_updates_give_the_maps_of_updates_run_one_by_one():
+    """Queued updates (``defer``) run when the map is first read: the same local and global maps
+    as running each update at once, and nothing computed while nobody reads."""
+    from gpp_sim.map.footprint import convex_fill_cells, footprint_from_radius
+
+    rng = np.random.default_rng(3)
+    static = np.zeros((120, 160), np.uint8)
+    static[0, :] = static[:, 0] = static[60, 30:100] = LETHAL
+    frame, params = GridFrame(160, 120, 0.05), CostmapParams()
+    circle = footprint_from_radius(0.105)
+    now_l, now_g = LocalCostmap(params), GlobalCostmap(static, frame, params)
+    later_l, later_g = LocalCostmap(params), GlobalCostmap(static, frame, params)
+    for step in range(12):
+        pose = (2.0 + 0.15 * step, 1.5 + 0.05 * step, 0.3 * step)
+        scan = _scan(pose[:2], rng.uniform(-math.pi, math.pi, 40), rng.uniform(0.3, 2.5, 40))
+        clear = lambda f, pose=pose: convex_fill_cells(f, circle, pose)   # noqa: E731
+        now_l.update([scan], pose, clear)
+        now_g.update([scan], clear(frame))
+        later_l.defer([scan], pose, clear)
+        later_g.defer([scan], clear)
+        if step == 5:                                # a reader in between: the queue runs up to here
+            np.testing.assert_array_equal(later_l.cost, now_l.cost)
+    assert len(later_l._pending) == 6 and len(later_g._pending) == 12 and later_g.__dict__["_updates"] == 0
+    np.testing.assert_array_equal(later_l.cost, now_l.cost)
+    assert later_l.frame == now_l.frame and later_l.updates == now_l.updates == 12
+    np.testing.assert_array_equal(later_l.obstacles.grid, now_l.obstacles.grid)
+    np.testing.assert_array_equal(later_g.costmap.cost, now_g.costmap.cost)
+    np.testing.assert_array_equal(later_g.obstacles.grid, now_g.obstacles.grid)
+    assert (now_g.costmap.cost != now_g._base).any()     # the scans did change the global map
+    later_l.defer([], (9.0, 5.0, 0.0))
+    later_l.clear()                                  # a clear runs the queue first, then clears
+    assert later_l.frame != now_l.frame and not later_l.current and not later_l.obstacles.grid.any()
+
+
 def test_actor_positions_follow_their_mode():
     a = Actor(radius=0.2, speed=1.0, waypoints=((0.0, 0.0), (2.0, 0.0)), mode="pingpong")
     assert a.position(1.0) == pytest.approx((1.0, 0.0)) and a.position(3.0) == pytest.approx((1.0, 0.0))
@@ -393,7 +427,7 @@ def test_the_observation_buffer_keeps_the_newest_scan_or_those_within_the_persis
         cms.add_scan(east)
         cms.add_scan(north)
         assert cms.observations == ([east, north] if want_east else [north])
-        assert cms.update(0.0, (1.0, 1.0, 0.0))
+        cms.update(0.0, (1.0, 1.0, 0.0))        # queued: the reads below run it
         grid = cms.global_cm.obstacles.grid
         assert grid[cell(2.0, 2.5 + 0.025)] == LETHAL                 # the newest scan's hit
         assert (grid[cell(3.0 + 0.025, 1.5)] == LETHAL) == want_east

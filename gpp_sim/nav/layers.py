@@ -319,7 +319,45 @@ def _inflation_cells(params: CostmapParams, resolution: float) -> int:
     return int(math.ceil(reach / resolution)) + 1
 
 
-class GlobalCostmap:
+def _flushed(name: str) -> property:
+    """An attribute read after the queued updates have run (:class:`_Deferred`)."""
+    key = "_" + name
+
+    def get(self):
+        if self._pending:
+            self._flush()
+        return self.__dict__[key]
+
+    def set(self, value):
+        self.__dict__[key] = value
+
+    return property(get, set, doc=f"``{name}`` once every queued update has run")
+
+
+class _Deferred:
+    """A cost map whose updates may be queued (``defer``) and run, in order, when something first
+    reads the map (its cost, snapshot, obstacle layer, ``current`` or update count), so a loop
+    whose readers skip a period (a learning agent's own commands, no cost-map observation)
+    computes nothing for it; each queued update keeps its own inputs (scans, pose), so the map
+    read is the one the updates would have made one by one. ``update`` runs at once."""
+
+    def defer(self, *args) -> None:
+        """Queue ``update(*args)``."""
+        self._pending.append(args)
+
+    def _flush(self) -> None:
+        pending, self._pending = self._pending, []
+        for args in pending:
+            self._update(*args)
+
+    def update(self, *args):
+        """Run the queue, then this update."""
+        if self._pending:
+            self._flush()
+        return self._update(*args)
+
+
+class GlobalCostmap(_Deferred):
     """Static + obstacle + inflation layers on the map's frame; ``costmap`` is the latest snapshot.
 
     The obstacle layer runs only when ``update`` loads it (its ``layers``) and it is enabled;
@@ -329,6 +367,7 @@ class GlobalCostmap:
     def __init__(self, static: np.ndarray, frame: GridFrame, params: CostmapParams,
                  update: LayeredCostmapParams = GLOBAL_COSTMAP, *, inflated: np.ndarray | None = None):
         """``inflated``: ``static`` already inflated with ``params`` (saves inflating the map again)."""
+        self._pending: list = []
         self.static = static
         self.frame = frame
         self.params = params
@@ -373,9 +412,17 @@ class GlobalCostmap:
         _fold_window(self.cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite,
                      any_marks, 1 if self.params.inflate_unknown else INSCRIBED)
 
-    def update(self, scans, footprint_cells=None) -> bool:
-        """Fold ``scans`` in and publish a new snapshot; whether any cost changed."""
+    cost = _flushed("cost")
+    costmap = _flushed("costmap")
+    obstacles = _flushed("obstacles")
+    updates = _flushed("updates")
+
+    def _update(self, scans, footprint_cells=None) -> bool:
+        """Fold ``scans`` in (and clear ``footprint_cells``: (rows, cols), or a function of the
+        frame giving them) and publish a new snapshot; whether any cost changed."""
         self.updates += 1
+        if callable(footprint_cells):
+            footprint_cells = footprint_cells(self.frame)
         bbox = self.obstacles.update(scans, footprint_cells) if self._marks_run else None
         if bbox is None:
             return False
@@ -385,16 +432,23 @@ class GlobalCostmap:
 
     def clear(self) -> None:
         """ClearEntireCostmap: forget every mark (back to the static layer)."""
+        self._flush()
         self.obstacles.reset()
         self.cost[:] = self._base
         self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
 
 
-class LocalCostmap:
+class LocalCostmap(_Deferred):
     """Rolling window round the robot: obstacle + inflation layers (Nav2's default local cost map),
     each run only when ``update`` loads it (a static layer is never run here)."""
 
+    cost = _flushed("cost")
+    obstacles = _flushed("obstacles")
+    updates = _flushed("updates")
+    current = _flushed("current")
+
     def __init__(self, params: CostmapParams, update: LayeredCostmapParams = LOCAL_COSTMAP):
+        self._pending: list = []
         self.params = replace(params, solid_cells=False)
         self.update_params = update
         layer = update.obstacle_layer if update.runs("obstacle") else replace(update.obstacle_layer, enabled=False)
@@ -417,7 +471,7 @@ class LocalCostmap:
         oy = math.floor((y - 0.5 * self._h * res) / res) * res
         return GridFrame(self._w, self._h, res, ox, oy)
 
-    def update(self, scans, pose, footprint_cells_fn=None) -> None:
+    def _update(self, scans, pose, footprint_cells_fn=None) -> None:
         """Roll to ``pose``, fold ``scans`` in, re-inflate (the window is small)."""
         self.updates += 1
         self.obstacles.shift_to(self._frame_at(pose[0], pose[1]))
@@ -430,6 +484,7 @@ class LocalCostmap:
     def clear(self) -> None:
         """ClearEntireCostmap: the obstacle layer's reset, which also makes the map not current
         until its next update (re-marked there from the observation buffer, which a clear keeps)."""
+        self._flush()
         self.obstacles.reset()
         self.cost.fill(FREE_SPACE)
         self.current = False
