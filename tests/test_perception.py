@@ -249,6 +249,9 @@ def test_deferred_cost_map_updates_give_the_maps_of_updates_run_one_by_one():
     later_l.defer([], (9.0, 5.0, 0.0))
     later_l.clear()                                  # a clear runs the queue first, then clears
     assert later_l.frame != now_l.frame and not later_l.current and not later_l.obstacles.grid.any()
+    for _ in range(LocalCostmap.MAX_PENDING + 3):    # a long queue runs by itself (bounded memory)
+        later_l.defer([], (9.0, 5.0, 0.0))
+    assert len(later_l._pending) == 3 and later_l.__dict__["_updates"] == 13 + LocalCostmap.MAX_PENDING
 
 
 def test_actor_positions_follow_their_mode():

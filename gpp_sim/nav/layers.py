@@ -339,10 +339,17 @@ class _Deferred:
     reads the map (its cost, snapshot, obstacle layer, ``current`` or update count), so a loop
     whose readers skip a period (a learning agent's own commands, no cost-map observation)
     computes nothing for it; each queued update keeps its own inputs (scans, pose), so the map
-    read is the one the updates would have made one by one. ``update`` runs at once."""
+    read is the one the updates would have made one by one. ``update`` runs at once. The
+    queue holds at most :data:`MAX_PENDING` updates (their scans), then runs: the memory stays
+    bounded; an episode that ends before its maps are read drops what is queued."""
+
+    #: updates queued before the queue runs anyway (at 5 Hz about 50 s of scans, some 0.8 MB)
+    MAX_PENDING = 256
 
     def defer(self, *args) -> None:
         """Queue ``update(*args)``."""
+        if len(self._pending) >= self.MAX_PENDING:
+            self._flush()
         self._pending.append(args)
 
     def _flush(self) -> None:
