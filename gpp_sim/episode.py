@@ -99,12 +99,14 @@ class Episode:
     controller's params dataclass) as the CLI builds them, or flat mappings whose known keys
     are taken. ``scans``: take lidar scans (None: when something reads them: perception or an
     observer). ``data``: an MjData of ``world.model`` to reuse (reset to the model's defaults,
-    as a new one starts), so that back-to-back episodes skip allocating one.
+    as a new one starts), so that back-to-back episodes skip allocating one; ``planner``: the
+    planner of an earlier episode with the same parameters, to reuse likewise (a plan depends
+    on its cost map only; the planner keeps its buffers and kernels warm).
     """
 
     def __init__(self, world, *, params=None, planner_params: Mapping[str, Any] | Any = None,
                  controller_params: Mapping[str, Any] | Any = None, observers: Sequence[Observer] = (),
-                 scans: bool | None = None, metrics_params=None, data=None):
+                 scans: bool | None = None, metrics_params=None, data=None, planner=None):
         from .sim import SimParams, contact_guard, CLEARANCE_REACH_M
 
         self.world = world
@@ -136,6 +138,7 @@ class Episode:
         self.metrics_params = metrics_params if metrics_params is not None else MetricsParams()
         self.data = None
         self._spare = data if data is not None and data.model is world.model else None
+        self._spare_planner = planner
 
     # -- building the parts ------------------------------------------------------------------
     def _make_planner(self):
@@ -172,7 +175,7 @@ class Episode:
         check_pose_on_map(w, goal, "goal")
         w.prepare_pool(self.dt_ctrl, ray_cutoff=self.lidar_params.cutoff if p.lidar else None)
         m, h = w.model, w.handles
-        self.planner = self._make_planner()
+        self.planner, self._spare_planner = self._spare_planner or self._make_planner(), None
         self.controller = controller = self._make_controller()
         # the controller server's goal checker: the one owner of the goal tolerances, read by the controller
         self.goal_checker = SimpleGoalChecker(SimpleGoalCheckerParams(xy_goal_tolerance=p.xy_goal_tolerance,
@@ -547,11 +550,11 @@ class Setup:
     goal: tuple[float, float, float]
 
     def episode(self, *, observers: Sequence[Observer] = (), params=None, scans: bool | None = None,
-                data=None) -> Episode:
+                data=None, planner=None) -> Episode:
         c = self.config
         return Episode(self.world, params=params if params is not None else c.sim,
                        planner_params=c.closed_loop_planner_params(), controller_params=c.controller.params,
-                       observers=observers, scans=scans, data=data)
+                       observers=observers, scans=scans, data=data, planner=planner)
 
 
 def setup(scenario, config, *, world=None, resolution: float | None = None, on_stage=None) -> Setup:

@@ -175,8 +175,10 @@ class NavEnv(gym.Env):
         goal = tuple(float(v) for v in options.get("goal", st.goal))
         noise_seed = int(self.np_random.integers(0, 2**31 - 1))
         params = replace(st.config.sim, seed=noise_seed)
-        spare = self.episode.data if self.episode is not None else None   # the ended episode's MjData
-        self.episode = ep = st.episode(params=params, scans="scan" in self.observation_keys or None, data=spare)
+        last = self.episode              # the ended episode's MjData and planner (same setup: same parameters)
+        self.episode = ep = st.episode(params=params, scans="scan" in self.observation_keys or None,
+                                       data=last.data if last is not None else None,
+                                       planner=getattr(last, "planner", None))
         try:
             res = ep.reset(start, goal)
         except Exception as exc:  # InvalidPoseError and kin: the pose, not the physics
