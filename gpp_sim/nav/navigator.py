@@ -410,15 +410,29 @@ class Navigator:
         self.controller_server = ControllerServer(controller, progress, params, local, self.footprint, on_event)
         self.behavior_server = BehaviorServer(params.behavior_server, local=local, footprint=self.footprint)
         self.bb = bt.Blackboard(goal=self.goal, planner_server=self.planner_server, clock=0.0)
-        build, backup_speed = bt.TREES[params.bt]
-        self.tree = build(
-            {tag: (lambda cls: lambda name="", **ports: cls(self, name, **ports))(cls) for tag, cls in _ACTIONS.items()},
-            number_of_retries=params.number_of_retries, replan_hz=params.replan_frequency,
-            spin_dist=params.spin_dist, wait_duration=params.wait_duration, backup_dist=params.backup_dist,
-            backup_speed=backup_speed if params.backup_speed is None else params.backup_speed,
-            on_recovery=self._recovery_started)
         self.planner_failed = False     # since the last recovery: an abort is then no_plan
-        self._tick = bt.SteadyTick(self.tree).tick
+        self._tree = self._tick = None
+
+    @property
+    def tree(self) -> bt.Node:
+        """The behaviour tree (``params.bt``), built at its first use: an episode driven by outside
+        commands never ticks it."""
+        if self._tree is None:
+            self._build_tree()
+        return self._tree
+
+    def _build_tree(self):
+        """Build the tree; its steady tick."""
+        p = self.params
+        build, backup_speed = bt.TREES[p.bt]
+        self._tree = build(
+            {tag: (lambda cls: lambda name="", **ports: cls(self, name, **ports))(cls) for tag, cls in _ACTIONS.items()},
+            number_of_retries=p.number_of_retries, replan_hz=p.replan_frequency,
+            spin_dist=p.spin_dist, wait_duration=p.wait_duration, backup_dist=p.backup_dist,
+            backup_speed=backup_speed if p.backup_speed is None else p.backup_speed,
+            on_recovery=self._recovery_started)
+        self._tick = bt.SteadyTick(self._tree).tick
+        return self._tick
 
     @property
     def costmap(self):
@@ -474,7 +488,7 @@ class Navigator:
         bb = self.bb
         bb.update(clock=float(t), pose=tuple(float(v) for v in pose), meas=meas, dist_to_goal=float(dist_to_goal),
                   cmd_vel=(0.0, 0.0))
-        s = self._tick(bb)
+        s = (self._tick or self._build_tree())(bb)
         if s is bt.FAILURE:
             self.status = "no_plan" if self.planner_failed else "stuck"
             self.on_event(t, "aborted", f"navigation aborted after {len(self.recoveries)} recoveries: {self.message}")
