@@ -158,6 +158,16 @@ def _grid_query(ptr, ids, lo, hi, x0, y0, cell, nx, ny, px, py, radius, square, 
 
 
 @njit(cache=True)
+def _grid_nearest(ptr, ids, lo, hi, x0, y0, cell, nx, ny, px, py, radius, square, stamp, tick, out_ids, out_dist):
+    """:func:`_grid_query` and the least distance it found (inf if none)."""
+    n = _grid_query(ptr, ids, lo, hi, x0, y0, cell, nx, ny, px, py, radius, square, stamp, tick, out_ids, out_dist)
+    best = np.inf
+    for k in range(min(n, out_dist.shape[0])):
+        best = min(best, out_dist[k])
+    return n, best
+
+
+@njit(cache=True)
 def _max_within(lo, hi, x0, y0, res, free, radius):
     """Largest number of boxes within ``radius`` of the centre of a ``free`` cell."""
     h, w = free.shape
@@ -205,6 +215,17 @@ class WallIndex:
         self._tick = 0
         self._ids = np.empty(max(n, 1), np.int32)
         self._dist = np.empty(max(n, 1), np.float64)
+
+    def nearest(self, x: float, y: float, radius: float, *, square: bool = False) -> tuple[int, float]:
+        """(how many boxes :meth:`query` finds, the least of their distances or inf); the boxes
+        themselves are ``query``'s unordered answer until the next query: :meth:`last`."""
+        self._tick += 1
+        return _grid_nearest(self.ptr, self.ids, self.lo, self.hi, self.x0, self.y0, self.cell, self.nx, self.ny,
+                             x, y, radius, square, self._stamp, self._tick, self._ids, self._dist)
+
+    def last(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The last query's ``n`` boxes and distances (unordered)."""
+        return self._ids[:n], self._dist[:n]
 
     def query(self, x: float, y: float, radius: float, *, square: bool = False,
               ordered: bool = True) -> tuple[np.ndarray, np.ndarray]:

@@ -324,8 +324,10 @@ class SimWorld:
         x, y = float(data.xpos[self.handles.base_body, 0]), float(data.xpos[self.handles.base_body, 1])
         best = min(reach, floor)
         if self.pool is not None:  # the walls live in the scene: measure there, robot geom poses copied over
-            ids, dist = self.pool.walls.index.query(x, y, float(reach), square=True, ordered=False)
-            if len(ids) and float(dist.min()) - self._reach_3d < best:
+            index = self.pool.walls.index
+            n, nearest = index.nearest(x, y, float(reach), square=True)
+            if n and nearest - self._reach_3d < best:
+                ids, dist = index.last(n)
                 geoms = self.pool.sync_robot_geoms(data, self._robot_collide).tolist()
                 best = _nearest_first(self.scene_model, self.pool.scene_data, geoms, self.pool.walls.ids[ids],
                                       dist, best, reach, self._reach_3d)
