@@ -237,15 +237,28 @@ def _cast(origin, vec, n, eligible, gtype, gpos, gmat, gsize, grbound, cutoff, i
                 k1 = int(math.ceil((lo + width) / inc + slack))
                 if k1 - k0 + 1 >= n:
                     k0, k1 = 0, n - 1
-        for kk in range(k0, k1 + 1):
-            k = kk % n
+        if t == _PLANE:                    # every ray; most miss at once (level or rising)
+            nz0, nz1, nz2 = mat[2], mat[5], mat[8]
+            for k in range(n):
+                if nz0 * vec[k, 0] + nz1 * vec[k, 1] + nz2 * vec[k, 2] > -MJ_MINVAL:
+                    continue
+                best = dist[k]
+                x = _ray_geom(t, pos, mat, size, px, py, pz, vec[k, 0], vec[k, 1], vec[k, 2])
+                if x >= 0 and (best < 0 or x < best or (x == best and g < geomid[k])):
+                    dist[k] = x
+                    geomid[k] = g
+            continue
+        k = k0 % n
+        for _ in range(k1 - k0 + 1):       # rays k0..k1, wrapped round the scan
             best = dist[k]
-            if best >= 0 and lb > best:
-                continue
-            x = _ray_geom(t, pos, mat, size, px, py, pz, vec[k, 0], vec[k, 1], vec[k, 2])
-            if x >= 0 and (best < 0 or x < best or (x == best and g < geomid[k])):
-                dist[k] = x
-                geomid[k] = g
+            if best < 0 or lb <= best:
+                x = _ray_geom(t, pos, mat, size, px, py, pz, vec[k, 0], vec[k, 1], vec[k, 2])
+                if x >= 0 and (best < 0 or x < best or (x == best and g < geomid[k])):
+                    dist[k] = x
+                    geomid[k] = g
+            k += 1
+            if k == n:
+                k = 0
 
 
 @njit(cache=True)
