@@ -46,7 +46,8 @@ AOT_KERNELS: dict[str, str] = {
     "gpp_sim.planner.plan:_path_min_clearance": "f8(i8[::1], i8[::1], u1[:, ::1])",
     "gpp_sim.planner.expanders:bidirectional_search":
         "i8(f4[::1], i8, i8, i8, b1, i8, f8, i8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], f8[::1], "
-        "u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, f8[::1], f8[::1], i8, i8, f8, f8, f8[::1], f8[::1])",
+        "u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, f8[::1], f8[::1], i8, i8, f8, f8, f8[::1], f8[::1], "
+        "i8[::1], i8[::1], f8[::1], i4[::1], i4[::1], b1)",
     "gpp_sim.planner.expanders:potential_search":
         "i8(f4[::1], i8, i8, i8, b1, i8, f8, f8, f8, f8, f8[::1], u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], i8, "
         "f8[::1])",

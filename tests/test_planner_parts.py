@@ -12,7 +12,7 @@ import pytest
 from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
 from gpp_sim.map.grid import GridFrame
-from gpp_sim.planner import PLANNERS, PlannerParams, make_planner, path_length
+from gpp_sim.planner import PLANNERS, PlannerParams, make_planner, path_length, traversal_cost_of_path
 from gpp_sim.planner.costs import traversal_cost
 from gpp_sim.planner.orientation import apply_orientation
 from gpp_sim.planner.potential import quadratic_update
@@ -621,12 +621,26 @@ def test_meeting_routes_are_one_per_side_of_an_obstacle():
     assert meeting_routes(cand, 0, pot_f, pot_b, 300.0, cost, stride, meet, routes) == 1
 
 
+def assert_exact_meeting(plan, exact, of, ob, cm):
+    """The pruned search's mu is a meeting sum of exact potentials: never below the full-map
+    oracle's least sum ``min(of + ob)`` (its potentials are never below the oracle's) and never above
+    the exact search's mu (a search that was lifted and went on can meet on a cell the exact
+    search's stop never reached: lower, by less than a cell's cost); its path costs what the exact
+    search's does (integrated traversal cost within 0.1 %)."""
+    hf = traversal_cost(cm.cost)
+    mu = plan.diagnostics["cost"]
+    assert np.nanmin(of + ob) - 1e-6 <= mu <= exact.diagnostics["cost"] * (1 + 1e-9)
+    assert exact.diagnostics["cost"] - mu < float(np.nanmax(hf[np.isfinite(hf)]))
+    cost = traversal_cost_of_path(plan.poses, hf, cm.frame)
+    assert cost == pytest.approx(traversal_cost_of_path(exact.poses, hf, cm.frame), rel=1e-3)
+
+
 @pytest.mark.parametrize("heuristic", ["coarse", "euclidean"])
 def test_pruned_search_is_exact_on_the_routes_and_settles_fewer_cells(heuristic):
-    """gpp's default ``search: pruned``: the exact search pruned by a lower bound. Its mu is the
-    exact search's (``heuristic: none``), every cell it settles on a route within 0.1 % of that
-    (the sum of the full-map oracle's potentials from both ends) has the oracle's potential, and
-    its plan is the exact search's."""
+    """gpp's default ``search: pruned``: the exact search pruned by a lower bound. Its mu is a
+    meeting sum of exact potentials (``assert_exact_meeting``), every cell it settles on a route
+    within 0.1 % of the exact search's mu (the sum of the full-map oracle's potentials from both
+    ends) has the oracle's potential, and its plan is the exact search's."""
     cm = inflated_test_map()
     hf = traversal_cost(cm.cost)
     s, g = (5, 5), (60, 85)
@@ -636,16 +650,18 @@ def test_pruned_search_is_exact_on_the_routes_and_settles_fewer_cells(heuristic)
     exact = make_planner("gpp", heuristic="none").plan(cm, centre(cm, *s), centre(cm, *g))
     of, ob = fmm_oracle(hf, s), fmm_oracle(hf, g)
     mu = exact.diagnostics["cost"]
-    assert plan.diagnostics["cost"] == pytest.approx(mu, rel=1e-9)
+    assert_exact_meeting(plan, exact, of, ob, cm)
     pots = planner.last_potentials()
     route = of + ob <= 1.001 * mu
     covered = np.zeros_like(route)
     for key, oracle in (("forward", of), ("backward", ob)):
         cells = route & pots[key + "_settled"]
         covered |= cells
-        assert np.max(np.abs(pots[key][cells] - oracle[cells])) <= 1e-6
+        # a lifted bound re-admits cells whose chains lower settled ones; a drop under the kernels'
+        # re-opening tolerance (1e-9 relative) is not propagated, so allow a few times that
+        assert np.all(np.abs(pots[key][cells] - oracle[cells]) <= 1e-6 + 1e-8 * oracle[cells])
     assert covered.sum() >= 0.9 * route.sum()
-    assert plan.path_length_m == pytest.approx(exact.path_length_m, rel=1e-9)
+    assert plan.path_length_m == pytest.approx(exact.path_length_m, rel=1e-3)
 
 
 def test_pruned_search_settles_a_band_in_open_space():
@@ -663,18 +679,21 @@ def test_pruned_search_settles_a_band_in_open_space():
         assert settled(plan) < settled(exact) / 2, heuristic
 
 
-def test_pruned_search_reruns_when_its_bound_is_low(monkeypatch):
-    """A first bound below the route's cost prunes the route; the search runs again with a
-    larger bound (``bound_retries``) and still gives the exact search's mu."""
+@pytest.mark.parametrize("slack", [-0.5, -0.05])
+def test_pruned_search_lifts_its_bound_when_it_is_low(monkeypatch, slack):
+    """A first bound below the route's cost prunes the route (-0.5: nothing meets; -0.05: the
+    fronts meet on a dearer route); the search lifts its bound and goes on (``bound_retries``)
+    and ends with the exact search's route."""
     from gpp_sim.planner import planners
 
     cm = inflated_test_map()
+    hf = traversal_cost(cm.cost)
     a, b = centre(cm, 5, 5), centre(cm, 60, 85)
-    want = make_planner("gpp", heuristic="none").plan(cm, a, b).diagnostics["cost"]
-    monkeypatch.setattr(planners, "BOUND_SLACK", -0.5)
+    exact = make_planner("gpp", heuristic="none").plan(cm, a, b)
+    monkeypatch.setattr(planners, "BOUND_SLACK", slack)
     plan = make_planner("gpp").plan(cm, a, b)
     assert plan.diagnostics["bound_retries"] >= 1
-    assert plan.diagnostics["cost"] == pytest.approx(want, rel=1e-9)
+    assert_exact_meeting(plan, exact, fmm_oracle(hf, (5, 5)), fmm_oracle(hf, (60, 85)), cm)
 
 
 def test_search_parameter_errors():
@@ -706,7 +725,7 @@ def test_pruned_search_without_coarse_tables_keeps_the_exact_path(monkeypatch):
     monkeypatch.setattr(CoarseBound, "field", one_sided)
     plan = pruned.plan(cm, a, b)
     assert len(calls) == 2                                   # the pruned search asked once for both fields
-    assert plan.diagnostics["cost"] == pytest.approx(exact.diagnostics["cost"], rel=1e-9)
-    assert plan.path_length_m == pytest.approx(exact.path_length_m, rel=1e-9)
+    hf = traversal_cost(cm.cost)
+    assert_exact_meeting(plan, exact, fmm_oracle(hf, (5, 5)), fmm_oracle(hf, (60, 85)), cm)
     with pytest.raises(NoPathError):                         # the A* option's table: None, its no-path rule
         astar.plan(cm, a, b)

@@ -137,8 +137,13 @@ def _dist(i, stride, tr, tc, hmode):
 # one update) of singly linked lists of entries in a pool (``pcell`` cell,
 # ``pnext`` next entry), filled from 0 on every call. A cell has at most one
 # live entry: ``state`` 1 = queued, 2 = expanded; an entry whose cell is not in
-# state 1 is stale and skipped. Counters of one side live in ``ctr`` (int64):
-C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET = range(8)
+# state 1 is stale and skipped (``PRUNED``: no potential, listed for re-admission). Counters of
+# one side live in ``ctr`` (int64); the bidirectional search keeps its own in the forward side's:
+C_CUR, C_QN, C_NPOOL, C_EXP, C_PUSH, C_REEXP, C_NT, C_MEET, C_NPR, C_NCAND, C_LAST = range(11)
+#: length of a ``ctr`` array
+N_CTR = 11
+#: ``state`` of a cell the pruned search did not enter (no potential; listed in its side's ``plist``)
+PRUNED = 3
 #: a decrease smaller than this (relative) does not re-open an expanded cell
 REOPEN_TOL = 1e-9
 #: the same under A* order (``reopen: true``): there every correction of a settled cell ripples
@@ -208,6 +213,18 @@ def _htab_low(r, c, tab, cs, off, inv):
     return a if a < b else b
 
 
+@njit(cache=True, inline="always")
+def _lower_bound(r, c, use_lbtab, lbtab, cs, off, inv, lbw, lr, lc):
+    """The pruned search's lower bound of cell (r, c)'s potential from the other end: ``lbtab``'s
+    least value round it (``_htab_low``) when it has more than one value, else ``lbw`` x its
+    straight distance to (``lr``, ``lc``)."""
+    if use_lbtab:
+        return _htab_low(r, c, lbtab, cs, off, inv)
+    dr = r - lr
+    dc = c - lc
+    return lbw * math.sqrt(dr * dr + dc * dc)
+
+
 @njit(cache=True, error_model="numpy")
 def update(pl, pr, pd, pu, hf, quadratic):
     """The potential of a cell of cost ``hf`` from its four neighbours' (left, right, down, up):
@@ -231,7 +248,7 @@ def update(pl, pr, pd, pu, hf, quadratic):
 @njit(cache=True, error_model="numpy")
 def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
            pot, state, heads, pcell, pnext, ctr, other_pot, other_state, two_sided, touched, acc,
-           tab, cs, blk, bound, lbw, lr, lc, lbtab):
+           tab, cs, blk, bound, lbw, lr, lc, lbtab, plist):
     """Expand every entry of bucket ``ctr[C_CUR]``, including those pushed into it meanwhile.
 
     Key of cell n: ``pot[n] + a * d(n, t1) - b * d(n, t2)`` (``hmode`` distance;
@@ -246,7 +263,9 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ``bound`` < inf prunes: a neighbour whose new potential plus a lower bound of its potential
     from the other end (``lbtab``'s least value round it, ``_htab_low``, when it has more than one value,
     else ``lbw`` x its straight distance to (``lr``, ``lc``)) exceeds ``bound`` gets neither
-    potential nor entry; ``acc[1]`` keeps the least such sum.
+    potential nor entry: its state becomes ``PRUNED`` and it is listed once in ``plist``
+    (``ctr[C_NPR]`` entries) for ``_readmit``; it is tested again whenever a neighbour is
+    expanded; ``acc[1]`` keeps the least such sum.
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
@@ -260,6 +279,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     reexp = ctr[C_REEXP]
     nt = ctr[C_NT]
     meet = ctr[C_MEET]
+    npr = ctr[C_NPR]
     mu = acc[0]
     status = OK
     # unsigned cell indices: numba then emits no negative-index wraparound check per access (the
@@ -320,16 +340,18 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 if p > old - reopen * (1.0 + old):
                     continue
                 reexp += 1
-            if prune and sn == 0:       # a queued / settled cell passed at a higher potential
-                if use_lbtab:
-                    lb = _htab_low(r, c, lbtab, cs, off, inv)
-                else:
-                    dr = r - lr
-                    dcl = c - lc
-                    lb = lbw * math.sqrt(dr * dr + dcl * dcl)
+            if prune and (sn == 0 or sn == PRUNED):     # a queued / settled cell passed at a higher potential
+                lb = _lower_bound(r, c, use_lbtab, lbtab, cs, off, inv, lbw, lr, lc)
                 if p + lb > bound:
                     if p + lb < acc[1]:
                         acc[1] = p + lb
+                    if sn == 0:
+                        state[n] = PRUNED
+                        plist[npr] = np.int32(n)
+                        npr += 1
+                        if other_state[n] == 0:
+                            touched[nt] = np.int32(n)
+                            nt += 1
                     continue
             h = 0.0
             if tab is not None:
@@ -371,7 +393,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                 npool += 1
                 qn += 1
                 pushes += 1
-            if two_sided and so != 0:           # the other side has a potential at n (state 0 <=> inf)
+            if two_sided and so != 0:   # the other side may have a potential at n (0: inf; PRUNED: inf)
                 q = other_pot[n]
                 if p + q < mu:
                     mu = p + q
@@ -385,6 +407,7 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     ctr[C_REEXP] = reexp
     ctr[C_NT] = nt
     ctr[C_MEET] = meet
+    ctr[C_NPR] = npr
     acc[0] = mu
     return status
 
@@ -392,16 +415,73 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
 @njit(cache=True)
 def _sweep_side(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
                 pot, state, heads, pcell, pnext, ctr, other_pot, other_state, touched, acc, tab, cs, blk,
-                bound, lbw, lr, lc, lbtab):
+                bound, lbw, lr, lc, lbtab, plist):
     """One side's ``_sweep`` of the bidirectional search: with the table for ``H_COARSE``, else
     the sweep compiled without it."""
     if hmode == H_COARSE:
         return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
                       pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                      tab, cs, blk, bound, lbw, lr, lc, lbtab)
+                      tab, cs, blk, bound, lbw, lr, lc, lbtab, plist)
     return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
                   pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                  None, cs, blk, bound, lbw, lr, lc, lbtab)
+                  None, cs, blk, bound, lbw, lr, lc, lbtab, plist)
+
+
+@njit(cache=True, error_model="numpy")
+def _readmit(cost, stride, quadratic, inv_w, pot, state, heads, pcell, pnext, ctr, other_pot, other_state,
+             plist, acc, bound, lbw, lr, lc, lbtab, cs, blk, meet):
+    """Lift one side's pruning to ``bound``: every listed ``PRUNED`` cell whose update from its
+    neighbours' current potentials plus its lower bound (as ``_sweep`` tests it) is within
+    ``bound`` gets that potential and an entry in its bucket; the others stay listed and
+    ``acc[1]`` takes the least of their sums. A cell entered meets the other side as in
+    ``_sweep`` (``acc[0]``). Moves ``ctr[C_CUR]`` down to the lowest bucket entered (no cell
+    below it can change: an update exceeds each neighbour it uses). Returns (status, meet)."""
+    mask = heads.shape[0] - 1
+    cap = pcell.shape[0]
+    use_lbtab = lbtab.shape[0] > 1
+    off = 0.5 * (blk - 1)
+    inv = 1.0 / blk
+    npool = ctr[C_NPOOL]
+    low = ctr[C_CUR]
+    kept = 0
+    for k in range(ctr[C_NPR]):
+        n = plist[k]
+        if state[n] != PRUNED:          # entered by a later sweep
+            continue
+        p = update(pot[n - 1], pot[n + 1], pot[n - stride], pot[n + stride], cost[n], quadratic)
+        r = n // stride
+        c = n - r * stride
+        lb = _lower_bound(r, c, use_lbtab, lbtab, cs, off, inv, lbw, lr, lc)
+        if p + lb > bound:
+            plist[kept] = n
+            kept += 1
+            if p + lb < acc[1]:
+                acc[1] = p + lb
+            continue
+        if npool >= cap:
+            ctr[C_NPOOL] = npool
+            return OVERFLOW, meet
+        bn = int(p * inv_w)
+        if bn < low:
+            low = bn
+        pot[n] = p
+        state[n] = 1
+        sl = bn & mask
+        pcell[npool] = n
+        pnext[npool] = heads[sl]
+        heads[sl] = npool
+        npool += 1
+        ctr[C_QN] += 1
+        ctr[C_PUSH] += 1
+        if other_state[n] == 1 or other_state[n] == 2:
+            q = other_pot[n]
+            if p + q < acc[0]:
+                acc[0] = p + q
+                meet = n
+    ctr[C_NPOOL] = npool
+    ctr[C_NPR] = kept
+    ctr[C_CUR] = low
+    return OK, meet
 
 
 @njit(cache=True)
@@ -495,7 +575,7 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
             break
         status = _sweep(cost, stride, quadratic, reopen, hmode, hweight, tr, tcol, 0.0, 0, 0, inv_w,
                         pot, state, heads, pcell, pnext, ctr, pot, state, False, touched, acc,
-                        None, 0, 1, INF, 0.0, 0, 0, NO_TABLE)
+                        None, 0, 1, INF, 0.0, 0, 0, NO_TABLE, touched)
         if dst >= 0 and stop_key == INF and state[dst] == 2:
             stop_key = pot[dst] + margin
     out[:] = 0.0
@@ -516,7 +596,8 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
                          potF, stF, headsF, pcellF, pnextF, potB, stB, headsB, pcellB, pnextB,
-                         touched, ntouched_prev, out, tab, cs, blk, bound, lbw, lbtabF, lbtabB):
+                         touched, ntouched_prev, out, tab, cs, blk, bound, lbw, lbtabF, lbtabB,
+                         ctrF, ctrB, acc, plistF, plistB, resume):
     """The paper's Bidirectional A* over the quadratic potential, on bucket queues.
 
     Forward search from ``s`` (``Pf``, ``Pf(s) = 0``) and backward from ``g``
@@ -545,14 +626,16 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     bound of its ``Pb`` (``lbtabF``'s least value round it when it has more than one, else ``lbw`` x
     its straight distance to ``g``) exceeds ``bound`` is not entered, nor a backward one by
     ``lbtabB`` / its distance to ``s``; ``out[D_PRUNED]`` is the least sum pruned (inf: none).
-    Returns OK, NOT_FOUND or OVERFLOW; diagnostics in ``out``.
+    The pruned cells are listed (``plistF`` / ``plistB``, one entry per cell); ``resume`` (the
+    buffers, ``ctrF`` / ``ctrB`` (``N_CTR``) and ``acc`` (2) as the previous call on the same
+    pair left them) lifts the pruning to the new ``bound`` instead of starting again: the listed
+    cells are re-admitted (``_readmit``), each side's current bucket moves down to the lowest one
+    re-admitted, and the search goes on from there, label-correcting, so the settled cells keep
+    their work (docs/planner.md says why this is the same search as one run at ``bound`` from the
+    start). Returns OK, NOT_FOUND or OVERFLOW (then start again: the state is not resumable);
+    diagnostics in ``out``, counting every call on the pair.
     """
-    _reset_cells(touched, ntouched_prev, potF, stF)
-    _reset_cells(touched, ntouched_prev, potB, stB)
     inv_w = 1.0 / width
-    ctrF = np.zeros(8, np.int64)
-    ctrB = np.zeros(8, np.int64)
-    acc = np.full(2, INF)
     sr = s // stride
     sc = s - sr * stride
     gr = g // stride
@@ -574,22 +657,35 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         else:
             key0 = a_f * _hdist(sr, sc, gr, gc, hmode)
             key1 = a_b * _hdist(gr, gc, sr, sc, hmode)
-    status = _start_side(s, key0, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF)
-    if status == OK:
-        status = _start_side(g, key1, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
-    touched[0] = s
-    nt = 1
-    if g != s:
-        touched[1] = g
-        nt = 2
-    ctrF[C_NT] = nt
-    meet = -1
-    if s == g:
-        acc[0] = 0.0
-        meet = s
-    ctrF[C_MEET] = meet
-    ncand = 0
-    last = meet
+    if resume:
+        nt = ctrF[C_NT]
+        meet = ctrF[C_MEET]
+        ncand = ctrF[C_NCAND]
+        last = ctrF[C_LAST]
+        acc[1] = INF
+        status, meet = _readmit(cost, stride, quadratic, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB,
+                                plistF, acc, bound, lbw, gr, gc, lbtabF, cs, blk, meet)
+        if status == OK:
+            status, meet = _readmit(cost, stride, quadratic, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB, potF,
+                                    stF, plistB, acc, bound, lbw, sr, sc, lbtabB, cs, blk, meet)
+    else:
+        _reset_cells(touched, ntouched_prev, potF, stF)
+        _reset_cells(touched, ntouched_prev, potB, stB)
+        acc[:] = INF
+        status = _start_side(s, key0, inv_w, potF, stF, headsF, pcellF, pnextF, ctrF)
+        if status == OK:
+            status = _start_side(g, key1, inv_w, potB, stB, headsB, pcellB, pnextB, ctrB)
+        touched[0] = s
+        nt = 1
+        if g != s:
+            touched[1] = g
+            nt = 2
+        meet = -1
+        if s == g:
+            acc[0] = 0.0
+            meet = s
+        ncand = 0
+        last = meet
     while status == OK:
         if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
             break
@@ -603,7 +699,7 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
             ctrF[C_MEET] = meet
             status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
                                  potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, touched, acc, tab, cs, blk,
-                                 bound, lbw, gr, gc, lbtabF)
+                                 bound, lbw, gr, gc, lbtabF, plistF)
             nt = ctrF[C_NT]
             meet = ctrF[C_MEET]
         else:
@@ -611,13 +707,17 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
             ctrB[C_MEET] = meet
             status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
                                  potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, touched, acc, tab, cs, blk,
-                                 bound, lbw, sr, sc, lbtabB)
+                                 bound, lbw, sr, sc, lbtabB, plistB)
             nt = ctrB[C_NT]
             meet = ctrB[C_MEET]
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
             touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
             ncand += 1
             last = meet
+    ctrF[C_NT] = nt
+    ctrF[C_MEET] = meet
+    ctrF[C_NCAND] = ncand
+    ctrF[C_LAST] = last
     out[:] = 0.0
     out[D_EXPANDED_F] = ctrF[C_EXP]
     out[D_EXPANDED_B] = ctrB[C_EXP]

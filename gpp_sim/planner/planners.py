@@ -47,8 +47,12 @@ LOWER_BOUND_FACTOR = 0.98
 COARSE_FACTOR = 1.0
 #: ``search: pruned``: the first bound's slack over the estimate of mu, and its growth when a
 #: search does not meet
-BOUND_SLACK = 0.02
-BOUND_GROWTH = 1.2
+BOUND_SLACK = 0.005
+BOUND_GROWTH = 1.02
+#: ``search: pruned``: a search's mu is accepted as exact only when the bound is this much above it
+#: (the coarse estimate can exceed the exact potential: up to 1.6 % at the start on the hospital
+#: pairs); a search that meets below that is lifted to it
+EXACT_SLACK = 0.005
 #: ``search: pruned``: cells are pruned only this many neutral costs above the bound
 PRUNE_MARGIN = 4.0
 
@@ -81,6 +85,12 @@ class _Buffers:
             self.pcell_b = np.empty(n, np.int32)
             self.pnext_b = np.empty(n, np.int32)
             self.routes = np.empty(MEET_ROUTES, np.int64)
+            # the bidirectional search's counters and pruned lists, kept between the calls of one plan
+            self.ctr = np.zeros(ex.N_CTR, np.int64)
+            self.ctr_b = np.zeros(ex.N_CTR, np.int64)
+            self.acc = np.full(2, np.inf)
+            self.plist = np.empty(n, np.int32)
+            self.plist_b = np.empty(n, np.int32)
         if parents:
             self.parent = np.full(n, -1, np.int32)
         self.path = np.empty((4096, 2))
@@ -92,6 +102,19 @@ class _Buffers:
             self.heads = np.full(count, -1, np.int32)
             if hasattr(self, "heads_b"):
                 self.heads_b = np.full(count, -1, np.int32)
+
+    def widen_buckets(self, count: int) -> None:
+        """At least ``count`` buckets per direction with the queued entries kept: the old circular
+        array holds buckets ``cur .. cur + size - 1`` (``ctr[C_CUR]``), each list moves whole to its
+        bucket's slot in the larger one (a resumed pruned search spans its whole bound)."""
+        if self.heads.shape[0] >= count:
+            return
+        for name, ctr in (("heads", self.ctr), ("heads_b", self.ctr_b)):
+            old = getattr(self, name)
+            new = np.full(count, -1, np.int32)
+            b = int(ctr[ex.C_CUR]) + np.arange(old.shape[0])
+            new[b & (count - 1)] = old[b & (old.shape[0] - 1)]
+            setattr(self, name, new)
 
     def grow(self) -> None:
         """Double the queue capacity (heap or bucket pool) after an OVERFLOW."""
@@ -178,8 +201,8 @@ class Planner:
             w = ex.bucket_width(p.neutral_cost)
             self._width = w
             # largest key increase of one update: the largest cell cost plus the heuristic change
-            self._buf.ensure_buckets(ex.bucket_count(w, float(p.lethal_cost) + 2.0 * p.heuristic_weight
-                                                     * p.neutral_cost))
+            self._max_increase = float(p.lethal_cost) + 2.0 * p.heuristic_weight * p.neutral_cost
+            self._buf.ensure_buckets(ex.bucket_count(w, self._max_increase))
         return grid
 
     def lethal_distance(self, costmap: Costmap) -> np.ndarray:
@@ -320,6 +343,7 @@ class GppPlanner(Planner):
             if tab is None:                     # not even the coarse grid joins them
                 raise self._no_path(costmap, sxy, gxy)
             cs, blk, weight = bound.cs, bound.block, p.heuristic_weight
+        self._dijkstra_order = hmode == ex.H_NONE or p.search == "pruned"
         if p.search == "pruned" and hmode != ex.H_NONE:
             status, retries = self._pruned(costmap, grid, si, gi, hmode, sxy, gxy)
         else:
@@ -364,14 +388,24 @@ class GppPlanner(Planner):
         return path, diagnostics
 
     def _bidirectional(self, grid, si, gi, hmode, weight, reopen, tab, cs, blk, bound=ex.INF, lbw=0.0,
-                       lbtabs=(ex.NO_TABLE, ex.NO_TABLE)) -> int:
-        """``expanders.bidirectional_search`` on this planner's buffers (grown until they fit)."""
+                       lbtabs=(ex.NO_TABLE, ex.NO_TABLE), resume=False) -> int:
+        """``expanders.bidirectional_search`` on this planner's buffers; a new search is rerun
+        with larger queues until they fit, a resumed one returns OVERFLOW (start again)."""
         p = self.params
-        return self._until_fits(lambda b: ex.bidirectional_search(
-            grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, weight,
-            ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, reopen,
-            b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
-            b.touched, b.ntouched, b.out, tab, cs, blk, bound, lbw, lbtabs[0], lbtabs[1]))
+
+        def call(b):
+            return ex.bidirectional_search(
+                grid.cost, grid.stride, si, gi, p.use_quadratic, hmode, weight,
+                ex.STOP_CODES[p.stop_rule], p.stop_tolerance, self._width, reopen,
+                b.pot, b.state, b.heads, b.pcell, b.pnext, b.pot_b, b.state_b, b.heads_b, b.pcell_b, b.pnext_b,
+                b.touched, b.ntouched, b.out, tab, cs, blk, bound, lbw, lbtabs[0], lbtabs[1],
+                b.ctr, b.ctr_b, b.acc, b.plist, b.plist_b, resume)
+        if not resume:
+            return self._until_fits(call)
+        b = self._buf
+        status = call(b)
+        b.ntouched = int(b.out[ex.D_TOUCHED])
+        return status
 
     def _pruned(self, costmap, grid, si, gi, hmode, sxy, gxy) -> tuple[int, int]:
         """``search: pruned``: the exact search (Dijkstra order, label-correcting), pruned where
@@ -405,22 +439,30 @@ class GppPlanner(Planner):
             if coarse is not None:
                 tabs, cs, blk = coarse, cb.cs, cb.block
                 guess = max(cb.at(tabs[0], si), cb.at(tabs[1], gi)) / COARSE_FACTOR
-        bound = (1.0 + BOUND_SLACK) * guess
+        first = (1.0 + BOUND_SLACK) * guess
         margin = PRUNE_MARGIN * p.neutral_cost
-        retries = 0
-        spent = np.zeros(2)                     # the expansions of the runs before the last
-        while True:
-            status = self._bidirectional(grid, si, gi, ex.H_NONE, 0.0, ex.REOPEN_TOL, ex.NO_TABLE, cs, blk,
-                                         bound + margin, lbw, tabs)
-            mu = float(b.out[ex.D_MU])
-            if status != ex.NOT_FOUND and mu <= bound + 0.5 * margin or (
-                    status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF):
-                b.out[ex.D_EXPANDED_F] += spent[0]      # the diagnostics count every run
-                b.out[ex.D_EXPANDED_B] += spent[1]
-                return status, retries
-            spent += b.out[ex.D_EXPANDED_F], b.out[ex.D_EXPANDED_B]
-            bound = mu if status != ex.NOT_FOUND else BOUND_GROWTH * max(float(b.out[ex.D_PRUNED]) - margin, bound)
-            retries += 1
+        while True:                             # once more from the start only when a resumed search overflows
+            bound, retries, resume = first, 0, False
+            while True:
+                status = self._bidirectional(grid, si, gi, ex.H_NONE, 0.0, ex.REOPEN_TOL, ex.NO_TABLE, cs, blk,
+                                             bound + margin, lbw, tabs, resume)
+                if status == ex.OVERFLOW:
+                    b.grow()
+                    break
+                mu = float(b.out[ex.D_MU])
+                if status != ex.NOT_FOUND and (1.0 + EXACT_SLACK) * mu <= bound + 0.5 * margin or (
+                        status == ex.NOT_FOUND and not b.out[ex.D_PRUNED] < ex.INF):
+                    return status, retries
+                # lifted in steps (a resumed search keeps its work): at least to the least pruned sum,
+                # at most to mu (every potential is at least the exact one, so the exact mu is within it)
+                if status == ex.NOT_FOUND:
+                    bound = BOUND_GROWTH * max(float(b.out[ex.D_PRUNED]) - margin, bound)
+                else:
+                    bound = (1.0 + EXACT_SLACK) * mu
+                # the resumed search's keys span 0 .. bound + margin (+ one update)
+                b.widen_buckets(ex.bucket_count(self._width, bound + margin + self._max_increase))
+                retries += 1
+                resume = True
 
     def _path_cost(self, costmap, grid, path, sxy, gxy) -> float:
         """Integrated traversal cost of a padded-grid path with the plan's pinned ends."""
@@ -432,12 +474,20 @@ class GppPlanner(Planner):
 
     def last_potentials(self) -> dict[str, np.ndarray]:
         """[H, W] views of the last search: forward / backward potentials (inf = none)
-        and the cells each direction settled (closed). Valid until the next plan()."""
+        and the cells each direction settled (closed: expanded, and in Dijkstra order (``search:
+        pruned``, ``heuristic: none``) below the direction's last bucket, which a search whose
+        bound was lifted can have expanded before a re-admitted cell lowers them). Valid until
+        the next plan()."""
         g, b = self._grid, self._buf
         if g is None or b is None:
             raise RuntimeError("no plan has been made yet")
-        return {"forward": g.unpad(b.pot), "backward": g.unpad(b.pot_b),
-                "forward_settled": g.unpad(b.state) == 2, "backward_settled": g.unpad(b.state_b) == 2}
+        out = {"forward": g.unpad(b.pot), "backward": g.unpad(b.pot_b)}
+        for key, pot, state, ctr in (("forward", b.pot, b.state, b.ctr), ("backward", b.pot_b, b.state_b, b.ctr_b)):
+            settled = state == 2
+            if self._dijkstra_order:
+                settled &= pot < (ctr[ex.C_CUR] * self._width if ctr[ex.C_QN] > 0 else np.inf)
+            out[key + "_settled"] = g.unpad(settled)
+        return out
 
 
 class GlobalPlannerPlanner(Planner):
