@@ -675,7 +675,9 @@ def test_pruned_search_settles_a_band_in_open_space():
     exact = make_planner("gpp", heuristic="none").plan(cm, a, b)
     for heuristic in ("coarse", "euclidean"):
         plan = make_planner("gpp", heuristic=heuristic).plan(cm, a, b)
-        assert plan.diagnostics["cost"] == pytest.approx(exact.diagnostics["cost"], rel=1e-9)
+        # a lifted bound re-admits cells whose chains lower settled ones by less than the kernels'
+        # re-opening tolerance (1e-9 relative), which is then not propagated: a few times that
+        assert plan.diagnostics["cost"] == pytest.approx(exact.diagnostics["cost"], rel=1e-8)
         assert settled(plan) < settled(exact) / 2, heuristic
 
 

@@ -47,7 +47,7 @@ LOWER_BOUND_FACTOR = 0.98
 COARSE_FACTOR = 1.0
 #: ``search: pruned``: the first bound's slack over the estimate of mu, and its growth when a
 #: search does not meet
-BOUND_SLACK = 0.0025
+BOUND_SLACK = 0.005
 BOUND_GROWTH = 1.02
 #: ``search: pruned``: a search's mu is accepted as exact only when the bound is this much above it
 #: (the coarse estimate can exceed the exact potential: up to 1.6 % at the start on the hospital
@@ -457,8 +457,8 @@ class GppPlanner(Planner):
                 # at most to mu (every potential is at least the exact one, so the exact mu is within it)
                 if status == ex.NOT_FOUND:
                     bound = BOUND_GROWTH * max(float(b.out[ex.D_PRUNED]) - margin, bound)
-                else:                   # the least bound that accepts this mu
-                    bound = (1.0 + EXACT_SLACK) * mu - 0.5 * margin
+                else:                   # accepts this mu with half the margin to spare (the route's
+                    bound = (1.0 + EXACT_SLACK) * mu    # neighbours then keep theirs: m / 2 less gave 3e-7 x mu)
                 # the resumed search's keys span 0 .. bound + margin (+ one update)
                 b.widen_buckets(ex.bucket_count(self._width, bound + margin + self._max_increase))
                 retries += 1
