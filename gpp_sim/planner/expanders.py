@@ -412,21 +412,6 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     return status
 
 
-@njit(cache=True)
-def _sweep_side(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-                pot, state, heads, pcell, pnext, ctr, other_pot, other_state, touched, acc, tab, cs, blk,
-                bound, lbw, lr, lc, lbtab, plist):
-    """One side's ``_sweep`` of the bidirectional search: with the table for ``H_COARSE``, else
-    the sweep compiled without it."""
-    if hmode == H_COARSE:
-        return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-                      pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                      tab, cs, blk, bound, lbw, lr, lc, lbtab, plist)
-    return _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv_w,
-                  pot, state, heads, pcell, pnext, ctr, other_pot, other_state, True, touched, acc,
-                  None, cs, blk, bound, lbw, lr, lc, lbtab, plist)
-
-
 @njit(cache=True, error_model="numpy")
 def _readmit(cost, stride, quadratic, inv_w, pot, state, heads, pcell, pnext, ctr, other_pot, other_state,
              plist, acc, bound, lbw, lr, lc, lbtab, cs, blk, meet):
@@ -592,6 +577,52 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
     return OK
 
 
+@njit(cache=True)
+def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab):
+    """``bidirectional_search``'s sweeps until its stop rule, one bucket of one side at a time
+    (its scalars and each side's arrays as tuples); ``tab`` is the table or None (the sweep
+    compiled without it: one call per search, so one call level per bucket). Leaves nt, meet,
+    ncand, last in ``ctrF``; returns the status."""
+    (stride, quadratic, reopen, hmode, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
+     lbw, nt, meet, ncand, last) = scalars
+    headsF, ctrF = fwd[2], fwd[5]
+    headsB, ctrB = bwd[2], bwd[5]
+    sr = s // stride
+    sc = s - sr * stride
+    gr = g // stride
+    gc = g - gr * stride
+    status = OK
+    while status == OK:
+        if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
+            break
+        lbF = ctrF[C_CUR] * width
+        lbB = ctrB[C_CUR] * width
+        mu = acc[0]
+        if mu < INF and lbF + lbB >= mu - tolerance * mu:
+            break
+        if lbF <= lbB:      # this side's arrays, the other's, and key terms (toward g, away from s)
+            me, other, a, b, tr, tc, orr, occ = fwd, bwd, a_f, b_f, gr, gc, sr, sc
+        else:
+            me, other, a, b, tr, tc, orr, occ = bwd, fwd, a_b, b_b, sr, sc, gr, gc
+        pot, st, heads, pcell, pnext, ctr, plist, lbtab = me
+        ctr[C_NT] = nt
+        ctr[C_MEET] = meet
+        status = _sweep(cost, stride, quadratic, reopen, hmode, a, tr, tc, b, orr, occ, inv_w,
+                        pot, st, heads, pcell, pnext, ctr, other[0], other[1], True, touched, acc, tab, cs, blk,
+                        bound, lbw, tr, tc, lbtab, plist)
+        nt = ctr[C_NT]
+        meet = ctr[C_MEET]
+        if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
+            touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
+            ncand += 1
+            last = meet
+    ctrF[C_NT] = nt
+    ctrF[C_MEET] = meet
+    ctrF[C_NCAND] = ncand
+    ctrF[C_LAST] = last
+    return status
+
+
 # --------------------------------------------------------------- two directions
 @njit(cache=True)
 def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rule, tolerance, width, reopen,
@@ -686,38 +717,23 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
             meet = s
         ncand = 0
         last = meet
-    while status == OK:
-        if not _advance(headsF, ctrF) or not _advance(headsB, ctrB):
-            break
-        lbF = ctrF[C_CUR] * width
-        lbB = ctrB[C_CUR] * width
-        mu = acc[0]
-        if mu < INF and lbF + lbB >= mu - tolerance * mu:
-            break
-        if lbF <= lbB:
-            ctrF[C_NT] = nt
-            ctrF[C_MEET] = meet
-            status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
-                                 potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, touched, acc, tab, cs, blk,
-                                 bound, lbw, gr, gc, lbtabF, plistF)
-            nt = ctrF[C_NT]
-            meet = ctrF[C_MEET]
+    if status == OK:                    # the sweeps compiled with the table (H_COARSE) or without it
+        scalars = (stride, quadratic, reopen, hmode, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
+                   lbw, nt, meet, ncand, last)
+        fwd = (potF, stF, headsF, pcellF, pnextF, ctrF, plistF, lbtabF)
+        bwd = (potB, stB, headsB, pcellB, pnextB, ctrB, plistB, lbtabB)
+        if hmode == H_COARSE:
+            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab)
         else:
-            ctrB[C_NT] = nt
-            ctrB[C_MEET] = meet
-            status = _sweep_side(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
-                                 potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, touched, acc, tab, cs, blk,
-                                 bound, lbw, sr, sc, lbtabB, plistB)
-            nt = ctrB[C_NT]
-            meet = ctrB[C_MEET]
-        if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
-            touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
-            ncand += 1
-            last = meet
-    ctrF[C_NT] = nt
-    ctrF[C_MEET] = meet
-    ctrF[C_NCAND] = ncand
-    ctrF[C_LAST] = last
+            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, None)
+    else:
+        ctrF[C_NT] = nt
+        ctrF[C_MEET] = meet
+        ctrF[C_NCAND] = ncand
+        ctrF[C_LAST] = last
+    nt = ctrF[C_NT]
+    meet = ctrF[C_MEET]
+    ncand = ctrF[C_NCAND]
     out[:] = 0.0
     out[D_EXPANDED_F] = ctrF[C_EXP]
     out[D_EXPANDED_B] = ctrB[C_EXP]
