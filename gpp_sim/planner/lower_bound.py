@@ -26,8 +26,11 @@ quadratic update's diagonal, and beside a wall the interpolation mixes in the bl
 both overestimate locally. And the thin band the estimate makes the fine search settle leaves
 the fine quadratic update without its second-axis neighbour along diagonal routes, so their
 potentials come out a few per cent high and gpp can take the worse of two routes that close:
-on one of 120 small cluttered-map pairs it misses gpp's quality bound. So this is an option
-(``heuristic: coarse``), not gpp's default (docs/planner.md, docs/benchmarks.md). The per-map
+on one of 120 small cluttered-map pairs it misses gpp's quality bound. So as A* keys
+(``search: astar``) this is an option; gpp's default, ``search: pruned``, takes the estimates as the
+lower bound of its exact search (docs/planner.md, docs/benchmarks.md). A block split by a lethal
+band thinner than itself joins both sides: the estimate beyond such a wall is low (15 % on four
+AWS hospital pairs: time, not quality). The per-map
 part (pooling, edge masks) is built once per cost map, the two coarse potentials (from the
 goal's and from the start's neighbourhood) once per plan.
 """
