@@ -86,3 +86,17 @@ def test_bench_vs_ros_spread_and_a_bad_set_name(capsys):
     assert "--sets: unknown set 'short'; use script, long" in capsys.readouterr().err
     assert b.main(["--maps", "hospital,house"]) == 2
     assert "--maps: unknown map 'house'; use hospital, warehouse, willow" in capsys.readouterr().err
+
+
+def test_bench_plan_lifts_totals_and_bad_pairs(capsys):
+    """bench_plan_lifts.py: its totals are the routes' sums, and a route count below 1 is bad input
+    (exit 2, one line naming the option and the range) before any run starts."""
+    s = _script("bench_plan_lifts")
+    rows = [{"status": "arrived", "plans": 3, "kernel_calls": 5, "lifted": 1, "settled": 100, "plan_cpu_s": 0.25},
+            {"status": "arrived", "plans": 2, "kernel_calls": 2, "lifted": 0, "settled": 40, "plan_cpu_s": 0.5}]
+    s.report("x", rows)
+    out = capsys.readouterr().out.splitlines()
+    assert out[-1] == ('x total: {"plans": 5, "kernel_calls": 7, "lifted": 1, "settled": 140, '
+                       '"plan_cpu_s": 0.75}')
+    assert s.main(["--pairs", "0"]) == 2
+    assert capsys.readouterr().err.strip() == "bench_plan_lifts: --pairs 0: must be at least 1"
