@@ -222,7 +222,8 @@ class Kernel:
         aot = self._aot if self._aot is not None else self.aot_function()
         if aot and arguments_match(aot[1], args):
             return aot[0](*args)
-        return self.dispatcher(*args)
+        d = self._dispatcher      # the property only on the first call (called every control period)
+        return (d if d is not None else self.dispatcher)(*args)
 
     def __getattr__(self, name: str):
         # dispatcher attributes (signatures, overloads, ...) for tests and scripts

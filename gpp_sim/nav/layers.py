@@ -409,14 +409,14 @@ class GlobalCostmap(_Deferred):
         R = self._reach
         a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
-        overwrite = self.obstacles.params.combination_method == 1    # 2: MaxWithoutUnknownOverwrite
-        grid = self.obstacles.grid
+        overwrite = self._obstacles.params.combination_method == 1    # 2: MaxWithoutUnknownOverwrite
+        grid = self._obstacles.grid
         # scan-seen cells over static unknown: no longer unknown, the static walls' inflation applies there
         seen = (self._base_seen() if overwrite and _any_seen_unknown(self.static, grid, i0, i1, j0, j1)
                 else self._base)
         win, any_marks = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
         nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel) if any_marks else win
-        _fold_window(self.cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite,
+        _fold_window(self._cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite,
                      any_marks, 1 if self.params.inflate_unknown else INSCRIBED)
 
     cost = _flushed("cost")
@@ -427,22 +427,22 @@ class GlobalCostmap(_Deferred):
     def _update(self, scans, footprint_cells=None) -> bool:
         """Fold ``scans`` in (and clear ``footprint_cells``: (rows, cols), or a function of the
         frame giving them) and publish a new snapshot; whether any cost changed."""
-        self.updates += 1
+        self._updates += 1
         if callable(footprint_cells):
             footprint_cells = footprint_cells(self.frame)
-        bbox = self.obstacles.update(scans, footprint_cells) if self._marks_run else None
+        bbox = self._obstacles.update(scans, footprint_cells) if self._marks_run else None
         if bbox is None:
             return False
         self._reinflate(bbox)
-        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+        self._costmap = Costmap(self._cost.copy(), self.frame, self.params)
         return True
 
     def clear(self) -> None:
         """ClearEntireCostmap: forget every mark (back to the static layer)."""
         self._flush()
-        self.obstacles.reset()
-        self.cost[:] = self._base
-        self.costmap = Costmap(self.cost.copy(), self.frame, self.params)
+        self._obstacles.reset()
+        self._cost[:] = self._base
+        self._costmap = Costmap(self._cost.copy(), self.frame, self.params)
 
 
 class LocalCostmap(_Deferred):
@@ -480,21 +480,21 @@ class LocalCostmap(_Deferred):
 
     def _update(self, scans, pose, footprint_cells_fn=None) -> None:
         """Roll to ``pose``, fold ``scans`` in, re-inflate (the window is small)."""
-        self.updates += 1
-        self.obstacles.shift_to(self._frame_at(pose[0], pose[1]))
-        cells = footprint_cells_fn(self.frame) if footprint_cells_fn is not None else None
-        self.obstacles.update(scans, cells)
-        self.cost = (inflate(self.obstacles.grid, self.frame.resolution, self.params, kernel=self._kernel)
-                     if self.update_params.runs("inflation") else self.obstacles.grid.copy())
-        self.current = True
+        self._updates += 1
+        self._obstacles.shift_to(self._frame_at(pose[0], pose[1]))
+        cells = footprint_cells_fn(self._obstacles.frame) if footprint_cells_fn is not None else None
+        self._obstacles.update(scans, cells)
+        self._cost = (inflate(self._obstacles.grid, self._obstacles.frame.resolution, self.params, kernel=self._kernel)
+                     if self.update_params.runs("inflation") else self._obstacles.grid.copy())
+        self._current = True
 
     def clear(self) -> None:
         """ClearEntireCostmap: the obstacle layer's reset, which also makes the map not current
         until its next update (re-marked there from the observation buffer, which a clear keeps)."""
         self._flush()
-        self.obstacles.reset()
-        self.cost.fill(FREE_SPACE)
-        self.current = False
+        self._obstacles.reset()
+        self._cost.fill(FREE_SPACE)
+        self._current = False
 
     def cost_at(self, x: float, y: float) -> int:
         """Cost under (x, y); FREE outside the window."""
