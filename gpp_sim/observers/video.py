@@ -1075,7 +1075,12 @@ class VideoRecorder:
             self._add_polyline(self._trail_points(trail), self._trail_rgba)
             small = self._chase.render()
             s = p.chase_scale
-            view[...] = small if s == 1 else small.repeat(s, axis=0).repeat(s, axis=1)
+            if s == 1:
+                view[...] = small
+            else:                        # each pixel to an s x s block: widened once, then each row s times
+                wide = small.repeat(s, axis=1)
+                for dy in range(s):
+                    view[dy::s] = wide
         return self._frame
 
     def render(self, data, *, plan_xy: np.ndarray | None = None, trail_xy: np.ndarray | None = None) -> np.ndarray:
