@@ -383,7 +383,6 @@ def _rpp_command(P, S, O, xs, ys, s, x, y, yaw, v_meas, w_meas, t, xy_tol, yaw_t
         v0, w0 = S[_CMD_V], S[_CMD_W]
     S[_T_PREV] = t
     O[_DT] = dt
-    v, w = 0.0, 0.0
     if S[_DONE] != 0.0:
         S[_CMD_V] = S[_CMD_W] = 0.0
         return True, 0.0, 0.0
@@ -528,7 +527,6 @@ class RegulatedPurePursuit:
         self._S = np.zeros(12)
         self._O = np.zeros(11)
         self._path: _Path | None = None
-        self._costmap = None
         self._cost, self._cm = _NO_COST, np.ones(5)
         self._clear_state()
 
@@ -588,7 +586,6 @@ class RegulatedPurePursuit:
             self._goal_yaw = math.atan2(poses[-1, 1] - poses[max(0, len(poses) - 2), 1],
                                         poses[-1, 0] - poses[max(0, len(poses) - 2), 0])
         self._path = path = _Path(poses[:, :2], self._goal_yaw)
-        self._costmap = costmap
         if p.use_cost_regulated_linear_velocity_scaling:
             f, cp = costmap.frame, costmap.params
             factor = p.inflation_cost_scaling_factor

@@ -236,7 +236,7 @@ class WallIndex:
         n = _grid_query(self.ptr, self.ids, self.lo, self.hi, self.x0, self.y0, self.cell, self.nx, self.ny,
                         x, y, radius, square, self._stamp, self._tick, self._ids, self._dist)
         if not ordered:
-            return self._ids[:n], self._dist[:n]
+            return self.last(n)
         order = np.argsort(self._ids[:n], kind="stable")
         return self._ids[:n][order], self._dist[:n][order]
 
@@ -683,7 +683,6 @@ class CollisionPool:
                                    int(sm.geom_bodyid[g]), int(sm.geom_sameframe[g]))
 
 
-# mjData body poses (the ray model has the physics model's bodies).
 def rows_slice(ids: np.ndarray):
     """``ids`` as the slice it equals when they are consecutive ascending, else ``ids`` itself."""
     ids = np.asarray(ids)
@@ -692,6 +691,7 @@ def rows_slice(ids: np.ndarray):
     return ids
 
 
+# mjData body poses (the ray model has the physics model's bodies).
 _BODY_POSE = ("xpos", "xquat", "xmat", "xipos", "ximat")
 # mjData fields sized by bodies, sites, cameras, lights or joints: equal between scene and physics model.
 _STATE_COPY = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "xpos", "xquat", "xmat", "xipos", "ximat", "subtree_com",
