@@ -8,6 +8,9 @@ run closed loop with each planner in parallel worker processes; each run is writ
 --out as it finishes (--resume skips what is there). Prints per map and planner:
 arrived / collision (by robot part) / stuck / timeout / no plan, the time factor
 (sim time / (plan length / 0.22 m/s)) and the minimum whole-body clearance.
+Each map runs with Nav2's defaults except what its users set (``map_settings``: willow_2010,
+whose walls are grey pixels map_server reads as unknown, with ``allow_unknown: false``, as the
+CI test runs it).
 """
 
 from __future__ import annotations

@@ -14,12 +14,13 @@ def test_every_shared_ros_map_arrives_without_contact(extmaps):
     its walls) on every map but willow_2010, whose walls are antialiased grey pixels that
     map_server reads as unknown (shared/extmaps/SOURCES.md): there a planner allowed into unknown
     space plans through the walls, and navfn's robot on pair 1 of this set ends stuck 5 m from
-    the goal after 58 m of searching, so that map runs with allow_unknown: false, as its users set."""
+    the goal after 58 m of searching, so that map runs with allow_unknown: false, as its users set
+    (``map_settings``, which eval_real_maps.py applies too)."""
     maps = [m for m in suite_maps(extmaps) if "extmaps" in str(m)]
     assert {m.parent.name for m in maps} >= {"willow_2010", "nav2_warehouse", "aws_hospital", "aws_small_house"}
-    willow = [m for m in maps if m.parent.name == "willow_2010"]
-    jobs = (jobs_for([m for m in maps if m not in willow], ["gpp", "navfn"], 2, seed=7, max_distance=10.0)
-            + jobs_for(willow, ["gpp", "navfn"], 2, seed=7, max_distance=10.0, params={"allow_unknown": False}))
+    jobs = jobs_for(maps, ["gpp", "navfn"], 2, seed=7, max_distance=10.0)
+    assert {dict(j.params).get("allow_unknown") for j in jobs if "willow_2010" in j.map} == {False}
+    assert all("allow_unknown" not in dict(j.params) for j in jobs if "willow_2010" not in j.map)
     rows = list(run_suite(jobs, workers=1))
     assert len(rows) == len(jobs) == 2 * 2 * len(maps)
     bad = [(r["map"], r["planner"], r["status"], r["message"]) for r in rows if r["status"] != "arrived"]

@@ -27,6 +27,15 @@ from ..errors import ConfigError
 MIN_CLEARANCE = 0.3
 
 
+def map_settings(map_path: Path | str) -> dict:
+    """The parameters a user of this map sets beyond Nav2's defaults, so that the suite measures
+    the stack and not a map defect: willow_2010's walls are antialiased grey pixels that
+    map_server reads as unknown (shared/extmaps/SOURCES.md: about 9,850 wall pixels), so a
+    planner allowed into unknown space (Nav2's ``allow_unknown: true``) plans through its walls;
+    that map runs with ``allow_unknown: false``. Every other map keeps Nav2's defaults."""
+    return {"allow_unknown": False} if Path(map_path).parent.name == "willow_2010" else {}
+
+
 @dataclass(frozen=True)
 class Job:
     """One closed-loop run of the suite."""
@@ -85,6 +94,8 @@ def map_pairs(world, n: int, *, seed: int, min_distance: float = 5.0, max_distan
 
 def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int,
              max_distance: float = math.inf, params: dict | None = None) -> list[Job]:
+    """``n`` pairs per map, one job per planner; each job's parameters are the map's own
+    settings (:func:`map_settings`) updated with ``params``."""
     from ..sim import SimWorld
 
     jobs = []
@@ -92,7 +103,8 @@ def jobs_for(maps: Iterable[Path], planners: Iterable[str], n: int, *, seed: int
     for mp in maps:
         world = SimWorld.from_map(mp)
         for k, (s, g) in enumerate(map_pairs(world, n, seed=seed, max_distance=max_distance)):
-            jobs += [Job(str(mp), p, k, s, g, params=tuple(sorted((params or {}).items()))) for p in planners]
+            values = {**map_settings(mp), **(params or {})}
+            jobs += [Job(str(mp), p, k, s, g, params=tuple(sorted(values.items()))) for p in planners]
     return jobs
 
 
