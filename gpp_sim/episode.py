@@ -312,7 +312,7 @@ class Episode:
         obstacle (and from every actor by its travel too) no point of the robot can touch one
         within the period, so it is stepped in one call and contacts are checked at its end
         (tipping onto the floor persists and is seen there); nearer, every step is checked, and
-        actors are moved every step. Touches this episode's own model and data only."""
+        actors within their reach are moved every step. Touches this episode's own model and data only."""
         import mujoco
 
         w, data, m = self.world, self.data, self.world.model
@@ -322,7 +322,9 @@ class Episode:
             self.steps += self.n_sub
             self._hit = check.check(data)
             return
-        walkers, people = self.walkers, self._people
+        # an actor farther than its reach cannot touch the robot within the period: then the
+        # actors move once, at its end (end_step), as in the one-call branch
+        walkers, people = self.walkers, self._people and self._now[5] <= self.actor_reach
         for _ in range(self.n_sub):
             if people:
                 w.place_actors(data, walkers.positions_array(float(data.time)))

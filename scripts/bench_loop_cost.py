@@ -5,7 +5,11 @@
 The same AWS hospital routes (random pairs >= 10 m, seed 7, as bench_sim.py takes them; with
 ``--actors`` people crossing each route who wait 0.4 m short of the robot) run closed loop with
 perception, alternately with this checkout and with the baseline commit (a git worktree made in
-a temporary folder), each run in a fresh process with its numba cache warm. Every planner call
+a temporary folder), each run in a fresh process with its numba cache warm, after a warm-up run
+(``--warm-up route``, the default: the same route first, so that the loop is measured in its
+steady state and numba's one-time loading of the kernels the route calls stays out; ``short``:
+2 s of the route without people first, so that the measured run also loads every kernel the
+warm-up did not call, a one-time cost per process that grows with the number of kernels). Every planner call
 of a run is timed (``make_planner`` wrapped, the same way for both codes), and the loop's cost is
 (wall time - planning time) / simulated time. Prints per route and the median ratio this /
 baseline (issue 21's target: <= 1.05) on wall time and on the process's CPU time (the planner
@@ -53,7 +57,10 @@ except ImportError:
 job = json.loads(sys.argv[1])
 world = SimWorld.from_map(job["map"])
 actors = tuple(Actor.from_entry(a, "bench") for a in job["actors"])
-run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))      # warm-up
+if job["warm_up"] == "route":   # the same run first: every kernel the route calls is loaded
+    run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
+else:                           # 2 s of the route without people: what is still unloaded loads in the measured run
+    run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))
 spent.update(t=0.0, n=0, cpu=0.0)
 c0 = time.process_time()
 r = run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
@@ -76,6 +83,9 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--actors", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--warm-up", choices=("route", "short"), default="route",
+                    help="route: the measured run is the process's second run of the route (steady state); "
+                         "short: its first, after 2 s without people (one-time kernel loading included)")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT))
     import numpy as np
@@ -93,7 +103,8 @@ def main() -> None:
     for s, g in pairs:
         actors = scene_on_route(world, s, g, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1] \
             if args.actors else ()
-        jobs.append({"map": str(aws), "start": list(s), "goal": list(g), "actors": [a.to_json() for a in actors]})
+        jobs.append({"map": str(aws), "start": list(s), "goal": list(g), "actors": [a.to_json() for a in actors],
+                     "warm_up": args.warm_up})
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline],
