@@ -1,10 +1,13 @@
-"""gpp's ``heuristic: coarse`` (gpp_sim.planner.lower_bound): the block grid, its potential
-against an independent Dijkstra, walls on block edges, and plans against the exact potential."""
+"""gpp's ``heuristic: coarse`` (gpp_sim.planner.lower_bound): the coarse graph (a node per
+connected part of a block) against an independent labelling, its potential against an
+independent Dijkstra, walls on block edges and thin walls inside blocks, and plans against the
+exact potential."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, NoPathError
@@ -12,7 +15,7 @@ from gpp_sim.map.grid import GridFrame
 from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import make_planner, traversal_cost_of_path
 from gpp_sim.planner.costs import PaddedGrid, traversal_cost
-from gpp_sim.planner.lower_bound import CoarseBound, _OPEN_DOWN, _OPEN_RIGHT
+from gpp_sim.planner.lower_bound import CoarseBound
 from gpp_sim.planner.params import PlannerParams
 from test_planner_parts import POINT, centre, fmm_oracle, grid_costmap, inflated_test_map
 
@@ -22,7 +25,7 @@ def padded(cm) -> PaddedGrid:
 
 
 def blocks_by_numpy(grid: PaddedGrid, k: int):
-    """The block grid built independently: cheapest cost x k, and the open edges."""
+    """The block grid's cheapest costs x k, built independently (one value per block)."""
     hf = grid.cost.reshape(grid.height + 2, grid.stride).astype(np.float64)
     rows, cols = hf.shape
     hc, wc = -(-rows // k), -(-cols // k)
@@ -30,28 +33,109 @@ def blocks_by_numpy(grid: PaddedGrid, k: int):
     big[:rows, :cols] = hf
     cost = np.full((hc + 2, wc + 2), np.inf)
     cost[1:-1, 1:-1] = big.reshape(hc, k, wc, k).min(axis=(1, 3)) * k
-    opened = np.zeros((hc + 2, wc + 2), np.uint8)
-    free = np.isfinite(big)
-    for i in range(hc):
-        for j in range(wc):
-            if j + 1 < wc and np.any(free[i * k:(i + 1) * k, (j + 1) * k - 1] & free[i * k:(i + 1) * k, (j + 1) * k]):
-                opened[i + 1, j + 1] |= _OPEN_RIGHT
-            if i + 1 < hc and np.any(free[(i + 1) * k - 1, j * k:(j + 1) * k] & free[(i + 1) * k, j * k:(j + 1) * k]):
-                opened[i + 1, j + 1] |= _OPEN_DOWN
-    return cost, opened
+    return cost
 
 
-def test_blocks_hold_the_cheapest_cost_and_open_only_where_cells_touch():
+def parts_by_scipy(grid: PaddedGrid, k: int):
+    """The coarse graph built independently: each block's 4-connected parts of passable cells
+    (scipy's labelling), as {(block row, block col, frozenset of fine cells): k x cheapest cost},
+    and the pairs of parts that touch across a block edge."""
+    hf = grid.cost.reshape(grid.height + 2, grid.stride).astype(np.float64)
+    rows, cols = hf.shape
+    part_of = {}
+    parts = {}
+    for bi in range(-(-rows // k)):
+        for bj in range(-(-cols // k)):
+            sub = np.isfinite(hf[bi * k:(bi + 1) * k, bj * k:(bj + 1) * k])
+            lab, n = ndimage.label(sub)             # 4-connectivity
+            for q in range(1, n + 1):
+                cells = frozenset((bi * k + r, bj * k + c) for r, c in np.argwhere(lab == q))
+                key = (bi, bj, cells)
+                parts[key] = k * min(hf[cell] for cell in cells)
+                for cell in cells:
+                    part_of[cell] = key
+    edges = set()
+    for (r, c), key in part_of.items():
+        for rr, cc in ((r, c + 1), (r + 1, c)):
+            other = part_of.get((rr, cc))
+            if other is not None and other[:2] != key[:2]:
+                edges.add(frozenset((key, other)))
+    return parts, edges
+
+
+def graph_of(bound: CoarseBound, grid: PaddedGrid):
+    """The kernel's coarse graph in parts_by_scipy's terms (parts from the bit masks, edges from
+    ``nbr4`` and the side links)."""
+    k, cs, n = bound.block, bound.cs, bound.cost.shape[0] - 1
+    key = {}
+    for m in range(n):
+        mask = int(bound.pmask[m])
+        if mask == 0:
+            continue
+        jr, jc = divmod(int(bound.nblock[m]), cs)
+        bi, bj = jr - 1, jc - 1
+        key[m] = (bi, bj, frozenset((bi * k + q // k, bj * k + q % k) for q in range(64) if mask >> q & 1))
+    parts = {key[m]: float(bound.cost[m]) for m in key}
+    edges = set()
+    sides = {}
+    for m in key:
+        nb = [(int(bound.nbr4[4 * m + s]), s) for s in range(4)]
+        e = int(bound.ohead[m])
+        while e >= 0:
+            nb.append((int(bound.onbr[e]), int(bound.oside[e])))
+            e = int(bound.onext[e])
+        for o, s in nb:
+            if o != n:
+                edges.add(frozenset((key[m], key[o])))
+                sides[(m, o)] = s
+    for (m, o), s in sides.items():       # each link is on the side where the other part's block lies
+        dr, dc = key[o][0] - key[m][0], key[o][1] - key[m][1]
+        assert {(0, -1): 0, (0, 1): 1, (-1, 0): 2, (1, 0): 3}[(dr, dc)] == s
+        assert sides[(o, m)] == s ^ 1
+    return parts, edges
+
+
+def test_coarse_graph_has_a_node_per_connected_part_of_a_block():
+    """On a map with walls thinner than a block, diagonal walls and specks: the kernel's parts,
+    costs and edges equal an independent labelling's."""
     cm = inflated_test_map()
+    occ = np.zeros((70, 90), np.int8)
+    occ[20:22, :60] = 100                       # a 2-row wall inside block row 2 (padded rows 21-22)
+    occ[37, 10:80] = 100                        # a 1-row wall inside block row 4
+    for i in range(40):
+        occ[40 + i // 2, 30 + i] = 100         # a staircase
+    occ[5:9:2, 70:90:3] = 100                   # specks
+    grid = padded(grid_costmap(occ))
+    for g in (padded(cm), grid):
+        bound = CoarseBound(g, 50.0)
+        parts, edges = parts_by_scipy(g, bound.block)
+        got_parts, got_edges = graph_of(bound, g)
+        assert got_parts.keys() == parts.keys()
+        assert all(got_parts[p] == np.float32(parts[p]) for p in parts)
+        assert got_edges == edges
+    assert bound.nsplit > 10                    # the thin walls split blocks
+    with pytest.raises(ValueError, match="8 x 8"):
+        CoarseBound(grid, 50.0, block=4)
+
+
+def test_a_wall_thinner_than_a_block_keeps_the_block_potential_out():
+    """A 2-row wall inside one block row, open at one end only: the potential beyond it comes
+    round the end (one node per block let it straight through: the AWS hospital's leak), and a
+    source beside the wall does not seed the part beyond it."""
+    occ = np.zeros((64, 80), np.int8)
+    occ[34:36, 8:] = 100                        # padded rows 35-36, inside block row 4 (rows 32-39)
+    cm = grid_costmap(occ)
     grid = padded(cm)
     bound = CoarseBound(grid, 50.0)
-    cost, opened = blocks_by_numpy(grid, bound.block)
-    assert bound.cs == cost.shape[1]
-    np.testing.assert_array_equal(bound.cost.reshape(cost.shape), cost.astype(np.float32))
-    np.testing.assert_array_equal(bound.opened.reshape(opened.shape), opened)
-    assert (opened & _OPEN_RIGHT).any() and (opened & _OPEN_DOWN).any()
-
-
+    # the source beside the wall, in the split block; the target a block beyond it (a cell in the split
+    # block itself gets its block's least part: the one on the source's side)
+    below, above = grid.index(37, 60), grid.index(24, 60)
+    tab = bound.lower_bounds(below, above, 1.0)[0]     # from `below`, less a cell's way to its block centre
+    direct = 13 * 50.0
+    exact = fmm_oracle(traversal_cost(cm.cost), (37, 60))[24, 60]
+    assert exact > 7 * direct
+    # within 15 % below the exact potential, round the end (one node per block gave about `direct`)
+    assert 0.85 * exact <= bound.at(tab, above) <= exact
 def test_block_potential_equals_a_dijkstra_of_the_block_grid():
     """With every edge open (no walls) the block potential is the quadratic potential of the
     block costs from its seeds: the pure-Python oracle's, up to the stop value that caps what is
@@ -62,7 +146,7 @@ def test_block_potential_equals_a_dijkstra_of_the_block_grid():
     cm = Costmap(rng.integers(0, 200, occ.shape).astype(np.uint8), cm.frame, cm.params)
     grid = padded(cm)
     bound = CoarseBound(grid, 50.0)
-    cost, opened = blocks_by_numpy(grid, bound.block)
+    cost = blocks_by_numpy(grid, bound.block)
     src, dst = grid.index(60, 10), grid.index(10, 140)
     pot = bound.field(src, dst).reshape(cost.shape)
     inner = cost[1:-1, 1:-1].astype(np.float32).astype(np.float64)

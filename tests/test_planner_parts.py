@@ -13,6 +13,7 @@ from gpp_sim.map.costmap import Costmap, CostmapParams
 from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
 from gpp_sim.map.grid import GridFrame
 from gpp_sim.planner import PLANNERS, PlannerParams, make_planner, path_length, traversal_cost_of_path
+from gpp_sim.planner import expanders as ex
 from gpp_sim.planner.costs import traversal_cost
 from gpp_sim.planner.orientation import apply_orientation
 from gpp_sim.planner.potential import quadratic_update
@@ -731,3 +732,31 @@ def test_pruned_search_without_coarse_tables_keeps_the_exact_path(monkeypatch):
     assert_exact_meeting(plan, exact, fmm_oracle(hf, (5, 5)), fmm_oracle(hf, (60, 85)), cm)
     with pytest.raises(NoPathError):                         # the A* option's table: None, its no-path rule
         astar.plan(cm, a, b)
+
+
+def test_meeting_candidates_are_never_touched_cells_listed_over_them():
+    """The bidirectional kernel lists its meeting candidates backwards from the end of the
+    touched array; when the touched cells later reach them they are dropped, not read as
+    candidates (before, a cell touched later took a candidate's slot and became a 'route'). The
+    planner's array has room for both (n + MEET_CANDIDATES)."""
+    cm = inflated_test_map()
+    s, g = centre(cm, 5, 5), centre(cm, 60, 85)
+    for heuristic in ("none", "coarse"):
+        p = make_planner("gpp", heuristic=heuristic)
+        p.plan(cm, s, g)
+        b = p._buf
+        assert b.touched.shape[0] == b.n + ex.MEET_CANDIDATES
+        ncand, nt = int(b.out[ex.D_NCAND]), int(b.out[ex.D_TOUCHED])
+        listed = b.touched[b.touched.shape[0] - ncand:][::-1].copy()       # in the order found
+        assert ncand >= 2
+        # again with room for one candidate past the touched cells (fresh buffers)
+        b.touched = np.empty(nt + 1, np.int32)
+        b.ntouched = 0
+        for a in (b.pot, b.pot_b):
+            a[:] = np.inf
+        for a in (b.state, b.state_b):
+            a[:] = 0
+        p.plan(cm, s, g)
+        n2 = int(b.out[ex.D_NCAND])
+        again = b.touched[b.touched.shape[0] - n2:][::-1]
+        assert 1 <= n2 < ncand and (again == listed[:n2]).all()

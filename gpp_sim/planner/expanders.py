@@ -612,6 +612,8 @@ def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab):
                         bound, lbw, tr, tc, lbtab, plist)
         nt = ctr[C_NT]
         meet = ctr[C_MEET]
+        if ncand > touched.shape[0] - nt:       # the sweep listed touched cells over the newest candidates
+            ncand = touched.shape[0] - nt
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
             touched[touched.shape[0] - 1 - ncand] = np.int32(meet)      # listed backwards at the end
             ncand += 1
@@ -645,8 +647,9 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
     potential in the other, ``Pf + Pb`` is a candidate; ``mu`` is the smallest
     and ``meet`` its cell. Every cell that was ``meet`` after some bucket sweep is
     listed, backwards from the end of ``touched`` (``out[D_NCAND]`` entries, at most
-    ``MEET_CANDIDATES``, never over the touched cells): the meeting cells of the routes
-    the search ranked first on its way (see ``GppPlanner``).
+    ``MEET_CANDIDATES``, never over the touched cells; those the touched cells reach later are
+    dropped: the planner's array has room for both): the meeting cells of the routes the search
+    ranked first on its way (see ``GppPlanner``).
 
     Stop rule (tested between bucket sweeps), ``STOP_PROOF``:
     ``lbF + lbB >= (1 - tolerance) mu``: with tolerance 0 no unexpanded cell can

@@ -5,33 +5,32 @@ a warehouse of inflated aisles Bidirectional A* settles most of the map. This he
 the same quadratic potential on a grid of ``block x block`` cells first (a few thousand cells,
 about 1 ms), and the fine search then uses it as its estimate of the remaining cost:
 
-* a block costs ``block`` times the *cheapest* traversal cost of its cells (``inf`` when all are
-  blocked), so along any route the coarse cost is not above the fine one;
-* two side-by-side blocks are joined only where some cell of one touches a passable cell of the
-  other across their common edge, so a wall at least a block thick (after inflation: on the
-  project's maps, walls with the Burger's inscribed band) cannot be crossed by the coarse
-  potential either;
-* the coarse potential starts from the source block and its eight neighbours, each at 0.98 x
-  the cheapest cost x the straight distance from the source cell to its centre (a lower bound
-  of the fine potential there; from the source block's centre at 0 instead, cells beside the
-  source were overestimated up to 2 x);
+* a node is one 4-connected part of the passable cells of an 8 x 8 block (most blocks have one
+  part or none; a wall thinner than a block splits it); it costs 8 times its *cheapest* cell, so
+  along any route the coarse cost is not above the fine one;
+* two parts of side-by-side blocks are joined only where a passable cell of one touches one of
+  the other across their common edge, so neither a wall at a block edge nor a wall inside a block
+  (its parts on either side are two nodes) can be crossed by the coarse potential;
+* the coarse potential starts from the nodes of the 3 x 3 blocks round the source that join the
+  source's part among themselves, each at 0.98 x the cheapest cost x the straight distance from
+  the source cell to its block's centre (a lower bound of the fine potential there; from the
+  source block's centre at 0 instead, cells beside the source were overestimated up to 2 x);
+* a block's value is the least of its parts' potentials;
 * a cell's estimate is the coarse potential interpolated bilinearly between the four nearest
   block centres, less ``block / 2`` cells at the cheapest cost (the way from a cell to its
   block's centre), never below 0.
 
-It is an estimate, not a proven bound. A wall thinner than a block, crossed diagonally inside
-one block, lets the coarse potential through (the estimate is then lower: time, not quality).
-Where clutter closes a block's edges, the coarse potential goes block by block without the
+It is an estimate, not a proven bound. Where clutter closes a block's edges, the coarse potential goes block by block without the
 quadratic update's diagonal, and beside a wall the interpolation mixes in the block beyond it:
 both overestimate locally. And the thin band the estimate makes the fine search settle leaves
 the fine quadratic update without its second-axis neighbour along diagonal routes, so their
 potentials come out a few per cent high and gpp can take the worse of two routes that close:
 on one of 120 small cluttered-map pairs it misses gpp's quality bound. So as A* keys
 (``search: astar``) this is an option; gpp's default, ``search: pruned``, takes the estimates as the
-lower bound of its exact search (docs/planner.md, docs/benchmarks.md). A block split by a lethal
-band thinner than itself joins both sides: the estimate beyond such a wall is low (15 % on four
-AWS hospital pairs: time, not quality). The per-map
-part (pooling, edge masks) is built once per cost map, the two coarse potentials (from the
+lower bound of its exact search (docs/planner.md, docs/benchmarks.md). Before issue 23's parts a block was one
+node, and a lethal band thinner than a block joined both sides inside it: the estimate beyond such
+a wall was 15 % low on four AWS hospital pairs (1.3-1.7 % with the parts). The per-map
+part (the parts as bit masks, their costs and links) is built once per cost map, the two coarse potentials (from the
 goal's and from the start's neighbourhood) once per plan.
 """
 
@@ -48,91 +47,248 @@ BLOCK = 8
 #: the seeds' lower bound of the quadratic potential per cell of straight distance at the
 #: cheapest cost (the quadratic update gives 0.996 along a diagonal, 1 along an axis)
 SEED_FACTOR = 0.98
-#: coarse cells joined to each other: their common edge is open (see module docstring)
-_OPEN_RIGHT, _OPEN_DOWN = 1, 2
+#: bit masks of an 8 x 8 block's cells (bit ``8 r + c``): column 0, all but column 0 / 7, row 0
+_COL0 = np.uint64(0x0101010101010101)
+_NOT_COL0 = np.uint64(0xFEFEFEFEFEFEFEFE)
+_NOT_COL7 = np.uint64(0x7F7F7F7F7F7F7F7F)
+_ROW0 = np.uint64(0xFF)
+_ZERO = np.uint64(0)
+_ONE = np.uint64(1)
 
 
 @njit(cache=True)
-def pool(cost, stride, rows, k, ccost, opened):
-    """Coarse costs and edge masks of a padded fine grid (``cost``, ``rows x stride``).
+def _part(seed, mask):
+    """The 4-connected part of the cells of ``mask`` (an 8 x 8 block's bits) holding ``seed``'s."""
+    x = seed
+    while True:
+        y = (x | ((x << _ONE) & _NOT_COL0) | ((x >> _ONE) & _NOT_COL7) | (x << np.uint64(8)) | (x >> np.uint64(8))) & mask
+        if y == x:
+            return x
+        x = y
 
-    ``ccost`` (padded coarse grid, ``(hc + 2) x (wc + 2)``, filled with inf by the caller) gets
-    ``k x`` the cheapest cost of each block; ``opened`` (zeros) bit ``_OPEN_RIGHT`` / ``_OPEN_DOWN``
-    where a passable cell of the block touches a passable one of the block to its right / below.
-    Returns the coarse stride ``wc + 2``."""
+
+@njit(cache=True)
+def _part_cost(cost, stride, r0, c0, part):
+    """The cheapest cost of the cells of ``part`` in the block at fine (``r0``, ``c0``)."""
+    low = np.inf
+    for q in range(64):
+        if (part >> np.uint64(q)) & _ONE:
+            v = cost[(r0 + q // 8) * stride + c0 + q % 8]
+            if v < low:
+                low = v
+    return low
+
+
+@njit(cache=True)
+def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, ohead, onext, onbr, oside, out):
+    """The coarse graph of a padded fine grid (``cost``, ``rows x stride``): one node per
+    4-connected part of the passable cells of each 8 x 8 block (bit masks: ``pmask``).
+
+    Node ``j`` (padded coarse index, stride ``wc + 2``) is block ``j``'s first part; its
+    ``nparts[j] - 1`` other parts are nodes ``extra0[j]``, ``extra0[j] + 1``, ... after the blocks
+    (``nblock`` gets their block; the caller fills it 0, 1, ...). ``ncost`` (inf-filled) gets 8 x
+    each part's cheapest cell cost. Two parts of side-by-side blocks are joined when a passable cell
+    of one touches a passable one of the other across their common edge: ``nbr4[4 m + s]`` is node
+    m's neighbour on side ``s`` (0 left, 1 right, 2 above, 3 below; the caller fills the sentinel
+    node, whose potential stays inf), further neighbours on a side (beside a split block) are
+    linked from ``ohead[m]`` (``onext`` / ``onbr`` / ``oside``; -1 ends). ``out`` = (nodes, split
+    blocks); returns 0, or -1 when the node or link arrays are too small."""
+    k = 8
     wc = (stride + k - 1) // k
     cs = wc + 2
-    # block by block along each row: no division per cell (that took 5 ns per cell, 3 ms on the
-    # AWS hospital, redone per cost map)
+    hc = (rows + k - 1) // k
+    nb = (hc + 2) * cs
+    bmin = np.full(nb, np.inf, np.float32)
+    # masks and cheapest costs, row by row (sequential reads)
     for r in range(rows):
         row = (r // k + 1) * cs + 1
         base = r * stride
-        last_row = (r + 1) % k == 0 and r + 1 < rows
+        sh = np.uint64((r % k) * k)
         for jb in range(wc):
             c0 = jb * k
             c1 = min(c0 + k, stride)
             j = row + jb
-            m = ccost[j]
+            m = bmin[j]
+            bits = _ZERO
             for c in range(c0, c1):
                 v = cost[base + c]
                 if v < m:
                     m = v
-            ccost[j] = m
-            if c1 < stride and cost[base + c1 - 1] < np.inf and cost[base + c1] < np.inf:
-                opened[j] |= _OPEN_RIGHT
-            if last_row:
-                for c in range(c0, c1):
-                    if cost[base + c] < np.inf and cost[base + stride + c] < np.inf:
-                        opened[j] |= _OPEN_DOWN
-                        break
-    for j in range(ccost.shape[0]):
-        ccost[j] *= k
-    return cs
+                if v < np.inf:
+                    bits |= _ONE << np.uint64(c - c0)
+            bmin[j] = m
+            pmask[j] |= bits << sh
+    # parts
+    nodes = nb
+    nsplit = 0
+    cap_n = ncost.shape[0] - 1
+    for j in range(nb):
+        mask = pmask[j]
+        if mask == _ZERO:
+            continue
+        first = _part(mask & (_ZERO - mask), mask)
+        nparts[j] = 1
+        if first == mask:
+            ncost[j] = k * bmin[j]
+            continue
+        r0 = (j // cs - 1) * k
+        c0 = (j % cs - 1) * k
+        pmask[j] = first
+        ncost[j] = k * _part_cost(cost, stride, r0, c0, first)
+        rest = mask ^ first
+        extra0[j] = nodes
+        nsplit += 1
+        while rest != _ZERO:
+            if nodes >= cap_n:
+                return -1
+            part = _part(rest & (_ZERO - rest), rest)
+            pmask[nodes] = part
+            ncost[nodes] = k * _part_cost(cost, stride, r0, c0, part)
+            nblock[nodes] = j
+            nodes += 1
+            nparts[j] += 1
+            rest ^= part
+    # edges: to the block on the right (sides 1 / 0) and to the one below (3 / 2)
+    nl = 0
+    cap_l = onbr.shape[0]
+    for j in range(nb):
+        if nparts[j] == 0:
+            continue
+        for d in range(2):
+            o = j + 1 if d == 0 else j + cs
+            if o >= nb or nparts[o] == 0:
+                continue
+            if d == 0:
+                touch = (pmask[j] >> np.uint64(7)) & pmask[o] & _COL0 if nparts[j] == 1 and nparts[o] == 1 else _ONE
+            else:
+                touch = (pmask[j] >> np.uint64(56)) & pmask[o] & _ROW0 if nparts[j] == 1 and nparts[o] == 1 else _ONE
+            if touch == _ZERO:
+                continue
+            for pa in range(nparts[j]):
+                a = j if pa == 0 else extra0[j] + pa - 1
+                for pb in range(nparts[o]):
+                    b = o if pb == 0 else extra0[o] + pb - 1
+                    if d == 0:
+                        t = (pmask[a] >> np.uint64(7)) & pmask[b] & _COL0
+                    else:
+                        t = (pmask[a] >> np.uint64(56)) & pmask[b] & _ROW0
+                    if t == _ZERO:
+                        continue
+                    for end in range(2):        # b on a's side 1 / 3, a on b's side 0 / 2
+                        x, y, sd = (a, b, 2 * d + 1) if end == 0 else (b, a, 2 * d)
+                        if nbr4[4 * x + sd] == cap_n:
+                            nbr4[4 * x + sd] = y
+                        else:
+                            if nl >= cap_l:
+                                return -1
+                            onbr[nl] = y
+                            oside[nl] = sd
+                            onext[nl] = ohead[x]
+                            ohead[x] = nl
+                            nl += 1
+    out[0] = nodes
+    out[1] = nsplit
+    return 0
+@njit(cache=True, error_model="numpy")
+def _node_update(m, pot, nbr4, ohead, onext, onbr, oside, hf):
+    """The quadratic update of node ``m`` (cost ``hf``) over its neighbours: the least potential
+    on each side (left, right, above, below), as a fine cell's update takes its four neighbours."""
+    q = 4 * m
+    pl = pot[nbr4[q]]
+    pr = pot[nbr4[q + 1]]
+    pd = pot[nbr4[q + 2]]
+    pu = pot[nbr4[q + 3]]
+    e = ohead[m]
+    while e >= 0:
+        v = pot[onbr[e]]
+        sd = oside[e]
+        if sd == 0:
+            pl = min(pl, v)
+        elif sd == 1:
+            pr = min(pr, v)
+        elif sd == 2:
+            pd = min(pd, v)
+        else:
+            pu = min(pu, v)
+        e = onext[e]
+    return ex.update(pl, pr, pd, pu, hf, True)
+
+
+@njit(cache=True)
+def _seed_visit(m, state, nblock, cs, br0, bc0, found, nfound):
+    """``coarse_potential``'s seed search: list node ``m`` (``found``, ``nfound`` of them) when it
+    is new and its block is one of the 3 x 3 round block (``br0``, ``bc0``); returns the count."""
+    if state[m] != 0:
+        return nfound
+    b = nblock[m]
+    jr = b // cs - 1
+    jc = b - (jr + 1) * cs - 1
+    if abs(jr - br0) > 1 or abs(jc - bc0) > 1:
+        return nfound
+    state[m] = 1
+    found[nfound] = m
+    return nfound + 1
 
 
 @njit(cache=True, error_model="numpy")
-def coarse_potential(ccost, opened, cs, src, dst, width, top, pot, state, heads, pcell, pnext, src_r, src_c, k,
-                     neutral):
-    """The quadratic potential over the coarse grid from fine cell (``src_r``, ``src_c``) (padded
-    row and column; in coarse cell ``src``; ``k`` cells per block), through open
-    edges only, in Dijkstra order on a bucket queue of ``width`` (label-correcting like the fine
-    kernels: exact). It stops once every bucket below ``pot[dst] + 2 top`` (``top``: the largest
-    cell cost) is swept (the cells a search between the two blocks expands stay below that), and every
-    passable cell not settled by then gets that bound (a lower bound of its potential). Then every cell left at
-    inf (blocked or unreached) takes the least value of its eight neighbours, so that the
-    interpolation beside a blocked block stays finite. Returns OK, NOT_FOUND (``dst`` not
-    reached) or OVERFLOW (pool full)."""
+def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, nblock, cs, src, dst, width, top, pot, state, heads,
+                     pcell, pnext, src_r, src_c, k, neutral, tab):
+    """The quadratic potential over the coarse graph (:func:`components`; its last node is the
+    sentinel, whose potential stays inf; ``nblock[m]`` is node m's block) from fine cell
+    (``src_r``, ``src_c``) (padded row and column; in node ``src``), in Dijkstra order on a bucket
+    queue of ``width`` (label-correcting like the fine kernels: exact). Seeds: every node of the
+    3 x 3 blocks round the source's block that a path of nodes among those blocks joins to ``src``
+    (not a part beyond a thin wall), at ``SEED_FACTOR`` x the cheapest cost x the straight distance
+    from the source cell to its block's centre (a lower bound of the fine potential there). It stops
+    once every bucket below ``pot[dst] + 2 top`` (``top``: the dearest node) is swept (the nodes a
+    search between the two expands stay below that), and every node not settled by then gets that
+    bound. ``tab`` (one value per block, the padded coarse layout of stride ``cs``) gets the least
+    potential of each block's nodes, and every block left at inf (blocked or unreached) the least
+    value of its eight passable neighbours, so that the interpolation beside a blocked block stays
+    finite. Returns OK, NOT_FOUND (``dst`` not reached) or OVERFLOW (pool full)."""
     n = pot.shape[0]
+    sentinel = n - 1
     pot[:] = np.inf
     state[:] = 0
     heads[:] = -1
     mask = heads.shape[0] - 1
     cap = pcell.shape[0]
     inv_w = 1.0 / width
-    # seeds: the source block and its eight neighbours start at a lower bound of their centre's
-    # potential from the source cell itself (not from its block's centre, which may be up to
-    # 0.7 blocks away): ``SEED_FACTOR`` x the cheapest cost x the straight distance
+    br0 = int(src_r) // k
+    bc0 = int(src_c) // k
+    found = np.empty(9 * k * k + 9, np.int32)
+    found[0] = src
+    state[src] = 1
+    state[sentinel] = 2
+    nfound = 1
+    head = 0
+    while head < nfound:
+        i = found[head]
+        head += 1
+        for f in range(4):
+            nfound = _seed_visit(nbr4[4 * i + f], state, nblock, cs, br0, bc0, found, nfound)
+        g = ohead[i]
+        while g >= 0:
+            nfound = _seed_visit(onbr[g], state, nblock, cs, br0, bc0, found, nfound)
+            g = onext[g]
     npool = 0
     queued = 0
     cur = 0
-    for dr in range(-1, 2):
-        for dc in range(-1, 2):
-            j = src + dr * cs + dc
-            if not ccost[j] < np.inf:
-                continue
-            jr = j // cs
-            jc = j - jr * cs
-            yr = (jr - 1) * k + 0.5 * (k - 1) - src_r
-            yc = (jc - 1) * k + 0.5 * (k - 1) - src_c
-            seed = SEED_FACTOR * neutral * np.sqrt(yr * yr + yc * yc)
-            pot[j] = seed
-            state[j] = 1
-            sl = int(seed * inv_w) & mask
-            pcell[npool] = j
-            pnext[npool] = heads[sl]
-            heads[sl] = npool
-            npool += 1
-            queued += 1
+    for q in range(nfound):
+        j = found[q]
+        b = nblock[j]
+        jr = b // cs
+        jc = b - jr * cs
+        yr = (jr - 1) * k + 0.5 * (k - 1) - src_r
+        yc = (jc - 1) * k + 0.5 * (k - 1) - src_c
+        seed = SEED_FACTOR * neutral * np.sqrt(yr * yr + yc * yc)
+        pot[j] = seed
+        sl = int(seed * inv_w) & mask
+        pcell[npool] = j
+        pnext[npool] = heads[sl]
+        heads[sl] = npool
+        npool += 1
+        queued += 1
     stop = np.inf
     status = ex.NOT_FOUND
     while queued > 0:
@@ -152,28 +308,23 @@ def coarse_potential(ccost, opened, cs, src, dst, width, top, pot, state, heads,
                 continue
             state[i] = 2
             pi = pot[i]
-            for d in range(4):
-                if d == 0:
-                    m = i - 1
-                    ok = opened[m] & _OPEN_RIGHT
-                elif d == 1:
-                    m = i + 1
-                    ok = opened[i] & _OPEN_RIGHT
-                elif d == 2:
-                    m = i - cs
-                    ok = opened[m] & _OPEN_DOWN
+            g = ohead[i]
+            f = 0
+            while True:
+                if f < 4:
+                    m = nbr4[4 * i + f]
+                    f += 1
+                elif g >= 0:
+                    m = onbr[g]
+                    g = onext[g]
                 else:
-                    m = i + cs
-                    ok = opened[i] & _OPEN_DOWN
-                if ok == 0 or pot[m] <= pi:
-                    continue
-                # the quadratic update of m over its neighbours that open onto it
-                pl = pot[m - 1] if opened[m - 1] & _OPEN_RIGHT else np.inf
-                pr = pot[m + 1] if opened[m] & _OPEN_RIGHT else np.inf
-                pd = pot[m - cs] if opened[m - cs] & _OPEN_DOWN else np.inf
-                pu = pot[m + cs] if opened[m] & _OPEN_DOWN else np.inf
-                p = ex.update(pl, pr, pd, pu, ccost[m], True)
+                    break
                 old = pot[m]
+                if old <= pi:
+                    continue            # (the sentinel's inf too: it is never updated, being settled)
+                if m == sentinel:
+                    continue
+                p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
                 if not p < old:
                     continue
                 if state[m] == 2 and p > old - ex.REOPEN_TOL * (1.0 + old):
@@ -198,14 +349,18 @@ def coarse_potential(ccost, opened, cs, src, dst, width, top, pot, state, heads,
             status = ex.OK
     if status != ex.OK:
         return status
-    for j in range(n):            # not settled: the potential is above the last bucket swept
-        if state[j] != 2 and ccost[j] < np.inf:
-            pot[j] = stop
-    rows = n // cs
+    tab[:] = np.inf
+    for j in range(sentinel):     # not settled: the potential is above the last bucket swept
+        v = pot[j] if state[j] == 2 else (stop if ncost[j] < np.inf else np.inf)
+        b = nblock[j]
+        if v < tab[b]:
+            tab[b] = v
+    nb = tab.shape[0]
+    rows = nb // cs
     for r in range(rows):
         for c in range(cs):
             j = r * cs + c
-            if pot[j] < np.inf:
+            if tab[j] < np.inf:
                 continue
             low = np.inf
             for dr in range(-1, 2):
@@ -213,41 +368,80 @@ def coarse_potential(ccost, opened, cs, src, dst, width, top, pot, state, heads,
                     rr = r + dr
                     cc = c + dc2
                     if 0 <= rr < rows and 0 <= cc < cs:
-                        v = pot[rr * cs + cc]
-                        if v < low and ccost[rr * cs + cc] < np.inf:
+                        v = tab[rr * cs + cc]
+                        if v < low and ncost[rr * cs + cc] < np.inf:
                             low = v
             if low < np.inf:
-                pot[j] = low
+                tab[j] = low
     return ex.OK
 
 
 class CoarseBound:
-    """The coarse grid of one padded fine grid, and buffers for its potentials."""
+    """The coarse graph of one padded fine grid (:func:`components`), and buffers for its
+    potentials."""
 
     def __init__(self, grid: PaddedGrid, neutral_cost: float, block: int = BLOCK):
+        if block != BLOCK:
+            raise ValueError(f"the coarse grid's blocks are {BLOCK} x {BLOCK} cells (bit masks), not {block}")
         rows = grid.height + 2
-        self.block = block
+        k = self.block = block
         self.neutral = float(neutral_cost)
         self.stride = grid.stride
-        hc = (rows + block - 1) // block
-        wc = (grid.stride + block - 1) // block
-        n = (hc + 2) * (wc + 2)
-        self.cost = np.full(n, np.inf, np.float32)
-        self.opened = np.zeros(n, np.uint8)
-        self.cs = int(pool(grid.cost, grid.stride, rows, block, self.cost, self.opened))
-        self._state = np.zeros(n, np.uint8)
+        hc = (rows + k - 1) // k
+        self.cs = (grid.stride + k - 1) // k + 2
+        nb = self.nblocks = (hc + 2) * self.cs
+        spare = nb // 16 + 64                 # room for extra parts and side links (doubled when short)
+        out = np.zeros(2, np.int64)
+        while True:
+            cap = nb + spare
+            cost = np.full(cap + 1, np.inf, np.float32)
+            nblock = np.arange(cap + 1, dtype=np.int32)
+            pmask = np.zeros(cap, np.uint64)
+            self.extra0 = np.full(nb, -1, np.int32)
+            self.nparts = np.zeros(nb, np.uint8)
+            nbr4 = np.full(4 * (cap + 1), cap, np.int32)
+            ohead = np.full(cap + 1, -1, np.int32)
+            onext = np.empty(spare, np.int32)
+            onbr = np.empty(spare, np.int32)
+            oside = np.empty(spare, np.uint8)
+            if components(grid.cost, grid.stride, rows, cost, nblock, pmask, self.extra0, self.nparts, nbr4, ohead,
+                          onext, onbr, oside, out) == 0:
+                break
+            spare *= 2
+        n = int(out[0])
+        self.nsplit = int(out[1])
+        # the sentinel (no neighbour; potential inf) becomes node n
+        nbr4[nbr4 == cap] = n
+        self.cost = cost[:n + 1]
+        self.nblock, self.pmask = nblock[:n + 1], pmask[:n]
+        self.nbr4, self.ohead, self.onext, self.onbr, self.oside = nbr4[:4 * (n + 1)], ohead[:n + 1], onext, onbr, oside
+        self._state = np.zeros(n + 1, np.uint8)
         finite = self.cost[np.isfinite(self.cost)]
-        self.top = float(finite.max()) if finite.size else 1.0     # the dearest block
+        self.top = float(finite.max()) if finite.size else 1.0     # the dearest node
         # Dijkstra order over the coarse costs: buckets as the fine search's, ``block`` times wider
         self.width = ex.bucket_width(float(finite.min()) / block if finite.size else 1.0) * block
         self._heads = np.full(ex.bucket_count(self.width, self.top), -1, np.int32)
-        # entries: a cell per queueing (grown when re-opened cells need more)
+        # entries: a node per queueing (grown when re-opened nodes need more)
         self._pcell = np.empty(5 * n + 1, np.int32)
         self._pnext = np.empty(5 * n + 1, np.int32)
 
     def coarse_cell(self, fine_index: int) -> int:
+        """The block (padded coarse index) of padded fine cell ``fine_index``."""
         r, c = divmod(int(fine_index), self.stride)
         return (r // self.block + 1) * self.cs + c // self.block + 1
+
+    def node(self, fine_index: int) -> int:
+        """The node (the part of its block) of passable padded fine cell ``fine_index``."""
+        j = self.coarse_cell(fine_index)
+        if self.nparts[j] < 2:
+            return j
+        r, c = divmod(int(fine_index), self.stride)
+        bit = np.uint64(1) << np.uint64((r % self.block) * self.block + c % self.block)
+        for part in range(1, int(self.nparts[j])):
+            m = int(self.extra0[j]) + part - 1
+            if self.pmask[m] & bit:
+                return m
+        return j
 
     def _estimates(self, goal_index: int, start_index: int):
         """The coarse estimates to the goal and to the start at the block centres, less a cell's
@@ -306,16 +500,18 @@ class CoarseBound:
         return float(top + u * (bot - top))
 
     def field(self, fine_index: int, other_index: int) -> np.ndarray | None:
-        """The coarse potential from the block of padded fine cell ``fine_index``, as far as the
-        block of ``other_index`` needs it (new array); None when it does not reach that block."""
+        """The coarse potential from the part of padded fine cell ``fine_index``, per block (the
+        least of its parts), as far as the part of ``other_index`` needs it (new array); None when
+        it does not reach that part."""
+        tab = np.empty(self.nblocks)
         pot = np.empty(self.cost.shape[0])
         r, c = divmod(int(fine_index), self.stride)
-        src, dst = self.coarse_cell(fine_index), self.coarse_cell(other_index)
+        src, dst = self.node(fine_index), self.node(other_index)
         while True:
-            status = coarse_potential(self.cost, self.opened, self.cs, src, dst, self.width, self.top, pot,
-                                      self._state, self._heads, self._pcell, self._pnext, float(r), float(c),
-                                      self.block, self.neutral)
+            status = coarse_potential(self.cost, self.nbr4, self.ohead, self.onext, self.onbr, self.oside, self.nblock,
+                                      self.cs, src, dst, self.width, self.top, pot, self._state, self._heads,
+                                      self._pcell, self._pnext, float(r), float(c), self.block, self.neutral, tab)
             if status != ex.OVERFLOW:
-                return pot if status == ex.OK else None
-            self._pcell = np.empty(2 * self._pcell.shape[0], np.int32)     # re-opened cells filled it
+                return tab if status == ex.OK else None
+            self._pcell = np.empty(2 * self._pcell.shape[0], np.int32)     # re-opened nodes filled it
             self._pnext = np.empty(2 * self._pnext.shape[0], np.int32)

@@ -68,7 +68,8 @@ class _Buffers:
         self.n = n
         self.pot = np.full(n, np.inf)
         self.state = np.zeros(n, np.uint8)
-        self.touched = np.empty(n, np.int32)
+        # the two-sided search lists its meeting candidates after the touched cells: room for both
+        self.touched = np.empty(n + (ex.MEET_CANDIDATES if two_sided else 0), np.int32)
         self.ntouched = 0
         if buckets:
             self.heads = np.full(buckets, -1, np.int32)
