@@ -88,6 +88,11 @@ def graph_of(bound: CoarseBound, grid: PaddedGrid):
             if o != n:
                 edges.add(frozenset((key[m], key[o])))
                 sides[(m, o)] = s
+    for m in key:       # a regular node's flags name exactly its neighbours: the blocks beside it
+        fl = int(bound.flags[m])
+        if fl != 16:
+            want = {(m + d, s) for s, d in enumerate((-1, 1, -cs, cs)) if fl >> s & 1}
+            assert {(o, s) for (a, o), s in sides.items() if a == m} == want and int(bound.ohead[m]) < 0
     for (m, o), s in sides.items():       # each link is on the side where the other part's block lies
         dr, dc = key[o][0] - key[m][0], key[o][1] - key[m][1]
         assert {(0, -1): 0, (0, 1): 1, (-1, 0): 2, (1, 0): 3}[(dr, dc)] == s

@@ -54,6 +54,8 @@ _NOT_COL7 = np.uint64(0x7F7F7F7F7F7F7F7F)
 _ROW0 = np.uint64(0xFF)
 _ZERO = np.uint64(0)
 _FULL = np.uint64(0xFFFFFFFFFFFFFFFF)
+#: ``components``' flag of a node whose neighbours are not just the blocks beside it
+_IRREGULAR = 16
 _ONE = np.uint64(1)
 
 
@@ -81,7 +83,7 @@ def _part_cost(cost, stride, r0, c0, part):
 
 
 @njit(cache=True)
-def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, ohead, onext, onbr, oside, out):
+def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, ohead, onext, onbr, oside, flags, out):
     """The coarse graph of a padded fine grid (``cost``, ``rows x stride``): one node per
     4-connected part of the passable cells of each 8 x 8 block (bit masks: ``pmask``).
 
@@ -92,8 +94,12 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
     of one touches a passable one of the other across their common edge: ``nbr4[4 m + s]`` is node
     m's neighbour on side ``s`` (0 left, 1 right, 2 above, 3 below; the caller fills the sentinel
     node, whose potential stays inf), further neighbours on a side (beside a split block) are
-    linked from ``ohead[m]`` (``onext`` / ``onbr`` / ``oside``; -1 ends). ``out`` = (nodes, split
-    blocks); returns 0, or -1 when the node or link arrays are too small."""
+    linked from ``ohead[m]`` (``onext`` / ``onbr`` / ``oside``; -1 ends). ``flags[m]`` (zeros):
+    ``_IRREGULAR`` where a neighbour is not the block beside on its side or there are links, else
+    bit ``s`` set where side ``s`` has its neighbour (the block beside), so that the potential takes
+    most nodes by offsets (``nbr4`` is 16 bytes a node: on the Nav2 warehouse 0.43 MB against the
+    flags' 27 kB, and the potential over ``nbr4`` alone took 1.2-1.5 x the time). ``out`` = (nodes,
+    split blocks); returns 0, or -1 when the node or link arrays are too small."""
     k = 8
     wc = (stride + k - 1) // k
     cs = wc + 2
@@ -192,13 +198,29 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
                             onext[nl] = ohead[x]
                             ohead[x] = nl
                             nl += 1
+    for m in range(nodes):
+        if ohead[m] >= 0 or m >= nb:
+            flags[m] = _IRREGULAR
+            continue
+        f = 0
+        for sd in range(4):
+            x = nbr4[4 * m + sd]
+            if x == cap_n:
+                continue
+            d = 1 if sd < 2 else cs
+            if x != (m - d if sd % 2 == 0 else m + d):
+                f = _IRREGULAR
+                break
+            f |= 1 << sd
+        flags[m] = f
     out[0] = nodes
     out[1] = nsplit
     return 0
 @njit(cache=True, error_model="numpy")
 def _node_update(m, pot, nbr4, ohead, onext, onbr, oside, hf):
-    """The quadratic update of node ``m`` (cost ``hf``) over its neighbours: the least potential
-    on each side (left, right, above, below), as a fine cell's update takes its four neighbours."""
+    """The quadratic update of node ``m`` (cost ``hf``) over its neighbours (``nbr4`` and the links):
+    the least potential on each side (left, right, above, below), as a fine cell's update takes its
+    four neighbours. (A node with ``components``' regular flags is updated inline, by offsets.)"""
     q = 4 * m
     pl = pot[nbr4[q]]
     pr = pot[nbr4[q + 1]]
@@ -237,8 +259,8 @@ def _seed_visit(m, state, nblock, cs, br0, bc0, found, nfound):
 
 
 @njit(cache=True, error_model="numpy")
-def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, nblock, cs, src, dst, width, top, pot, state, heads,
-                     pcell, pnext, src_r, src_c, k, neutral, tab):
+def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, src, dst, width, top, pot, state,
+                     heads, pcell, pnext, src_r, src_c, k, neutral, tab):
     """The quadratic potential over the coarse graph (:func:`components`; its last node is the
     sentinel, whose potential stays inf; ``nblock[m]`` is node m's block) from fine cell
     (``src_r``, ``src_c``) (padded row and column; in node ``src``), in Dijkstra order on a bucket
@@ -314,12 +336,20 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, nblock, cs, src, ds
                 continue
             state[i] = 2
             pi = pot[i]
+            fl = flags[i]
             g = ohead[i]
             f = 0
             while True:
                 if f < 4:
-                    m = nbr4[4 * i + f]
+                    sd = f
                     f += 1
+                    if fl == _IRREGULAR:
+                        m = nbr4[4 * i + sd]
+                    elif (fl >> sd) & 1:
+                        d = 1 if sd < 2 else cs
+                        m = i - d if sd % 2 == 0 else i + d
+                    else:
+                        continue
                 elif g >= 0:
                     m = onbr[g]
                     g = onext[g]
@@ -330,7 +360,12 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, nblock, cs, src, ds
                     continue            # (the sentinel's inf too: it is never updated, being settled)
                 if m == sentinel:
                     continue
-                p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
+                fm = flags[m]
+                if fm == _IRREGULAR:
+                    p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
+                else:
+                    p = ex.update(pot[m - 1] if fm & 1 else np.inf, pot[m + 1] if fm & 2 else np.inf,
+                                  pot[m - cs] if fm & 4 else np.inf, pot[m + cs] if fm & 8 else np.inf, ncost[m], True)
                 if not p < old:
                     continue
                 if state[m] == 2 and p > old - ex.REOPEN_TOL * (1.0 + old):
@@ -410,8 +445,9 @@ class CoarseBound:
             onext = np.empty(spare, np.int32)
             onbr = np.empty(spare, np.int32)
             oside = np.empty(spare, np.uint8)
+            flags = np.zeros(cap + 1, np.uint8)
             if components(grid.cost, grid.stride, rows, cost, nblock, pmask, self.extra0, self.nparts, nbr4, ohead,
-                          onext, onbr, oside, out) == 0:
+                          onext, onbr, oside, flags, out) == 0:
                 break
             spare *= 2
         n = int(out[0])
@@ -421,6 +457,8 @@ class CoarseBound:
         self.cost = cost[:n + 1]
         self.nblock, self.pmask = nblock[:n + 1], pmask[:n]
         self.nbr4, self.ohead, self.onext, self.onbr, self.oside = nbr4[:4 * (n + 1)], ohead[:n + 1], onext, onbr, oside
+        self.flags = flags[:n + 1]
+        self.flags[n] = _IRREGULAR           # the sentinel: its four slots are itself
         self._state = np.zeros(n + 1, np.uint8)
         finite = self.cost[np.isfinite(self.cost)]
         self.top = float(finite.max()) if finite.size else 1.0     # the dearest node
@@ -514,9 +552,10 @@ class CoarseBound:
         r, c = divmod(int(fine_index), self.stride)
         src, dst = self.node(fine_index), self.node(other_index)
         while True:
-            status = coarse_potential(self.cost, self.nbr4, self.ohead, self.onext, self.onbr, self.oside, self.nblock,
-                                      self.cs, src, dst, self.width, self.top, pot, self._state, self._heads,
-                                      self._pcell, self._pnext, float(r), float(c), self.block, self.neutral, tab)
+            status = coarse_potential(self.cost, self.nbr4, self.ohead, self.onext, self.onbr, self.oside, self.flags,
+                                      self.nblock, self.cs, src, dst, self.width, self.top, pot, self._state,
+                                      self._heads, self._pcell, self._pnext, float(r), float(c), self.block,
+                                      self.neutral, tab)
             if status != ex.OVERFLOW:
                 return tab if status == ex.OK else None
             self._pcell = np.empty(2 * self._pcell.shape[0], np.int32)     # re-opened nodes filled it
