@@ -25,7 +25,6 @@ import os
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,6 +89,7 @@ def main() -> None:
     sys.path.insert(0, str(ROOT))
     import numpy as np
 
+    from gpp_sim.experiments.bench import git_checkout
     from gpp_sim.experiments.real_maps import scene_on_route
     from gpp_sim.experiments.scenarios import random_pairs
     from gpp_sim.resources import aws_hospital_map, map_for_script
@@ -105,30 +105,24 @@ def main() -> None:
             if args.actors else ()
         jobs.append({"map": str(aws), "start": list(s), "goal": list(g), "actors": [a.to_json() for a in actors],
                      "warm_up": args.warm_up})
-    with tempfile.TemporaryDirectory() as tmp:
-        base = Path(tmp) / "baseline"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline],
-                       check=True, capture_output=True)
-        try:
-            ratios, cpu_ratios, rows = [], [], []
-            for rnd in range(args.rounds):
-                for k, job in enumerate(jobs):
-                    a = child(ROOT, job)
-                    b = child(base, job)
-                    ca = (a["wall"] - a["plan"]) / a["sim"]
-                    cb = (b["wall"] - b["plan"]) / b["sim"]
-                    ratios.append(ca / cb)
-                    ua = (a["cpu"] - a["plan_cpu"]) / a["sim"]
-                    ub = (b["cpu"] - b["plan_cpu"]) / b["sim"]
-                    cpu_ratios.append(ua / ub)
-                    rows.append((a, b))
-                    print(f"  round {rnd} route {k}: this {a['status']:8s} {ca * 1e3:6.2f} ms/sim-s "
-                          f"({a['plans'] / a['sim'] * 60:5.1f} plans/min, {a['plan']:5.2f} s)  baseline "
-                          f"{b['status']:8s} {cb * 1e3:6.2f} ms/sim-s ({b['plans'] / b['sim'] * 60:5.1f} plans/min, "
-                          f"{b['plan']:5.2f} s)  ratio {ca / cb:4.2f}; on CPU time {ua * 1e3:6.2f} / {ub * 1e3:6.2f} ms/sim-s, "
-                          f"ratio {ua / ub:4.2f}", flush=True)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
+    ratios, cpu_ratios, rows = [], [], []
+    with git_checkout(ROOT, args.baseline) as base:
+        for rnd in range(args.rounds):
+            for k, job in enumerate(jobs):
+                a = child(ROOT, job)
+                b = child(base, job)
+                ca = (a["wall"] - a["plan"]) / a["sim"]
+                cb = (b["wall"] - b["plan"]) / b["sim"]
+                ratios.append(ca / cb)
+                ua = (a["cpu"] - a["plan_cpu"]) / a["sim"]
+                ub = (b["cpu"] - b["plan_cpu"]) / b["sim"]
+                cpu_ratios.append(ua / ub)
+                rows.append((a, b))
+                print(f"  round {rnd} route {k}: this {a['status']:8s} {ca * 1e3:6.2f} ms/sim-s "
+                      f"({a['plans'] / a['sim'] * 60:5.1f} plans/min, {a['plan']:5.2f} s)  baseline "
+                      f"{b['status']:8s} {cb * 1e3:6.2f} ms/sim-s ({b['plans'] / b['sim'] * 60:5.1f} plans/min, "
+                      f"{b['plan']:5.2f} s)  ratio {ca / cb:4.2f}; on CPU time {ua * 1e3:6.2f} / {ub * 1e3:6.2f} ms/sim-s, "
+                      f"ratio {ua / ub:4.2f}", flush=True)
     print(f"loop cost per simulated second, planning taken out, this / {args.baseline}: median "
           f"{statistics.median(ratios):.2f} (min {min(ratios):.2f}, max {max(ratios):.2f}) on wall time, "
           f"{statistics.median(cpu_ratios):.2f} (min {min(cpu_ratios):.2f}, max {max(cpu_ratios):.2f}) on the "

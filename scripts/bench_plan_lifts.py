@@ -18,7 +18,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,16 +83,10 @@ def main(argv=None) -> int:
         print(f"bench_plan_lifts: --pairs {args.pairs}: must be at least 1", file=sys.stderr)
         return 2
     if args.baseline:
-        with tempfile.TemporaryDirectory() as tmp:
-            base = Path(tmp) / "baseline"
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base), args.baseline],
-                           check=True, capture_output=True)
-            try:
-                (Path(tmp) / "shared").symlink_to(ROOT.parent / "shared")     # ../shared from the worktree
-                report(args.baseline, routes(base, args.pairs))
-            finally:
-                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
-                               capture_output=True)
+        from gpp_sim.experiments.bench import git_checkout
+
+        with git_checkout(ROOT, args.baseline) as base:
+            report(args.baseline, routes(base, args.pairs))
     report("this checkout", routes(ROOT, args.pairs))
     return 0
 

@@ -35,10 +35,13 @@ import math
 import os
 import platform
 import statistics
+import subprocess
+import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -689,3 +692,20 @@ def json_ready(doc: Mapping[str, Any]) -> dict[str, Any]:
             return clean(float(v))
         return v
     return clean(dict(doc))
+
+
+@contextmanager
+def git_checkout(root: Path | str, rev: str) -> Iterator[Path]:
+    """A detached git worktree of revision ``rev`` of the repository at ``root``, in a temporary
+    folder with ``../shared`` beside it as the repository has it (the benchmarks' baseline
+    commits run there); removed afterwards."""
+    root = Path(root)
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "baseline"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(base), rev],
+                       check=True, capture_output=True)
+        try:
+            (Path(tmp) / "shared").symlink_to(root.parent / "shared")
+            yield base
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(base)], capture_output=True)
