@@ -54,7 +54,7 @@ from ..map.costmap import FREE_SPACE, NO_INFORMATION
 from ..param_reader import read_dataclass
 from ..errors import ConfigError, InvalidPoseError
 from .goal_checkers import DEFAULT_GOAL_CHECKER, SimpleGoalChecker
-from .rpp_functions import _cost_scaled, _heading_rate, _lookahead, approach_scaling, calculate_curvature, curvature_constraint
+from .rpp_functions import _approach_limited, _cost_scaled, _heading_rate, _lookahead, approach_scaling, calculate_curvature, curvature_constraint
 
 __all__ = [
     "CONTROLLERS",
@@ -363,7 +363,7 @@ def _regulated_speed(P, O, x, y, curvature, dist_to_goal, cost, cm):
             O[_OBST] = cm[3] + (math.log(253.0) - math.log(c)) / cm[4]
     v = max(min(curvature_vel, cost_vel), P[_REG_VMIN])
     scaling = approach_scaling(O[_REM], dist_to_goal, P[_APPROACH_DIST])
-    v = min(v, max(v * scaling, P[_APPROACH_VMIN]))
+    v = _approach_limited(v, scaling, P[_APPROACH_VMIN])
     return _clampf(v, 0.0, P[_VMAX])
 
 

@@ -132,7 +132,13 @@ def approach_velocity_constraint(constrained_linear_vel: float, path_in_robot_fr
     ``scaling`` given (from :func:`approach_scaling`) stands in for the path."""
     if scaling is None:
         scaling = approach_velocity_scaling_factor(path_in_robot_frame, approach_velocity_scaling_dist)
-    return min(constrained_linear_vel, max(constrained_linear_vel * scaling, min_approach_velocity))
+    return _approach_limited(constrained_linear_vel, scaling, min_approach_velocity)
+
+
+@njit(cache=True)
+def _approach_limited(v, scaling, min_approach_velocity):
+    """:func:`approach_velocity_constraint`'s arithmetic: v scaled, not below the minimum nor above v."""
+    return min(v, max(v * scaling, min_approach_velocity))
 
 
 def apply_constraints(params, curvature: float, pose_cost: float, path_in_robot_frame, linear_vel: float,
