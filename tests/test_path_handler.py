@@ -128,3 +128,16 @@ def test_constraint_search_rotation_in_place():
     assert first_path_constraint(poses, False, 0.0) == 6
     cusp = line([0, 1, 2, 1, 0])
     assert first_path_constraint(cusp, True, 0.0) == 3
+
+
+def test_path_length_below_answers_as_the_full_sum_compared_with_the_limit():
+    from gpp_sim.nav.path_handler import path_length_below, path_length_from
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        xy = np.cumsum(rng.normal(0.0, 0.05, (int(rng.integers(1, 120)), 2)), axis=0)
+        begin = int(rng.integers(0, len(xy)))
+        total = path_length_from(xy, begin)
+        # limits on both sides of the total, the total itself (not below it) and the next float above it
+        for limit in (0.5 * total, total, float(np.nextafter(total, np.inf)), 2.0 * total + 1e-3, 0.0):
+            assert path_length_below(xy, begin, limit) is (total < limit), (begin, limit, total)

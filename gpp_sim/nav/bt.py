@@ -21,7 +21,7 @@ import math
 import xml.etree.ElementTree as ET
 from typing import Any, Callable, Iterable
 
-from .path_handler import closest_point, first_after_integrated_distance, path_length_from
+from .path_handler import closest_point, first_after_integrated_distance, path_length_below
 
 
 class Status(enum.Enum):
@@ -476,7 +476,7 @@ class IsGoalNearby(Leaf):
         if path is None or len(path) == 0:
             return FAILURE
         i = self.closest.find(path, bb["pose"], float(self.get(bb, "max_robot_pose_search_dist", -1.0)))
-        return SUCCESS if path_length_from(path, i) < float(self.get(bb, "proximity_threshold")) else FAILURE
+        return SUCCESS if path_length_below(path, i, float(self.get(bb, "proximity_threshold"))) else FAILURE
 
 
 class TruncatePathLocal(Leaf):

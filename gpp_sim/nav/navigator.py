@@ -44,6 +44,7 @@ from .checkers import ProgressChecker
 from ..map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from ..errors import ConfigError, InvalidPoseError, NoPathError, NoValidControl
 from ..param_reader import read_dataclass
+from .path_handler import path_length_from
 from .rpp_collision import projected_collision
 
 RECOVERIES = ("clear_costmaps", "spin", "wait", "backup")
@@ -453,7 +454,9 @@ class Navigator:
         self.poses = np.asarray(plan.poses, dtype=np.float64)
         if not first:
             self.replans += 1
-            self.on_event(t, "replan", f"replan {self.replans}: {len(self.poses)} poses, {plan.path_length_m:.2f} m")
+            # nav2_util's calculate_path_length (the plan's own length sums by numpy: the same to ~1e-13 m)
+            self.on_event(t, "replan", f"replan {self.replans}: {len(self.poses)} poses, "
+                                       f"{path_length_from(self.poses):.2f} m")
 
     def _recovery_started(self, node: bt.Node) -> None:
         self.planner_failed = False

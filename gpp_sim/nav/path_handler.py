@@ -35,8 +35,8 @@ from .goal_checkers import shortest_angular_distance
 from ..kernels import njit
 from .nav2_plugin_params import PluginParams
 
-__all__ = ["InvalidPathError", "PathHandler", "PathHandlerParams", "first_after_integrated_distance", "path_length_from",
-           "first_path_constraint"]
+__all__ = ["InvalidPathError", "PathHandler", "PathHandlerParams", "first_after_integrated_distance",
+           "path_length_below", "path_length_from", "first_path_constraint"]
 
 
 class InvalidPathError(JobFailedError):
@@ -114,6 +114,22 @@ def _length_from(xy, begin):
     for i in range(max(begin, 0), xy.shape[0] - 1):
         d += math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
     return d
+
+
+def path_length_below(xy: np.ndarray, begin: int, limit: float) -> bool:
+    """``path_length_from(xy, begin) < limit``, summing only until the sum reaches ``limit``: the
+    partial sums are those of the full sum and never decrease, so the answer is the same."""
+    return bool(_length_below(np.asarray(xy, dtype=np.float64), int(begin), float(limit)))
+
+
+@njit(cache=True)
+def _length_below(xy, begin, limit):
+    d = 0.0
+    for i in range(max(begin, 0), xy.shape[0] - 1):
+        d += math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
+        if d >= limit:
+            return False
+    return d < limit
 
 
 def first_path_constraint(poses: np.ndarray, enforce_path_inversion: bool, rotation_threshold: float) -> int:
