@@ -34,6 +34,7 @@ from .nav.navigator import Navigator
 from .metrics import MetricsParams, MetricsRecorder
 from .world.obstacles import ACTOR_PREFIX
 from .world.pedestrians import make_driver
+from .world.sim_world import ClearanceMemo
 from .nav.velocity_smoother import VelocitySmoother
 
 
@@ -250,6 +251,7 @@ class Episode:
         self.collision_check = CollisionChecker(w)
         self.collisions = 0
         self.min_clear = math.inf
+        self._clear_memo = ClearanceMemo()
         self.min_actor = math.inf
         self.steps = 0
         self._plan_seen = self.navigator.plan
@@ -363,7 +365,8 @@ class Episode:
         meas = w.drive.twist(float(sensors[self._enc_vel[0]]), float(sensors[self._enc_vel[1]]))
         self.recorder.record(t, true_pose, meas, data.mocap_pos.copy() if self._people else None)
         # distances at or above the smallest so far and above the guard change nothing below
-        clear = w.clearance(data, reach=self.reach, floor=max(self.min_clear, self._above_guard))
+        clear = w.clearance(data, reach=self.reach, floor=max(self.min_clear, self._above_guard),
+                            memo=self._clear_memo)
         self.min_clear = min(self.min_clear, clear)
         actor_d = w.actor_distance(data, floor=max(self.min_actor, self._above_actor_reach))
         self.min_actor = min(self.min_actor, actor_d)

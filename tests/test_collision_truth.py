@@ -202,6 +202,48 @@ def test_clearance_visits_nearest_walls_first_and_equals_measuring_every_wall(po
     assert min(seen) < 0.3 < reach   # near walls: the pruning had something to prune
 
 
+@pytest.mark.parametrize("pool", [True, False])
+def test_a_clearance_memo_skips_queries_and_gives_every_answer_of_measuring(pool):
+    """Along straight drives at 1 cm a step into walls and an obstacle, with the loop's floor (the
+    least so far, at least a guard), the memo's answers equal those measured without it, while
+    it skips most of the box queries."""
+    import mujoco
+    from gpp_sim.world.sim_world import ClearanceMemo
+
+    w = SimWorld.from_map(maps_dir() / "hospital.yaml", {"collision_pool": pool})
+    pairs = random_pairs(w.occ, 4, seed=5, min_clearance=0.3, min_distance=1.0, costmap=w.costmap)
+    w = w.with_scene(obstacles=(Obstacle(shape="box", pos=(pairs[0][0][0] + 0.45, pairs[0][0][1]),
+                                         size=(0.1, 0.1)),))
+    queries = {"n": 0, "memo": 0}
+    if pool:
+        index = w.pool.walls.index
+        nearest = index.nearest
+
+        def counted(*a, **k):
+            queries["n"] += 1
+            return nearest(*a, **k)
+        index.nearest = counted
+    steps = 0
+    for (x0, y0, _), _ in pairs:
+        for heading in (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi):
+            memo, least = ClearanceMemo(), math.inf
+            d = mujoco.MjData(w.model)
+            for k in range(80):
+                x, y = x0 + 0.01 * k * math.cos(heading), y0 + 0.01 * k * math.sin(heading)
+                w.handles.set_pose(w.model, d, x, y, heading)
+                mujoco.mj_forward(w.model, d)
+                floor = max(least, 0.04)
+                want = w.clearance(d, reach=0.6, floor=floor)
+                before = queries["n"]
+                assert w.clearance(d, reach=0.6, floor=floor, memo=memo) == want, (x, y)
+                queries["memo"] += queries["n"] - before
+                least = min(least, want)
+                steps += 1
+    if pool:
+        assert queries["memo"] < 0.85 * steps     # without the memo: one query a step (here 77 %)
+    assert steps == 4 * 4 * 80
+
+
 def test_wheels_and_caster_on_the_floor_are_not_collisions_but_a_tipped_body_is(small):
     import mujoco
 

@@ -315,32 +315,70 @@ class SimWorld:
                    world_params=_world_params(params), physics_timestep=physics_timestep,
                    pool_params=PoolParams.from_mapping(params, source="parameters"))
 
-    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M, floor: float = math.inf) -> float:
+    def clearance(self, data, *, reach: float = CLEARANCE_REACH_M, floor: float = math.inf,
+                  memo: "ClearanceMemo | None" = None) -> float:
         """Smallest distance (m) between any robot collision geom and any wall or obstacle; ``reach`` if
         none is closer. Candidates are measured nearest first (:func:`_nearest_first`). ``floor``:
         the caller needs no value from ``floor`` up, so the answer is min(distance, ``floor``)
         and walls that cannot come nearer than ``floor`` are not measured (the loop: the
-        smallest clearance so far, and the guard)."""
+        smallest clearance so far, and the guard). ``memo``: one episode's :class:`ClearanceMemo`,
+        which skips box queries that cannot measure anything (the same answer)."""
         x, y = float(data.xpos[self.handles.base_body, 0]), float(data.xpos[self.handles.base_body, 1])
         best = min(reach, floor)
-        if self.pool is not None:  # the walls live in the scene: measure there, robot geom poses copied over
+        r3 = self._reach_3d
+        if self.pool is not None and (memo is None or memo.may_measure(0, x, y, reach, r3, best)):
+            # the walls live in the scene: measure there, robot geom poses copied over
             index = self.pool.walls.index
             n, nearest = index.nearest(x, y, float(reach), square=True)
-            if n and nearest - self._reach_3d < best:
+            if memo is not None:
+                memo.queried(0, x, y, reach, nearest if n else math.inf)
+            if n and nearest - r3 < best:
                 ids, dist = index.last(n)
                 geoms = self.pool.sync_robot_geoms(data, self._robot_collide).tolist()
                 best = _nearest_first(self.scene_model, self.pool.scene_data, geoms, self.pool.walls.ids[ids],
-                                      dist, best, reach, self._reach_3d)
+                                      dist, best, reach, r3)
         lo, hi = self._wall_lo, self._wall_hi
-        if len(lo):
+        if len(lo) and (memo is None or memo.may_measure(1, x, y, reach, r3, best)):
             near = np.flatnonzero((lo[:, 0] < x + reach) & (hi[:, 0] > x - reach)
                                   & (lo[:, 1] < y + reach) & (hi[:, 1] > y - reach))
+            dist = None
             if len(near):
                 dx = np.maximum(np.maximum(lo[near, 0] - x, x - hi[near, 0]), 0.0)
                 dy = np.maximum(np.maximum(lo[near, 1] - y, y - hi[near, 1]), 0.0)
+                dist = np.hypot(dx, dy)
                 best = _nearest_first(self.model, data, self._robot_collide_list, self._solid_ids[near],
-                                      np.hypot(dx, dy), best, reach, self._reach_3d)
+                                      dist, best, reach, r3)
+            if memo is not None:
+                memo.queried(1, x, y, reach, float(dist.min()) if dist is not None else math.inf)
         return float(best)
+
+
+class ClearanceMemo:
+    """The last box queries of one episode's :meth:`SimWorld.clearance` (the pool's walls, the
+    scene's solids), so that the next can skip a query that would measure nothing.
+
+    A query at p lists the boxes meeting the open square of half-side ``reach`` round p and
+    measures none unless the nearest box distance d less the robot's 3-D reach is below the best
+    needed. Box distance moves by at most the robot's move m, and a box outside that square lay
+    at least ``reach`` from p, so from a point m away every listed box is at least min(d, reach)
+    - m away: while that less the reach is no nearer than the best needed (less 1 nm, for the
+    rounding) the query is skipped, with the same answer. The solids do not move."""
+
+    __slots__ = ("_last",)
+    MARGIN = 1e-9
+
+    def __init__(self):
+        self._last = [None, None]     # per query kind: (x, y, reach, nearest box distance)
+
+    def may_measure(self, kind: int, x: float, y: float, reach: float, reach_3d: float, best: float) -> bool:
+        last = self._last[kind]
+        if last is None or last[2] != reach:
+            return True
+        bound = min(last[3], reach) - math.hypot(x - last[0], y - last[1])
+        return bound - reach_3d < best + self.MARGIN
+
+    def queried(self, kind: int, x: float, y: float, reach: float, nearest: float) -> None:
+        self._last[kind] = (x, y, reach, nearest)
 
 
 def _nearest_first(model, data, geoms, solids, dist, best: float, reach: float, bound: float) -> float:
