@@ -157,6 +157,7 @@ class SimWorld:
         self.actor_mocap_ids = np.array(self._actor_mocap, dtype=np.intp)   # actor k's row of mocap_pos
         self._actor_rows = rows_slice(self.actor_mocap_ids)
         self._actor_radii = [(int(g), a.radius) for g, a in zip(self.actor_geoms, self.actors)]
+        self._actor_geom_rows = rows_slice(self.actor_geoms)
         # Static solids of the stepped model for the clearance query, by xy extent: wall boxes exactly
         # (without the pool; with it the pool's index finds the scene's walls), obstacles by bounding radius.
         walls = self.wall_ids if self.pool is None else np.zeros(0, np.int32)
@@ -213,10 +214,9 @@ class SimWorld:
         if not self.actors:
             return math.inf
         x, y, _ = data.xpos[self.handles.base_body].tolist()
-        gxpos = data.geom_xpos
         best = math.inf
-        for g, radius in self._actor_radii:   # a loop: at 20 actors numpy's per-call cost is no cheaper
-            ax, ay, _ = gxpos[g].tolist()
+        # a loop over Python floats (the centres read in one call): at 20 actors numpy's per-call cost is no cheaper
+        for (g, radius), (ax, ay, _) in zip(self._actor_radii, data.geom_xpos[self._actor_geom_rows].tolist()):
             bound = math.hypot(ax - x, ay - y) - radius - self.reach_m
             if bound > exact_within or bound >= floor:
                 best = min(best, bound)
