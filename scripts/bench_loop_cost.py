@@ -14,7 +14,11 @@ of a run is timed (``make_planner`` wrapped, the same way for both codes), and t
 (wall time - planning time) / simulated time. Prints per route and the median ratio this /
 baseline (issue 21's target: <= 1.05) on wall time and on the process's CPU time (the planner
 calls' CPU time taken out the same way; on a shared machine wall time moves with the other
-load), with the plans per simulated minute and their total time apart.
+load), with the plans per simulated minute and their total time apart. Then where a difference
+lies: each control period is timed from the physics steps (``mujoco.mj_step`` wrapped, the same
+way for both codes), split into periods with a planner call (its time taken out) and without;
+printed are the ratio of the periods without a plan and what a period with one costs beyond
+them, as a share of each code's loop cost.
 """
 
 from __future__ import annotations
@@ -42,12 +46,43 @@ def timed(*a, **k):
         try:
             return plan(*aa, **kk)
         finally:
-            spent["t"] += time.perf_counter() - t0
+            t1 = time.perf_counter()
+            spent["t"] += t1 - t0
             spent["cpu"] += time.process_time() - c0
             spent["n"] += 1
+            plan_calls.append((t0, t1))
     p.plan = wrapped
     return p
 pl.make_planner = timed
+# control periods, by the physics steps (both codes step through mujoco.mj_step): a period ends
+# when the steps reach a whole number of periods (10 steps a period at 20 Hz)
+import mujoco
+_mj_step = mujoco.mj_step
+ends, plan_calls, steps = [], [], [0]
+def counted_step(m, d, nstep=1):
+    _mj_step(m, d, nstep)
+    steps[0] += nstep
+    if steps[0] % 10 == 0:
+        ends.append(time.perf_counter())
+mujoco.mj_step = counted_step
+# the global cost map's update (gpp_sim.nav.layers from issue 21 on, gpp_sim.layers before it; asked
+# of the checkout's own files: an editable install elsewhere would answer for a package it lacks)
+import os, gpp_sim
+if os.path.exists(os.path.join(os.path.dirname(gpp_sim.__file__), "nav", "layers.py")):
+    import gpp_sim.nav.layers as _layers
+    _gname = "_update"
+else:
+    import gpp_sim.layers as _layers
+    _gname = "update"
+global_calls = []
+_gupdate = getattr(_layers.GlobalCostmap, _gname)
+def timed_global(self, *a, **k):
+    t0 = time.perf_counter()
+    try:
+        return _gupdate(self, *a, **k)
+    finally:
+        global_calls.append(t0)
+setattr(_layers.GlobalCostmap, _gname, timed_global)
 from gpp_sim.sim import SimParams, SimWorld, run
 try:
     from gpp_sim.world.obstacles import Actor
@@ -61,11 +96,30 @@ if job["warm_up"] == "route":   # the same run first: every kernel the route cal
 else:                           # 2 s of the route without people: what is still unloaded loads in the measured run
     run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))
 spent.update(t=0.0, n=0, cpu=0.0)
+del ends[:], plan_calls[:], global_calls[:]
+steps[0] = 0
 c0 = time.process_time()
 r = run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
 cpu = time.process_time() - c0
+# each period from the end of the one before (the first has none), its planning taken out: with a
+# plan call ("plan"), else with a global cost-map update ("global"), else "plain"
+kinds = {"plain": [], "global": [], "plan": []}
+k = g = 0
+for a, b in zip(ends, ends[1:]):
+    inside, planned, updated = 0.0, False, False
+    while k < len(plan_calls) and plan_calls[k][0] < b:
+        if plan_calls[k][0] >= a:
+            inside += plan_calls[k][1] - plan_calls[k][0]
+            planned = True
+        k += 1
+    while g < len(global_calls) and global_calls[g] < b:
+        updated = updated or global_calls[g] >= a
+        g += 1
+    kinds["plan" if planned else "global" if updated else "plain"].append(b - a - inside)
 print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s, "plan": spent["t"],
-                  "plans": spent["n"], "cpu": cpu, "plan_cpu": spent["cpu"]}))
+                  "plans": spent["n"], "cpu": cpu, "plan_cpu": spent["cpu"],
+                  "periods": {name: [len(v) / r.sim_time_s, sum(v) / max(len(v), 1) * 1e6]
+                              for name, v in kinds.items()}}))
 """
 
 
@@ -130,7 +184,20 @@ def main() -> None:
     pa = [a["plans"] / a["sim"] * 60 for a, _ in rows]
     pb = [b["plans"] / b["sim"] * 60 for _, b in rows]
     print(f"plans per simulated minute: this median {statistics.median(pa):.1f}, baseline {statistics.median(pb):.1f}")
-
+    # where the difference is: periods without a plan or a global update (the same work in both), and
+    # what a period with either costs beyond those, times how often it comes
+    plain = [a["periods"]["plain"][1] / b["periods"]["plain"][1] for a, b in rows]
+    print(f"a control period without a plan or a global cost-map update, this / baseline: median "
+          f"{statistics.median(plain):.2f} (min {min(plain):.2f}, max {max(plain):.2f})")
+    for name, side in (("this", 0), ("baseline", 1)):
+        parts = []
+        for kind in ("plain", "global", "plan"):
+            per_s = statistics.median(r[side]["periods"][kind][0] for r in rows)
+            us = statistics.median(r[side]["periods"][kind][1] for r in rows)
+            share = statistics.median(r[side]["periods"][kind][0] * r[side]["periods"][kind][1] * 1e-6
+                                      / ((r[side]["wall"] - r[side]["plan"]) / r[side]["sim"]) for r in rows)
+            parts.append(f"{kind} {per_s * 60:6.1f}/min x {us:5.0f} us = {share * 100:4.1f} %")
+        print(f"  {name:8s} periods (planning out; medians over the runs): " + ", ".join(parts))
 
 if __name__ == "__main__":
     main()
