@@ -35,6 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import json, sys, time
+# the checkout's own modules only: an editable install's finder would answer for a package it lacks
+sys.meta_path[:] = [f for f in sys.meta_path if "_EditableFinder" not in getattr(f, "__name__", type(f).__name__)]
 import gpp_sim.planner as pl
 spent = {"t": 0.0, "n": 0, "cpu": 0.0}
 make = pl.make_planner
@@ -65,13 +67,11 @@ def counted_step(m, d, nstep=1):
     if steps[0] % 10 == 0:
         ends.append(time.perf_counter())
 mujoco.mj_step = counted_step
-# the global cost map's update (gpp_sim.nav.layers from issue 21 on, gpp_sim.layers before it; asked
-# of the checkout's own files: an editable install elsewhere would answer for a package it lacks)
-import os, gpp_sim
-if os.path.exists(os.path.join(os.path.dirname(gpp_sim.__file__), "nav", "layers.py")):
+# the global cost map's update (gpp_sim.nav.layers from issue 21 on, gpp_sim.layers before it)
+try:
     import gpp_sim.nav.layers as _layers
     _gname = "_update"
-else:
+except ImportError:
     import gpp_sim.layers as _layers
     _gname = "update"
 global_calls = []
