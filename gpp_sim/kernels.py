@@ -313,3 +313,51 @@ def build(folder: str | os.PathLike | None = None) -> Path:
     for old in others[:-KEEP_BUILDS]:
         old.unlink()
     return built
+
+
+class _Prefetch:
+    """``prefetch(a, i)`` inside a kernel: a hint that the cache line of ``a[i]`` is read soon
+    (LLVM's ``llvm.prefetch``: read, all cache levels). It changes no result; ``a[i]`` need not be
+    valid (a prefetch never faults). Called from Python it does nothing. The numba intrinsic is
+    made (numba imported) when a kernel that calls it is first compiled."""
+
+    def __init__(self):
+        self._intrinsic = None
+
+    def __call__(self, a, i) -> None:
+        return None
+
+    @property
+    def _numba_type_(self):
+        if self._intrinsic is None:
+            self._intrinsic = _prefetch_intrinsic()
+        from numba.core.registry import cpu_target
+
+        typing = cpu_target.typing_context
+        typing.refresh()            # the intrinsic's template, registered when it was made
+        return typing.resolve_value_type(self._intrinsic)
+
+
+def _prefetch_intrinsic():
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def prefetch(typingctx, a, i):
+        def codegen(context, builder, signature, args):
+            data = context.make_array(signature.args[0])(context, builder, args[0]).data
+            i8p = ir.IntType(8).as_pointer()
+            i32 = ir.IntType(32)
+            fn = builder.module.declare_intrinsic("llvm.prefetch", (i8p,),
+                                                  ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]))
+            builder.call(fn, [builder.bitcast(builder.gep(data, [args[1]]), i8p), i32(0), i32(3), i32(1)])
+            return context.get_dummy_value()
+
+        return types.void(a, i), codegen
+
+    return prefetch
+
+
+#: see :class:`_Prefetch`
+prefetch = _Prefetch()

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ..kernels import njit
+from ..kernels import njit, prefetch
 
 INF = np.inf
 OK = 0
@@ -243,6 +243,16 @@ def update(pl, pr, pd, pu, hf, quadratic):
     return ta + hf * (v if v < 1.0 else 1.0)
 
 
+@njit(cache=True, inline="always")
+def _bucket(key, inv_w, cur, clamp, top):
+    """The bucket of ``key`` (buckets of width ``1 / inv_w``): never below the current bucket
+    ``cur``, and with ``clamp`` never above ``top``."""
+    bk = int(key * inv_w)
+    if bk < cur:
+        return cur
+    return top if clamp and bk > top else bk
+
+
 # error_model='numpy': no zero-divisor test before ``dc / hf`` (hf >= neutral_cost >= 1; measured
 # 0.97 x the time with numba's default Python error model, same plans)
 @njit(cache=True, error_model="numpy")
@@ -266,21 +276,22 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     potential nor entry: its state becomes ``PRUNED`` and it is listed once in ``plist``
     (``ctr[C_NPR]`` entries) for ``_readmit``; it is tested again whenever a neighbour is
     expanded; ``acc[1]`` keeps the least such sum.
+    The four neighbours are four calls of the inner ``relax``, which numba inlines: straight code
+    for each neighbour instead of a loop that picks it by a branch (LLVM left that loop rolled),
+    with only the pool and touched counts in registers. While it expands a cell, the sweep asks
+    for the cost lines of the rows beside the next entry's cell (``prefetch``), whose loads
+    otherwise stall the sweep. Both change no arithmetic and no order: 0.90 x the kernel time on
+    the bench_vs_ros.py pairs, plans bit-identical (docs/benchmarks.md).
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
     cap = pcell.shape[0]
     cur = ctr[C_CUR]
     slot = cur & mask
-    qn = ctr[C_QN]
-    npool = ctr[C_NPOOL]
-    expanded = ctr[C_EXP]
-    pushes = ctr[C_PUSH]
-    reexp = ctr[C_REEXP]
+    npool0 = npool = ctr[C_NPOOL]
     nt = ctr[C_NT]
-    meet = ctr[C_MEET]
-    npr = ctr[C_NPR]
-    mu = acc[0]
+    pops = 0
+    expanded = ctr[C_EXP]
     status = OK
     # unsigned cell indices: numba then emits no negative-index wraparound check per access (the
     # blocked border guarantees n +- 1 and n +- stride exist); the row of a cell by one multiply
@@ -293,12 +304,86 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     use_lbtab = lbtab.shape[0] > 1
     off = 0.5 * (blk - 1)
     inv = 1.0 / blk
+    clamp = tab is not None
+    top = cur + mask
+
+    def relax(n, r, c, pi, npool, nt):
+        """Neighbour ``n`` (padded row ``r``, column ``c``) of the expanded cell (potential
+        ``pi``): its update, pruning test, entry and meeting sum; the pool and touched counts in
+        and out (-1 for the pool: it is full). The rarer counters live in ``ctr`` / ``acc``."""
+        old = pot[n]
+        if old <= pi:
+            return npool, nt            # the update exceeds pot[i]: i cannot lower n
+        hf = cost[n]
+        if hf == INF:
+            return npool, nt
+        sn = state[n]
+        if sn == 2 and reopen < 0.0:
+            return npool, nt
+        p = update(pot[n - one], pot[n + one], pot[n - ust], pot[n + ust], hf, quadratic)
+        if not p < old:
+            return npool, nt
+        if sn == 2:
+            if p > old - reopen * (1.0 + old):
+                return npool, nt
+            ctr[C_REEXP] += 1
+        if prune and (sn == 0 or sn == PRUNED):     # a queued / settled cell passed at a higher potential
+            lb = _lower_bound(r, c, use_lbtab, lbtab, cs, off, inv, lbw, lr, lc)
+            if p + lb > bound:
+                if p + lb < acc[1]:
+                    acc[1] = p + lb
+                if sn == 0:
+                    state[n] = PRUNED
+                    plist[ctr[C_NPR]] = np.int32(n)
+                    ctr[C_NPR] += 1
+                    if other_state[n] == 0:
+                        touched[nt] = np.int32(n)
+                        nt += 1
+                return npool, nt
+        h = 0.0
+        if tab is not None:
+            h = a * _htab(r, c, tab, cs, off, inv)
+        elif useh:
+            h = a * _hdist(r, c, t1r, t1c, hmode)
+            if b != 0.0:
+                h -= b * _hdist(r, c, t2r, t2c, hmode)
+        bn = _bucket(p + h, inv_w, cur, clamp, top)
+        push = True
+        so = other_state[n]     # 1 byte per cell: far likelier cached than the other side's potential
+        if sn == 1:
+            push = _bucket(old + h, inv_w, cur, clamp, top) != bn
+        elif sn == 0:
+            if so == 0:
+                touched[nt] = np.int32(n)
+                nt += 1
+        pot[n] = p
+        state[n] = 1
+        if push:
+            if npool >= cap:
+                return -1, nt
+            sl = bn & mask
+            pcell[npool] = np.int32(n)
+            pnext[npool] = heads[sl]
+            heads[sl] = npool
+            npool += 1
+        if two_sided and so != 0:   # the other side may have a potential at n (0: inf; PRUNED: inf)
+            q = other_pot[n]
+            if p + q < acc[0]:
+                acc[0] = p + q
+                ctr[C_MEET] = np.int64(n)
+        return npool, nt
+
     while True:
         e = heads[slot]
         if e < 0:
             break
-        heads[slot] = pnext[e]
-        qn -= 1
+        e2 = pnext[e]
+        heads[slot] = e2
+        pops += 1
+        if e2 >= 0:             # the next entry's cells: the rows beside and beyond it
+            j = np.uintp(pcell[e2])
+            prefetch(cost, j + ust)
+            prefetch(cost, j - ust)
         i = np.uintp(pcell[e])
         if state[i] != 1:
             continue
@@ -307,108 +392,22 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
         pi = pot[i]
         ri = int((np.int64(i) + 0.5) * inv_stride)
         ci = np.int64(i) - ri * stride
-        for k in range(4):
-            if k == 0:
-                n = i - one
-                r = ri
-                c = ci - 1
-            elif k == 1:
-                n = i + one
-                r = ri
-                c = ci + 1
-            elif k == 2:
-                n = i - ust
-                r = ri - 1
-                c = ci
-            else:
-                n = i + ust
-                r = ri + 1
-                c = ci
-            old = pot[n]
-            if old <= pi:
-                continue            # the update exceeds pot[i]: i cannot lower n
-            hf = cost[n]
-            if hf == INF:
-                continue
-            sn = state[n]
-            if sn == 2 and reopen < 0.0:
-                continue
-            p = update(pot[n - one], pot[n + one], pot[n - ust], pot[n + ust], hf, quadratic)
-            if not p < old:
-                continue
-            if sn == 2:
-                if p > old - reopen * (1.0 + old):
-                    continue
-                reexp += 1
-            if prune and (sn == 0 or sn == PRUNED):     # a queued / settled cell passed at a higher potential
-                lb = _lower_bound(r, c, use_lbtab, lbtab, cs, off, inv, lbw, lr, lc)
-                if p + lb > bound:
-                    if p + lb < acc[1]:
-                        acc[1] = p + lb
-                    if sn == 0:
-                        state[n] = PRUNED
-                        plist[npr] = np.int32(n)
-                        npr += 1
-                        if other_state[n] == 0:
-                            touched[nt] = np.int32(n)
-                            nt += 1
-                    continue
-            h = 0.0
-            if tab is not None:
-                h = a * _htab(r, c, tab, cs, off, inv)
-            elif useh:
-                h = a * _hdist(r, c, t1r, t1c, hmode)
-                if b != 0.0:
-                    h -= b * _hdist(r, c, t2r, t2c, hmode)
-            bn = int((p + h) * inv_w)
-            if bn < cur:
-                bn = cur
-            if tab is not None:
-                if bn > cur + mask:
-                    bn = cur + mask
-            push = True
-            so = other_state[n]     # 1 byte per cell: far likelier cached than the other side's potential
-            if sn == 1:
-                bo = int((old + h) * inv_w)
-                if bo < cur:
-                    bo = cur
-                if tab is not None:
-                    if bo > cur + mask:
-                        bo = cur + mask
-                push = bo != bn
-            elif sn == 0:
-                if so == 0:
-                    touched[nt] = np.int32(n)
-                    nt += 1
-            pot[n] = p
-            state[n] = 1
-            if push:
-                if npool >= cap:
-                    status = OVERFLOW
-                    break
-                sl = bn & mask
-                pcell[npool] = np.int32(n)
-                pnext[npool] = heads[sl]
-                heads[sl] = npool
-                npool += 1
-                qn += 1
-                pushes += 1
-            if two_sided and so != 0:   # the other side may have a potential at n (0: inf; PRUNED: inf)
-                q = other_pot[n]
-                if p + q < mu:
-                    mu = p + q
-                    meet = np.int64(n)
-        if status == OVERFLOW:
+        npool, nt = relax(i - one, ri, ci - 1, pi, npool, nt)
+        if npool >= 0:
+            npool, nt = relax(i + one, ri, ci + 1, pi, npool, nt)
+        if npool >= 0:
+            npool, nt = relax(i - ust, ri - 1, ci, pi, npool, nt)
+        if npool >= 0:
+            npool, nt = relax(i + ust, ri + 1, ci, pi, npool, nt)
+        if npool < 0:
+            status = OVERFLOW
+            npool = cap
             break
-    ctr[C_QN] = qn
+    ctr[C_QN] += npool - npool0 - pops
+    ctr[C_PUSH] += npool - npool0
     ctr[C_NPOOL] = npool
     ctr[C_EXP] = expanded
-    ctr[C_PUSH] = pushes
-    ctr[C_REEXP] = reexp
     ctr[C_NT] = nt
-    ctr[C_MEET] = meet
-    ctr[C_NPR] = npr
-    acc[0] = mu
     return status
 
 
