@@ -100,3 +100,5 @@ def test_bench_plan_lifts_totals_and_bad_pairs(capsys):
                        '"plan_cpu_s": 0.75}')
     assert s.main(["--pairs", "0"]) == 2
     assert capsys.readouterr().err.strip() == "bench_plan_lifts: --pairs 0: must be at least 1"
+    assert s.same_plans([{"plans_sha1": "a"}, {"plans_sha1": "b"}], [{"plans_sha1": "a"}, {"plans_sha1": "c"}]) == [
+        True, False]
