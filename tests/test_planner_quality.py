@@ -102,3 +102,31 @@ def test_bench_plan_lifts_totals_and_bad_pairs(capsys):
     assert capsys.readouterr().err.strip() == "bench_plan_lifts: --pairs 0: must be at least 1"
     assert s.same_plans([{"plans_sha1": "a"}, {"plans_sha1": "b"}], [{"plans_sha1": "a"}, {"plans_sha1": "c"}]) == [
         True, False]
+
+
+def test_bench_gpp_kernel_pairs_and_bad_input(capsys, monkeypatch):
+    """bench_gpp_kernel.py: two planners of the same code plan the same plans, the timed wrapper
+    sees every kernel call (nonzero time per settled cell); bad options exit 2 with one line."""
+    import numpy as np
+
+    from gpp_sim.map.costmap import Costmap, CostmapParams, LETHAL
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.planner import expanders, make_planner
+
+    s = _script("bench_gpp_kernel")
+    cost = np.zeros((40, 60), np.uint8)
+    cost[5:35, 30] = LETHAL
+    cm = Costmap(cost, GridFrame(60, 40, 0.05), CostmapParams(robot_radius=0.0, inflation_radius=0.0))
+    monkeypatch.setattr(expanders, "bidirectional_search", expanders.bidirectional_search)    # restored after
+    spent = s.timed_kernel(expanders)
+    planners = {"base": (make_planner("gpp"), spent), "today": (make_planner("gpp"), spent)}
+    res = s.run_set(cm, [((0.3, 0.3), (2.8, 1.7)), ((2.8, 0.3), (0.4, 1.8))], planners, 2)
+    assert res["today"]["same"] and len(res["today"]["kernel"]) == 2
+    assert min(res["today"]["ns"]) > 0.0
+    for argv, err in ((["--baseline", "HEAD", "--reps", "0"], "bench_gpp_kernel: --reps 0: must be at least 1"),
+                      (["--baseline", "HEAD", "--sets", "short"],
+                       "bench_gpp_kernel: --sets: unknown set 'short'; use script, long"),
+                      (["--baseline", "HEAD", "--variant", "x"],
+                       "bench_gpp_kernel: --variant 'x': give NAME=FOLDER (NAME a Python identifier)")):
+        assert s.main(argv) == 2
+        assert capsys.readouterr().err.strip() == err

@@ -280,8 +280,8 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     for each neighbour instead of a loop that picks it by a branch (LLVM left that loop rolled),
     with only the pool and touched counts in registers. While it expands a cell, the sweep asks
     for the cost lines of the rows beside the next entry's cell (``prefetch``), whose loads
-    otherwise stall the sweep. Both change no arithmetic and no order: 0.90 x the kernel time on
-    the bench_vs_ros.py pairs, plans bit-identical (docs/benchmarks.md).
+    otherwise stall the sweep. Both change no arithmetic and no order: 0.83-0.94 x the kernel time
+    on the bench_vs_ros.py pairs, plans bit-identical (docs/benchmarks.md).
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
