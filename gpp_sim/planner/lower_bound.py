@@ -273,7 +273,9 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
     bound. ``tab`` (one value per block, the padded coarse layout of stride ``cs``) gets the least
     potential of each block's nodes, and every block left at inf (blocked or unreached) the least
     value of its eight passable neighbours, so that the interpolation beside a blocked block stays
-    finite. Returns OK, NOT_FOUND (``dst`` not reached) or OVERFLOW (pool full)."""
+    finite. A node's neighbours are visited by the inner ``visit``, inlined by numba: for a regular
+    node once per side it has, as straight code (0.95 x the two fields' time, tables identical).
+    Returns OK, NOT_FOUND (``dst`` not reached) or OVERFLOW (pool full)."""
     n = pot.shape[0]
     sentinel = n - 1
     pot[:] = np.inf
@@ -300,7 +302,7 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
             nfound = _seed_visit(onbr[g], state, nblock, cs, br0, bc0, found, nfound)
             g = onext[g]
     npool = 0
-    queued = 0
+    pops = 0
     cur = 0
     for q in range(nfound):
         j = found[q]
@@ -316,10 +318,43 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
         pnext[npool] = heads[sl]
         heads[sl] = npool
         npool += 1
-        queued += 1
     stop = np.inf
     status = ex.NOT_FOUND
-    while queued > 0:
+
+    def visit(m, pi, cur, npool):
+        """Neighbour node ``m`` of the node expanded (potential ``pi``) in bucket ``cur``: its
+        update and entry; the pool count in and out (-1: the pool is full)."""
+        old = pot[m]
+        if old <= pi:
+            return npool            # (the sentinel's inf too: it is never updated, being settled)
+        if m == sentinel:
+            return npool
+        fm = flags[m]
+        if fm == _IRREGULAR:
+            p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
+        else:
+            p = ex.update(pot[m - 1] if fm & 1 else np.inf, pot[m + 1] if fm & 2 else np.inf,
+                          pot[m - cs] if fm & 4 else np.inf, pot[m + cs] if fm & 8 else np.inf, ncost[m], True)
+        if not p < old:
+            return npool
+        if state[m] == 2 and p > old - ex.REOPEN_TOL * (1.0 + old):
+            return npool
+        pot[m] = p
+        bn = int(p * inv_w)
+        if bn < cur:
+            bn = cur
+        if state[m] == 1 and max(int(old * inv_w), cur) == bn:
+            return npool                # its entry is in that bucket already
+        state[m] = 1
+        if npool >= cap:
+            return -1
+        sl = bn & mask
+        pcell[npool] = m
+        pnext[npool] = heads[sl]
+        heads[sl] = npool
+        return npool + 1
+
+    while npool > pops:             # entries queued
         while heads[cur & mask] < 0:
             cur += 1
         if cur * width > stop:
@@ -330,61 +365,32 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
             if e < 0:
                 break
             heads[slot] = pnext[e]
-            queued -= 1
+            pops += 1
             i = pcell[e]
             if state[i] != 1:
                 continue
             state[i] = 2
             pi = pot[i]
             fl = flags[i]
-            g = ohead[i]
-            f = 0
-            while True:
-                if f < 4:
-                    sd = f
-                    f += 1
-                    if fl == _IRREGULAR:
-                        m = nbr4[4 * i + sd]
-                    elif (fl >> sd) & 1:
-                        d = 1 if sd < 2 else cs
-                        m = i - d if sd % 2 == 0 else i + d
-                    else:
-                        continue
-                elif g >= 0:
-                    m = onbr[g]
+            if fl == _IRREGULAR:        # its sides' neighbours, then its links, in that order
+                for sd in range(4):
+                    if npool >= 0:
+                        npool = visit(nbr4[4 * i + sd], pi, cur, npool)
+                g = ohead[i]
+                while g >= 0 and npool >= 0:
+                    npool = visit(onbr[g], pi, cur, npool)
                     g = onext[g]
-                else:
-                    break
-                old = pot[m]
-                if old <= pi:
-                    continue            # (the sentinel's inf too: it is never updated, being settled)
-                if m == sentinel:
-                    continue
-                fm = flags[m]
-                if fm == _IRREGULAR:
-                    p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
-                else:
-                    p = ex.update(pot[m - 1] if fm & 1 else np.inf, pot[m + 1] if fm & 2 else np.inf,
-                                  pot[m - cs] if fm & 4 else np.inf, pot[m + cs] if fm & 8 else np.inf, ncost[m], True)
-                if not p < old:
-                    continue
-                if state[m] == 2 and p > old - ex.REOPEN_TOL * (1.0 + old):
-                    continue
-                pot[m] = p
-                bn = int(p * inv_w)
-                if bn < cur:
-                    bn = cur
-                if state[m] == 1 and max(int(old * inv_w), cur) == bn:
-                    continue                    # its entry is in that bucket already
-                state[m] = 1
-                if npool >= cap:
-                    return ex.OVERFLOW
-                sl = bn & mask
-                pcell[npool] = m
-                pnext[npool] = heads[sl]
-                heads[sl] = npool
-                npool += 1
-                queued += 1
+            else:                       # a regular node: the blocks beside it (the four calls inlined)
+                if fl & 1:
+                    npool = visit(i - 1, pi, cur, npool)
+                if fl & 2 and npool >= 0:
+                    npool = visit(i + 1, pi, cur, npool)
+                if fl & 4 and npool >= 0:
+                    npool = visit(i - cs, pi, cur, npool)
+                if fl & 8 and npool >= 0:
+                    npool = visit(i + cs, pi, cur, npool)
+            if npool < 0:
+                return ex.OVERFLOW
         if stop == np.inf and state[dst] == 2:
             stop = pot[dst] + 2.0 * top
             status = ex.OK
