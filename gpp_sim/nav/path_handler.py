@@ -105,31 +105,24 @@ def _closest(xy, begin, end, x, y):
 
 def path_length_from(xy: np.ndarray, begin: int = 0) -> float:
     """nav2_util calculate_path_length from pose ``begin``: the segment lengths summed in order."""
-    return float(_length_from(np.asarray(xy, dtype=np.float64), int(begin)))
-
-
-@njit(cache=True)
-def _length_from(xy, begin):
-    d = 0.0
-    for i in range(max(begin, 0), xy.shape[0] - 1):
-        d += math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
-    return d
+    return float(_length_from(np.asarray(xy, dtype=np.float64), int(begin), np.inf))
 
 
 def path_length_below(xy: np.ndarray, begin: int, limit: float) -> bool:
     """``path_length_from(xy, begin) < limit``, summing only until the sum reaches ``limit``: the
     partial sums are those of the full sum and never decrease, so the answer is the same."""
-    return bool(_length_below(np.asarray(xy, dtype=np.float64), int(begin), float(limit)))
+    return bool(_length_from(np.asarray(xy, dtype=np.float64), int(begin), float(limit)) < limit)
 
 
 @njit(cache=True)
-def _length_below(xy, begin, limit):
+def _length_from(xy, begin, limit):
+    """The segment lengths from pose ``begin`` summed in order, stopped once the sum reaches ``limit``."""
     d = 0.0
     for i in range(max(begin, 0), xy.shape[0] - 1):
         d += math.hypot(xy[i + 1, 0] - xy[i, 0], xy[i + 1, 1] - xy[i, 1])
         if d >= limit:
-            return False
-    return d < limit
+            break
+    return d
 
 
 def first_path_constraint(poses: np.ndarray, enforce_path_inversion: bool, rotation_threshold: float) -> int:
