@@ -25,9 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
@@ -35,8 +33,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import json, sys, time
-# the checkout's own modules only: an editable install's finder would answer for a package it lacks
-sys.meta_path[:] = [f for f in sys.meta_path if "_EditableFinder" not in getattr(f, "__name__", type(f).__name__)]
 import gpp_sim.planner as pl
 spent = {"t": 0.0, "n": 0, "cpu": 0.0}
 make = pl.make_planner
@@ -124,10 +120,9 @@ print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s
 
 
 def child(checkout: Path, job: dict) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(checkout)}
-    out = subprocess.run([sys.executable, "-c", CHILD, json.dumps(job)], env=env, capture_output=True, text=True,
-                         cwd=checkout, check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    from gpp_sim.experiments.bench import run_in_checkout
+
+    return json.loads(run_in_checkout(checkout, CHILD, json.dumps(job)).strip().splitlines()[-1])
 
 
 def main() -> None:

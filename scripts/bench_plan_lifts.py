@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -65,10 +63,10 @@ for s, g in pairs:
 
 
 def routes(checkout: Path, pairs: int) -> list[dict]:
-    env = {**os.environ, "PYTHONPATH": str(checkout)}
-    out = subprocess.run([sys.executable, "-c", CHILD, str(pairs)], env=env, capture_output=True, text=True,
-                         cwd=checkout, check=True)
-    return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+    from gpp_sim.experiments.bench import run_in_checkout
+
+    return [json.loads(line) for line in run_in_checkout(checkout, CHILD, str(pairs)).splitlines()
+            if line.startswith("{")]
 
 
 def report(name: str, rows: list[dict]) -> None:

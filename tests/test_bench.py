@@ -475,3 +475,19 @@ def test_text_summary_gives_no_ps_percentage_against_the_waypoint_planner():
     text = text_summary(doc)
     assert "-25081.7" not in text and "gpp vs wavefront: PT 80.0 %, PS n/a" in text
     assert "gpp vs navfn: PT 20.0 %, PS 5.0 %" in text
+
+
+def test_run_in_checkout_uses_the_checkouts_own_modules_only(tmp_path):
+    """A child on a checkout that lacks a package (an old commit without gpp_sim.nav) must not get
+    this tree's through the editable install's finder, and imports the checkout's gpp_sim."""
+    import subprocess
+
+    from gpp_sim.experiments.bench import run_in_checkout
+
+    (tmp_path / "gpp_sim").mkdir()
+    (tmp_path / "gpp_sim" / "__init__.py").write_text("")
+    out = run_in_checkout(tmp_path, "import sys, gpp_sim; print(gpp_sim.__file__, sys.argv[1])", "arg")
+    assert out.split() == [str(tmp_path / "gpp_sim" / "__init__.py"), "arg"]
+    with pytest.raises(subprocess.CalledProcessError) as exc:
+        run_in_checkout(tmp_path, "import gpp_sim.nav")
+    assert "No module named 'gpp_sim.nav'" in exc.value.stderr

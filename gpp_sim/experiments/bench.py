@@ -36,6 +36,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from contextlib import contextmanager
@@ -692,6 +693,22 @@ def json_ready(doc: Mapping[str, Any]) -> dict[str, Any]:
             return clean(float(v))
         return v
     return clean(dict(doc))
+
+
+#: Prepended to a child's code by :func:`run_in_checkout`: an editable install's import finder
+#: would answer for a package the checkout lacks (``gpp_sim.nav`` in a commit from before it).
+_OWN_MODULES_ONLY = ('import sys\n'
+                     'sys.meta_path[:] = [f for f in sys.meta_path\n'
+                     '                    if "_EditableFinder" not in getattr(f, "__name__", type(f).__name__)]\n')
+
+
+def run_in_checkout(checkout: Path | str, code: str, *args: str) -> str:
+    """Run Python ``code`` (with ``args`` in ``sys.argv``) in a fresh process on the modules of
+    ``checkout`` only, from its folder; its standard output. A failing child raises
+    ``subprocess.CalledProcessError``."""
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    return subprocess.run([sys.executable, "-c", _OWN_MODULES_ONLY + code, *args], env=env, capture_output=True,
+                          text=True, cwd=str(checkout), check=True).stdout
 
 
 @contextmanager
