@@ -207,6 +207,31 @@ def test_global_costmap_marks_inflated_alone_equal_static_and_marks_inflated_tog
     assert cleared.any() and (g.cost[cleared] != NO_INFORMATION).all()
 
 
+def test_global_costmap_window_with_too_many_marks_to_stamp_matches_a_full_inflation(monkeypatch):
+    """A window whose marks are too many to stamp (a checkerboard: every mark an edge cell) goes
+    through inflate's envelope, over static unknown the scans saw; oracle as above."""
+    from gpp_sim.map.costmap import NO_INFORMATION, inflate
+    import gpp_sim.nav.layers as layers
+
+    static = np.zeros((140, 180), np.uint8)
+    static[0, :] = static[:, 0] = LETHAL
+    static[30:60, 40:90] = NO_INFORMATION
+    params = CostmapParams(solid_cells=True, track_unknown_space=True)
+    g = GlobalCostmap(static, GridFrame(180, 140, 0.05), params)
+    calls = []
+    monkeypatch.setattr(layers, "inflate", lambda *a, **k: calls.append(a[0].shape) or inflate(*a, **k))
+    rr, cc = np.mgrid[20:120, 30:130]
+    board = (rr + cc) % 2 == 0
+    g.obstacles.grid[rr[board], cc[board]] = LETHAL
+    g.obstacles.grid[rr[~board], cc[~board]] = 0
+    g._reinflate((20, 30, 120, 130))
+    assert calls, "the window was stamped, not inflated by the envelope"
+    grid = g.obstacles.grid
+    master = np.where(grid == LETHAL, np.uint8(LETHAL), static)
+    master = np.where((grid == 0) & (static == NO_INFORMATION), np.uint8(0), master)
+    np.testing.assert_array_equal(g.cost, inflate(master, 0.05, params))
+
+
 def test_local_costmap_rolls_with_the_robot_and_keeps_what_it_saw():
     local = LocalCostmap(CostmapParams())
     local.update([_scan((1.0, 1.0), [0.0], [1.0])], (1.0, 1.0, 0.0))

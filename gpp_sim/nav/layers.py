@@ -31,7 +31,8 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from ..kernels import njit
 
-from ..map.costmap import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel, inflate
+from ..map.costmap import (FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel,
+                            _combine, _edge_cells, _stamp, inflate)
 from ..errors import ConfigError
 from ..param_reader import read_dataclass
 from ..map.grid import GridFrame
@@ -222,16 +223,6 @@ def _clear_cells(grid, rows, cols, bbox):
 
 
 @njit(cache=True)
-def _any_seen_unknown(static, grid, i0, i1, j0, j1):
-    """Whether a cell of the window is unknown in the static layer but seen (marked or cleared) by the scans."""
-    for r in range(i0, i1):
-        for c in range(j0, j1):
-            if static[r, c] == NO_INFORMATION and grid[r, c] != NO_INFORMATION:
-                return True
-    return False
-
-
-@njit(cache=True)
 def _marks_window(static, grid, a0, a1, b0, b1, overwrite):
     """The window's scan marks off the static layer's lethal cells (and, without ``overwrite``, off
     its unknown cells) as LETHAL on FREE, and whether there is any."""
@@ -250,12 +241,15 @@ def _marks_window(static, grid, a0, a1, b0, b1, overwrite):
 def _fold_window(cost, base, seen_base, static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite, any_marks, unknown_min):
     """The window's costs: the static layer's inflation (``seen_base`` where the scans saw a static
     unknown cell, with ``overwrite``), combined by maximum with the marks' inflation ``nm`` (its
-    window's origin at (a0, b0)); a cell still unknown stays unknown unless that reaches ``unknown_min``."""
+    window's origin at (a0, b0)); a cell still unknown stays unknown unless that reaches ``unknown_min``.
+    False, the window part-written, when a cell needs ``seen_base`` and it is empty (0 x 0)."""
     for r in range(i0, i1):
         for c in range(j0, j1):
             unknown = static[r, c] == NO_INFORMATION
             b = base[r, c]
             if overwrite and unknown and grid[r, c] != NO_INFORMATION:
+                if seen_base.shape[0] == 0:
+                    return False
                 b = seen_base[r, c]
                 unknown = False
             if not any_marks:
@@ -263,6 +257,36 @@ def _fold_window(cost, base, seen_base, static, grid, nm, i0, i1, j0, j1, a0, b0
                 continue
             o = max(FREE_SPACE if b == NO_INFORMATION else b, nm[r - a0, c - b0])
             cost[r, c] = NO_INFORMATION if unknown and o < unknown_min else o
+    return True
+
+
+#: what :func:`_reinflate_window` returns
+_DONE, _NEEDS_SEEN, _TOO_MANY_MARKS = 0, 1, 2
+
+
+@njit(cache=True)
+def _reinflate_window(cost, base, seen_base, static, grid, kernel, solid, a0, a1, b0, b1, i0, i1, j0, j1,
+                      overwrite, unknown_min, per_cell):
+    """:meth:`GlobalCostmap._reinflate` in one call, when the window's marks are few enough to
+    stamp (:func:`gpp_sim.map.costmap.inflate`'s own rule, ``per_cell``): the marks window, its
+    inflation (edge cells, stamp, combine: the same kernels) and the fold. ``_NEEDS_SEEN`` when a
+    cell needs ``seen_base`` and it is empty; ``_TOO_MANY_MARKS`` (nothing written) when the
+    marks are many (the caller inflates them by the envelope)."""
+    win, any_marks = _marks_window(static, grid, a0, a1, b0, b1, overwrite)
+    nm = win
+    if any_marks:
+        rows, cols = _edge_cells(win)
+        k = kernel.shape[0] // 2
+        if rows.size * (2 * k + 1) ** 2 >= per_cell * win.size:
+            return _TOO_MANY_MARKS
+        nm = _combine(win, _stamp(win, rows, cols, kernel, solid), unknown_min)
+    if not _fold_window(cost, base, seen_base, static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite, any_marks,
+                        unknown_min):
+        return _NEEDS_SEEN
+    return _DONE
+
+
+_NO_SEEN = np.zeros((0, 0), np.uint8)
 
 
 class ObstacleLayer:
@@ -410,14 +434,23 @@ class GlobalCostmap(_Deferred):
         a0, b0, a1, b1 = max(r0 - 2 * R, 0), max(c0 - 2 * R, 0), min(r1 + 2 * R, h), min(c1 + 2 * R, w)
         i0, j0, i1, j1 = max(r0 - R, 0), max(c0 - R, 0), min(r1 + R, h), min(c1 + R, w)
         overwrite = self._obstacles.params.combination_method == 1    # 2: MaxWithoutUnknownOverwrite
-        grid = self._obstacles.grid
-        # scan-seen cells over static unknown: no longer unknown, the static walls' inflation applies there
-        seen = (self._base_seen() if overwrite and _any_seen_unknown(self.static, grid, i0, i1, j0, j1)
-                else self._base)
-        win, any_marks = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
-        nm = inflate(win, self.frame.resolution, self.params, kernel=self._kernel) if any_marks else win
-        _fold_window(self._cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0, overwrite,
-                     any_marks, 1 if self.params.inflate_unknown else INSCRIBED)
+        grid, p, k = self._obstacles.grid, self.params, self._kernel
+        unknown_min = 1 if p.inflate_unknown else INSCRIBED
+        # scan-seen cells over static unknown: no longer unknown, the static walls' inflation applies
+        # there (``_base_seen``, built when a window first needs it)
+        seen = _NO_SEEN if self._seen_base is None else self._seen_base
+        args = (self.static, grid, k.kernel, k.solid, a0, a1, b0, b1, i0, i1, j0, j1, overwrite, unknown_min,
+                100 if p.solid_cells else 10)
+        code = _reinflate_window(self._cost, self._base, seen, *args)
+        if code == _NEEDS_SEEN:
+            code = _reinflate_window(self._cost, self._base, self._base_seen(), *args)
+        if code == _TOO_MANY_MARKS:
+            win, _ = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
+            nm = inflate(win, self.frame.resolution, p, kernel=k)
+            if not _fold_window(self._cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0,
+                                overwrite, True, unknown_min):
+                _fold_window(self._cost, self._base, self._base_seen(), self.static, grid, nm, i0, i1, j0, j1,
+                             a0, b0, overwrite, True, unknown_min)
 
     cost = _flushed("cost")
     costmap = _flushed("costmap")
