@@ -157,7 +157,7 @@ def test_stamped_inflation_equals_the_distance_transform(params, solid):
 
 def test_envelope_inflation_equals_the_edt_on_random_grids():
     """Shapes down to one row or column, empty and full rows, radii from none to beyond the map,
-    every resolution: the separable transform is exact wherever scipy's EDT is."""
+    every resolution: the separable transform and the stamp are exact wherever scipy's EDT is."""
     rng = np.random.default_rng(11)
     for _ in range(120):
         h, w = (int(v) for v in rng.integers(1, 48, 2))
@@ -168,7 +168,10 @@ def test_envelope_inflation_equals_the_edt_on_random_grids():
                           cost_scaling_factor=float(rng.uniform(0, 12)), solid_cells=bool(rng.integers(2)),
                           inflate_unknown=bool(rng.integers(2)))
         res = float(rng.choice([0.025, 0.05, 0.1, 0.3]))
-        np.testing.assert_array_equal(inflate(static, res, p, method="envelope"), inflate(static, res, p, method="edt"))
+        edt = inflate(static, res, p, method="edt")
+        np.testing.assert_array_equal(inflate(static, res, p, method="envelope"), edt)
+        # the stamp too: kernels wider than the grid, spans of 32 bytes and more, cells at every border
+        np.testing.assert_array_equal(inflate(static, res, p, method="stamp"), edt)
 
 
 def test_real_maps_inflate_alike_by_every_method(extmaps):

@@ -195,21 +195,44 @@ def near_solid(solid: np.ndarray, radius_m: float, resolution: float) -> np.ndar
 @njit(cache=True)
 def _stamp(static, rows, cols, kernel, solid):
     """Max of ``kernel`` (costs by offset, centred) over every listed lethal cell; ``solid``:
-    a 0/1 kernel of the offsets that get INSCRIBED (solid cells), or an empty one."""
+    a 0/1 kernel of the offsets that get INSCRIBED (solid cells), or an empty one.
+
+    Each kernel row is maxed in as ``span`` bytes (the kernel zero-padded to a multiple of 32
+    and read from the first column on the grid), a loop LLVM turns into vector maxima; the grid
+    lives in a buffer ``span`` bytes longer, so a span may run past its row (it adds zeros
+    there). A cell whose kernel crosses the right border is stamped byte by byte."""
     h, w = static.shape
     kh, kw = kernel.shape
     ch, cw = kh // 2, kw // 2
-    new = np.zeros((h, w), dtype=np.uint8)
+    span = 32
+    while span < kw:
+        span += 32
+    padded = np.zeros((kh, span + cw), np.uint8)
+    padded[:, :kw] = kernel
+    flat = np.zeros(h * w + span, np.uint8)
+    new = flat[:h * w].reshape(h, w)
+    for n in range(rows.size):
+        r, c = rows[n], cols[n]
+        i0, i1 = max(0, r - ch), min(h, r + ch + 1)
+        if c + cw >= w:
+            for i in range(i0, i1):
+                ki = i - r + ch
+                for k in range(max(0, c - cw), w):
+                    v = kernel[ki, k - c + cw]
+                    if v > new[i, k]:
+                        new[i, k] = v
+            continue
+        j0 = max(0, c - cw)
+        skip = j0 - (c - cw)            # kernel columns left of the grid
+        for i in range(i0, i1):
+            out = flat[i * w + j0:i * w + j0 + span]
+            krow = padded[i - r + ch, skip:skip + span]
+            for j in range(span):
+                out[j] = max(out[j], krow[j])
     sh, sw = solid.shape
     sch, scw = sh // 2, sw // 2
     for n in range(rows.size):
         r, c = rows[n], cols[n]
-        for i in range(max(0, r - ch), min(h, r + ch + 1)):
-            ki = i - r + ch
-            for k in range(max(0, c - cw), min(w, c + cw + 1)):
-                v = kernel[ki, k - c + cw]
-                if v > new[i, k]:
-                    new[i, k] = v
         for i in range(max(0, r - sch), min(h, r + sch + 1)):
             for k in range(max(0, c - scw), min(w, c + scw + 1)):
                 if solid[i - r + sch, k - c + scw] and new[i, k] < 253:
