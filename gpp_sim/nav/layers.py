@@ -140,14 +140,26 @@ _SNAP = 1e-9
 
 
 @njit(cache=True)
-def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max, clear_min, mark_max, mark_min,
+def _cos_sin(angles):
+    """``math.cos`` and ``math.sin`` of each angle (what :func:`_trace` would compute per ray)."""
+    c = np.empty(angles.shape[0])
+    s = np.empty(angles.shape[0])
+    for i in range(angles.shape[0]):
+        c[i] = math.cos(angles[i])
+        s[i] = math.sin(angles[i])
+    return c, s
+
+
+@njit(cache=True)
+def _trace(grid, frame_x0, frame_y0, res, origin, rot, cos_a, sin_a, ranges, clear_max, clear_min, mark_max, mark_min,
            mark_depth, do_clear, do_mark, bbox):
     """One scan: clear along every ray with a return, then mark the hits; grow ``bbox``
     (r0, c0, r1, c1) over changed cells. A hit is the reading along its ray in the sensor
     frame (``rot``: sensor to world), taken to the floor plane. Clearing runs from
     ``clear_min`` to ``clear_max`` along the ray (a hit nearer than ``clear_min`` clears
     nothing), marking takes hits in [``mark_min``, ``mark_max``), as costmap_2d's
-    raytraceLine and ObstacleLayer do; a hit at the sensor itself marks the sensor's cell."""
+    raytraceLine and ObstacleLayer do; a hit at the sensor itself marks the sensor's cell.
+    ``cos_a``, ``sin_a``: the cosines and sines of the rays' angles (:func:`_cos_sin`)."""
     h, w = grid.shape
     ox, oy = origin[0], origin[1]
     oc = int(math.floor((ox - frame_x0) / res))
@@ -156,8 +168,8 @@ def _trace(grid, frame_x0, frame_y0, res, origin, rot, angles, ranges, clear_max
     ex = np.empty(n)
     ey = np.empty(n)
     for i in range(n):
-        lx = ranges[i] * math.cos(angles[i])
-        ly = ranges[i] * math.sin(angles[i])
+        lx = ranges[i] * cos_a[i]
+        ly = ranges[i] * sin_a[i]
         ex[i] = ox + (lx * rot[0, 0] + ly * rot[0, 1])
         ey[i] = oy + (lx * rot[1, 0] + ly * rot[1, 1])
     for i in range(n):
@@ -298,6 +310,15 @@ class ObstacleLayer:
         self.params = params
         self.default = default
         self.grid = np.full(frame.shape, default, dtype=np.uint8)
+        self._trig: tuple = (None, None, None)   # (angles, their cosines, their sines) of the last scan
+
+    def _trig_of(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rays' cosines and sines, computed once per angles array (a lidar's scans share theirs)."""
+        src, c, s = self._trig
+        if src is not angles:
+            c, s = _cos_sin(np.ascontiguousarray(angles, dtype=np.float64))
+            self._trig = (angles, c, s)
+        return c, s
 
     def reset(self) -> None:
         self.grid.fill(self.default)
@@ -310,7 +331,8 @@ class ObstacleLayer:
         if not p.enabled:
             return None
         for scan in scans:
-            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, scan.angles,
+            cos_a, sin_a = self._trig_of(scan.angles)
+            _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, cos_a, sin_a,
                    scan.ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
                    p.obstacle_min_range, 0.5 * f.resolution, p.clearing, p.marking, bbox)
         if footprint_cells is not None and p.footprint_clearing_enabled:
