@@ -290,6 +290,32 @@ def test_actor_positions_follow_their_mode():
     assert once.position(0.5) == (0.0, 0.0) and once.position(10.0) == (2.0, 0.0)
 
 
+def test_the_compiled_walk_places_every_actor_where_actor_at_puts_it():
+    """ActorDriver.positions_array (one compiled call for all actors) against Actor.at, bit for
+    bit: every mode, repeated and zero-length legs, one waypoint, distances on waypoints and
+    beyond a whole cycle; and the next period's start is the kept end."""
+    from gpp_sim.world.obstacles import ActorDriver
+
+    rng = np.random.default_rng(3)
+    actors = [Actor(radius=0.2, speed=float(rng.uniform(0.2, 1.5)), mode=mode,
+                    waypoints=tuple(map(tuple, rng.uniform(-5, 5, (k, 2)).tolist())))
+              for mode in ("once", "loop", "pingpong") for k in (2, 3, 6)]
+    actors += [Actor(radius=0.2, speed=0.5, waypoints=((1.0, 2.0),), mode="once"),
+               Actor(radius=0.2, speed=0.5, waypoints=((0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (1.0, 0.0)), mode="pingpong")]
+    d = ActorDriver(actors, robot_reach=0.15)
+    for t in np.concatenate([rng.uniform(0.0, 200.0, 300), [0.0, 1.0, 2.0]]):
+        d.walked = [float(v) for v in rng.uniform(0.0, 60.0, len(actors))]
+        d.rate = [a.speed for a in actors]
+        got = d.positions_array(float(t))
+        want = [a.at(w + r * (float(t) - d.t0)) for a, w, r in zip(actors, d.walked, d.rate)]
+        assert got.tolist() == [list(p) for p in want]
+        assert [d._at(i, d.walked[i] + d.rate[i] * (float(t) - d.t0)) for i in range(len(actors))] == want
+    for a in actors:            # waypoints and arc lengths exactly
+        for s in a._cum:
+            dd = ActorDriver([a], robot_reach=0.15)
+            dd.walked, dd.rate = [s], [0.0]
+            assert dd.positions_array(0.0).tolist() == [list(a.at(s))]
+
 # ---------------------------------------------------------------- the scenario contract
 def _scenario_file(tmp_path, entry: str) -> str:
     (tmp_path / "s.yaml").write_text(

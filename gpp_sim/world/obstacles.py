@@ -24,6 +24,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import ConfigError
+from ..kernels import njit
 
 SHAPES = ("box", "cylinder")
 MODES = ("once", "loop", "pingpong")
@@ -286,15 +287,25 @@ class ActorDriver:
         self.rate = [0.0] * len(self.actors)
         self.waited = [0.0] * len(self.actors)
         self.t0 = 0.0
-        self._last = [(math.nan, (0.0, 0.0))] * len(self.actors)   # (s, at(s)) per actor
+        # per actor the last s asked for and where it is then (a list of [x, y])
+        self._last_s = [math.nan] * len(self.actors)
+        self._last_xy = [[0.0, 0.0]] * len(self.actors)
+        # for :func:`_walk_positions`: every actor's waypoints (x, y) and arc lengths as rows of one
+        # table, and per actor its first row, row count and mode (the index in MODES)
+        self._walk_table = np.array([(x, y, c) for a in self.actors for (x, y), c in zip(a._pts, a._cum)],
+                                    dtype=np.float64).reshape(-1, 3)
+        first = np.cumsum([0] + [len(a._pts) for a in self.actors[:-1]])
+        self._walk_index = np.array([(f, len(a._pts), MODES.index(a.mode)) for f, a in zip(first, self.actors)],
+                                    dtype=np.int64).reshape(-1, 3)
 
     def _at(self, i: int, s: float) -> tuple[float, float]:
         """``actors[i].at(s)``; the period's start is where the last period's end left it."""
-        last_s, xy = self._last[i]
-        if s != last_s:
+        if s != self._last_s[i]:
             xy = self.actors[i].at(s)
-            self._last[i] = (s, xy)
-        return xy
+            self._last_s[i], self._last_xy[i] = s, list(xy)
+            return xy
+        x, y = self._last_xy[i]
+        return x, y
 
     def period(self, t: float, robot_xy, robot_velocity=(0.0, 0.0)) -> None:
         """Commit the walk up to ``t`` and decide who walks during the next control period
@@ -332,11 +343,13 @@ class ActorDriver:
         return [self._at(i, self.walked[i] + self.rate[i] * (t - self.t0)) for i in range(len(self.actors))]
 
     def positions_array(self, t: float) -> np.ndarray:
-        """``positions(t)`` as an (actors, 2) array."""
-        out = np.empty((len(self.actors), 2))
+        """``positions(t)`` as an (actors, 2) array: the same values, computed in one compiled call
+        (:func:`_walk_positions`); each actor's (s, position) is kept for the next period's start."""
         walked, rate, dt = self.walked, self.rate, t - self.t0
-        for i in range(len(self.actors)):
-            out[i] = self._at(i, walked[i] + rate[i] * dt)
+        s = [walked[i] + rate[i] * dt for i in range(len(walked))]
+        out = np.empty((len(s), 2))
+        _walk_positions(np.array(s), self._walk_table, self._walk_index, out)
+        self._last_s, self._last_xy = s, out.tolist()
         return out
 
     def velocities(self) -> list[tuple[float, float]]:
@@ -346,6 +359,42 @@ class ActorDriver:
             dx, dy = a.heading(self.walked[i]) if self.rate[i] else (0.0, 0.0)
             out.append((self.rate[i] * dx, self.rate[i] * dy))
         return out
+
+
+@njit(cache=True)
+def _walk_positions(s, table, index, out):
+    """:meth:`Actor.at` of actor k at ``s[k]`` into ``out[k]``, for every actor: its waypoints and
+    their arc lengths are the rows ``index[k, 0]`` to ``index[k, 0] + index[k, 1]`` of ``table``
+    (x, y, arc length), its mode ``MODES[index[k, 2]]``; the same float operations in the same
+    order as ``Actor.at``, so the same positions."""
+    for k in range(s.shape[0]):
+        rows = table[index[k, 0]:index[k, 0] + index[k, 1]]
+        n, mode = index[k, 1], index[k, 2]
+        total = rows[n - 1, 2]
+        if total <= 0.0:
+            out[k, 0], out[k, 1] = rows[0, 0], rows[0, 1]
+            continue
+        sk = s[k]
+        if mode == 0:
+            sk = min(sk, total)
+        elif mode == 1:
+            sk = sk % total
+        else:
+            sk = sk % (2.0 * total)
+            if sk > total:
+                sk = 2.0 * total - sk
+        i = n                          # bisect_right: the first row whose arc length exceeds sk
+        for r in range(n):
+            if rows[r, 2] > sk:
+                i = r
+                break
+        i = min(i - 1, n - 2)
+        if i < 0:                      # a tuple's index from the end, as Actor.at indexes
+            i += n
+        j = i + 1 if i + 1 < n else i + 1 - n
+        f = (sk - rows[i, 2]) / max(rows[j, 2] - rows[i, 2], 1e-12)
+        out[k, 0] = rows[i, 0] + f * (rows[j, 0] - rows[i, 0])
+        out[k, 1] = rows[i, 1] + f * (rows[j, 1] - rows[i, 1])
 
 
 def parse_scene(obstacles: Any, actors: Any, where: str,
