@@ -489,8 +489,8 @@ class Navigator:
         if not self.params.perception:
             return self._ground_truth(t, pose, meas, dist_to_goal)
         bb = self.bb
-        bb.update(clock=float(t), pose=tuple(float(v) for v in pose), meas=meas, dist_to_goal=float(dist_to_goal),
-                  cmd_vel=(0.0, 0.0))
+        bb.update(clock=float(t), pose=(float(pose[0]), float(pose[1]), float(pose[2])), meas=meas,
+                  dist_to_goal=float(dist_to_goal), cmd_vel=(0.0, 0.0))
         s = (self._tick or self._build_tree())(bb)
         if s is bt.FAILURE:
             self.status = "no_plan" if self.planner_failed else "stuck"

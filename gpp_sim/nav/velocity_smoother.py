@@ -142,6 +142,7 @@ class VelocitySmoother:
     def __init__(self, params: VelocitySmootherParams | None = None):
         self.params = p = params if params is not None else VelocitySmootherParams()
         self.period = 1.0 / p.smoothing_frequency
+        self._closed_loop = p.feedback != "OPEN_LOOP"
         self._P = np.array([p.min_velocity, p.max_velocity, p.max_accel, p.max_decel, p.deadband_velocity,
                             (p.smoothing_frequency, float(p.scale_velocities), 0.0)], dtype=np.float64)
         self.reset()
@@ -200,7 +201,7 @@ class VelocitySmoother:
         the wheels hold now: the last one published (zero before the first). A tick due within a
         quarter period after ``t`` runs now, so a caller at the smoothing rate gets one tick per call
         whatever its clock's rounding."""
-        if measured is not None:
+        if measured is not None and self._closed_loop:     # OPEN_LOOP never reads the odometry
             self.odometry(measured, t)
         while self._next_tick is not None and self._next_tick <= t + 0.25 * self.period:
             self.tick(self._next_tick)
