@@ -183,3 +183,25 @@ def test_real_maps_inflate_alike_by_every_method(extmaps):
         env = inflate(static, occ.resolution, CostmapParams(), method="envelope")
         np.testing.assert_array_equal(env, inflate(static, occ.resolution, CostmapParams(), method="edt"))
         np.testing.assert_array_equal(env, inflate(static, occ.resolution, CostmapParams(), method="stamp"))
+
+
+def test_stamp_clips_listed_cells_off_the_grid_as_a_brute_force_maximum():
+    """``_stamp`` of cells anywhere (off every border too) equals the kernel's maximum placed at
+    each listed cell and clipped to the grid, cell for cell."""
+    from gpp_sim.map.costmap import _stamp
+
+    rng = np.random.default_rng(8)
+    for _ in range(60):
+        h, w = (int(v) for v in rng.integers(1, 50, 2))
+        k = int(rng.integers(0, 20))
+        kernel = rng.integers(0, 254, (2 * k + 1, 2 * k + 1)).astype(np.uint8)
+        rows = rng.integers(-k - 3, h + k + 3, 12).astype(np.int64)
+        cols = rng.integers(-k - 3, w + k + 3, 12).astype(np.int64)
+        want = np.zeros((h, w), np.uint8)
+        for r, c in zip(rows, cols):
+            for i in range(2 * k + 1):
+                for j in range(2 * k + 1):
+                    if 0 <= r - k + i < h and 0 <= c - k + j < w:
+                        want[r - k + i, c - k + j] = max(want[r - k + i, c - k + j], kernel[i, j])
+        got = _stamp(np.zeros((h, w), np.uint8), rows, cols, kernel, np.zeros((1, 1), np.bool_))
+        np.testing.assert_array_equal(got, want)

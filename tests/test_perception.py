@@ -147,6 +147,28 @@ def _scan(origin, angles, ranges):
                      np.eye(3))
 
 
+def test_obstacle_layer_rays_follow_angles_changed_in_place_and_keep_their_precision():
+    """The layer computes its rays' cosines once per angles array: angles changed in place trace
+    as fresh arrays of the same values do, and float32 angles keep their own precision (as the
+    per-ray math.cos had them)."""
+    rng = np.random.default_rng(5)
+    angles = rng.uniform(-math.pi, math.pi, 50)
+    shared = ObstacleLayer(GridFrame(200, 200, 0.05), ObstacleLayerParams())
+    fresh = ObstacleLayer(GridFrame(200, 200, 0.05), ObstacleLayerParams())
+    origin = np.array([5.0, 5.0, 0.18])
+    for _ in range(4):
+        ranges = rng.uniform(0.3, 2.4, 50)
+        box = shared.update([LidarScan(0.0, angles, ranges, origin, np.eye(3))])
+        assert fresh.update([LidarScan(0.0, angles.copy(), ranges, origin, np.eye(3))]) == box
+        np.testing.assert_array_equal(fresh.grid, shared.grid)
+        angles += rng.uniform(-0.5, 0.5, 50)        # in place: the same array object next time
+    a32 = rng.uniform(-math.pi, math.pi, 200).astype(np.float32)
+    shared.update([LidarScan(0.0, a32, rng.uniform(0.3, 2.4, 200), origin, np.eye(3))])
+    cos_a, sin_a = shared._trig_of(a32)
+    assert (cos_a.astype(np.float32) == cos_a).all() and (sin_a.astype(np.float32) == sin_a).all()
+    assert not (np.cos(a32.astype(np.float64)).astype(np.float32) == np.cos(a32.astype(np.float64))).all()
+
+
 def test_obstacle_layer_marks_hits_and_clears_the_ray():
     frame = GridFrame(100, 100, 0.05)
     layer = ObstacleLayer(frame, ObstacleLayerParams())
@@ -225,7 +247,7 @@ def test_global_costmap_window_with_too_many_marks_to_stamp_matches_a_full_infla
     g.obstacles.grid[rr[board], cc[board]] = LETHAL
     g.obstacles.grid[rr[~board], cc[~board]] = 0
     g._reinflate((20, 30, 120, 130))
-    assert calls, "the window was stamped, not inflated by the envelope"
+    assert (140, 148) in calls, "the window was stamped, not inflated by the envelope"   # rows clamped, cols 30 - 2R..
     grid = g.obstacles.grid
     master = np.where(grid == LETHAL, np.uint8(LETHAL), static)
     master = np.where((grid == 0) & (static == NO_INFORMATION), np.uint8(0), master)

@@ -200,7 +200,7 @@ def _stamp(static, rows, cols, kernel, solid):
     Each kernel row is maxed in as ``span`` bytes (the kernel zero-padded to a multiple of 32
     and read from the first column on the grid), a loop LLVM turns into vector maxima; the grid
     lives in a buffer ``span`` bytes longer, so a span may run past its row (it adds zeros
-    there). A cell whose kernel crosses the right border is stamped byte by byte."""
+    there). A cell off the grid, or whose kernel crosses the right border, is stamped byte by byte."""
     h, w = static.shape
     kh, kw = kernel.shape
     ch, cw = kh // 2, kw // 2
@@ -214,10 +214,10 @@ def _stamp(static, rows, cols, kernel, solid):
     for n in range(rows.size):
         r, c = rows[n], cols[n]
         i0, i1 = max(0, r - ch), min(h, r + ch + 1)
-        if c + cw >= w:
+        if c < 0 or c + cw >= w:
             for i in range(i0, i1):
                 ki = i - r + ch
-                for k in range(max(0, c - cw), w):
+                for k in range(max(0, c - cw), min(w, c + cw + 1)):
                     v = kernel[ki, k - c + cw]
                     if v > new[i, k]:
                         new[i, k] = v

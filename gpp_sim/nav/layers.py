@@ -310,14 +310,16 @@ class ObstacleLayer:
         self.params = params
         self.default = default
         self.grid = np.full(frame.shape, default, dtype=np.uint8)
-        self._trig: tuple = (None, None, None)   # (angles, their cosines, their sines) of the last scan
+        self._trig: tuple = (np.zeros(0), None, None)   # (a copy of the angles, their cosines, their sines)
 
     def _trig_of(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The rays' cosines and sines, computed once per angles array (a lidar's scans share theirs)."""
+        """The rays' cosines and sines, computed again only when the angles differ from the last
+        scan's (a lidar's scans share theirs); in the angles' own precision, as ``_trace`` had them."""
         src, c, s = self._trig
-        if src is not angles:
-            c, s = _cos_sin(np.ascontiguousarray(angles, dtype=np.float64))
-            self._trig = (angles, c, s)
+        if src.shape != angles.shape or src.dtype != angles.dtype or not np.array_equal(src, angles):
+            angles = np.ascontiguousarray(angles)
+            c, s = _cos_sin(angles)
+            self._trig = (angles.copy(), c, s)
         return c, s
 
     def reset(self) -> None:

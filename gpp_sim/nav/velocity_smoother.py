@@ -171,7 +171,7 @@ class VelocitySmoother:
             self._odom.popleft()
 
     def _current(self) -> tuple[float, float, float]:
-        if self.params.feedback == "OPEN_LOOP" or not self._odom:
+        if not self._closed_loop or not self._odom:
             return self._last
         n = len(self._odom)
         sx = sy = sw = 0
