@@ -28,7 +28,6 @@ from .nav.checkers import CollisionChecker, GoalChecker, ProgressChecker, angle_
 from .nav.control import make_controller
 from .nav.collision_monitor import CollisionMonitor, monitor_footprint
 from .errors import ConfigError, NoPathError
-from .nav.goal_checkers import SimpleGoalChecker, SimpleGoalCheckerParams
 from .world.lidar import Lidar, LidarParams
 from .nav.navigator import Navigator
 from .metrics import MetricsParams, MetricsRecorder
@@ -179,8 +178,7 @@ class Episode:
         self.planner, self._spare_planner = self._spare_planner or self._make_planner(), None
         self.controller = controller = self._make_controller()
         # the controller server's goal checker: the one owner of the goal tolerances, read by the controller
-        self.goal_checker = SimpleGoalChecker(SimpleGoalCheckerParams(xy_goal_tolerance=p.xy_goal_tolerance,
-                                                                      yaw_goal_tolerance=p.yaw_goal_tolerance))
+        self.goal_checker = p.make_goal_checker()
         controller.goal_checker = self.goal_checker
         self.smoother = VelocitySmoother(p.velocity_smoother)
         cmp = p.local_costmap_costs or w.costmap.params    # the local cost map's footprint (approach zones)
@@ -209,8 +207,7 @@ class Episode:
         self.navigator = Navigator(planner=self.planner, controller=controller, goal=goal, params=nav_p,
                                    global_costmap=costmaps.global_cm if costmaps else None,
                                    local=costmaps.local if costmaps else None, static_costmap=w.costmap,
-                                   progress=ProgressChecker(start[:2], radius=p.required_movement_radius,
-                                                            allowance=p.movement_time_allowance),
+                                   progress=ProgressChecker(start[:2], checker=p.make_progress_checker()),
                                    replan_distance=p.replan_distance, max_replans=p.max_replans,
                                    reach_m=w.reach_m, on_event=self._nav_event,
                                    footprint=costmaps.footprint if costmaps else None)
@@ -255,8 +252,7 @@ class Episode:
         self.min_actor = math.inf
         self.steps = 0
         self._plan_seen = self.navigator.plan
-        self._progress = ProgressChecker(start[:2], radius=p.required_movement_radius,
-                                         allowance=p.movement_time_allowance)
+        self._progress = ProgressChecker(start[:2], checker=p.make_progress_checker())
         self._done = False
         for o in list(self.observers):
             self._call(o, "start", self)

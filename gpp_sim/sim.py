@@ -48,6 +48,16 @@ class SimParams:
     yaw_goal_tolerance: float = DEFAULT_GOAL_CHECKER.yaw_goal_tolerance
     required_movement_radius: float = 0.5      # progress checker (SimpleProgressChecker)
     movement_time_allowance: float = 10.0
+    # the controller server's checker plugins (nav2_controller) and their other keys, Nav2 main's defaults
+    goal_checker_plugin: str = "SimpleGoalChecker"           # or StoppedGoalChecker
+    goal_checker_stateful: bool = True
+    path_length_tolerance: float = 1.0
+    xy_goal_tolerance_buffer: float = 0.0
+    symmetric_yaw_tolerance: bool = False
+    trans_stopped_velocity: float = 0.25                     # StoppedGoalChecker's
+    rot_stopped_velocity: float = 0.25
+    progress_checker_plugin: str = "SimpleProgressChecker"   # or PoseProgressChecker
+    required_movement_angle: float = 0.5                     # PoseProgressChecker's (rad)
     replan_distance: float = 0.5               # replan when this far from the plan (m)
     max_replans: int = 20
     localization: str = "ground_truth"
@@ -81,12 +91,37 @@ class SimParams:
         if not isinstance(self.settle_time, (int, float)) or not 0 <= self.settle_time <= 10:
             raise ConfigError(f"settle_time must lie in [0, 10] s, got {self.settle_time!r}")
 
+        self.make_goal_checker()        # the plugin names and their values, checked here
+        self.make_progress_checker()
         if self.collision_monitor is not None and not self.lidar:
             raise ConfigError("the collision monitor reads the lidar scan: set lidar: true, or leave the "
                               "collision_monitor node out of the parameter file")
         if self.navigator.perception and not self.lidar:
             raise ConfigError("perception needs the lidar: set lidar: true, or perception: false for the "
                               "ground-truth loop")
+
+    def make_goal_checker(self):
+        """The controller server's goal checker (the one owner of the goal tolerances at run time)."""
+        from .nav.goal_checkers import make_goal_checker
+
+        values = {"xy_goal_tolerance": self.xy_goal_tolerance, "yaw_goal_tolerance": self.yaw_goal_tolerance,
+                  "stateful": self.goal_checker_stateful, "path_length_tolerance": self.path_length_tolerance,
+                  "xy_goal_tolerance_buffer": self.xy_goal_tolerance_buffer,
+                  "symmetric_yaw_tolerance": self.symmetric_yaw_tolerance}
+        if self.goal_checker_plugin.rsplit("::", 1)[-1] == "StoppedGoalChecker":
+            values.update(trans_stopped_velocity=self.trans_stopped_velocity,
+                          rot_stopped_velocity=self.rot_stopped_velocity)
+        return make_goal_checker(self.goal_checker_plugin, values, source="goal checker")
+
+    def make_progress_checker(self):
+        """The controller server's progress checker."""
+        from .nav.progress_checkers import make_progress_checker
+
+        values = {"required_movement_radius": self.required_movement_radius,
+                  "movement_time_allowance": self.movement_time_allowance}
+        if self.progress_checker_plugin.rsplit("::", 1)[-1] == "PoseProgressChecker":
+            values["required_movement_angle"] = self.required_movement_angle
+        return make_progress_checker(self.progress_checker_plugin, values, source="progress checker")
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> "SimParams":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import textwrap
+import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -550,3 +551,68 @@ def test_a_command_line_controller_overrides_the_files_plugin_and_a_scenario_key
             "regulated_pure_pursuit"
         assert load_config(f, defaults={"controller": "mppi"}).controller.name == "dwb"   # the file wins
     assert load_config(None, overrides={"controller": "mppi"}).controller.name == "mppi"
+
+
+def test_the_files_checker_plugins_and_their_keys_run_in_the_episode(tmp_path):
+    """A file's goal and progress checker plugins run with their own keys (StoppedGoalChecker's
+    stopped velocities, PoseProgressChecker's angle, ``stateful``, ``path_length_tolerance``); keys the
+    selected plugin does not declare are reported as not read, not listed as used."""
+    from gpp_sim.episode import Episode
+    from gpp_sim.map.maps import OccupancyMap
+    from gpp_sim.nav.goal_checkers import SimpleGoalChecker, StoppedGoalChecker
+    from gpp_sim.nav.progress_checkers import PoseProgressChecker, SimpleProgressChecker
+    from gpp_sim.sim import SimWorld
+
+    base = """
+        controller_server:
+          ros__parameters:
+            progress_checker_plugins: ["progress_checker"]
+            goal_checker_plugins: ["general_goal_checker"]
+            progress_checker:
+              plugin: "nav2_controller::{progress}"
+              required_movement_radius: 0.4
+              movement_time_allowance: 8.0
+              required_movement_angle: 0.7
+            general_goal_checker:
+              plugin: "nav2_controller::{goal}"
+              stateful: false
+              xy_goal_tolerance: 0.2
+              yaw_goal_tolerance: 0.3
+              path_length_tolerance: 0.6
+              trans_stopped_velocity: 0.05
+              rot_stopped_velocity: 0.07
+        """
+    data = np.zeros((40, 80), np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    world = SimWorld(OccupancyMap.from_array(data, resolution=0.05, source="box"))
+    cs = "controller_server.ros__parameters"
+    for goal, progress in (("StoppedGoalChecker", "PoseProgressChecker"), ("SimpleGoalChecker", "SimpleProgressChecker")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ParameterWarning)
+            c = load_config(_write(tmp_path, base.format(goal=goal, progress=progress)))
+        ep = Episode(world, params=c.sim)
+        ep.reset((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
+        gc, pc = ep.goal_checker, ep.navigator.progress.checker
+        assert type(gc) is {"StoppedGoalChecker": StoppedGoalChecker, "SimpleGoalChecker": SimpleGoalChecker}[goal]
+        assert type(pc) is {"PoseProgressChecker": PoseProgressChecker, "SimpleProgressChecker": SimpleProgressChecker}[progress]
+        assert ep.controller.goal_checker is gc and type(ep._progress.checker) is type(pc)
+        g, p = gc.params, pc.params
+        assert (g.stateful, g.xy_goal_tolerance, g.yaw_goal_tolerance, g.path_length_tolerance) == (False, 0.2, 0.3, 0.6)
+        assert (p.required_movement_radius, p.movement_time_allowance) == (0.4, 8.0)
+        not_read = {w["path"] for w in c.parameter_warnings if w["message"].startswith("not read")}
+        if goal == "StoppedGoalChecker":
+            assert (g.trans_stopped_velocity, g.rot_stopped_velocity, p.required_movement_angle) == (0.05, 0.07, 0.7)
+            assert not not_read and c.config[f"{cs}.general_goal_checker.trans_stopped_velocity"] == 0.05
+            # the stopped checker refuses a robot at the goal that still moves; the pose checker counts a turn
+            assert gc.is_goal_reached((3.0, 1.0, 0.0), (3.0, 1.0, 0.0), (0.0, 0.0), 0.0)
+            assert not gc.is_goal_reached((3.0, 1.0, 0.0), (3.0, 1.0, 0.0), (0.1, 0.0), 0.0)
+            pc.reset()
+            assert pc.check((0.0, 0.0, 0.0), 0.0) and pc.check((0.0, 0.0, 0.8), 9.0)
+        else:
+            assert not_read == {f"{cs}.general_goal_checker.trans_stopped_velocity",
+                                f"{cs}.general_goal_checker.rot_stopped_velocity",
+                                f"{cs}.progress_checker.required_movement_angle"}
+            assert not_read.isdisjoint(c.config)
+            pc.reset()
+            assert pc.check((0.0, 0.0, 0.0), 0.0) and not pc.check((0.0, 0.0, 0.8), 9.0)
+        assert not gc.is_goal_reached((3.0, 1.0, 0.0), (3.0, 1.0, 0.0), (0.0, 0.0), 0.7)   # path left > 0.6 m

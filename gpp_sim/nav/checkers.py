@@ -54,13 +54,17 @@ class GoalChecker:
 
 
 class ProgressChecker:
-    """The navigator's progress checker: Nav2's SimpleProgressChecker (:mod:`gpp_sim.nav.progress_checkers`)
+    """The navigator's progress checker: Nav2's SimpleProgressChecker or PoseProgressChecker (:mod:`gpp_sim.nav.progress_checkers`)
     behind the loop's ``update`` / ``reset`` calls. It fails when the robot stayed within ``radius`` of
     its baseline for more than ``allowance`` seconds, near the goal too, as Nav2's does."""
 
-    def __init__(self, start_xy, *, radius: float, allowance: float):
-        self.checker = SimpleProgressChecker(SimpleProgressCheckerParams(required_movement_radius=radius,
-                                                                         movement_time_allowance=allowance))
+    def __init__(self, start_xy, *, radius: float | None = None, allowance: float | None = None, checker=None):
+        """``checker``: a Nav2 progress checker (:mod:`gpp_sim.nav.progress_checkers`), else a
+        SimpleProgressChecker of ``radius`` and ``allowance``."""
+        if checker is None:
+            checker = SimpleProgressChecker(SimpleProgressCheckerParams(required_movement_radius=radius,
+                                                                        movement_time_allowance=allowance))
+        self.checker = checker
         self.reset(start_xy, 0.0)
 
     @property

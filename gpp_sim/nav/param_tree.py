@@ -75,19 +75,34 @@ DEFAULT_BT = "navigate_to_pose_w_replanning_and_recovery.xml"
 
 @dataclass(frozen=True)
 class GoalCheckerParams:
-    """nav2_controller::SimpleGoalChecker (project defaults are tighter than Nav2's 0.25 / 0.25)."""
+    """nav2_controller::SimpleGoalChecker's keys, and StoppedGoalChecker's stopped velocities
+    (project tolerances are tighter than Nav2's 0.25 / 0.25; the rest are Nav2 main's defaults)."""
 
     xy_goal_tolerance: float = SimParams.xy_goal_tolerance
     yaw_goal_tolerance: float = SimParams.yaw_goal_tolerance
     stateful: bool = True
+    path_length_tolerance: float = SimParams.path_length_tolerance
+    xy_goal_tolerance_buffer: float = SimParams.xy_goal_tolerance_buffer
+    symmetric_yaw_tolerance: bool = SimParams.symmetric_yaw_tolerance
+    trans_stopped_velocity: float = SimParams.trans_stopped_velocity
+    rot_stopped_velocity: float = SimParams.rot_stopped_velocity
 
 
 @dataclass(frozen=True)
 class ProgressCheckerParams:
-    """nav2_controller::SimpleProgressChecker."""
+    """nav2_controller::SimpleProgressChecker's keys, and PoseProgressChecker's angle."""
 
     required_movement_radius: float = SimParams.required_movement_radius
     movement_time_allowance: float = SimParams.movement_time_allowance
+    required_movement_angle: float = SimParams.required_movement_angle
+
+
+#: Keys a checker plugin does not declare (the other plugin's), by part and plugin kind: not read.
+_CHECKER_ONLY = {"goal_checker": {"simple": ("trans_stopped_velocity", "rot_stopped_velocity")},
+                 "progress_checker": {"simple": ("required_movement_angle",)}}
+#: The plugin class each checker kind names.
+_CHECKER_CLASS = {"goal_checker": {"simple": "SimpleGoalChecker", "stopped": "StoppedGoalChecker"},
+                  "progress_checker": {"simple": "SimpleProgressChecker", "pose": "PoseProgressChecker"}}
 
 
 @dataclass(frozen=True)
@@ -225,7 +240,10 @@ _SCAN = ("obstacle_max_range", "obstacle_min_range", "raytrace_max_range", "rayt
          "observation_persistence", "clearing", "marking")
 _OBSTACLE_TYPES = {"ObstacleLayer": "obstacle", "VoxelLayer": "obstacle"}
 _SIM_ELSEWHERE = {"xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius", "movement_time_allowance",
-                  "replan_distance", "max_replans"}
+                  "replan_distance", "max_replans", "goal_checker_plugin", "goal_checker_stateful",
+                  "path_length_tolerance", "xy_goal_tolerance_buffer", "symmetric_yaw_tolerance",
+                  "trans_stopped_velocity", "rot_stopped_velocity", "progress_checker_plugin",
+                  "required_movement_angle"}
 
 
 def _planner_types() -> dict[str, str]:
@@ -451,9 +469,6 @@ NOTES.update({
     "use_interpolation": "not modelled: RPP's carrot is interpolated on the path segment",
     "allow_reversing": "not modelled: RPP drives forward only here",
     "use_final_approach_orientation": "not modelled: the goal's yaw is the planner's last pose",
-    "path_length_tolerance": "not modelled: the goal checker tests the pose only",
-    "trans_stopped_velocity": "not modelled", "rot_stopped_velocity": "not modelled",
-    "required_movement_angle": "not modelled: progress is distance moved",
     "navigators": "not modelled: one NavigateToPose per run",
     "filters": "not modelled: costmap filters (keepout, speed) are not simulated",
     "path_handler_plugins": "not modelled: the plan is followed as the planner gives it (no path handler)",
@@ -966,12 +981,20 @@ class _Reader:
         g_update = replace(built["global_update"], layers=g_layers, obstacle_layer=built["global_obstacle_layer"])
         l_update = replace(built["local_update"], layers=l_layers, obstacle_layer=built["local_obstacle_layer"])
         gc, pc, rp = built["goal_checker"], built["progress_checker"], built["replan"]
+        kinds = {key: self.matched.get(key, (None, "simple"))[1] for key in _CHECKER_CLASS}
         behavior = replace(built["behavior_server"], backup=built["behavior_backup"],
                            drive_on_heading=built["behavior_drive_on_heading"])
         navigator = built["navigator"] = replace(built["navigator"], behavior_server=behavior)
         sim = replace(built["sim"], planner=gname, controller=cname, xy_goal_tolerance=gc.xy_goal_tolerance,
                       yaw_goal_tolerance=gc.yaw_goal_tolerance, required_movement_radius=pc.required_movement_radius,
-                      movement_time_allowance=pc.movement_time_allowance, replan_distance=rp.replan_distance,
+                      movement_time_allowance=pc.movement_time_allowance,
+                      goal_checker_plugin=_CHECKER_CLASS["goal_checker"][kinds["goal_checker"]],
+                      goal_checker_stateful=gc.stateful, path_length_tolerance=gc.path_length_tolerance,
+                      xy_goal_tolerance_buffer=gc.xy_goal_tolerance_buffer,
+                      symmetric_yaw_tolerance=gc.symmetric_yaw_tolerance,
+                      trans_stopped_velocity=gc.trans_stopped_velocity, rot_stopped_velocity=gc.rot_stopped_velocity,
+                      progress_checker_plugin=_CHECKER_CLASS["progress_checker"][kinds["progress_checker"]],
+                      required_movement_angle=pc.required_movement_angle, replan_distance=rp.replan_distance,
                       max_replans=rp.max_replans, navigator=navigator, global_costmap=g_update,
                       local_costmap=l_update, local_costmap_costs=built["local_costmap"],
                       velocity_smoother=built["velocity_smoother"], collision_monitor=self.collision_monitor)
@@ -993,7 +1016,14 @@ class _Reader:
         built.update(sim=sim, global_update=g_update, local_update=l_update)
         for part in self.parts:       # the values used, after the parts' objects are put together
             obj, vals = built[part.key], self.values[part.key]
+            skip = _CHECKER_ONLY.get(part.key, {}).get(kinds.get(part.key, ""), ())
+            for name in skip:         # the other checker plugin's keys: Nav2's plugin never declares them
+                if name in vals:
+                    self.warned.append((vals[name][3], vals[name][2],
+                                        f"not read: {_CHECKER_CLASS[part.key][kinds[part.key]]} does not declare it"))
             for name, src in self._fields[part.key].items():
+                if name in skip:
+                    continue
                 value = getattr(obj, name)
                 config[vals[name][2] if name in vals else src.canonical(name)] = \
                     [list(p) for p in value] if name == "footprint" and value else \
