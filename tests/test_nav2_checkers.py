@@ -5,6 +5,7 @@ become simulated times)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 import sys
 
 import pytest
@@ -50,32 +51,65 @@ def test_nav2_stopped_tolerances():
 
 
 def test_nav2_is_reached():
+    """goal_checker.cpp's StoppedGoalChecker.is_reached, statement for statement: one pose and one
+    twist changed field by field (what the C++ does not reset carries over, e.g. y after the
+    diagonal cases), the checkers reset where the C++ resets them and nowhere else (the stateful
+    latch included). Its PositionGoalChecker column is not ported: the project has no such checker."""
     sgc, gc = StoppedGoalChecker(), SimpleGoalChecker()
     goal = (0.0, 0.0, 0.0)
+    pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
+    vel = {"x": 0.0, "y": 0.0, "z": 0.0}
 
-    def both(pose, vel, s_expected, g_expected, plan=(), goal_pose=goal):
-        sgc.reset()
-        gc.reset()
-        assert sgc.is_goal_reached(pose, goal_pose, vel, plan) is s_expected
-        assert gc.is_goal_reached(pose, goal_pose, vel, plan) is g_expected
+    def check(s_expected, g_expected, plan=(), at=None, goal_pose=goal):
+        p = (pose["x"], pose["y"], pose["yaw"]) if at is None else at
+        v = (vel["x"], vel["y"], vel["z"])
+        assert sgc.is_goal_reached(p, goal_pose, v, plan) is s_expected, (p, v)
+        assert gc.is_goal_reached(p, goal_pose, v, plan) is g_expected, (p, v)
 
-    both((0.25, 0, 0), (0.25, 0, 0), True, True)
-    both((0.25, 0, 0), (0.25 + EPS, 0, 0), False, True)
-    both((0.25 + EPS, 0, 0), (0.25, 0, 0), False, False)
+    def reset(*checkers):
+        for c in checkers:
+            c.reset()
+
     a = 0.25 / math.sqrt(2)
-    both((a, a, 0), (a, a, 0), True, True)
-    both((a, a, 0), (a + EPS, a + EPS, 0), False, True)
-    both((a + EPS, a + EPS, 0), (a, a, 0), False, False)
-    both((0, 0, 0.25), (0, 0, 0.25), True, True)
-    both((0, 0, 0.25), (0, 0, 0.25 + EPS), False, True)
-    both((0, 0, 0.25 + 1e-15), (0, 0, 0.25), False, False)
+    pose["x"], vel["x"] = 0.25, 0.25
+    check(True, True)
+    reset(sgc, gc)
+    vel["x"] = 0.25 + EPS
+    check(False, True)
+    reset(sgc, gc)
+    pose["x"], vel["x"] = 0.25 + EPS, 0.25
+    check(False, False)
+    reset(sgc)                                     # the C++ resets sgc and pgc here, not gc
+    pose["x"], vel["x"] = 0.0, 0.0
+    pose["x"] = pose["y"] = vel["x"] = vel["y"] = a
+    check(True, True)
+    reset(sgc, gc)
+    vel["x"] = vel["y"] = a + EPS
+    check(False, True)
+    reset(sgc, gc)
+    pose["x"] = pose["y"] = a + EPS
+    vel["x"] = vel["y"] = a
+    check(False, False)
+    reset(sgc, gc)
+    pose["x"], vel["x"] = 0.0, 0.0                 # y and its speed stay (a + EPS, a)
+    pose["yaw"], vel["z"] = 0.25, 0.25
+    check(True, True)
+    reset(sgc, gc)
+    vel["z"] = 0.25 + EPS
+    check(False, True)
+    reset(sgc, gc)
+    pose["yaw"], vel["z"] = 0.25 + 1e-15, 0.25
+    check(False, False)
+    reset(sgc, gc)
+    pose["yaw"] = 0.25
     loop = [(9.55, 7.77), (13.7, 7.84), (9.54, 7.77)]       # xy and yaw reached, plan longer than 1 m
-    both((9.55, 7.77, 0.0), (0, 0, 0.25), False, False, plan=loop, goal_pose=(9.54, 7.77, 0.0))
-    both((0, 0, 0.25 + math.pi), (0, 0, 0.25), False, False)
-    sym_s = StoppedGoalChecker(StoppedGoalCheckerParams(symmetric_yaw_tolerance=True))
-    sym_g = SimpleGoalChecker(SimpleGoalCheckerParams(symmetric_yaw_tolerance=True))
-    assert sym_s.is_goal_reached((0, 0, 0.25 + math.pi), goal, (0, 0, 0.25))
-    assert sym_g.is_goal_reached((0, 0, 0.25 + math.pi), goal, (0, 0, 0.25))
+    check(False, False, plan=loop, at=(9.55, 7.77, 0.0), goal_pose=(9.54, 7.77, 0.0))
+    pose["yaw"] = 0.25 + math.pi
+    check(False, False)
+    # the C++ sets symmetric_yaw_tolerance at run time; new checkers with it (xy is within either way)
+    sgc = StoppedGoalChecker(replace(sgc.params, symmetric_yaw_tolerance=True))
+    gc = SimpleGoalChecker(replace(gc.params, symmetric_yaw_tolerance=True))
+    check(True, True)
 
 
 def test_nav2_xy_goal_tolerance_buffer():
