@@ -104,13 +104,13 @@ class SimParams:
         """The controller server's goal checker (the one owner of the goal tolerances at run time)."""
         from .nav.goal_checkers import make_goal_checker
 
+        # every key; the plugin's parameters take the ones it declares
         values = {"xy_goal_tolerance": self.xy_goal_tolerance, "yaw_goal_tolerance": self.yaw_goal_tolerance,
                   "stateful": self.goal_checker_stateful, "path_length_tolerance": self.path_length_tolerance,
                   "xy_goal_tolerance_buffer": self.xy_goal_tolerance_buffer,
-                  "symmetric_yaw_tolerance": self.symmetric_yaw_tolerance}
-        if self.goal_checker_plugin.rsplit("::", 1)[-1] == "StoppedGoalChecker":
-            values.update(trans_stopped_velocity=self.trans_stopped_velocity,
-                          rot_stopped_velocity=self.rot_stopped_velocity)
+                  "symmetric_yaw_tolerance": self.symmetric_yaw_tolerance,
+                  "trans_stopped_velocity": self.trans_stopped_velocity,
+                  "rot_stopped_velocity": self.rot_stopped_velocity}
         return make_goal_checker(self.goal_checker_plugin, values, source="goal checker")
 
     def make_progress_checker(self):
@@ -118,9 +118,8 @@ class SimParams:
         from .nav.progress_checkers import make_progress_checker
 
         values = {"required_movement_radius": self.required_movement_radius,
-                  "movement_time_allowance": self.movement_time_allowance}
-        if self.progress_checker_plugin.rsplit("::", 1)[-1] == "PoseProgressChecker":
-            values["required_movement_angle"] = self.required_movement_angle
+                  "movement_time_allowance": self.movement_time_allowance,
+                  "required_movement_angle": self.required_movement_angle}
         return make_progress_checker(self.progress_checker_plugin, values, source="progress checker")
 
     @classmethod

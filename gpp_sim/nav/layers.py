@@ -462,19 +462,18 @@ class GlobalCostmap(_Deferred):
         unknown_min = 1 if p.inflate_unknown else INSCRIBED
         # scan-seen cells over static unknown: no longer unknown, the static walls' inflation applies
         # there (``_base_seen``, built when a window first needs it)
-        seen = _NO_SEEN if self._seen_base is None else self._seen_base
-        args = (self.static, grid, k.kernel, k.solid, a0, a1, b0, b1, i0, i1, j0, j1, overwrite, unknown_min,
-                100 if p.solid_cells else 10)
-        code = _reinflate_window(self._cost, self._base, seen, *args)
-        if code == _NEEDS_SEEN:
-            code = _reinflate_window(self._cost, self._base, self._base_seen(), *args)
-        if code == _TOO_MANY_MARKS:
-            win, _ = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
-            nm = inflate(win, self.frame.resolution, p, kernel=k)
-            if not _fold_window(self._cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1, a0, b0,
-                                overwrite, True, unknown_min):
-                _fold_window(self._cost, self._base, self._base_seen(), self.static, grid, nm, i0, i1, j0, j1,
-                             a0, b0, overwrite, True, unknown_min)
+        def fold(seen) -> int:
+            code = _reinflate_window(self._cost, self._base, seen, self.static, grid, k.kernel, k.solid, a0, a1, b0,
+                                     b1, i0, i1, j0, j1, overwrite, unknown_min, 100 if p.solid_cells else 10)
+            if code == _TOO_MANY_MARKS:       # the envelope inflates the many marks
+                win, _ = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
+                nm = inflate(win, self.frame.resolution, p, kernel=k)
+                code = _DONE if _fold_window(self._cost, self._base, seen, self.static, grid, nm, i0, i1, j0, j1,
+                                             a0, b0, overwrite, True, unknown_min) else _NEEDS_SEEN
+            return code
+
+        if fold(_NO_SEEN if self._seen_base is None else self._seen_base) == _NEEDS_SEEN:
+            fold(self._base_seen())
 
     cost = _flushed("cost")
     costmap = _flushed("costmap")

@@ -46,7 +46,7 @@ from __future__ import annotations
 import difflib
 import os
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import PurePosixPath
 from typing import Any, Callable, Iterable, Mapping
 
@@ -64,6 +64,8 @@ from ..world.robot import BURGER
 from .collision_monitor import CollisionMonitorParams, unmodelled as monitor_unmodelled
 from ..sim import SimParams
 from .velocity_smoother import VelocitySmootherParams
+from .goal_checkers import GOAL_CHECKERS
+from .progress_checkers import PROGRESS_CHECKERS
 from ..world.scene import WorldParams
 
 ROS = "ros__parameters"
@@ -97,12 +99,10 @@ class ProgressCheckerParams:
     required_movement_angle: float = SimParams.required_movement_angle
 
 
-#: Keys a checker plugin does not declare (the other plugin's), by part and plugin kind: not read.
-_CHECKER_ONLY = {"goal_checker": {"simple": ("trans_stopped_velocity", "rot_stopped_velocity")},
-                 "progress_checker": {"simple": ("required_movement_angle",)}}
-#: The plugin class each checker kind names.
-_CHECKER_CLASS = {"goal_checker": {"simple": "SimpleGoalChecker", "stopped": "StoppedGoalChecker"},
-                  "progress_checker": {"simple": "SimpleProgressChecker", "pose": "PoseProgressChecker"}}
+#: The checker parts' plugin registries and the plugin that runs when a file names none; a key
+#: the running plugin's parameters lack (the other plugin's) is not read.
+_CHECKERS = {"goal_checker": (GOAL_CHECKERS, "SimpleGoalChecker"),
+             "progress_checker": (PROGRESS_CHECKERS, "SimpleProgressChecker")}
 
 
 @dataclass(frozen=True)
@@ -981,19 +981,20 @@ class _Reader:
         g_update = replace(built["global_update"], layers=g_layers, obstacle_layer=built["global_obstacle_layer"])
         l_update = replace(built["local_update"], layers=l_layers, obstacle_layer=built["local_obstacle_layer"])
         gc, pc, rp = built["goal_checker"], built["progress_checker"], built["replan"]
-        kinds = {key: self.matched.get(key, (None, "simple"))[1] for key in _CHECKER_CLASS}
+        checker = {key: _plugin_class(self.matched[key][0]) if key in self.matched else default
+                   for key, (_, default) in _CHECKERS.items()}
         behavior = replace(built["behavior_server"], backup=built["behavior_backup"],
                            drive_on_heading=built["behavior_drive_on_heading"])
         navigator = built["navigator"] = replace(built["navigator"], behavior_server=behavior)
         sim = replace(built["sim"], planner=gname, controller=cname, xy_goal_tolerance=gc.xy_goal_tolerance,
                       yaw_goal_tolerance=gc.yaw_goal_tolerance, required_movement_radius=pc.required_movement_radius,
                       movement_time_allowance=pc.movement_time_allowance,
-                      goal_checker_plugin=_CHECKER_CLASS["goal_checker"][kinds["goal_checker"]],
+                      goal_checker_plugin=checker["goal_checker"],
                       goal_checker_stateful=gc.stateful, path_length_tolerance=gc.path_length_tolerance,
                       xy_goal_tolerance_buffer=gc.xy_goal_tolerance_buffer,
                       symmetric_yaw_tolerance=gc.symmetric_yaw_tolerance,
                       trans_stopped_velocity=gc.trans_stopped_velocity, rot_stopped_velocity=gc.rot_stopped_velocity,
-                      progress_checker_plugin=_CHECKER_CLASS["progress_checker"][kinds["progress_checker"]],
+                      progress_checker_plugin=checker["progress_checker"],
                       required_movement_angle=pc.required_movement_angle, replan_distance=rp.replan_distance,
                       max_replans=rp.max_replans, navigator=navigator, global_costmap=g_update,
                       local_costmap=l_update, local_costmap_costs=built["local_costmap"],
@@ -1016,11 +1017,14 @@ class _Reader:
         built.update(sim=sim, global_update=g_update, local_update=l_update)
         for part in self.parts:       # the values used, after the parts' objects are put together
             obj, vals = built[part.key], self.values[part.key]
-            skip = _CHECKER_ONLY.get(part.key, {}).get(kinds.get(part.key, ""), ())
-            for name in skip:         # the other checker plugin's keys: Nav2's plugin never declares them
+            skip = ()
+            if part.key in _CHECKERS:     # the other checker plugin's keys: the running plugin never declares them
+                declared = {f.name for f in fields(_CHECKERS[part.key][0][checker[part.key]].params_type)}
+                skip = [name for name in self._fields[part.key] if name not in declared]
+            for name in skip:
                 if name in vals:
                     self.warned.append((vals[name][3], vals[name][2],
-                                        f"not read: {_CHECKER_CLASS[part.key][kinds[part.key]]} does not declare it"))
+                                        f"not read: {checker[part.key]} does not declare it"))
             for name, src in self._fields[part.key].items():
                 if name in skip:
                     continue
