@@ -581,11 +581,13 @@ def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab):
     """``bidirectional_search``'s sweeps until its stop rule, one bucket of one side at a time
     (its scalars and each side's arrays as tuples); ``tab`` is the table or None (the sweep
     compiled without it: one call per search, so one call level per bucket). Leaves nt, meet,
-    ncand, last in ``ctrF``; returns the status."""
+    ncand, last in ``ctrF``; returns the status. Each side's arrays are unpacked once and each
+    side has its own call: picking a side's tuple per bucket made numba count references to
+    every array of both tuples on every bucket (3 % of a plan's samples)."""
     (stride, quadratic, reopen, hmode, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
      lbw, nt, meet, ncand, last) = scalars
-    headsF, ctrF = fwd[2], fwd[5]
-    headsB, ctrB = bwd[2], bwd[5]
+    potF, stF, headsF, pcellF, pnextF, ctrF, plistF, lbtabF = fwd
+    potB, stB, headsB, pcellB, pnextB, ctrB, plistB, lbtabB = bwd
     sr = s // stride
     sc = s - sr * stride
     gr = g // stride
@@ -600,17 +602,21 @@ def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab):
         if mu < INF and lbF + lbB >= mu - tolerance * mu:
             break
         if lbF <= lbB:      # this side's arrays, the other's, and key terms (toward g, away from s)
-            me, other, a, b, tr, tc, orr, occ = fwd, bwd, a_f, b_f, gr, gc, sr, sc
+            ctrF[C_NT] = nt
+            ctrF[C_MEET] = meet
+            status = _sweep(cost, stride, quadratic, reopen, hmode, a_f, gr, gc, b_f, sr, sc, inv_w,
+                            potF, stF, headsF, pcellF, pnextF, ctrF, potB, stB, True, touched, acc, tab, cs, blk,
+                            bound, lbw, gr, gc, lbtabF, plistF)
+            nt = ctrF[C_NT]
+            meet = ctrF[C_MEET]
         else:
-            me, other, a, b, tr, tc, orr, occ = bwd, fwd, a_b, b_b, sr, sc, gr, gc
-        pot, st, heads, pcell, pnext, ctr, plist, lbtab = me
-        ctr[C_NT] = nt
-        ctr[C_MEET] = meet
-        status = _sweep(cost, stride, quadratic, reopen, hmode, a, tr, tc, b, orr, occ, inv_w,
-                        pot, st, heads, pcell, pnext, ctr, other[0], other[1], True, touched, acc, tab, cs, blk,
-                        bound, lbw, tr, tc, lbtab, plist)
-        nt = ctr[C_NT]
-        meet = ctr[C_MEET]
+            ctrB[C_NT] = nt
+            ctrB[C_MEET] = meet
+            status = _sweep(cost, stride, quadratic, reopen, hmode, a_b, sr, sc, b_b, gr, gc, inv_w,
+                            potB, stB, headsB, pcellB, pnextB, ctrB, potF, stF, True, touched, acc, tab, cs, blk,
+                            bound, lbw, sr, sc, lbtabB, plistB)
+            nt = ctrB[C_NT]
+            meet = ctrB[C_MEET]
         if ncand > touched.shape[0] - nt:       # the sweep listed touched cells over the newest candidates
             ncand = touched.shape[0] - nt
         if meet >= 0 and meet != last and ncand < MEET_CANDIDATES and touched.shape[0] - 1 - ncand > nt:
