@@ -108,26 +108,33 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
     bmin = np.full(nb, np.inf, np.float32)
     whole = stride // k                 # blocks of 8 full columns (the last may be narrower)
     # masks and cheapest costs, row by row (sequential reads; branch-free, 8 cells at a time: 0.7 x
-    # the time of a loop with branches over each block's columns)
+    # the time of a loop with branches over each block's columns; unsigned indices, so that numba
+    # emits no negative-index wraparound test per access and LLVM vectorises: 0.15-0.4 x signed)
+    inf = np.float32(np.inf)
     for r in range(rows):
-        row = (r // k + 1) * cs + 1
-        base = r * stride
+        row = np.uintp((r // k + 1) * cs + 1)
+        base = np.uintp(r * stride)
         sh = np.uint64((r % k) * k)
-        for jb in range(wc):
-            c0 = base + jb * k
-            j = row + jb
+        for jb in range(whole):
+            c0 = base + np.uintp(jb * k)
+            j = row + np.uintp(jb)
             m = bmin[j]
             bits = _ZERO
-            if jb < whole:
-                for c in range(8):
-                    v = cost[c0 + c]
-                    m = min(m, v)
-                    bits |= np.uint64(v < np.inf) << np.uint64(c)
-            else:
-                for c in range(stride - jb * k):
-                    v = cost[c0 + c]
-                    m = min(m, v)
-                    bits |= np.uint64(v < np.inf) << np.uint64(c)
+            for c in range(8):
+                v = cost[c0 + np.uintp(c)]
+                m = min(m, v)
+                bits |= np.uint64(v < inf) << np.uint64(c)
+            bmin[j] = m
+            pmask[j] |= bits << sh
+        for jb in range(whole, wc):         # the last, narrower block
+            c0 = base + np.uintp(jb * k)
+            j = row + np.uintp(jb)
+            m = bmin[j]
+            bits = _ZERO
+            for c in range(stride - jb * k):
+                v = cost[c0 + np.uintp(c)]
+                m = min(m, v)
+                bits |= np.uint64(v < inf) << np.uint64(c)
             bmin[j] = m
             pmask[j] |= bits << sh
     # parts
@@ -175,6 +182,10 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
             else:
                 touch = (pmask[j] >> np.uint64(56)) & pmask[o] & _ROW0 if nparts[j] == 1 and nparts[o] == 1 else _ONE
             if touch == _ZERO:
+                continue
+            if nparts[j] == 1 and nparts[o] == 1:   # each of these two slots has this one writer
+                nbr4[np.uintp(4 * j + 2 * d + 1)] = o
+                nbr4[np.uintp(4 * o + 2 * d)] = j
                 continue
             for pa in range(nparts[j]):
                 a = j if pa == 0 else extra0[j] + pa - 1
@@ -320,21 +331,26 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
         npool += 1
     stop = np.inf
     status = ex.NOT_FOUND
+    # unsigned node indices in the loop below: no negative-index wraparound test per access
+    one = np.uintp(1)
+    ucs = np.uintp(cs)
+    usentinel = np.uintp(sentinel)
 
     def visit(m, pi, cur, npool):
         """Neighbour node ``m`` of the node expanded (potential ``pi``) in bucket ``cur``: its
         update and entry; the pool count in and out (-1: the pool is full)."""
+        m = np.uintp(m)
         old = pot[m]
         if old <= pi:
             return npool            # (the sentinel's inf too: it is never updated, being settled)
-        if m == sentinel:
+        if m == usentinel:
             return npool
         fm = flags[m]
         if fm == _IRREGULAR:
             p = _node_update(m, pot, nbr4, ohead, onext, onbr, oside, ncost[m])
         else:
-            p = ex.update(pot[m - 1] if fm & 1 else np.inf, pot[m + 1] if fm & 2 else np.inf,
-                          pot[m - cs] if fm & 4 else np.inf, pot[m + cs] if fm & 8 else np.inf, ncost[m], True)
+            p = ex.update(pot[m - one] if fm & 1 else np.inf, pot[m + one] if fm & 2 else np.inf,
+                          pot[m - ucs] if fm & 4 else np.inf, pot[m + ucs] if fm & 8 else np.inf, ncost[m], True)
         if not p < old:
             return npool
         if state[m] == 2 and p > old - ex.REOPEN_TOL * (1.0 + old):
@@ -366,7 +382,7 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
                 break
             heads[slot] = pnext[e]
             pops += 1
-            i = pcell[e]
+            i = np.uintp(pcell[e])
             if state[i] != 1:
                 continue
             state[i] = 2
@@ -382,13 +398,13 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
                     g = onext[g]
             else:                       # a regular node: the blocks beside it (the four calls inlined)
                 if fl & 1:
-                    npool = visit(i - 1, pi, cur, npool)
+                    npool = visit(i - one, pi, cur, npool)
                 if fl & 2 and npool >= 0:
-                    npool = visit(i + 1, pi, cur, npool)
+                    npool = visit(i + one, pi, cur, npool)
                 if fl & 4 and npool >= 0:
-                    npool = visit(i - cs, pi, cur, npool)
+                    npool = visit(i - ucs, pi, cur, npool)
                 if fl & 8 and npool >= 0:
-                    npool = visit(i + cs, pi, cur, npool)
+                    npool = visit(i + ucs, pi, cur, npool)
             if npool < 0:
                 return ex.OVERFLOW
         if stop == np.inf and state[dst] == 2:
