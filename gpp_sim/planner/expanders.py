@@ -207,9 +207,11 @@ def _htab_low(r, c, tab, cs, off, inv):
     block beyond it, which can exceed the cell's own potential)."""
     i = int((r - off) * inv + 1.0)
     j = int((c - off) * inv + 1.0)
-    q = i * cs + j
-    a = min(tab[q], tab[q + 1])
-    b = min(tab[q + cs], tab[q + cs + 1])
+    q = np.uintp(i * cs + j)            # unsigned: no wraparound test per access (i, j >= 1)
+    ucs = np.uintp(cs)
+    one = np.uintp(1)
+    a = min(tab[q], tab[q + one])
+    b = min(tab[q + ucs], tab[q + ucs + one])
     return a if a < b else b
 
 
@@ -285,9 +287,10 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
     Returns OK or OVERFLOW (pool full).
     """
     mask = heads.shape[0] - 1
+    umask = np.uintp(mask)
     cap = pcell.shape[0]
     cur = ctr[C_CUR]
-    slot = cur & mask
+    slot = np.uintp(cur) & umask
     npool0 = npool = ctr[C_NPOOL]
     nt = ctr[C_NT]
     pops = 0
@@ -334,10 +337,10 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
                     acc[1] = p + lb
                 if sn == 0:
                     state[n] = PRUNED
-                    plist[ctr[C_NPR]] = np.int32(n)
+                    plist[np.uintp(ctr[C_NPR])] = np.int32(n)
                     ctr[C_NPR] += 1
                     if other_state[n] == 0:
-                        touched[nt] = np.int32(n)
+                        touched[np.uintp(nt)] = np.int32(n)
                         nt += 1
                 return npool, nt
         h = 0.0
@@ -354,16 +357,17 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
             push = _bucket(old + h, inv_w, cur, clamp, top) != bn
         elif sn == 0:
             if so == 0:
-                touched[nt] = np.int32(n)
+                touched[np.uintp(nt)] = np.int32(n)
                 nt += 1
         pot[n] = p
         state[n] = 1
         if push:
             if npool >= cap:
                 return -1, nt
-            sl = bn & mask
-            pcell[npool] = np.int32(n)
-            pnext[npool] = heads[sl]
+            sl = np.uintp(bn) & umask
+            up = np.uintp(npool)
+            pcell[up] = np.int32(n)
+            pnext[up] = heads[sl]
             heads[sl] = npool
             npool += 1
         if two_sided and so != 0:   # the other side may have a potential at n (0: inf; PRUNED: inf)
@@ -377,14 +381,15 @@ def _sweep(cost, stride, quadratic, reopen, hmode, a, t1r, t1c, b, t2r, t2c, inv
         e = heads[slot]
         if e < 0:
             break
-        e2 = pnext[e]
+        ue = np.uintp(e)
+        e2 = pnext[ue]
         heads[slot] = e2
         pops += 1
         if e2 >= 0:             # the next entry's cells: the rows beside and beyond it
-            j = np.uintp(pcell[e2])
+            j = np.uintp(pcell[np.uintp(e2)])
             prefetch(cost, j + ust)
             prefetch(cost, j - ust)
-        i = np.uintp(pcell[e])
+        i = np.uintp(pcell[ue])
         if state[i] != 1:
             continue
         state[i] = 2
@@ -480,7 +485,7 @@ def _reset_cells(touched, ntouched_prev, pot, state):
         state[:] = 0
         return
     for k in range(ntouched_prev):
-        j = touched[k]
+        j = np.uintp(touched[k])        # unsigned: no wraparound test per access
         pot[j] = INF
         state[j] = 0
 
