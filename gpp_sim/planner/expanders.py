@@ -582,14 +582,16 @@ def potential_search(cost, stride, src, dst, quadratic, hmode, hweight, margin, 
 
 
 @njit(cache=True)
-def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab):
+def _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab, quadratic, hmode):
     """``bidirectional_search``'s sweeps until its stop rule, one bucket of one side at a time
     (its scalars and each side's arrays as tuples); ``tab`` is the table or None (the sweep
-    compiled without it: one call per search, so one call level per bucket). Leaves nt, meet,
+    compiled without it: one call per search, so one call level per bucket); ``quadratic`` and
+    ``hmode`` as constants for gpp's default (the sweep is then compiled without the other modes'
+    code: 0.94-0.99 x the fine search's time, same arithmetic). Leaves nt, meet,
     ncand, last in ``ctrF``; returns the status. Each side's arrays are unpacked once and each
     side has its own call: picking a side's tuple per bucket made numba count references to
     every array of both tuples on every bucket (3 % of a plan's samples)."""
-    (stride, quadratic, reopen, hmode, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
+    (stride, reopen, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
      lbw, nt, meet, ncand, last) = scalars
     potF, stF, headsF, pcellF, pnextF, ctrF, plistF, lbtabF = fwd
     potB, stB, headsB, pcellB, pnextB, ctrB, plistB, lbtabB = bwd
@@ -731,14 +733,16 @@ def bidirectional_search(cost, stride, s, g, quadratic, hmode, hweight, stop_rul
         ncand = 0
         last = meet
     if status == OK:                    # the sweeps compiled with the table (H_COARSE) or without it
-        scalars = (stride, quadratic, reopen, hmode, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
+        scalars = (stride, reopen, tolerance, width, inv_w, s, g, a_f, a_b, b_f, b_b, cs, blk, bound,
                    lbw, nt, meet, ncand, last)
         fwd = (potF, stF, headsF, pcellF, pnextF, ctrF, plistF, lbtabF)
         bwd = (potB, stB, headsB, pcellB, pnextB, ctrB, plistB, lbtabB)
         if hmode == H_COARSE:
-            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab)
+            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, tab, quadratic, hmode)
+        elif quadratic and hmode == H_NONE:     # gpp's default: a sweep compiled with these two as constants
+            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, None, True, H_NONE)
         else:
-            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, None)
+            status = _bidir_loop(cost, touched, acc, scalars, fwd, bwd, None, quadratic, hmode)
     else:
         ctrF[C_NT] = nt
         ctrF[C_MEET] = meet
