@@ -57,6 +57,7 @@ AOT_KERNELS: dict[str, str] = {
     "gpp_sim.planner.lower_bound:coarse_potential":
         "i8(f4[::1], i4[::1], i4[::1], i4[::1], i4[::1], u1[::1], u1[::1], i4[::1], i8, i8, i8, f8, f8, f8[::1], "
         "u1[::1], i4[::1], i4[::1], i4[::1], f8, f8, i8, f8, f8[::1])",
+    "gpp_sim.planner.lower_bound:_bound_table": "i8(f8[::1], f8, f8)",
     "gpp_sim.planner.expanders:grid_search":
         "i8(u1[::1], f8[::1], i8, i8, i8, f8, b1, f8[::1], u1[::1], i4[::1], f8[::1], i4[::1], i4[::1], i8, f8[::1])",
     "gpp_sim.planner.traceback:gradient_descent": "i8(f8[::1], f4[::1], i8, f8, f8, i8, f8, f8[:, ::1], b1)",

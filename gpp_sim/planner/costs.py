@@ -13,7 +13,7 @@ are needed. Cell (row, col) of the cost map is flat index ``(row+1)*(W+2) + col+
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,6 +42,16 @@ class PaddedGrid:
     cost: np.ndarray          # float32 [(H+2)*(W+2)], inf = blocked (half the memory traffic of float64)
     height: int
     width: int
+    #: the value tables of the parameters this grid was translated with (one per parameter set)
+    _tables: dict = field(default_factory=dict, repr=False)
+
+    def table(self, params: PlannerParams) -> np.ndarray:
+        """float32 traversal cost of each of the 256 cost map values under ``params`` (made once
+        per parameter set: 25 us, a few per cent of a plan that translates its cost map)."""
+        t = self._tables.get(params)
+        if t is None:
+            t = self._tables[params] = _value_table(params)
+        return t
 
     @property
     def stride(self) -> int:
@@ -79,7 +89,7 @@ class PaddedGrid:
         if c.shape != (self.height, self.width):
             raise ValueError(f"cost map of shape {c.shape} for a grid of {(self.height, self.width)}")
         if c.dtype == np.uint8 and c.flags.c_contiguous:
-            _translate(c, _value_table(params), self.cost, self.stride)
+            _translate(c, self.table(params), self.cost, self.stride)
         else:
             self.unpad(self.cost)[:] = traversal_cost(c, params)
 
@@ -96,7 +106,7 @@ class PaddedGrid:
             return False
         if changed.size:
             rows, cols = np.divmod(changed, self.width)
-            self.cost[(rows + 1) * self.stride + cols + 1] = _value_table(params)[new.ravel()[changed]]
+            self.cost[(rows + 1) * self.stride + cols + 1] = self.table(params)[new.ravel()[changed]]
         return True
 
 

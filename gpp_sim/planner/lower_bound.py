@@ -439,6 +439,19 @@ def coarse_potential(ncost, nbr4, ohead, onext, onbr, oside, flags, nblock, cs, 
     return ex.OK
 
 
+@njit(cache=True)
+def _bound_table(t, slack, factor):
+    """In place: ``max(t - slack, 0) * factor``, and 0 where that is not finite (inf, nan): the
+    pruned search's table from a coarse field (``CoarseBound.lower_bounds``)."""
+    for i in range(t.shape[0]):
+        v = t[i] - slack
+        if v < 0.0:
+            v = 0.0
+        v *= factor
+        t[i] = v if np.isfinite(v) else 0.0
+    return 0
+
+
 class CoarseBound:
     """The coarse graph of one padded fine grid (:func:`components`), and buffers for its
     potentials."""
@@ -542,15 +555,20 @@ class CoarseBound:
         return to_goal
 
     def lower_bounds(self, goal_index: int, start_index: int, factor: float):
-        """The pruned search's tables: ``factor`` x :meth:`_estimates` (to the goal, to the start);
-        None when the coarse grid does not join the two blocks."""
-        est = self._estimates(goal_index, start_index)
-        if est is None:
+        """The pruned search's tables: ``factor`` x :meth:`_estimates` (to the goal, to the start),
+        0 where that is not finite; None when the coarse grid does not join the two blocks. (The
+        same arithmetic as :meth:`_estimates` and the scaling, in one compiled pass per table:
+        numpy's five passes and ``nan_to_num`` cost 0.1 ms a plan.)"""
+        to_goal = self.field(goal_index, start_index)
+        if to_goal is None:
             return None
-        for t in est:
-            t *= factor
-            np.nan_to_num(t, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-        return est
+        to_start = self.field(start_index, goal_index)
+        if to_start is None:
+            return None
+        slack = 0.5 * self.block * self.neutral
+        _bound_table(to_goal, slack, factor)
+        _bound_table(to_start, slack, factor)
+        return to_goal, to_start
 
     def at(self, tab: np.ndarray, fine_index: int) -> float:
         """``tab`` interpolated at padded fine cell ``fine_index`` as the kernels do
