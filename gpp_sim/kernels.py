@@ -53,7 +53,7 @@ AOT_KERNELS: dict[str, str] = {
         "f8[::1])",
     "gpp_sim.planner.lower_bound:components":
         "i8(f4[::1], i8, i8, f4[::1], i4[::1], u8[::1], i4[::1], u1[::1], i4[::1], i4[::1], i4[::1], i4[::1], u1[::1], "
-        "u1[::1], i8[::1])",
+        "u1[::1], i8[::1], f8[::1])",
     "gpp_sim.planner.lower_bound:coarse_potential":
         "i8(f4[::1], i4[::1], i4[::1], i4[::1], i4[::1], u1[::1], u1[::1], i4[::1], i8, i8, i8, f8, f8, f8[::1], "
         "u1[::1], i4[::1], i4[::1], i4[::1], f8, f8, i8, f8, f8[::1])",

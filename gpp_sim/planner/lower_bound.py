@@ -83,7 +83,8 @@ def _part_cost(cost, stride, r0, c0, part):
 
 
 @njit(cache=True)
-def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, ohead, onext, onbr, oside, flags, out):
+def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, ohead, onext, onbr, oside, flags, out,
+               span):
     """The coarse graph of a padded fine grid (``cost``, ``rows x stride``): one node per
     4-connected part of the passable cells of each 8 x 8 block (bit masks: ``pmask``).
 
@@ -98,8 +99,10 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
     ``_IRREGULAR`` where a neighbour is not the block beside on its side or there are links, else
     bit ``s`` set where side ``s`` has its neighbour (the block beside), so that the potential takes
     most nodes by offsets (``nbr4`` is 16 bytes a node: on the Nav2 warehouse 0.43 MB against the
-    flags' 27 kB, and the potential over ``nbr4`` alone took 1.2-1.5 x the time). ``out`` = (nodes,
-    split blocks); returns 0, or -1 when the node or link arrays are too small."""
+    flags' 27 kB, and the potential over ``nbr4`` alone took 1.2-1.5 x the time). The sentinel's
+    slots (``ncost.shape[0] - 1``) are renumbered to the node after the last. ``out`` = (nodes,
+    split blocks), ``span`` = the least and largest finite node cost (inf, -inf: none); returns 0,
+    or -1 when the node or link arrays are too small."""
     k = 8
     wc = (stride + k - 1) // k
     cs = wc + 2
@@ -224,8 +227,20 @@ def components(cost, stride, rows, ncost, nblock, pmask, extra0, nparts, nbr4, o
                 break
             f |= 1 << sd
         flags[m] = f
+    for q in range(4 * (nodes + 1)):        # the sentinel (no neighbour) becomes node ``nodes``
+        if nbr4[q] == cap_n:
+            nbr4[q] = nodes
+    lo = np.inf
+    hi = -np.inf
+    for m in range(nodes):
+        v = ncost[m]
+        if v < np.inf:
+            lo = min(lo, v)
+            hi = max(hi, v)
     out[0] = nodes
     out[1] = nsplit
+    span[0] = lo
+    span[1] = hi
     return 0
 @njit(cache=True, error_model="numpy")
 def _node_update(m, pot, nbr4, ohead, onext, onbr, oside, hf):
@@ -468,6 +483,7 @@ class CoarseBound:
         nb = self.nblocks = (hc + 2) * self.cs
         spare = nb // 16 + 64                 # room for extra parts and side links (doubled when short)
         out = np.zeros(2, np.int64)
+        span = np.zeros(2)
         while True:
             cap = nb + spare
             cost = np.full(cap + 1, np.inf, np.float32)
@@ -482,23 +498,23 @@ class CoarseBound:
             oside = np.empty(spare, np.uint8)
             flags = np.zeros(cap + 1, np.uint8)
             if components(grid.cost, grid.stride, rows, cost, nblock, pmask, self.extra0, self.nparts, nbr4, ohead,
-                          onext, onbr, oside, flags, out) == 0:
+                          onext, onbr, oside, flags, out, span) == 0:
                 break
             spare *= 2
         n = int(out[0])
         self.nsplit = int(out[1])
-        # the sentinel (no neighbour; potential inf) becomes node n
-        nbr4[nbr4 == cap] = n
+        # the sentinel (no neighbour; potential inf) is node n
         self.cost = cost[:n + 1]
         self.nblock, self.pmask = nblock[:n + 1], pmask[:n]
         self.nbr4, self.ohead, self.onext, self.onbr, self.oside = nbr4[:4 * (n + 1)], ohead[:n + 1], onext, onbr, oside
         self.flags = flags[:n + 1]
         self.flags[n] = _IRREGULAR           # the sentinel: its four slots are itself
         self._state = np.zeros(n + 1, np.uint8)
-        finite = self.cost[np.isfinite(self.cost)]
-        self.top = float(finite.max()) if finite.size else 1.0     # the dearest node
+        lo, hi = float(span[0]), float(span[1])
+        some = hi >= lo                     # a finite node cost
+        self.top = hi if some else 1.0      # the dearest node
         # Dijkstra order over the coarse costs: buckets as the fine search's, ``block`` times wider
-        self.width = ex.bucket_width(float(finite.min()) / block if finite.size else 1.0) * block
+        self.width = ex.bucket_width(lo / block if some else 1.0) * block
         self._heads = np.full(ex.bucket_count(self.width, self.top), -1, np.int32)
         # entries: a node per queueing (grown when re-opened nodes need more)
         self._pcell = np.empty(5 * n + 1, np.int32)
