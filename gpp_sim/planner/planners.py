@@ -46,13 +46,15 @@ LOWER_BOUND_FACTOR = 0.98
 #: and gave the exact path on the 60 bench_vs_ros pairs; 0.95 took 1.15-1.3 x the time there
 COARSE_FACTOR = 1.0
 #: ``search: pruned``: the first bound's slack over the estimate of mu, and its growth when a
-#: search does not meet
-BOUND_SLACK = 0.005
+#: search does not meet. 0.25 % (with ``EXACT_SLACK`` 0.25 %) is the least slack that keeps
+#: gpp_quality.py's worst pairs where 0.5 % had them (seeds 100-699: cost 1.0089 / 1.0091 x the
+#: exact path's) and settles fewer cells (plan 0.92-0.98 x); with 0 / 0 the worst was 1.0190 x
+BOUND_SLACK = 0.0025
 BOUND_GROWTH = 1.02
 #: ``search: pruned``: a search's mu is accepted as exact only when the bound is this much above it
 #: (the coarse estimate can exceed the exact potential: up to 1.6 % at the start on the hospital
 #: pairs); a search that meets below that is lifted to it
-EXACT_SLACK = 0.005
+EXACT_SLACK = 0.0025
 #: ``search: pruned``: cells are pruned only this many neutral costs above the bound
 PRUNE_MARGIN = 4.0
 
