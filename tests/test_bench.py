@@ -18,6 +18,7 @@ import pytest
 from gpp_sim.experiments import bench
 from gpp_sim.cli import main
 from gpp_sim.map.costmap import INSCRIBED, Costmap, CostmapParams
+from gpp_sim.planner import make_planner
 from gpp_sim.errors import ConfigError, InvalidPoseError, NoPathError
 from gpp_sim.map.maps import OccupancyMap
 from gpp_sim.planner import PlannerParams
@@ -38,7 +39,7 @@ class _Plan:
 class OctileDijkstra:
     """Exact 8-connected shortest path through cell centres (no corner cutting), cost < INSCRIBED."""
 
-    def plan(self, costmap, start, goal):
+    def plan(self, costmap, start, goal, *, clearance=True):
         f = costmap.frame
         free = costmap.cost < INSCRIBED
         s = f.world_to_cell(*start[:2])
@@ -86,7 +87,7 @@ class OctileDijkstra:
 class Straight:
     """Two poses, start and goal (ignores obstacles)."""
 
-    def plan(self, costmap, start, goal):
+    def plan(self, costmap, start, goal, *, clearance=True):
         return _Plan([tuple(start), tuple(goal)], 0)
 
 
@@ -94,14 +95,14 @@ class Failing:
     def __init__(self, exc):
         self.exc = exc
 
-    def plan(self, costmap, start, goal):
+    def plan(self, costmap, start, goal, *, clearance=True):
         raise self.exc
 
 
 class SoftFail:
     """Reports failure in the plan (ok False) instead of raising."""
 
-    def plan(self, costmap, start, goal):
+    def plan(self, costmap, start, goal, *, clearance=True):
         p = _Plan([], 0)
         p.ok, p.error = False, "soft: gave up"
         return p
@@ -339,6 +340,33 @@ def test_markdown_phase_tables_read_back_from_json():
     assert doc["improvement"]["baselines"]["navfn"]["ps_percent"] == pytest.approx(want)
     assert "(baseline - gpp) / baseline" in md
 
+
+def test_pt_times_the_planning_not_the_plans_own_clearance_measurement(monkeypatch):
+    """PT is the time making the path (``gpp-sim plan``'s planning_time_s): the timed calls skip the
+    plan's clearance measurement, which only the warm-up plan (whose path is measured) makes; the
+    row's clearance is still the metric's."""
+    from gpp_sim.planner import planners as planner_module
+
+    calls = []
+    real = planner_module.path_min_clearance
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    def built(name, **overrides):       # a planner's construction warms its kernels with a plan: not counted
+        before = len(calls)
+        planner = make_planner(name, **overrides)
+        del calls[before:]
+        return planner
+
+    monkeypatch.setattr(planner_module, "path_min_clearance", counted)
+    occ, scen = _scen_on_box(2)
+    res = bench.run_benchmark(scen, planners=["gpp", "navfn"], repeat=3, maps={"box": occ}, factory=built)
+    rows = res.doc["results"]
+    assert len(rows) == 4 and all(r["ok"] for r in rows)
+    assert len(calls) == 4          # one warm-up per row, none of the 12 timed plans
+    assert all(r["min_clearance_m"] is not None and r["min_clearance_m"] > 0 for r in rows)
 
 def test_png_draws_every_planner(tmp_path):
     import matplotlib.image as mpimg

@@ -3,7 +3,11 @@
 Every planner named runs on every (start, goal) pair: one warm-up plan (numba
 compilation, caches; its path is the one measured), then ``repeat`` timed plans
 whose wall time (``time.perf_counter`` around ``planner.plan``) gives the median,
-min and max PT. Per row the path metrics are
+min and max PT. A timed plan skips the plan's own clearance measurement
+(``clearance=False``): PT is the time spent making the path, as ``gpp-sim plan``'s
+``planning_time_s`` is, and the clearance is one of the metrics below, measured apart
+(timed with it, PT counted 2.5 ms of measuring on a 9 ms gpp plan of the AWS hospital's
+40 m pairs, 1.4 ms on navfn's 22 ms: the longer the path, the more). Per row the path metrics are
 
 - ``path_size`` (PS): number of poses (waypoints);
 - ``path_length_m``: sum of the straight segments between poses;
@@ -78,6 +82,8 @@ PAPER_HOSPITAL = {
 SHARP_TURN_RAD = math.radians(45.0)
 POINT_ROBOT = {"robot_radius": 0.0, "inflation_radius": 0.0}
 
+#: ``factory(name, **overrides)``: a planner with ``plan(costmap, start, goal, *, clearance)``
+#: (``clearance=False``: skip measuring the plan's clearance; the timed calls pass it)
 PlannerFactory = Callable[..., Any]
 
 
@@ -234,7 +240,7 @@ def run_row(planner: Any, name: str, ctx: MapContext, scenario: Scenario, pair: 
         poses = np.asarray(plan.poses, dtype=np.float64)
         for _ in range(repeat):
             t0 = time.perf_counter()
-            planner.plan(ctx.costmap, start=scenario.start, goal=scenario.goal)
+            planner.plan(ctx.costmap, start=scenario.start, goal=scenario.goal, clearance=False)
             times.append(time.perf_counter() - t0)
     except GppSimError as exc:
         row.update(error=str(exc), error_type=type(exc).__name__)
