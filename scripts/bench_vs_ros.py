@@ -4,6 +4,7 @@
     python scripts/bench_vs_ros.py                    # AWS hospital + Nav2 warehouse, 2 rounds
     python scripts/bench_vs_ros.py --rounds 2 --repeat 5 --maps hospital
     python scripts/bench_vs_ros.py --maps willow       # willow_2010 (0.10 m): gpp's length against navfn's
+    python scripts/bench_vs_ros.py --maps willow --unknown lethal   # its grey walls not entered, as its users plan
 
 Builds ../shared/anchors/ros_planners with its build.sh into ~/.cache/gpp_sim/ros_planners
 (skips with one line where g++ is missing), writes the project's cost map and the pairs in
@@ -59,7 +60,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gpp_sim.map.costmap import CostmapParams  # noqa: E402
+from gpp_sim.map.costmap import LETHAL, NO_INFORMATION, Costmap, CostmapParams  # noqa: E402
 from gpp_sim.world.scene import WorldParams, planning_costmap  # noqa: E402
 from gpp_sim.errors import NoPathError  # noqa: E402
 from gpp_sim.map.maps import OccupancyMap  # noqa: E402
@@ -143,6 +144,10 @@ def run_map(name: str, args, binary: Path) -> list[dict]:
     rel, min_dist = MAPS[name]
     # the cost map `gpp-sim run` plans its first plan on (and `plan` and `bench`): both sides get its cells
     cm = planning_costmap(OccupancyMap.load(extmaps_dir() / rel), WorldParams(), CostmapParams())
+    if args.unknown == "lethal":                # allow_unknown: false on every side, as cells
+        cost = cm.cost.copy()
+        cost[cost == NO_INFORMATION] = LETHAL
+        cm = Costmap(cost, cm.frame, cm.params)
     planners = {n: make_planner(n) for n in PROJECT}
     if args.gpp_heuristic or args.gpp:
         planners["gpp"] = make_planner("gpp", **gpp_overrides(args))
@@ -326,6 +331,10 @@ def main(argv=None) -> int:
     ap.add_argument("--sets", default="script,long", help="pair sets: script (--pairs at --seed), long")
     ap.add_argument("--long-pairs", type=int, default=10)
     ap.add_argument("--long-seed", type=int, default=2)
+    ap.add_argument("--unknown", choices=("passable", "lethal"), default="passable",
+                    help="unknown cells as Nav2's default planners take them (passable: allow_unknown true, "
+                         "the default) or given to every planner as lethal (allow_unknown false on every side; "
+                         "the setting the real-map suite runs willow_2010 with, whose walls are grey pixels)")
     args = ap.parse_args(argv)
     for option, names, known in (("--maps", args.maps, MAPS), ("--sets", args.sets, SETS)):
         for name in names.split(","):

@@ -130,3 +130,39 @@ def test_bench_gpp_kernel_pairs_and_bad_input(capsys, monkeypatch):
                        "bench_gpp_kernel: --variant 'x': give NAME=FOLDER (NAME a Python identifier)")):
         assert s.main(argv) == 2
         assert capsys.readouterr().err.strip() == err
+
+
+def test_bench_gpp_phases_splits_a_plan_and_refuses_bad_input(capsys, monkeypatch):
+    """bench_gpp_phases.py: every phase of a gpp plan is timed (each wrapped function ran) and the
+    phases together are within the plan's own thread time; bad options exit 2 with one line."""
+    import collections
+    import time
+
+    import numpy as np
+
+    from gpp_sim.map.costmap import Costmap, CostmapParams, LETHAL
+    from gpp_sim.map.grid import GridFrame
+    from gpp_sim.planner import make_planner
+
+    s = _script("bench_gpp_phases")
+    for _, owner, attr in s.PHASES:             # restored after the test
+        monkeypatch.setattr(owner, attr, getattr(owner, attr))
+    spent = collections.defaultdict(int)
+    s.wrap_phases(spent)
+    cost = np.zeros((80, 120), np.uint8)
+    cost[10:70, 60] = LETHAL
+    cm = Costmap(cost, GridFrame(120, 80, 0.05), CostmapParams(robot_radius=0.0, inflation_radius=0.0))
+    planner = make_planner("gpp")
+    planner.plan(cm, (0.3, 0.3), (5.7, 3.7), clearance=False)
+    spent.clear()
+    planner.forget_costmap()
+    t0 = time.thread_time_ns()
+    planner.plan(cm, (0.3, 0.3), (5.7, 3.7), clearance=False)
+    total = time.thread_time_ns() - t0
+    assert set(spent) == {name for name, _, _ in s.PHASES} and min(spent.values()) > 0
+    assert sum(spent.values()) <= total
+    assert s.main(["--maps", "house"]) == 2
+    assert capsys.readouterr().err.strip() == ("bench_gpp_phases: --maps: unknown map 'house'; "
+                                               "use hospital, warehouse, willow")
+    assert s.main(["--rounds", "0"]) == 2
+    assert capsys.readouterr().err.strip() == "bench_gpp_phases: --pairs and --rounds must be at least 1"
