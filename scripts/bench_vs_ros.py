@@ -67,6 +67,7 @@ from gpp_sim.map.maps import OccupancyMap  # noqa: E402
 from gpp_sim.planner import anchor, make_planner  # noqa: E402
 from gpp_sim.planner.costs import traversal_cost  # noqa: E402
 from gpp_sim.planner.params import HEURISTICS  # noqa: E402
+from gpp_sim.planner.plan import traversal_cost_of_path  # noqa: E402
 from gpp_sim.resources import extmaps_dir  # noqa: E402
 
 MAPS = {"hospital": ("ros/aws_hospital/hospital.yaml", 40.0), "warehouse": ("ros/nav2_warehouse/warehouse.yaml", 35.0),
@@ -197,6 +198,7 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
                 plans[(n, k)] = plan
     res = cm.frame.resolution
     limit = 4 * cm.frame.width
+    cell_cost = traversal_cost(cm.cost)      # inf where the planners may not go (gpp's parameters)
     print(f"\n== {name}, set {set_name}: {cm.frame.width} x {cm.frame.height} cells at {res} m, {len(pairs)} pairs "
           f">= {min_dist} m, {args.rounds} rounds x {args.repeat} repeats, cost translation timed per call")
     hdr = ("pair", "Cnavfn ms", "Cgp ms", "gpp/Cn", "nf/Cn", "gp/Cgp", "Lnf/Cn", "Lgp/Cgp", "Lgpp/Cfull",
@@ -229,6 +231,10 @@ def run_set(name: str, set_name: str, cm, pairs, min_dist: float, planners, args
             "gpp_ns": t["gpp"] / max(settled(pp), 1) * 1e9, "gp_ns": t["global-planner"] / max(settled(pg), 1) * 1e9,
             "cgp_ns": tc["gp-dijkstra"] / max(settled(pg), 1) * 1e9, "t_cgp": tc["gp-dijkstra"],
             "cpp_ok": (cn.ok, cg.ok), "pair": k,
+            # C++ navfn's full descent can cut through a blocked cell (its interpolated gradient
+            # crosses a corner): no length criterion against such a path
+            "full_valid": cn.long_path is not None and len(cn.long_path) > 1
+            and math.isfinite(traversal_cost_of_path(cn.long_path, cell_cost, cm.frame)),
         }
         rows.append(r)
         vals = (f"{k}", f"{tc['navfn'] * 1e3:.1f}", f"{tc['gp-dijkstra'] * 1e3:.1f}", f"{r['gpp_t']:.3f}",
@@ -294,8 +300,11 @@ def print_summary(results) -> None:
             continue
         t = [x["gpp_t"] for x in rows]
         k = max(range(len(rows)), key=lambda i: t[i])
+        crossing = [f"{x['pair']} ({x['gpp_L']:.4f})" for x in rows if not x["full_valid"] and not math.isnan(x["gpp_L"])]
         print(f"{r['map']:>9s} {r['set']:>6s}: time {spread(t)}, worst pair {rows[k]['pair']} ({t[k]:.3f}); "
-              f"length / C++ full descent max {_max(x['gpp_L'] for x in rows):.4f}; "
+              f"length / C++ full descent max {_max(x['gpp_L'] for x in rows):.4f}, "
+              f"{_max(x['gpp_L'] for x in rows if x['full_valid']):.4f} where that descent stays on passable cells"
+              f"{'' if not crossing else ' (it crosses a blocked cell on pair ' + ', '.join(crossing) + ')'}; "
               f"C++ navfn median {r['median']['t_cnavfn'] * 1e3:.1f} ms")
 
 
