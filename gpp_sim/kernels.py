@@ -173,8 +173,8 @@ def arguments_match(checks, args) -> bool:
         if kind == "scalar":
             if type(a) not in want:
                 return False
-        elif not (type(a) is np.ndarray and a.dtype == want and a.ndim == ndim and a.flags.c_contiguous
-                  and a.flags.writeable and a.flags.aligned):
+        # flags.carray: C-contiguous, aligned and writeable in one flag (one flags object, not three)
+        elif not (type(a) is np.ndarray and a.dtype == want and a.ndim == ndim and a.flags.carray):
             return False
     return True
 
