@@ -538,17 +538,26 @@ class CoarseBound:
                 return m
         return j
 
-    def _estimates(self, goal_index: int, start_index: int):
-        """The coarse estimates to the goal and to the start at the block centres, less a cell's
-        way to its block centre (never below 0), as new arrays; None when the coarse grid does not
-        join the two blocks (a field missing from either side)."""
+    def _fields(self, goal_index: int, start_index: int):
+        """The coarse fields to the goal and to the start (new arrays) and a cell's way to its
+        block's centre at the cheapest cost (what the estimates subtract); None when the coarse
+        grid does not join the two blocks (a field missing from either side)."""
         to_goal = self.field(goal_index, start_index)
         if to_goal is None:
             return None
         to_start = self.field(start_index, goal_index)
         if to_start is None:
             return None
-        slack = 0.5 * self.block * self.neutral       # a cell to its block's centre, at the cheapest cost
+        return to_goal, to_start, 0.5 * self.block * self.neutral
+
+    def _estimates(self, goal_index: int, start_index: int):
+        """The coarse estimates to the goal and to the start at the block centres, less a cell's
+        way to its block centre (never below 0), as new arrays; None when the coarse grid does not
+        join the two blocks."""
+        fields = self._fields(goal_index, start_index)
+        if fields is None:
+            return None
+        to_goal, to_start, slack = fields
         for t in (to_goal, to_start):
             np.subtract(t, slack, out=t)
             np.maximum(t, 0.0, out=t)
@@ -575,13 +584,10 @@ class CoarseBound:
         0 where that is not finite; None when the coarse grid does not join the two blocks. (The
         same arithmetic as :meth:`_estimates` and the scaling, in one compiled pass per table:
         numpy's five passes and ``nan_to_num`` cost 0.1 ms a plan.)"""
-        to_goal = self.field(goal_index, start_index)
-        if to_goal is None:
+        fields = self._fields(goal_index, start_index)
+        if fields is None:
             return None
-        to_start = self.field(start_index, goal_index)
-        if to_start is None:
-            return None
-        slack = 0.5 * self.block * self.neutral
+        to_goal, to_start, slack = fields
         _bound_table(to_goal, slack, factor)
         _bound_table(to_start, slack, factor)
         return to_goal, to_start
