@@ -107,6 +107,26 @@ def test_noise_is_gaussian_and_seeded():
     assert np.array_equal(a.scan(data).ranges, sb)
 
 
+def test_noise_is_the_seeded_sequence_drawn_scan_by_scan():
+    """Scan k's noise is the k-th ``normal(0, noise_std, samples)`` draw of the seeded generator,
+    across the lidar's noise blocks and after a reset mid-block (the sequence restarts)."""
+    model, data = placed(room_map(), (2.0, 1.5, 0.0))
+    truth = Lidar(model, LidarParams(noise_std=0.0)).scan(data).ranges
+    lidar = Lidar(model, LidarParams(seed=5, noise_std=0.02))
+    ok = np.isfinite(truth)
+    assert ok.sum() > 300
+    for restart in (False, True):
+        rng = np.random.default_rng(5)
+        for k in range(2 * Lidar.NOISE_BLOCK + 3):
+            noise = rng.normal(0.0, 0.02, 360)
+            expect = np.where(ok, truth + noise, np.inf)
+            expect[(expect < 0.12) | (expect > 3.5)] = np.inf
+            np.testing.assert_array_equal(lidar.scan(data).ranges, expect)
+            if restart and k == 5:
+                break
+        lidar.reset()
+
+
 def test_scan_follows_robot_tilt():
     model, data = placed(room_map(), (2.0, 1.5, 0.0))
     h = RobotHandles.from_model(model)

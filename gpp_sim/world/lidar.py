@@ -108,18 +108,35 @@ class Lidar:
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, BASE_BODY)
         self._exclude = int(model.site_bodyid[self._site] if body < 0 else body)
         self._angles = params.angles
+        self._angles.flags.writeable = False   # every scan shares it (the cost maps know it by identity)
         self._local = np.column_stack([np.cos(self._angles), np.sin(self._angles), np.zeros(params.samples)])
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[list(params.geomgroups)] = 1
         self._vec = np.empty((params.samples, 3))
         self._dist = np.empty(params.samples)
         self._geomid = np.empty(params.samples, dtype=np.int32)
-        self._rng = np.random.default_rng(params.seed)
         self._casters: dict[int, RayCaster] = {}
+        self.reset()
+
+    #: scans' noise drawn at once: the generator's sequence is the same as drawn scan by scan
+    #: (row k of a block is what the k-th ``normal(0, std, samples)`` call would give), and one
+    #: draw of 16 rows costs about what one row did
+    NOISE_BLOCK = 16
 
     def reset(self, seed: int | None = None) -> None:
         """Restart the noise sequence (from ``params.seed`` unless given)."""
         self._rng = np.random.default_rng(self.params.seed if seed is None else seed)
+        self._noise = np.empty((0, self.params.samples))
+        self._noise_row = 0
+
+    def _next_noise(self) -> np.ndarray:
+        """The next scan's range noise, ``normal(0, noise_std, samples)`` of the seeded sequence."""
+        if self._noise_row == self._noise.shape[0]:
+            self._noise = self._rng.normal(0.0, self.params.noise_std, (self.NOISE_BLOCK, self.params.samples))
+            self._noise_row = 0
+        row = self._noise[self._noise_row]
+        self._noise_row += 1
+        return row
 
     def scan(self, data) -> LidarScan:
         """Cast all rays from the site's current pose (kinematics must be up to date)."""
@@ -135,7 +152,7 @@ class Lidar:
                     self._geomid, self._dist)
         ranges = np.empty(p.samples)
         noisy = p.noise_std > 0.0
-        _readings(self._dist, self._geomid, self._rng.normal(0.0, p.noise_std, p.samples) if noisy else self._dist,
+        _readings(self._dist, self._geomid, self._next_noise() if noisy else self._dist,
                   noisy, p.range_min, p.range_max, ranges)
         return LidarScan(float(data.time), self._angles, ranges, origin, rot)
 
