@@ -162,6 +162,13 @@ def test_obstacle_layer_rays_follow_angles_changed_in_place_and_keep_their_preci
         assert fresh.update([LidarScan(0.0, angles.copy(), ranges, origin, np.eye(3))]) == box
         np.testing.assert_array_equal(fresh.grid, shared.grid)
         angles += rng.uniform(-0.5, 0.5, 50)        # in place: the same array object next time
+    frozen = angles.copy()                           # read-only (as a lidar's own angles): known by identity
+    frozen.flags.writeable = False
+    for _ in range(2):
+        ranges = rng.uniform(0.3, 2.4, 50)
+        box = shared.update([LidarScan(0.0, frozen, ranges, origin, np.eye(3))])
+        assert fresh.update([LidarScan(0.0, frozen.copy(), ranges, origin, np.eye(3))]) == box
+        np.testing.assert_array_equal(fresh.grid, shared.grid)
     a32 = rng.uniform(-math.pi, math.pi, 200).astype(np.float32)
     shared.update([LidarScan(0.0, a32, rng.uniform(0.3, 2.4, 200), origin, np.eye(3))])
     cos_a, sin_a = shared._trig_of(a32)

@@ -31,8 +31,8 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from ..kernels import njit
 
-from ..map.costmap import (FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap, CostmapParams, InflationKernel,
-                            _combine, _edge_cells, _stamp, inflate)
+from ..map.costmap import (FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, STAMP_PER_CELL, Costmap, CostmapParams,
+                            InflationKernel, _combine, _edge_cells, _stamp, inflate)
 from ..errors import ConfigError
 from ..param_reader import read_dataclass
 from ..map.grid import GridFrame
@@ -311,15 +311,19 @@ class ObstacleLayer:
         self.default = default
         self.grid = np.full(frame.shape, default, dtype=np.uint8)
         self._trig: tuple = (np.zeros(0), None, None)   # (a copy of the angles, their cosines, their sines)
+        self._trig_source = None       # the array they were last taken from
 
     def _trig_of(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rays' cosines and sines, computed again only when the angles differ from the last
-        scan's (a lidar's scans share theirs); in the angles' own precision, as ``_trace`` had them."""
+        scan's (a lidar's scans share theirs: one read-only array, known by identity); in the
+        angles' own precision, as ``_trace`` had them."""
         src, c, s = self._trig
+        if angles is self._trig_source and not angles.flags.writeable:
+            return c, s
         if src.shape != angles.shape or src.dtype != angles.dtype or not np.array_equal(src, angles):
-            angles = np.ascontiguousarray(angles)
-            c, s = _cos_sin(angles)
+            c, s = _cos_sin(np.ascontiguousarray(angles))
             self._trig = (angles.copy(), c, s)
+        self._trig_source = angles
         return c, s
 
     def reset(self) -> None:
@@ -464,7 +468,7 @@ class GlobalCostmap(_Deferred):
         # there (``_base_seen``, built when a window first needs it)
         def fold(seen) -> int:
             code = _reinflate_window(self._cost, self._base, seen, self.static, grid, k.kernel, k.solid, a0, a1, b0,
-                                     b1, i0, i1, j0, j1, overwrite, unknown_min, 100 if p.solid_cells else 10)
+                                     b1, i0, i1, j0, j1, overwrite, unknown_min, STAMP_PER_CELL[p.solid_cells])
             if code == _TOO_MANY_MARKS:       # the envelope inflates the many marks
                 win, _ = _marks_window(self.static, grid, a0, a1, b0, b1, overwrite)
                 nm = inflate(win, self.frame.resolution, p, kernel=k)
