@@ -526,6 +526,7 @@ class CollisionPool:
         self.needed_lidar_size = needed_lidar_size
         self.slack = -math.inf                                 # set by prepare()
         self.ray_cutoff = math.inf
+        self._ray_views = None                                  # ray_target's array views
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -629,11 +630,19 @@ class CollisionPool:
         if not self.rays.within(x, y, self.ray_cutoff):
             self.rays.fill(x, y)
         rd = self.ray_data
-        for name in _BODY_POSE:  # the ray cast culls by body frames too: bodies share ids
-            getattr(rd, name)[:] = getattr(data, name)
+        views = self._ray_views
+        if views is None or views[0] is not data:
+            # (ray data, physics data) array pairs, taken once per physics data (each attribute
+            # access of a MuJoCo struct makes a new view); the ray cast culls by body frames
+            # too: bodies share ids
+            pairs = [(getattr(rd, name), getattr(data, name)) for name in _BODY_POSE]
+            views = self._ray_views = (data, pairs, (rd.geom_xpos, data.geom_xpos), (rd.geom_xmat, data.geom_xmat))
+        _, pairs, (to_pos, from_pos), (to_mat, from_mat) = views
+        for dst, src in pairs:
+            dst[:] = src
         to, frm = self._ray_rows
-        rd.geom_xpos[to] = data.geom_xpos[frm]
-        rd.geom_xmat[to] = data.geom_xmat[frm]
+        to_pos[to] = from_pos[frm]
+        to_mat[to] = from_mat[frm]
         return self.ray_model, rd
 
     # ------------------------------------------------------------ queries
