@@ -346,6 +346,27 @@ def _lower_envelope(static, table, d2_max):
     return new
 
 
+#: inflate's choice: stamp while edge cells x kernel cells stay under this many steps per grid
+#: cell, keyed by ``solid_cells``. Stamping costs about one step per kernel cell and edge cell,
+#: the envelope about ten per cell (measured on the ROS maps); solid cells add a dilation to
+#: the envelope, not the stamp.
+STAMP_PER_CELL = {False: 10, True: 100}
+
+
+@njit(cache=True)
+def _inflate_auto(static, kernel, solid, table, d2_max, per_cell, unknown_min):
+    """:func:`inflate` with ``method="auto"`` and no solid cells in one call (a scan-fed window
+    inflated several times a second): edge cells, then the stamp or the envelope by the same
+    rule, then the combination; the same kernels, so the same grid."""
+    rows, cols = _edge_cells(static)
+    if rows.size == 0:
+        return static.copy()
+    k = kernel.shape[0] // 2
+    if rows.size * (2 * k + 1) ** 2 < per_cell * static.size:
+        return _combine(static, _stamp(static, rows, cols, kernel, solid), unknown_min)
+    return _combine(static, _lower_envelope(static, table, d2_max), unknown_min)
+
+
 @dataclass(frozen=True, eq=False)
 class InflationKernel:
     """What inflating with ``params`` at ``resolution`` needs besides the grid: the cost by squared
@@ -386,19 +407,20 @@ def inflate(static: np.ndarray, resolution: float, params: CostmapParams = Costm
     ``method`` ``"stamp"``, ``"envelope"`` or ``"edt"`` (scipy's Euclidean distance transform,
     the independent check) forces one; all give the same grid. ``kernel``: an
     :class:`InflationKernel` of the same ``resolution`` and ``params``, reused across calls."""
+    if kernel is None or kernel.params is not params or kernel.resolution != resolution:
+        kernel = InflationKernel(resolution, params)
+    unknown_min = 1 if params.inflate_unknown else INSCRIBED
+    if method == "auto" and not params.solid_cells and static.dtype == np.uint8 and static.flags.c_contiguous:
+        return _inflate_auto(static, kernel.kernel, kernel.solid, kernel.table, kernel.d2_max, STAMP_PER_CELL[False],
+                             unknown_min)
     rows, cols = _edge_cells(static)
     if rows.size == 0:
         return static.copy()
-    if kernel is None or kernel.params is not params or kernel.resolution != resolution:
-        kernel = InflationKernel(resolution, params)
     d2_max, table = kernel.d2_max, kernel.table
     k = kernel.kernel.shape[0] // 2
     if method == "auto":
-        # stamping costs about one step per kernel cell and edge cell, the envelope about ten per
-        # cell (measured on the ROS maps); solid cells add a dilation to the envelope, not the stamp
-        per_cell = 100 if params.solid_cells else 10
-        method = "stamp" if rows.size * (2 * k + 1) ** 2 < per_cell * static.size else "envelope"
-    unknown_min = 1 if params.inflate_unknown else INSCRIBED
+        method = ("stamp" if rows.size * (2 * k + 1) ** 2 < STAMP_PER_CELL[params.solid_cells] * static.size
+                  else "envelope")
     if method == "stamp":
         return _combine(static, _stamp(static, rows, cols, kernel.kernel, kernel.solid), unknown_min)
     if method == "envelope":
