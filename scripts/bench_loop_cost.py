@@ -94,8 +94,9 @@ else:                           # 2 s of the route without people: what is still
 spent.update(t=0.0, n=0, cpu=0.0)
 del ends[:], plan_calls[:], global_calls[:]
 steps[0] = 0
+scene = world.with_scene(actors=actors)   # built before the clock: the world's compilation is not the loop
 c0 = time.process_time()
-r = run(world.with_scene(actors=actors), job["start"], job["goal"], params=SimParams())
+r = run(scene, job["start"], job["goal"], params=SimParams())
 cpu = time.process_time() - c0
 # each period from the end of the one before (the first has none), its planning taken out: with a
 # plan call ("plan"), else with a global cost-map update ("global"), else "plain"
