@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gpp_sim.map.costmap import (INSCRIBED, LETHAL, NO_INFORMATION, TB3_BURGER_FOOTPRINT, Costmap, CostmapParams,
-                             inflate, static_layer)
+                             InflationKernel, inflate, static_layer)
 from gpp_sim.errors import ConfigError
 from gpp_sim.map.grid import GridFrame
 from gpp_sim.map.maps import OccupancyMap
@@ -153,7 +153,7 @@ def test_stamped_inflation_equals_the_distance_transform(params, solid):
         b = inflate(static, 0.05, p, method="edt")
         np.testing.assert_array_equal(a, b)
         np.testing.assert_array_equal(inflate(static, 0.05, p, method="envelope"), b)
-        np.testing.assert_array_equal(inflate(static, 0.05, p), b)
+        np.testing.assert_array_equal(InflationKernel(0.05, p).inflate(static), b)
 
 
 def test_envelope_inflation_equals_the_edt_on_random_grids():
@@ -173,8 +173,8 @@ def test_envelope_inflation_equals_the_edt_on_random_grids():
         np.testing.assert_array_equal(inflate(static, res, p, method="envelope"), edt)
         # the stamp too: kernels wider than the grid, spans of 32 bytes and more, cells at every border
         np.testing.assert_array_equal(inflate(static, res, p, method="stamp"), edt)
-        # and ``auto``, which without solid cells is one compiled call choosing the stamp or the envelope
-        np.testing.assert_array_equal(inflate(static, res, p), edt)
+        # and a prepared kernel's own inflate (without solid cells one compiled call choosing the stamp or the envelope)
+        np.testing.assert_array_equal(InflationKernel(res, p).inflate(static), edt)
 
 
 def test_real_maps_inflate_alike_by_every_method(extmaps):

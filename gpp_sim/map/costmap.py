@@ -355,8 +355,8 @@ STAMP_PER_CELL = {False: 10, True: 100}
 
 @njit(cache=True)
 def _inflate_auto(static, kernel, solid, table, d2_max, per_cell, unknown_min):
-    """:func:`inflate` with ``method="auto"`` and no solid cells in one call (a scan-fed window
-    inflated several times a second): edge cells, then the stamp or the envelope by the same
+    """:func:`inflate` with ``method="auto"`` and no solid cells in one call
+    (:meth:`InflationKernel.inflate`): edge cells, then the stamp or the envelope by the same
     rule, then the combination; the same kernels, so the same grid."""
     rows, cols = _edge_cells(static)
     if rows.size == 0:
@@ -397,6 +397,15 @@ class InflationKernel:
         for name, value in (("d2_max", d2_max), ("table", table), ("kernel", kernel), ("solid", solid)):
             object.__setattr__(self, name, value)
 
+    def inflate(self, static: np.ndarray) -> np.ndarray:
+        """``inflate(static, resolution, params, kernel=self)``: without solid cells one compiled
+        call (a scan-fed window is inflated several times a second), else :func:`inflate` itself."""
+        p = self.params
+        if p.solid_cells or static.dtype != np.uint8 or not static.flags.c_contiguous:
+            return inflate(static, self.resolution, p, kernel=self)
+        return _inflate_auto(static, self.kernel, self.solid, self.table, self.d2_max, STAMP_PER_CELL[False],
+                             1 if p.inflate_unknown else INSCRIBED)
+
 
 def inflate(static: np.ndarray, resolution: float, params: CostmapParams = CostmapParams(), *,
             method: str = "auto", kernel: InflationKernel | None = None) -> np.ndarray:
@@ -410,9 +419,6 @@ def inflate(static: np.ndarray, resolution: float, params: CostmapParams = Costm
     if kernel is None or kernel.params is not params or kernel.resolution != resolution:
         kernel = InflationKernel(resolution, params)
     unknown_min = 1 if params.inflate_unknown else INSCRIBED
-    if method == "auto" and not params.solid_cells and static.dtype == np.uint8 and static.flags.c_contiguous:
-        return _inflate_auto(static, kernel.kernel, kernel.solid, kernel.table, kernel.d2_max, STAMP_PER_CELL[False],
-                             unknown_min)
     rows, cols = _edge_cells(static)
     if rows.size == 0:
         return static.copy()

@@ -544,7 +544,7 @@ class LocalCostmap(_Deferred):
         self._obstacles.shift_to(self._frame_at(pose[0], pose[1]))
         cells = footprint_cells_fn(self._obstacles.frame) if footprint_cells_fn is not None else None
         self._obstacles.update(scans, cells)
-        self._cost = (inflate(self._obstacles.grid, self._obstacles.frame.resolution, self.params, kernel=self._kernel)
+        self._cost = (self._kernel.inflate(self._obstacles.grid)
                      if self.update_params.runs("inflation") else self._obstacles.grid.copy())
         self._current = True
 
