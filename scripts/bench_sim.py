@@ -105,9 +105,10 @@ def main() -> None:
                 rtf, ratio, bare, net, net_cpu = stats[mode, name]
                 rate = bare_step_rate(world, start)
                 rate_cpu = bare_step_rate(world, start, clock=time.process_time)
-                c0, p0 = time.process_time(), planner_clock.cpu
-                # people only where the robot can see them (the ground-truth loop would drive into them)
+                # people only where the robot can see them (the ground-truth loop would drive into them);
+                # the scene is built before the CPU clock starts, as the run's wall time starts at its reset
                 scene = world.with_scene(actors=actors if nav.perception else ())
+                c0, p0 = time.process_time(), planner_clock.cpu
                 r = run(scene, start, goal, params=SimParams(lidar=True, navigator=nav))
                 cpu = time.process_time() - c0 - (planner_clock.cpu - p0)
                 net_cpu.append(rate_cpu * cpu / r.physics_steps)
