@@ -368,6 +368,7 @@ def test_pt_times_the_planning_not_the_plans_own_clearance_measurement(monkeypat
     assert len(calls) == 4          # one warm-up per row, none of the 12 timed plans
     assert all(r["min_clearance_m"] is not None and r["min_clearance_m"] > 0 for r in rows)
 
+
 def test_png_draws_every_planner(tmp_path):
     import matplotlib.image as mpimg
 

@@ -416,12 +416,12 @@ def inflate(static: np.ndarray, resolution: float, params: CostmapParams = Costm
     ``method`` ``"stamp"``, ``"envelope"`` or ``"edt"`` (scipy's Euclidean distance transform,
     the independent check) forces one; all give the same grid. ``kernel``: an
     :class:`InflationKernel` of the same ``resolution`` and ``params``, reused across calls."""
-    if kernel is None or kernel.params is not params or kernel.resolution != resolution:
-        kernel = InflationKernel(resolution, params)
-    unknown_min = 1 if params.inflate_unknown else INSCRIBED
     rows, cols = _edge_cells(static)
     if rows.size == 0:
         return static.copy()
+    if kernel is None or kernel.params is not params or kernel.resolution != resolution:
+        kernel = InflationKernel(resolution, params)
+    unknown_min = 1 if params.inflate_unknown else INSCRIBED
     d2_max, table = kernel.d2_max, kernel.table
     k = kernel.kernel.shape[0] // 2
     if method == "auto":

@@ -93,6 +93,11 @@ class LidarScan:
 class Lidar:
     """Scanner bound to one compiled model; owns its noise generator (seeded, reproducible)."""
 
+    #: scans' noise drawn at once: the generator's sequence is the same as drawn scan by scan
+    #: (row k of a block is what the k-th ``normal(0, std, samples)`` call would give), and one
+    #: draw of 16 rows costs about what one row did
+    NOISE_BLOCK = 16
+
     def __init__(self, model, params: LidarParams = LidarParams(), *, scene=None):
         """``scene``: optional ``(origin, data) -> (model, data)`` giving the world to cast into (a
         collision pool's ray model when ``model`` holds only the walls near the robot); the site pose
@@ -117,11 +122,6 @@ class Lidar:
         self._geomid = np.empty(params.samples, dtype=np.int32)
         self._casters: dict[int, RayCaster] = {}
         self.reset()
-
-    #: scans' noise drawn at once: the generator's sequence is the same as drawn scan by scan
-    #: (row k of a block is what the k-th ``normal(0, std, samples)`` call would give), and one
-    #: draw of 16 rows costs about what one row did
-    NOISE_BLOCK = 16
 
     def reset(self, seed: int | None = None) -> None:
         """Restart the noise sequence (from ``params.seed`` unless given)."""

@@ -636,8 +636,8 @@ class CollisionPool:
             # access of a MuJoCo struct makes a new view); the ray cast culls by body frames
             # too: bodies share ids
             pairs = [(getattr(rd, name), getattr(data, name)) for name in _BODY_POSE]
-            views = self._ray_views = (data, pairs, (rd.geom_xpos, data.geom_xpos), (rd.geom_xmat, data.geom_xmat))
-        _, pairs, (to_pos, from_pos), (to_mat, from_mat) = views
+            views = self._ray_views = (data, pairs, rd.geom_xpos, data.geom_xpos, rd.geom_xmat, data.geom_xmat)
+        _, pairs, to_pos, from_pos, to_mat, from_mat = views
         for dst, src in pairs:
             dst[:] = src
         to, frm = self._ray_rows
