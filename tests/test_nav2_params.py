@@ -156,6 +156,28 @@ def test_behavior_server_values_land_in_the_behaviour_params(tmp_path):
     assert c.parameter_warnings == ()
 
 
+def test_inf_is_valid_is_read_per_cost_map_source(tmp_path):
+    path = _write(tmp_path, """
+        local_costmap:
+          local_costmap:
+            ros__parameters:
+              plugins: ["voxel_layer", "inflation_layer"]
+              voxel_layer:
+                plugin: "nav2_costmap_2d::VoxelLayer"
+                observation_sources: scan
+                scan:
+                  data_type: "LaserScan"
+                  inf_is_valid: true
+              inflation_layer:
+                plugin: "nav2_costmap_2d::InflationLayer"
+    """)
+    c = load_config(path)
+    assert c.sim.local_costmap.obstacle_layer.inf_is_valid is True
+    assert c.sim.global_costmap.obstacle_layer.inf_is_valid is False       # Nav2's default
+    assert c.config["local_costmap.local_costmap.ros__parameters.voxel_layer.scan.inf_is_valid"] is True
+    assert not [w for w in c.parameter_warnings if w["path"].endswith("inf_is_valid")]
+
+
 def _fake_world():
     static = np.zeros((60, 60), np.uint8)
     static[0, :] = LETHAL

@@ -185,7 +185,37 @@ def test_obstacle_layer_marks_hits_and_clears_the_ray():
     assert (layer.grid[50, 50:70] == 0).all()           # cleared up to it
     layer.update([_scan((2.5, 2.525), [0.0], [2.7])])   # beyond obstacle_max_range 2.5: clears, no mark
     assert layer.grid[50, 70] == 0 and (layer.grid[50, 50:] != LETHAL).all()
-    layer.update([_scan((2.5, 2.525), [0.0], [np.inf])])  # no return: neither clears nor marks
+    layer.grid[50, 60:70] = LETHAL
+    before = layer.grid.copy()
+    assert layer.update([_scan((2.5, 2.525), [0.0], [np.inf])]) is None   # no return: neither clears nor marks
+    np.testing.assert_array_equal(layer.grid, before)
+
+
+def test_inf_is_valid_reads_a_no_return_ray_as_range_max_as_nav2_rewrites_it():
+    """Nav2's ``inf_is_valid`` source flag (laserScanValidInfCallback): a +inf reading becomes
+    range_max - 0.1 mm. With the LDS's 3.5 m the ray then clears out to raytrace_max_range
+    (3.0 m: x = 4.0, column 80, end cell included) and marks nothing (3.4999 m is past
+    obstacle_max_range 2.5); with obstacle_max_range 4 it marks the cell the ray enters at
+    3.4999 m (x = 4.5249: column 90). Without the flag (Nav2's default) the ray does nothing."""
+    frame = GridFrame(200, 100, 0.05)
+    ray = LidarScan(0.0, np.array([0.0]), np.array([np.inf]), np.array([1.0, 2.525, 0.18]), np.eye(3), 3.5)
+    old = np.zeros(frame.shape, np.uint8)
+    old[50, 30:100] = LETHAL                                    # marks along the ray from x = 1.5 to 5.0
+    default = ObstacleLayer(frame, ObstacleLayerParams())
+    default.grid[:] = old
+    assert default.update([ray]) is None
+    np.testing.assert_array_equal(default.grid, old)
+    valid = ObstacleLayer(frame, ObstacleLayerParams(inf_is_valid=True))
+    valid.grid[:] = old
+    assert valid.update([ray]) == (50, 30, 51, 81)
+    assert (valid.grid[50, 30:81] == 0).all() and (valid.grid[50, 81:100] == LETHAL).all()
+    far = ObstacleLayer(frame, ObstacleLayerParams(inf_is_valid=True, obstacle_max_range=4.0), default=0)
+    far.update([ray])
+    assert list(zip(*np.nonzero(far.grid == LETHAL))) == [(50, 90)]
+    # a scan that does not know its range_max (hand-made) keeps its inf: nothing to rewrite it as
+    unknown = ObstacleLayer(frame, ObstacleLayerParams(inf_is_valid=True))
+    unknown.grid[:] = old
+    assert unknown.update([_scan((1.0, 2.525), [0.0], [np.inf])]) is None
 
 
 def test_global_costmap_reinflates_only_round_the_change_and_matches_a_full_inflation():

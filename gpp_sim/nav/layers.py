@@ -12,7 +12,10 @@ the ray enters at the hit (half a cell past the hit point): a surface is the bou
 the solid behind it, and where a wall face lies on a cell boundary (as every wall the
 map extrudes does) the hit point itself falls in front of it for half the rays under
 1 cm range noise, which would thicken every wall by a cell; rays without a return
-neither clear nor mark (``inf_is_valid`` false); cells under the footprint are cleared
+neither clear nor mark (``inf_is_valid`` false, Nav2's default), or with ``inf_is_valid`` they
+read ``range_max`` less 0.1 mm, as ObstacleLayer's laserScanValidInfCallback rewrites them (so
+they clear out to ``raytrace_max_range`` and mark only where ``obstacle_max_range`` exceeds
+``range_max``); cells under the footprint are cleared
 (``footprint_clearing_enabled``). The layer is combined with the static layer by
 maximum (costmap_2d's updateWithMax: a mark or a cleared cell overwrites the static layer's
 unknown, clearing never lowers a known static cost; ``combination_method`` 2 leaves unknown
@@ -50,7 +53,9 @@ class ObstacleLayerParams:
 
     ``enabled`` false: the layer neither marks nor clears. ``clearing`` / ``marking``:
     the source's flags. ``combination_method``: 1 maximum (Nav2's default), 2 maximum
-    without overwriting cells the static layer has as unknown."""
+    without overwriting cells the static layer has as unknown. ``inf_is_valid``: the source's
+    flag; a ray without a return is then a reading of the scan's ``range_max`` less
+    :data:`INF_EPSILON`."""
 
     enabled: bool = True
     obstacle_max_range: float = 2.5
@@ -62,6 +67,7 @@ class ObstacleLayerParams:
     observation_persistence: float = 0.0   # s a scan stays in the buffer; 0: only the newest one
     clearing: bool = True
     marking: bool = True
+    inf_is_valid: bool = False
 
     def __post_init__(self) -> None:
         for f in ("obstacle_max_range", "raytrace_max_range"):
@@ -77,6 +83,8 @@ class ObstacleLayerParams:
         return read_dataclass(cls, values, source=source)
 
 
+#: m below ``range_max`` that an ``inf_is_valid`` source reads a no-return ray as (laserScanValidInfCallback's epsilon)
+INF_EPSILON = 0.0001
 #: costmap_2d's CombinationMethod values simulated here (0, Overwrite, is not).
 COMBINATION_METHODS = {1: "maximum", 2: "maximum without overwriting unknown"}
 #: The layer kinds a cost map can run, by Nav2 plugin class.
@@ -338,8 +346,11 @@ class ObstacleLayer:
             return None
         for scan in scans:
             cos_a, sin_a = self._trig_of(scan.angles)
+            ranges = scan.ranges
+            if p.inf_is_valid and math.isfinite(scan.range_max):
+                ranges = np.where(ranges == math.inf, np.float64(scan.range_max - INF_EPSILON), ranges)
             _trace(self.grid, f.origin_x, f.origin_y, f.resolution, scan.origin, scan.rotation, cos_a, sin_a,
-                   scan.ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
+                   ranges, p.raytrace_max_range, p.raytrace_min_range, p.obstacle_max_range,
                    p.obstacle_min_range, 0.5 * f.resolution, p.clearing, p.marking, bbox)
         if footprint_cells is not None and p.footprint_clearing_enabled:
             _clear_cells(self.grid, footprint_cells[0], footprint_cells[1], bbox)

@@ -237,7 +237,7 @@ def _astar_check(v):
 _RPP = {"RegulatedPurePursuitController": "regulated_pure_pursuit"}
 _RPP_COLLISION = ("use_collision_detection", "max_allowed_time_to_collision_up_to_carrot")
 _SCAN = ("obstacle_max_range", "obstacle_min_range", "raytrace_max_range", "raytrace_min_range",
-         "observation_persistence", "clearing", "marking")
+         "observation_persistence", "clearing", "marking", "inf_is_valid")
 _OBSTACLE_TYPES = {"ObstacleLayer": "obstacle", "VoxelLayer": "obstacle"}
 _SIM_ELSEWHERE = {"xy_goal_tolerance", "yaw_goal_tolerance", "required_movement_radius", "movement_time_allowance",
                   "replan_distance", "max_replans", "goal_checker_plugin", "goal_checker_stateful",
@@ -453,8 +453,7 @@ NOTES = {k: _PLUMBING for k in (
 NOTES.update({
     "transform_tolerance": "not modelled: poses come from the simulator, there is no tf lag",
     "max_obstacle_height": "not modelled: a 2-D scan sees one height", "min_obstacle_height":
-    "not modelled: a 2-D scan sees one height", "inf_is_valid": "not modelled: rays without a return neither clear "
-    "nor mark", "publish_voxel_map": "not modelled: a VoxelLayer runs as an ObstacleLayer",
+    "not modelled: a 2-D scan sees one height", "publish_voxel_map": "not modelled: a VoxelLayer runs as an ObstacleLayer",
     "origin_z": "not modelled: a VoxelLayer runs as an ObstacleLayer", "z_resolution": "not modelled: a VoxelLayer "
     "runs as an ObstacleLayer", "z_voxels": "not modelled: a VoxelLayer runs as an ObstacleLayer",
     "mark_threshold": "not modelled: a VoxelLayer runs as an ObstacleLayer", "unknown_threshold":

@@ -74,13 +74,16 @@ class LidarParams:
 
 @dataclass(frozen=True, eq=False)
 class LidarScan:
-    """One scan: ``ranges`` (m, ``inf`` for no return) at ``angles`` (rad, sensor frame)."""
+    """One scan: ``ranges`` (m, ``inf`` for no return) at ``angles`` (rad, sensor frame);
+    ``range_max`` the sensor's (a LaserScan's field: what an ``inf_is_valid`` obstacle layer
+    reads a no-return ray as; ``inf`` when unknown)."""
 
     time: float
     angles: np.ndarray
     ranges: np.ndarray
     origin: np.ndarray        # world position of the scan origin
     rotation: np.ndarray      # 3x3 world orientation of the sensor frame
+    range_max: float = math.inf
 
     def points_world(self) -> np.ndarray:
         """Hit points (N, 3) in world coordinates, valid returns only."""
@@ -154,7 +157,7 @@ class Lidar:
         noisy = p.noise_std > 0.0
         _readings(self._dist, self._geomid, self._next_noise() if noisy else self._dist,
                   noisy, p.range_min, p.range_max, ranges)
-        return LidarScan(float(data.time), self._angles, ranges, origin, rot)
+        return LidarScan(float(data.time), self._angles, ranges, origin, rot, p.range_max)
 
 
 @njit(cache=True)
