@@ -75,6 +75,16 @@ def test_caster_gives_mj_multiray_distances_bit_for_bit(pool):
                 both = g_mj >= 0
                 np.testing.assert_array_equal(d_rc[both], d_mj[both])
                 np.testing.assert_array_equal(g_rc[both], g_mj[both])
+                # the lidar's call: the rays turned by the site's rotation inside the cast (the
+                # fallback to mj_multiRay, near vertical, casts the rays so filled)
+                rot = data.site_xmat[site].reshape(3, 3).copy()
+                vec_k, g_k, d_k = np.full_like(vec, 5.0), np.full(LP.samples, 7, np.int32), np.full(LP.samples, 9.0)
+                caster.cast(d, origin, vec_k, local, LP.angle_increment, LP.cutoff, g_k, d_k, rotation=rot)
+                np.testing.assert_allclose(vec_k, vec, rtol=0.0, atol=1e-15)
+                mujoco.mj_multiRay(m, d, origin, vec_k.ravel(), groups, 1, exclude, g_mj, d_mj, None,
+                                   LP.samples, LP.cutoff)
+                np.testing.assert_array_equal(g_k, g_mj)
+                np.testing.assert_array_equal(d_k[g_mj >= 0], d_mj[g_mj >= 0])
                 hits += int(both.sum())
                 compared += LP.samples
     assert hits > 0.5 * compared   # the scenes are seen, not mostly empty space

@@ -146,13 +146,12 @@ class Lidar:
         p = self.params
         origin = data.site_xpos[self._site].copy()
         rot = data.site_xmat[self._site].reshape(3, 3).copy()
-        np.matmul(self._local, rot.T, out=self._vec)
         m, d = self._scene(origin, data) if self._scene is not None else (self._model, data)
         caster = self._casters.get(id(m))
         if caster is None or caster.model is not m:
             caster = self._casters[id(m)] = RayCaster(m, self._groups, self._exclude)
         caster.cast(d, origin, self._vec, self._local, p.angle_increment, p.cutoff,
-                    self._geomid, self._dist)
+                    self._geomid, self._dist, rotation=rot)
         ranges = np.empty(p.samples)
         noisy = p.noise_std > 0.0
         _readings(self._dist, self._geomid, self._next_noise() if noisy else self._dist,

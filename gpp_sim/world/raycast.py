@@ -282,6 +282,9 @@ def _azimuth_spread(vec, local, n):
     return math.asin(min(worst, 1.0))
 
 
+_NO_ROTATION = np.zeros((3, 3))
+
+
 class RayCaster:
     """Casts scans into one compiled model as ``mj_multiRay(..., geomgroup, flg_static=1, bodyexclude)``
     would, testing each geom only against the rays whose azimuth falls in the wedge its xy
@@ -311,17 +314,19 @@ class RayCaster:
         return None if n < 0 else self._ids[:n]
 
     def cast(self, data, origin: np.ndarray, vec: np.ndarray, local: np.ndarray, inc: float, cutoff: float,
-             geomid: np.ndarray, dist: np.ndarray) -> None:
+             geomid: np.ndarray, dist: np.ndarray, rotation: np.ndarray | None = None) -> None:
         """Fill ``geomid``/``dist`` (-1 where nothing is hit) for the rays ``vec`` ((n, 3) unit vectors in
         the world: the sensor rotation applied to ``local``, whose angles step by ``inc`` > 0) from
-        ``origin`` in ``data``'s pose of the model."""
+        ``origin`` in ``data``'s pose of the model. ``rotation``: the sensor's (3, 3) world orientation,
+        from which ``vec`` is filled first (``local @ rotation.T``, in the same call)."""
         import mujoco
 
         n = vec.shape[0]
         ggroup, gtype, gsize, grbound = self._arrays
+        rotate = rotation is not None
         if _eligible_cast(self._base, self._plane, self._supported, ggroup, self._groups, self._ids, origin, vec,
                           local, n, gtype, data.geom_xpos, data.geom_xmat, gsize, grbound, float(cutoff), float(inc),
-                          geomid, dist):
+                          geomid, dist, rotation if rotate else _NO_ROTATION, rotate):
             return
         mujoco.mj_multiRay(self.model, data, origin, vec.ravel(), self._groups, 1, self._exclude,
                            geomid, dist, None, n, cutoff)
@@ -329,9 +334,15 @@ class RayCaster:
 
 @njit(cache=True)
 def _eligible_cast(base, plane, supported, ggroup, groups, ids, origin, vec, local, n, gtype, gpos, gmat, gsize,
-                   grbound, cutoff, inc, geomid, dist):
-    """:func:`_eligible`, :func:`_azimuth_spread` and :func:`_cast` in one call; False (nothing
-    cast) where ``mj_multiRay`` must cast instead (an unsupported eligible geom, rays not evenly spread)."""
+                   grbound, cutoff, inc, geomid, dist, rotation, rotate):
+    """``vec`` from ``local`` and ``rotation`` (when ``rotate``), then :func:`_eligible`,
+    :func:`_azimuth_spread` and :func:`_cast` in one call; False (nothing cast) where
+    ``mj_multiRay`` must cast instead (an unsupported eligible geom, rays not evenly spread)."""
+    if rotate:
+        for k in range(n):
+            l0, l1, l2 = local[k, 0], local[k, 1], local[k, 2]
+            for j in range(3):
+                vec[k, j] = l0 * rotation[j, 0] + l1 * rotation[j, 1] + l2 * rotation[j, 2]
     m = _eligible(base, plane, supported, ggroup, groups, ids)
     spread = _azimuth_spread(vec, local, n) if inc > 0 and n > 1 else -1.0
     if m < 0 or spread < 0:
