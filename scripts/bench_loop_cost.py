@@ -18,7 +18,8 @@ load), with the plans per simulated minute and their total time apart. Then wher
 lies: each control period is timed from the physics steps (``mujoco.mj_step`` wrapped, the same
 way for both codes), split into periods with a planner call (its time taken out) and without;
 printed are the ratio of the periods without a plan and what a period with one costs beyond
-them, as a share of each code's loop cost.
+them, as a share of each code's loop cost; and each code's median time of one lidar scan in the
+loop (``Lidar.scan`` wrapped, the same way for both).
 """
 
 from __future__ import annotations
@@ -79,6 +80,20 @@ def timed_global(self, *a, **k):
     finally:
         global_calls.append(t0)
 setattr(_layers.GlobalCostmap, _gname, timed_global)
+# each lidar scan (gpp_sim.world.lidar from issue 14 on, gpp_sim.lidar before it), timed in the loop
+try:
+    import gpp_sim.world.lidar as _lidar
+except ImportError:
+    import gpp_sim.lidar as _lidar
+scan_times = []
+_scan = _lidar.Lidar.scan
+def timed_scan(self, data):
+    t0 = time.perf_counter()
+    try:
+        return _scan(self, data)
+    finally:
+        scan_times.append(time.perf_counter() - t0)
+_lidar.Lidar.scan = timed_scan
 from gpp_sim.sim import SimParams, SimWorld, run
 try:
     from gpp_sim.world.obstacles import Actor
@@ -92,7 +107,7 @@ if job["warm_up"] == "route":   # the same run first: every kernel the route cal
 else:                           # 2 s of the route without people: what is still unloaded loads in the measured run
     run(world, job["start"], job["goal"], params=SimParams(max_time=2.0))
 spent.update(t=0.0, n=0, cpu=0.0)
-del ends[:], plan_calls[:], global_calls[:]
+del ends[:], plan_calls[:], global_calls[:], scan_times[:]
 steps[0] = 0
 scene = world.with_scene(actors=actors)   # built before the clock: the world's compilation is not the loop
 c0 = time.process_time()
@@ -115,6 +130,7 @@ for a, b in zip(ends, ends[1:]):
     kinds["plan" if planned else "global" if updated else "plain"].append(b - a - inside)
 print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s, "plan": spent["t"],
                   "plans": spent["n"], "cpu": cpu, "plan_cpu": spent["cpu"],
+                  "scan_us": sorted(scan_times)[len(scan_times) // 2] * 1e6 if scan_times else None,
                   "periods": {name: [len(v) / r.sim_time_s, sum(v) / max(len(v), 1) * 1e6]
                               for name, v in kinds.items()}}))
 """
@@ -185,6 +201,13 @@ def main() -> None:
     plain = [a["periods"]["plain"][1] / b["periods"]["plain"][1] for a, b in rows]
     print(f"a control period without a plan or a global cost-map update, this / baseline: median "
           f"{statistics.median(plain):.2f} (min {min(plain):.2f}, max {max(plain):.2f})")
+    sa = [a["scan_us"] for a, b in rows if a["scan_us"] and b["scan_us"]]
+    sb = [b["scan_us"] for a, b in rows if a["scan_us"] and b["scan_us"]]
+    if sa:
+        sr = [x / y for x, y in zip(sa, sb)]
+        print(f"a lidar scan in the loop (median per run): this {statistics.median(sa):.1f} us, baseline "
+              f"{statistics.median(sb):.1f} us; this / baseline median {statistics.median(sr):.2f} "
+              f"(min {min(sr):.2f}, max {max(sr):.2f})")
     for name, side in (("this", 0), ("baseline", 1)):
         parts = []
         for kind in ("plain", "global", "plan"):
