@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
-import json, sys, time
+import json, statistics, sys, time
 import gpp_sim.planner as pl
 spent = {"t": 0.0, "n": 0, "cpu": 0.0}
 make = pl.make_planner
@@ -130,7 +130,7 @@ for a, b in zip(ends, ends[1:]):
     kinds["plan" if planned else "global" if updated else "plain"].append(b - a - inside)
 print(json.dumps({"status": r.status, "sim": r.sim_time_s, "wall": r.wall_time_s, "plan": spent["t"],
                   "plans": spent["n"], "cpu": cpu, "plan_cpu": spent["cpu"],
-                  "scan_us": sorted(scan_times)[len(scan_times) // 2] * 1e6 if scan_times else None,
+                  "scan_us": statistics.median(scan_times) * 1e6 if scan_times else None,
                   "periods": {name: [len(v) / r.sim_time_s, sum(v) / max(len(v), 1) * 1e6]
                               for name, v in kinds.items()}}))
 """

@@ -282,9 +282,6 @@ def _azimuth_spread(vec, local, n):
     return math.asin(min(worst, 1.0))
 
 
-_NO_ROTATION = np.zeros((3, 3))
-
-
 class RayCaster:
     """Casts scans into one compiled model as ``mj_multiRay(..., geomgroup, flg_static=1, bodyexclude)``
     would, testing each geom only against the rays whose azimuth falls in the wedge its xy
@@ -323,10 +320,9 @@ class RayCaster:
 
         n = vec.shape[0]
         ggroup, gtype, gsize, grbound = self._arrays
-        rotate = rotation is not None
         if _eligible_cast(self._base, self._plane, self._supported, ggroup, self._groups, self._ids, origin, vec,
                           local, n, gtype, data.geom_xpos, data.geom_xmat, gsize, grbound, float(cutoff), float(inc),
-                          geomid, dist, rotation if rotate else _NO_ROTATION, rotate):
+                          geomid, dist, rotation):
             return
         mujoco.mj_multiRay(self.model, data, origin, vec.ravel(), self._groups, 1, self._exclude,
                            geomid, dist, None, n, cutoff)
@@ -334,11 +330,11 @@ class RayCaster:
 
 @njit(cache=True)
 def _eligible_cast(base, plane, supported, ggroup, groups, ids, origin, vec, local, n, gtype, gpos, gmat, gsize,
-                   grbound, cutoff, inc, geomid, dist, rotation, rotate):
-    """``vec`` from ``local`` and ``rotation`` (when ``rotate``), then :func:`_eligible`,
+                   grbound, cutoff, inc, geomid, dist, rotation):
+    """``vec`` from ``local`` and ``rotation`` (unless None), then :func:`_eligible`,
     :func:`_azimuth_spread` and :func:`_cast` in one call; False (nothing cast) where
     ``mj_multiRay`` must cast instead (an unsupported eligible geom, rays not evenly spread)."""
-    if rotate:
+    if rotation is not None:
         for k in range(n):
             l0, l1, l2 = local[k, 0], local[k, 1], local[k, 2]
             for j in range(3):
