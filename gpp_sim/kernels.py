@@ -316,22 +316,21 @@ def build(folder: str | os.PathLike | None = None) -> Path:
     return built
 
 
-class _Prefetch:
-    """``prefetch(a, i)`` inside a kernel: a hint that the cache line of ``a[i]`` is read soon
-    (LLVM's ``llvm.prefetch``: read, all cache levels). It changes no result; ``a[i]`` need not be
-    valid (a prefetch never faults). Called from Python it does nothing. The numba intrinsic is
-    made (numba imported) when a kernel that calls it is first compiled."""
+class _Intrinsic:
+    """A numba intrinsic that kernels call by name, made (numba imported) when a kernel that
+    calls it is first compiled; called from Python it runs ``python`` instead."""
 
-    def __init__(self):
+    def __init__(self, make: Callable, python: Callable):
+        self._make, self._python = make, python
         self._intrinsic = None
 
-    def __call__(self, a, i) -> None:
-        return None
+    def __call__(self, *args):
+        return self._python(*args)
 
     @property
     def _numba_type_(self):
         if self._intrinsic is None:
-            self._intrinsic = _prefetch_intrinsic()
+            self._intrinsic = self._make()
         from numba.core.registry import cpu_target
 
         typing = cpu_target.typing_context
@@ -360,5 +359,41 @@ def _prefetch_intrinsic():
     return prefetch
 
 
-#: see :class:`_Prefetch`
-prefetch = _Prefetch()
+#: ``prefetch(a, i)`` inside a kernel: a hint that the cache line of ``a[i]`` is read soon
+#: (LLVM's ``llvm.prefetch``: read, all cache levels). It changes no result; ``a[i]`` need not be
+#: valid (a prefetch never faults). Called from Python it does nothing.
+prefetch = _Intrinsic(_prefetch_intrinsic, lambda a, i: None)
+
+
+def _call_c2_intrinsic():
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def call_c2(typingctx, fn, a, b):
+        if not all(isinstance(t, types.Integer) for t in (fn, a, b)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            i8p = ir.IntType(8).as_pointer()
+            fnty = ir.FunctionType(ir.VoidType(), [i8p, i8p])
+            f, x, y = (context.cast(builder, v, t, types.uint64) for v, t in zip(args, signature.args))
+            builder.call(builder.inttoptr(f, fnty.as_pointer()), [builder.inttoptr(x, i8p), builder.inttoptr(y, i8p)])
+            return context.get_dummy_value()
+
+        return types.void(fn, a, b), codegen
+
+    return call_c2
+
+
+def _call_c2_python(fn: int, a: int, b: int) -> None:
+    import ctypes
+
+    ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(int(fn))(int(a), int(b))
+
+
+#: ``call_c2(fn, a, b)``: call the C function ``void f(void *, void *)`` at address ``fn`` with
+#: the addresses ``a`` and ``b`` (integers), e.g. ``mj_step(m, d)`` from a kernel that runs
+#: without the GIL. The caller keeps what the addresses point to alive.
+call_c2 = _Intrinsic(_call_c2_intrinsic, _call_c2_python)
