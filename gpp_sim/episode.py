@@ -314,12 +314,11 @@ class Episode:
         import mujoco
 
         w, data, m = self.world, self.data, self.world.model
-        check = self.collision_check
-        if self._now[4] > self.guard and self._now[5] > self.actor_reach:
+        if self.one_call():
             mujoco.mj_step(m, data, self.n_sub)
-            self.steps += self.n_sub
-            self._hit = check.check(data)
+            self.stepped_one_call()
             return
+        check = self.collision_check
         # an actor farther than its reach cannot touch the robot within the period: then the
         # actors move once, at its end (end_step), as in the one-call branch
         walkers, people = self.walkers, self._people and self._now[5] <= self.actor_reach
@@ -331,6 +330,18 @@ class Episode:
             self._hit = hit = check.check(data)
             if hit is not None:
                 break
+
+    def one_call(self) -> bool:
+        """Whether this period's physics is stepped in one call (``n_sub`` steps of ``mj_step``, then
+        :meth:`stepped_one_call`): farther than the guard from every solid and than their reach
+        from every actor (:meth:`physics`)."""
+        return self._now[4] > self.guard and self._now[5] > self.actor_reach
+
+    def stepped_one_call(self) -> None:
+        """After ``n_sub`` steps of ``mj_step`` on this episode's model and data in one call (here or
+        in a batch of episodes): the step count and the contacts at its end."""
+        self.steps += self.n_sub
+        self._hit = self.collision_check.check(self.data)
 
     def end_step(self) -> bool:
         """The end of the period: the people where they are now, a contact ends the episode

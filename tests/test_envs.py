@@ -148,34 +148,136 @@ def test_vector_env_batches_and_autoresets_next_step(base):
         v.step(np.array([[0, 0], [0, 0], [np.nan, 0]]))
 
 
-def test_the_batch_equals_the_episodes_stepped_one_by_one(base):
-    """The vector env's phases (all decisions, all physics, all sensing written into the batch's
-    rows) give each episode exactly what a lone NavEnv gives, autoresets included."""
+@pytest.mark.parametrize("threads", [1, 3])
+def test_the_batch_equals_the_episodes_stepped_one_by_one(base, threads):
+    """The vector env's phases (all decisions, all physics, on one thread or several, all
+    sensing written into the batch's rows) give each episode exactly what a lone NavEnv gives,
+    autoresets included: random actions in the open, then driving into the dividing wall (the
+    periods near it stepped one step at a time, collisions within a period)."""
     from gpp_sim.envs.vector import NavVectorEnv
 
     keys = ("scan", "goal", "velocity", "plan")
-    params = {"max_time": 1.0}
+    params = {"max_time": 2.0}
     v = NavVectorEnv(3, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
-                     observations=keys)
+                     observations=keys, physics_threads=threads)
+    assert v._physics.threads == threads
     singles = [make(base, params=params, observations=keys) for _ in range(3)]
-    obs, _ = v.reset(seed=20)
-    lone = [e.reset(seed=20 + i)[0] for i, e in enumerate(singles)]
-    ended = [False] * 3
     rng = np.random.default_rng(3)
-    resets = 0
-    for _ in range(60):
-        a = rng.uniform(-1, 1, (3, 2)) * v.single_action_space.high
-        obs, r, term, trunc, _ = v.step(a)
-        for i, e in enumerate(singles):
-            if ended[i]:
-                lone[i], ri, ti, ui = e.reset()[0], 0.0, False, False
-                ended[i] = False
-                resets += 1
-            else:
-                lone[i], ri, ti, ui, _ = e.step(a[i])
-                ended[i] = ti or ui
-            assert (r[i], term[i], trunc[i]) == (ri, ti, ui)
-            for k in keys:
-                assert np.array_equal(obs[k][i], lone[i][k]), k
-    assert resets >= 3      # every episode timed out and restarted at least once
+    high = v.single_action_space.high
+    resets, statuses = 0, []
+    legs = [(20, None, 60, lambda: rng.uniform(-1, 1, (3, 2)) * high),
+            (30, {"start": (3.7, 1.0, 0.0)}, 50, lambda: rng.uniform([0.5, -0.2], [1.0, 0.2], (3, 2)) * high)]
+    for seed, options, steps, actions in legs:
+        obs, _ = v.reset(seed=seed, options=options)
+        lone = [e.reset(seed=seed + i, options=options)[0] for i, e in enumerate(singles)]
+        ended = [False] * 3
+        for _ in range(steps):
+            a = actions()
+            obs, r, term, trunc, info = v.step(a)
+            statuses += [s for s in info["status"] if s]
+            for i, e in enumerate(singles):
+                if ended[i]:
+                    lone[i], ri, ti, ui = e.reset()[0], 0.0, False, False
+                    ended[i] = False
+                    resets += 1
+                else:
+                    lone[i], ri, ti, ui, _ = e.step(a[i])
+                    ended[i] = ti or ui
+                assert (r[i], term[i], trunc[i]) == (ri, ti, ui)
+                for k in keys:
+                    assert np.array_equal(obs[k][i], lone[i][k]), k
+    assert resets >= 3 and "collision" in statuses and "timeout" in statuses, statuses
     v.close()
+
+
+def test_physics_batch_steps_bit_for_bit_as_mj_step(base, monkeypatch):
+    """The batch's compiled loop (any number of threads, more than the pairs too) and its
+    fallback through the binding leave each data exactly as ``mujoco.mj_step`` does."""
+    import mujoco
+
+    from gpp_sim.envs import physics_batch
+    from gpp_sim.envs.physics_batch import PhysicsBatch
+    from gpp_sim.kernels import call_c2
+
+    worlds = [base.setup.world.replica() for _ in range(5)]
+    x, y, yaw = base.scenario.start
+
+    def fresh():
+        datas = []
+        for k, w in enumerate(worlds):
+            d = mujoco.MjData(w.model)
+            w.handles.set_pose(w.model, d, x + 0.05 * k, y, yaw + 0.3 * k)
+            w.handles.set_wheel_speeds(d, *w.drive.wheel_speeds(0.2 - 0.1 * k, 0.5 * k - 1.0))
+            datas.append(d)
+        return datas
+
+    def state(d):
+        return [d.time, d.ncon, *(a.copy() for a in (d.qpos, d.qvel, d.act, d.qacc_warmstart, d.sensordata,
+                                                      d.xpos, d.geom_xpos))]
+
+    want = fresh()
+    for w, d in zip(worlds, want):
+        mujoco.mj_step(w.model, d, 25)
+    models = [w.model for w in worlds]
+    address = physics_batch.mj_step_address()
+    assert address is not None
+    for threads in (1, 2, 7):
+        got = fresh()
+        batch = PhysicsBatch(threads=threads)
+        batch.step(models, got, 10)
+        batch.step(models, got, 15)
+        batch.close()
+        for a, b in zip(got, want):
+            for u, v in zip(state(a), state(b)):
+                assert np.array_equal(u, v), threads
+    monkeypatch.setattr(physics_batch, "mj_step_address", lambda: None)   # a mujoco without the library file
+    got = fresh()
+    PhysicsBatch(threads=2).step(models, got, 25)
+    for a, b in zip(got, want):
+        assert all(np.array_equal(u, v) for u, v in zip(state(a), state(b)))
+    # the intrinsic's Python form: one C mj_step through ctypes
+    one, ref = fresh()[0], fresh()[0]
+    call_c2(address, models[0]._address, one._address)
+    mujoco.mj_step(models[0], ref)
+    assert np.array_equal(one.qpos, ref.qpos) and one.time == ref.time
+    with pytest.raises(ValueError, match="physics_threads must be an integer >= 1, got 0"):
+        gym.make_vec("gpp_sim/Nav-v0", num_envs=2, scenario=SCENARIO, vectorization_mode="vector_entry_point",
+                     physics_threads=0)
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork (POSIX)")
+def test_physics_batch_in_a_forked_child_starts_its_own_workers(base):
+    """A child forked from a process whose batch has worker threads gets none of them: its
+    first step starts its own instead of waiting forever on the parent's."""
+    import os
+    import time
+
+    import mujoco
+
+    from gpp_sim.envs.physics_batch import PhysicsBatch
+
+    worlds = [base.setup.world.replica() for _ in range(2)]
+    models = [w.model for w in worlds]
+    datas = [mujoco.MjData(m) for m in models]
+    batch = PhysicsBatch(threads=2)
+    batch.step(models, datas, 2)                 # the parent's worker exists now
+    t_parent = datas[1].time
+    pid = os.fork()
+    if pid == 0:                                 # the child: step, exit 0 if it went through
+        try:
+            batch.step(models, datas, 3)
+            os._exit(0 if datas[1].time > t_parent else 3)
+        except BaseException:
+            os._exit(4)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+        pytest.fail("the forked child's step hung")
+    assert os.waitstatus_to_exitcode(status) == 0
+    batch.close()

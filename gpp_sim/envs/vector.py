@@ -9,10 +9,12 @@ A step runs in three phases over all N episodes: each episode's decision (action
 collision pool), the physics, then each episode's sensing and observation, written into the
 batch's arrays (nothing stacked per step). The episodes that ended are reset in between.
 
-Worker threads for the physics were tried and dropped: MuJoCo releases the GIL while it steps,
-but a worker needs it back after every ``mj_step`` call, and the calling thread, busy with the
-other episodes' Python, hands it over only at the interpreter's switch interval; on the 2-core
-machines this ran slower than stepping in the calling thread (``scripts/bench_vec_env.py``).
+The physics of the episodes whose period steps in one call (nothing within reach: nearly
+every period) runs in one compiled loop per thread without the GIL
+(:class:`~gpp_sim.envs.physics_batch.PhysicsBatch`), on ``physics_threads`` threads (default:
+one per four episodes, at most the CPUs this process may use); the rest step one at a time with their contacts
+checked after each step, as in ``gpp-sim run``. Every episode's trajectory is the same
+whatever the number of threads.
 """
 
 from __future__ import annotations
@@ -25,6 +27,18 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from .nav import NavEnv
+from .physics_batch import PhysicsBatch, usable_cpus
+
+
+#: episodes per physics thread below which another thread costs more than it saves (measured on
+#: a 2-core VM: 2 episodes on 2 threads 1.4 x slower than on one, 16 on 2 threads 1.3 x faster)
+EPISODES_PER_THREAD = 4
+
+
+def default_threads(num_envs: int) -> int:
+    """``physics_threads`` unless given: one per :data:`EPISODES_PER_THREAD` episodes, at most
+    the CPUs this process may use, at least one."""
+    return max(1, min(usable_cpus(), num_envs // EPISODES_PER_THREAD))
 
 
 class NavVectorEnv(VectorEnv):
@@ -32,9 +46,11 @@ class NavVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, **kwargs: Any):
+    def __init__(self, num_envs: int = 1, *, physics_threads: int | None = None, **kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self._physics = PhysicsBatch(threads=default_threads(num_envs) if physics_threads is None
+                                     else physics_threads)
         kwargs.pop("vectorization_mode", None)
         first = NavEnv(**kwargs)
         kwargs.pop("world", None)
@@ -84,8 +100,16 @@ class NavVectorEnv(VectorEnv):
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
         infos_of = [None] * n
+        batch, alone = [], []
         for i in stepping:
-            envs[i].episode.physics()
+            ep = envs[i].episode
+            (batch if ep.one_call() else alone).append(ep)
+        if batch:   # one scenario and parameters: every episode's period is the same n_sub steps
+            self._physics.step([ep.world.model for ep in batch], [ep.data for ep in batch], batch[0].n_sub)
+            for ep in batch:
+                ep.stepped_one_call()
+        for ep in alone:
+            ep.physics()
         for i in range(n):
             if ended[i]:
                 o, infos_of[i] = envs[i].reset()
@@ -122,5 +146,6 @@ class NavVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        self._physics.close()
         for env in self.envs:
             env.close()
