@@ -465,7 +465,7 @@ class Episode:
         holds, no progress ends the episode as ``stuck``, and the time limit."""
         if self.goal_check.update(t, pose, True, meas, 0.0):
             self._status = "arrived"
-        elif self._progress.update(t, pose, self.goal_check.errors(pose)[0]):
+        elif self._progress.update(t, pose):
             self._status = "stuck"
             self._result.message = (f"no progress: moved less than {self._progress.radius:g} m in "
                                     f"{self._progress.allowance:g} s")

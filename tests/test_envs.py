@@ -177,13 +177,20 @@ def test_the_batch_equals_the_episodes_stepped_one_by_one(base, threads):
             statuses += [s for s in info["status"] if s]
             for i, e in enumerate(singles):
                 if ended[i]:
-                    lone[i], ri, ti, ui = e.reset()[0], 0.0, False, False
+                    (lone[i], li), ri, ti, ui = e.reset(), 0.0, False, False
                     ended[i] = False
                     resets += 1
                 else:
-                    lone[i], ri, ti, ui, _ = e.step(a[i])
+                    lone[i], ri, ti, ui, li = e.step(a[i])
                     ended[i] = ti or ui
                 assert (r[i], term[i], trunc[i]) == (ri, ti, ui)
+                assert (info["status"][i], info["sim_time_s"][i], info["remaining_m"][i]) == \
+                    (li["status"], li["sim_time_s"], li["remaining_m"])
+                assert ("result" in li) == bool(info.get("_result", np.zeros(3, bool))[i])
+                if "result" in li:      # run.json's keys, the clocks of this machine aside
+                    clocks = ("wall_time_s", "real_time_factor", "planning_time_s", "planning_time_total_s")
+                    assert {k: x for k, x in info["result"][i].items() if k not in clocks} == \
+                        {k: x for k, x in li["result"].items() if k not in clocks}
                 for k in keys:
                     assert np.array_equal(obs[k][i], lone[i][k]), k
     assert resets >= 3 and "collision" in statuses and "timeout" in statuses, statuses

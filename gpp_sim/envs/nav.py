@@ -222,9 +222,9 @@ class NavEnv(gym.Env):
         w = min(max(w, -self.w_max), self.w_max)
         return self.episode.begin_step((v, w))
 
-    def _end_step(self, done: bool, out: dict[str, np.ndarray] | None = None, row: int = 0):
-        """Reward, ends, observation (into ``out``'s row ``row`` if given) and info of the period
-        just stepped."""
+    def _end_step(self, done: bool, out: dict[str, np.ndarray] | None = None, row: int = 0, info: bool = True):
+        """Reward, ends, observation (into ``out``'s row ``row`` if given) and info (None unless
+        ``info``: the vector environment reads :meth:`_info_values`) of the period just stepped."""
         ep = self.episode
         before = self._remaining
         self._remaining = self._remaining_now()
@@ -237,10 +237,11 @@ class NavEnv(gym.Env):
             truncated = not terminated
             reward += wt["arrival_reward"] if status == "arrived" else -wt["collision_penalty"] \
                 if status == "collision" else 0.0
-        x, y = ep.now[1][:2]
-        if math.hypot(x - self._trail[-1][0], y - self._trail[-1][1]) > 0.02:
-            self._trail.append((x, y))
-        return self._observation(out, row), float(reward), terminated, truncated, self._info()
+        if self.render_mode is not None:      # the trail is drawn by render() only
+            x, y = ep.now[1][:2]
+            if math.hypot(x - self._trail[-1][0], y - self._trail[-1][1]) > 0.02:
+                self._trail.append((x, y))
+        return self._observation(out, row), float(reward), terminated, truncated, self._info() if info else None
 
     def expert_action(self) -> np.ndarray:
         """The navigator's (v, w) for this period, clipped to the action space; pass it to
@@ -326,9 +327,16 @@ class NavEnv(gym.Env):
         return obs
 
     def _info(self) -> dict[str, Any]:
-        ep = self.episode
-        info = {"status": ep.result().status if ep.done else None, "sim_time_s": float(ep.data.time),
-                "remaining_m": self._remaining}
-        if ep.done:
-            info["result"] = ep.result().to_json()
+        status, sim_time, remaining, result = self._info_values()
+        info = {"status": status, "sim_time_s": sim_time, "remaining_m": remaining}
+        if result is not None:
+            info["result"] = result
         return info
+
+    def _info_values(self) -> tuple[str | None, float, float, dict | None]:
+        """``info``'s status, sim_time_s, remaining_m and result (None while running)."""
+        ep = self.episode
+        if ep.done:
+            r = ep.result()
+            return r.status, float(ep.data.time), self._remaining, r.to_json()
+        return None, float(ep.data.time), self._remaining, None

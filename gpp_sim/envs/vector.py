@@ -99,7 +99,6 @@ class NavVectorEnv(VectorEnv):
         acts = a.tolist()                  # checked above: finite, one (v, w) per episode
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
-        infos_of = [None] * n
         batch, alone = [], []
         for i in stepping:
             ep = envs[i].episode
@@ -112,21 +111,20 @@ class NavVectorEnv(VectorEnv):
             ep.physics()
         for i in range(n):
             if ended[i]:
-                o, infos_of[i] = envs[i].reset()
+                o, _ = envs[i].reset()
                 for k, x in o.items():
                     self._obs[k][i] = x
         for i, env in enumerate(envs):
             if ended[i]:
                 ended[i] = False
-                continue
-            if not done[i]:
-                done[i] = env.episode.end_step()
-            _, rewards[i], terminated[i], truncated[i], infos_of[i] = env._end_step(done[i], self._obs, i)
-            ended[i] = terminated[i] or truncated[i]
-        for i, info in enumerate(infos_of):
-            status[i], sim_time[i], remaining[i] = info["status"], info["sim_time_s"], info["remaining_m"]
-            if "result" in info:
-                results[i] = info["result"]
+            else:
+                if not done[i]:
+                    done[i] = env.episode.end_step()
+                _, rewards[i], terminated[i], truncated[i], _ = env._end_step(done[i], self._obs, i, info=False)
+                ended[i] = terminated[i] or truncated[i]
+            status[i], sim_time[i], remaining[i], result = env._info_values()
+            if result is not None:
+                results[i] = result
         every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
         infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
                  "remaining_m": remaining, "_remaining_m": every}
