@@ -1,6 +1,8 @@
 """The Gymnasium environment gpp_sim/Nav-v0 and its batched form, on the project's small map."""
 
 import math
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -160,7 +162,9 @@ def test_the_batch_equals_the_episodes_stepped_one_by_one(base, threads):
     params = {"max_time": 2.0}
     v = NavVectorEnv(3, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
                      observations=keys, physics_threads=threads)
-    assert v._physics.threads == threads
+    assert v._physics.threads == threads and v._physics._fn is not None   # the compiled loop, not the fallback
+    batched, step = [], v._physics.step
+    v._physics.step = lambda models, datas, n: (batched.append(len(datas)), step(models, datas, n))
     singles = [make(base, params=params, observations=keys) for _ in range(3)]
     rng = np.random.default_rng(3)
     high = v.single_action_space.high
@@ -194,6 +198,7 @@ def test_the_batch_equals_the_episodes_stepped_one_by_one(base, threads):
                 for k in keys:
                     assert np.array_equal(obs[k][i], lone[i][k]), k
     assert resets >= 3 and "collision" in statuses and "timeout" in statuses, statuses
+    assert max(batched) == 3 and min(batched) < 3       # all three batched, and some periods alone
     v.close()
 
 
@@ -228,15 +233,27 @@ def test_physics_batch_steps_bit_for_bit_as_mj_step(base, monkeypatch):
     models = [w.model for w in worlds]
     address = physics_batch.mj_step_address()
     assert address is not None
+    kernel, main = physics_batch._step_all, threading.get_ident()
+
+    def spy(*args):     # which threads ran chunks (the calling one pauses after each, so workers get some)
+        kernel(*args)
+        ran.append((threading.get_ident(), len(args[1])))
+        if threading.get_ident() == main:
+            time.sleep(0.02)
+
     for threads in (1, 2, 7):
-        got = fresh()
+        got, ran = fresh(), []
         batch = PhysicsBatch(threads=threads)
-        batch.step(models, got, 10)
-        batch.step(models, got, 15)
+        with monkeypatch.context() as mp:
+            mp.setattr(physics_batch, "_step_all", spy)
+            batch.step(models, got, 10)
+            batch.step(models, got, 15)
         batch.close()
         for a, b in zip(got, want):
             for u, v in zip(state(a), state(b)):
                 assert np.array_equal(u, v), threads
+        assert sum(k for _, k in ran) == 2 * len(worlds)          # every pair once per step
+        assert (len({t for t, _ in ran}) > 1) == (threads > 1), ran   # workers took chunks
     monkeypatch.setattr(physics_batch, "mj_step_address", lambda: None)   # a mujoco without the library file
     got = fresh()
     PhysicsBatch(threads=2).step(models, got, 25)
@@ -250,6 +267,79 @@ def test_physics_batch_steps_bit_for_bit_as_mj_step(base, monkeypatch):
     with pytest.raises(ValueError, match="physics_threads must be an integer >= 1, got 0"):
         gym.make_vec("gpp_sim/Nav-v0", num_envs=2, scenario=SCENARIO, vectorization_mode="vector_entry_point",
                      physics_threads=0)
+    for bad in (True, 1.5, "2", -1):
+        with pytest.raises(ValueError, match="physics_threads must be an integer >= 1"):
+            PhysicsBatch(threads=bad)
+    assert PhysicsBatch(threads=np.int64(3)).threads == 3
+
+
+def test_physics_batch_steps_a_data_near_its_arena_limit_through_the_binding(monkeypatch):
+    """A data that has used more than a quarter of its arena goes through ``mujoco.mj_step``
+    (which turns MuJoCo's out-of-memory error into ``FatalError``), the others through the
+    compiled loop; both end as ``mj_step`` leaves them."""
+    import mujoco
+
+    from gpp_sim.envs.physics_batch import ARENA_SHARE, PhysicsBatch
+
+    boxes = "".join(f'<body pos="{0.3 * i} 0 0.05"><freejoint/><geom type="box" size=".1 .1 .05"/></body>'
+                    for i in range(3))
+    tight = mujoco.MjModel.from_xml_string(f'<mujoco><size memory="64K"/><worldbody><geom type="plane" '
+                                           f'size="5 5 .1"/>{boxes}</worldbody></mujoco>')
+    roomy = mujoco.MjModel.from_xml_string(f'<mujoco><worldbody><geom type="plane" size="5 5 .1"/>{boxes}'
+                                           '</worldbody></mujoco>')
+    models = [tight, roomy]
+    datas, want = [mujoco.MjData(m) for m in models], [mujoco.MjData(m) for m in models]
+    for m, d, w in zip(models, datas, want):
+        mujoco.mj_step(m, d, 3)
+        mujoco.mj_step(m, w, 3)
+    assert datas[0].maxuse_arena > ARENA_SHARE * tight.narena > 0
+    assert datas[1].maxuse_arena < ARENA_SHARE * roomy.narena
+    through = []
+    step = mujoco.mj_step
+
+    def spy(m, d, n=1):
+        through.append(m)
+        step(m, d, n)
+
+    monkeypatch.setattr(mujoco, "mj_step", spy)
+    PhysicsBatch(threads=2).step(models, datas, 7)
+    monkeypatch.undo()
+    assert through == [tight]
+    for m, d, w in zip(models, datas, want):
+        mujoco.mj_step(m, w, 7)
+        assert d.time == w.time and np.array_equal(d.qpos, w.qpos) and np.array_equal(d.qvel, w.qvel)
+
+
+def test_physics_batch_waits_for_its_workers_when_the_calling_thread_is_interrupted(base, monkeypatch):
+    """A KeyboardInterrupt in the calling thread's share leaves no worker stepping the datas
+    after ``step`` has raised."""
+    import mujoco
+
+    from gpp_sim.envs import physics_batch
+    from gpp_sim.envs.physics_batch import PhysicsBatch
+
+    worlds = [base.setup.world.replica() for _ in range(8)]
+    models = [w.model for w in worlds]
+    datas = [mujoco.MjData(m) for m in models]
+    kernel, main = physics_batch._step_all, threading.get_ident()
+    running = []
+
+    def spy(*args):
+        if threading.get_ident() == main:
+            time.sleep(0.05)            # the workers are inside their chunks now
+            raise KeyboardInterrupt
+        running.append(1)
+        time.sleep(0.2)
+        kernel(*args)
+        running.pop()
+
+    monkeypatch.setattr(physics_batch, "_step_all", spy)
+    batch = PhysicsBatch(threads=3)
+    with pytest.raises(KeyboardInterrupt):
+        batch.step(models, datas, 2)
+    assert running == []                # every worker's chunk had finished before step() raised
+    monkeypatch.undo()
+    batch.close()
 
 
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork (POSIX)")
@@ -257,7 +347,6 @@ def test_physics_batch_in_a_forked_child_starts_its_own_workers(base):
     """A child forked from a process whose batch has worker threads gets none of them: its
     first step starts its own instead of waiting forever on the parent's."""
     import os
-    import time
 
     import mujoco
 

@@ -2,17 +2,25 @@
 
 MuJoCo's Python binding releases the GIL inside ``mj_step`` but needs it back after every call,
 so threads that loop over ``mujoco.mj_step`` wait on each other (and on any Python the calling
-thread runs). Here each thread runs one compiled loop that calls the C ``mj_step`` of the
-binding's own ``libmujoco`` for its share of the episodes without the GIL; the GIL is taken
-only to start and to end that loop. Each episode's model and data are its own, so the result of
-every episode is bit for bit what ``mujoco.mj_step(model, data, nstep)`` gives, whatever the
-number of threads.
+thread runs). Here the episodes are cut into chunks that the threads take in turn; a chunk is
+one compiled loop that calls the C ``mj_step`` of the binding's own ``libmujoco`` (the copy
+already loaded, checked by its version) without the GIL, which is taken only between chunks.
+Each episode's model and data are its own, so every episode's data ends bit for bit as
+``mujoco.mj_step(model, data, nstep)`` leaves it, whatever the number of threads.
+
+What the binding adds around its own calls is the conversion of MuJoCo's fatal errors into a
+Python ``FatalError``; in a direct call such an error ends the process. The error MuJoCo's
+documentation names for a valid model in simulation is its memory (the arena) running out,
+so a data that has used more than :data:`ARENA_SHARE` of its arena is stepped through the
+binding instead.
 """
 
 from __future__ import annotations
 
 import ctypes
+import operator
 import os
+from concurrent.futures import wait
 from pathlib import Path
 
 import numpy as np
@@ -29,19 +37,27 @@ def usable_cpus() -> int:
 
 
 def mj_step_address() -> int | None:
-    """Address of ``mj_step`` in the ``libmujoco`` that the ``mujoco`` package loaded (its own
-    folder's copy: the same library, not a second instance), or None where it is not found."""
+    """Address of ``mj_step`` in the ``libmujoco`` that the ``mujoco`` package has loaded, or
+    None: the file in the package's folder must be loaded already (never a second copy) and
+    report the binding's version."""
     import mujoco
 
     folder = Path(mujoco.__file__).resolve().parent
+    mode = getattr(os, "RTLD_NOLOAD", 0) | getattr(os, "RTLD_NOW", 0)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(folder.glob(pattern)):
             try:
-                return ctypes.cast(ctypes.CDLL(str(path)).mj_step, ctypes.c_void_p).value
+                lib = ctypes.CDLL(str(path), mode=mode) if mode else ctypes.CDLL(str(path))
+                if lib.mj_version() == mujoco.mj_version():
+                    return ctypes.cast(lib.mj_step, ctypes.c_void_p).value
             except (OSError, AttributeError):
                 continue
     return None
 
+
+#: a data whose arena use has passed this share of its size is stepped through the binding
+#: (an exhausted arena is a fatal MuJoCo error: the binding raises it, a direct call would exit)
+ARENA_SHARE = 0.25
 
 #: a batch is cut into about this many chunks per thread (see :meth:`PhysicsBatch.step`)
 CHUNKS_PER_THREAD = 4
@@ -61,22 +77,32 @@ class PhysicsBatch:
     turn through the binding."""
 
     def __init__(self, *, threads: int = 1):
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        try:
+            k = -1 if isinstance(threads, bool) else operator.index(threads)
+        except TypeError:
+            k = -1
+        if k < 1:
             raise ValueError(f"physics_threads must be an integer >= 1, got {threads!r}")
-        self.threads = threads
+        self.threads = int(k)
         self._fn = mj_step_address()
         self._pool, self._pid = None, None
 
     def step(self, models, datas, nstep: int) -> None:
         """``mj_step`` ``nstep`` times for each pair (``models[i]``, ``datas[i]``); returns when all are done."""
-        n = len(datas)
-        if n == 0:
-            return
-        if self._fn is None:
-            import mujoco
+        import mujoco
 
+        if self._fn is None:
             for m, d in zip(models, datas):
                 mujoco.mj_step(m, d, nstep)
+            return
+        full = [k for k, (m, d) in enumerate(zip(models, datas)) if d.maxuse_arena > ARENA_SHARE * m.narena]
+        if full:        # (never seen: a robot's period uses kilobytes of a 13 MB arena)
+            for k in full:
+                mujoco.mj_step(models[k], datas[k], nstep)
+            models = [m for k, m in enumerate(models) if k not in full]
+            datas = [d for k, d in enumerate(datas) if k not in full]
+        n = len(datas)
+        if n == 0:
             return
         ma = np.fromiter((m._address for m in models), np.uint64, n)
         da = np.fromiter((d._address for d in datas), np.uint64, n)
@@ -99,7 +125,10 @@ class PhysicsBatch:
                 _step_all(self._fn, ma[lo:lo + size], da[lo:lo + size], nstep)
 
         jobs = [self._pool.submit(work) for _ in range(k - 1)]
-        work()
+        try:
+            work()
+        finally:        # (a KeyboardInterrupt here must not leave workers stepping these datas)
+            wait(jobs)
         for job in jobs:
             job.result()
 
