@@ -377,3 +377,31 @@ def test_physics_batch_in_a_forked_child_starts_its_own_workers(base):
         pytest.fail("the forked child's step hung")
     assert os.waitstatus_to_exitcode(status) == 0
     batch.close()
+
+
+def test_usable_cpus_follows_the_cgroup_quota(tmp_path):
+    """The default thread count's CPU figure: the affinity mask capped by the cgroup's CPU
+    quota, rounded up (v2 ``cpu.max``, v1 ``cpu.cfs_quota_us``); no quota, no cap."""
+    import os
+
+    from gpp_sim.envs.physics_batch import cgroup_cpu_quota, usable_cpus
+
+    mask = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    v2 = tmp_path / "v2"
+    (v2 / "job").mkdir(parents=True)
+    (v2 / "job" / "cpu.max").write_text("150000 100000\n")
+    (tmp_path / "proc_v2").write_text("0::/job\n")
+    assert cgroup_cpu_quota(str(v2), str(tmp_path / "proc_v2")) == 1.5
+    assert usable_cpus(cgroup_root=str(v2), proc_cgroup=str(tmp_path / "proc_v2")) == min(mask, 2)
+    (v2 / "job" / "cpu.max").write_text("max 100000\n")
+    assert cgroup_cpu_quota(str(v2), str(tmp_path / "proc_v2")) is None
+    v1 = tmp_path / "v1"
+    (v1 / "cpu,cpuacct" / "box").mkdir(parents=True)
+    (v1 / "cpu,cpuacct" / "box" / "cpu.cfs_quota_us").write_text("50000\n")
+    (v1 / "cpu,cpuacct" / "box" / "cpu.cfs_period_us").write_text("100000\n")
+    (tmp_path / "proc_v1").write_text("9:pids:/box\n4:cpu,cpuacct:/box\n")
+    assert cgroup_cpu_quota(str(v1), str(tmp_path / "proc_v1")) == 0.5
+    assert usable_cpus(cgroup_root=str(v1), proc_cgroup=str(tmp_path / "proc_v1")) == 1
+    (v1 / "cpu,cpuacct" / "box" / "cpu.cfs_quota_us").write_text("-1\n")
+    assert cgroup_cpu_quota(str(v1), str(tmp_path / "proc_v1")) is None
+    assert usable_cpus(cgroup_root=str(tmp_path / "none"), proc_cgroup=str(tmp_path / "missing")) == mask

@@ -18,6 +18,7 @@ binding instead.
 from __future__ import annotations
 
 import ctypes
+import math
 import operator
 import os
 from concurrent.futures import wait
@@ -28,12 +29,46 @@ import numpy as np
 from ..kernels import call_c2, njit
 
 
-def usable_cpus() -> int:
-    """CPUs this process may run on (its affinity mask where the OS has one)."""
+def usable_cpus(*, cgroup_root: str = "/sys/fs/cgroup", proc_cgroup: str = "/proc/self/cgroup") -> int:
+    """CPUs this process may use: its affinity mask (where the OS has one), capped by its
+    cgroup's CPU quota rounded up (a container given ``--cpus 2`` on a larger host)."""
     try:
-        return len(os.sched_getaffinity(0))
+        n = len(os.sched_getaffinity(0))
     except AttributeError:      # not on Linux
-        return os.cpu_count() or 1
+        n = os.cpu_count() or 1
+    quota = cgroup_cpu_quota(cgroup_root, proc_cgroup)
+    return max(1, min(n, math.ceil(quota))) if quota is not None else n
+
+
+def cgroup_cpu_quota(root: str, proc_cgroup: str) -> float | None:
+    """CPUs' worth of time the process's cgroup may use (quota / period; cgroup v2's
+    ``cpu.max``, v1's ``cpu.cfs_quota_us``), or None: no quota or no cgroup files."""
+    try:
+        lines = Path(proc_cgroup).read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, controllers, path = parts
+        rel = path.lstrip("/")
+        try:
+            if controllers == "":                          # cgroup v2
+                fields = (Path(root) / rel / "cpu.max").read_text().split()
+                if fields and fields[0] != "max":
+                    return float(fields[0]) / float(fields[1])
+            elif "cpu" in controllers.split(","):          # cgroup v1
+                for folder in ("cpu", "cpu,cpuacct", "cpuacct,cpu"):
+                    base = Path(root) / folder / rel
+                    if (base / "cpu.cfs_quota_us").is_file():
+                        quota = float((base / "cpu.cfs_quota_us").read_text())
+                        if quota > 0:
+                            return quota / float((base / "cpu.cfs_period_us").read_text())
+                        break
+        except (OSError, ValueError, IndexError, ZeroDivisionError):
+            continue
+    return None
 
 
 def mj_step_address() -> int | None:

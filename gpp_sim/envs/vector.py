@@ -10,11 +10,11 @@ collision pool), the physics, then each episode's sensing and observation, writt
 batch's arrays (nothing stacked per step). The episodes that ended are reset in between.
 
 The physics of the episodes whose period steps in one call (nothing within reach: nearly
-every period) runs in one compiled loop per thread without the GIL
-(:class:`~gpp_sim.envs.physics_batch.PhysicsBatch`), on ``physics_threads`` threads (default:
-one per four episodes, at most the CPUs this process may use); the rest step one at a time with their contacts
-checked after each step, as in ``gpp-sim run``. Every episode's trajectory is the same
-whatever the number of threads.
+every period) runs in compiled loops without the GIL
+(:class:`~gpp_sim.envs.physics_batch.PhysicsBatch`) on ``physics_threads`` threads (default:
+one per four episodes, at most the CPUs this process may use: affinity and cgroup quota); the
+rest step one at a time with their contacts checked after each step, as in ``gpp-sim run``.
+Every episode's trajectory is the same whatever the number of threads.
 """
 
 from __future__ import annotations
