@@ -365,6 +365,75 @@ def _prefetch_intrinsic():
 prefetch = _Intrinsic(_prefetch_intrinsic, lambda a, i: None)
 
 
+def _atomic_intrinsics():
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    def element(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.gep(ary.data, [args[1]])
+
+    def operands(context, builder, signature, args):
+        """The element's pointer and the value as int64 (the intrinsics that write)."""
+        val = context.cast(builder, args[2], signature.args[2], types.int64)
+        return element(context, builder, signature, args), val
+
+    def int64_element(a, i, *v):
+        return (isinstance(a, types.Array) and a.dtype == types.int64 and a.ndim == 1
+                and all(isinstance(t, types.Integer) for t in (i, *v)))
+
+    @intrinsic
+    def atomic_add(typingctx, a, i, v):
+        def codegen(context, builder, signature, args):
+            return builder.atomic_rmw("add", *operands(context, builder, signature, args), "acq_rel")
+
+        return (types.int64(a, i, v), codegen) if int64_element(a, i, v) else None
+
+    @intrinsic
+    def load_acquire(typingctx, a, i):
+        def codegen(context, builder, signature, args):
+            return builder.load_atomic(element(context, builder, signature, args), "acquire", 8)
+
+        return (types.int64(a, i), codegen) if int64_element(a, i) else None
+
+    @intrinsic
+    def store_release(typingctx, a, i, v):
+        def codegen(context, builder, signature, args):
+            ptr, val = operands(context, builder, signature, args)
+            builder.store_atomic(val, ptr, "release", 8)
+            return context.get_dummy_value()
+
+        return (types.void(a, i, v), codegen) if int64_element(a, i, v) else None
+
+    return atomic_add, load_acquire, store_release
+
+
+def _atomic_python(k: int):
+    """The Python form of atomic intrinsic ``k`` (under the GIL a plain access is atomic enough
+    for Python callers, which never race a kernel through it)."""
+    def add(a, i, v):
+        old = int(a[i])
+        a[i] = old + v
+        return old
+
+    def load(a, i):
+        return int(a[i])
+
+    def store(a, i, v):
+        a[i] = v
+
+    return (add, load, store)[k]
+
+
+#: ``atomic_add(a, i, v)``, ``load_acquire(a, i)``, ``store_release(a, i, v)`` on an int64
+#: array's element inside a kernel: LLVM's ``atomicrmw add`` (acq_rel, returns the old value),
+#: an acquire load and a release store, for kernels that share an array across threads
+#: without the GIL.
+atomic_add = _Intrinsic(lambda: _atomic_intrinsics()[0], _atomic_python(0))
+load_acquire = _Intrinsic(lambda: _atomic_intrinsics()[1], _atomic_python(1))
+store_release = _Intrinsic(lambda: _atomic_intrinsics()[2], _atomic_python(2))
+
+
 def _call_c2_intrinsic():
     from llvmlite import ir
     from numba.core import types

@@ -242,3 +242,36 @@ def test_compile_command_reports_a_current_build(aot_cache, monkeypatch, capsys)
     assert main(["compile"]) == 0
     line = capsys.readouterr().out.strip()
     assert "up to date" in line and str(kernels.current_build(aot_cache / "gpp_sim" / "aot")) in line
+
+
+def test_atomic_intrinsics_in_a_kernel_and_from_python():
+    """atomic_add returns the old value and adds, load_acquire reads, store_release writes, in a
+    compiled kernel (with several threads claiming slots: each claimed once) and in their
+    Python forms."""
+    import threading
+
+    from gpp_sim.kernels import atomic_add, load_acquire, njit, store_release
+
+    @njit(nogil=True)
+    def claim(state, hits, n):
+        while True:
+            k = atomic_add(state, n, 1)
+            if k >= n:
+                return
+            store_release(hits, k, load_acquire(hits, k) + 1)
+
+    n = 20000
+    state, hits = np.zeros(n + 1, np.int64), np.zeros(n, np.int64)
+    claim(state[:1].copy(), np.zeros(1, np.int64), 0)          # compiled before the threads start
+    threads = [threading.Thread(target=claim, args=(state, hits, n)) for _ in range(3)]
+    for t in threads:
+        t.start()
+    claim(state, hits, n)
+    for t in threads:
+        t.join()
+    assert (hits == 1).all() and state[n] == n + 4             # one failed claim per thread
+    a = np.array([5, 7], np.int64)
+    assert atomic_add(a, 1, 3) == 7 and a[1] == 10
+    assert load_acquire(a, 0) == 5
+    store_release(a, 0, -2)
+    assert a[0] == -2
