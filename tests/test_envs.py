@@ -1,7 +1,6 @@
 """The Gymnasium environment gpp_sim/Nav-v0 and its batched form, on the project's small map."""
 
 import math
-import threading
 import time
 
 import numpy as np
@@ -163,8 +162,8 @@ def test_the_batch_equals_the_episodes_stepped_one_by_one(base, threads):
     v = NavVectorEnv(3, scenario=SCENARIO, world=base.setup.world.replica(), params=params,
                      observations=keys, physics_threads=threads)
     assert v._physics.threads == threads and v._physics._fn is not None   # the compiled loop, not the fallback
-    batched, step = [], v._physics.step
-    v._physics.step = lambda models, datas, n: (batched.append(len(datas)), step(models, datas, n))
+    batched, start = [], v._physics.start
+    v._physics.start = lambda models, datas, n: (batched.append(len(datas)), start(models, datas, n))[1]
     singles = [make(base, params=params, observations=keys) for _ in range(3)]
     rng = np.random.default_rng(3)
     high = v.single_action_space.high
@@ -233,27 +232,30 @@ def test_physics_batch_steps_bit_for_bit_as_mj_step(base, monkeypatch):
     models = [w.model for w in worlds]
     address = physics_batch.mj_step_address()
     assert address is not None
-    kernel, main = physics_batch._step_all, threading.get_ident()
-
-    def spy(*args):     # which threads ran chunks (the calling one pauses after each, so workers get some)
-        kernel(*args)
-        ran.append((threading.get_ident(), len(args[1])))
-        if threading.get_ident() == main:
-            time.sleep(0.02)
-
+    n = len(worlds)
     for threads in (1, 2, 7):
-        got, ran = fresh(), []
+        got = fresh()
         batch = PhysicsBatch(threads=threads)
-        with monkeypatch.context() as mp:
-            mp.setattr(physics_batch, "_step_all", spy)
-            batch.step(models, got, 10)
-            batch.step(models, got, 15)
+        pending = batch.start(models, got, 10)
+        deadline = time.monotonic() + 10.0
+        while not pending._state[:n].all() and time.monotonic() < deadline:
+            time.sleep(0.01)            # the workers step every pair meanwhile (one thread: start did)
+        assert pending._state[:n].all() and len(pending._jobs) == min(threads - 1, n - 1)
+        pending.finish()
+        assert all(job.done() for job in pending._jobs)
+        pending = batch.start(models, got, 15)
+        pending.wait(2)                 # pair 2 stepped (0 and 1 claimed before it, maybe still stepping)
+        assert pending._state[2] == 1
+        pending.finish()
         batch.close()
         for a, b in zip(got, want):
             for u, v in zip(state(a), state(b)):
                 assert np.array_equal(u, v), threads
-        assert sum(k for _, k in ran) == 2 * len(worlds)          # every pair once per step
-        assert (len({t for t, _ in ran}) > 1) == (threads > 1), ran   # workers took chunks
+        got = fresh()
+        batch.step(models, got, 25)     # start + finish
+        batch.close()
+        for a, b in zip(got, want):
+            assert all(np.array_equal(u, v) for u, v in zip(state(a), state(b))), threads
     monkeypatch.setattr(physics_batch, "mj_step_address", lambda: None)   # a mujoco without the library file
     got = fresh()
     PhysicsBatch(threads=2).step(models, got, 25)
@@ -310,35 +312,27 @@ def test_physics_batch_steps_a_data_near_its_arena_limit_through_the_binding(mon
         assert d.time == w.time and np.array_equal(d.qpos, w.qpos) and np.array_equal(d.qvel, w.qvel)
 
 
-def test_physics_batch_waits_for_its_workers_when_the_calling_thread_is_interrupted(base, monkeypatch):
-    """A KeyboardInterrupt in the calling thread's share leaves no worker stepping the datas
-    after ``step`` has raised."""
+def test_physics_batch_finish_after_an_interrupt_leaves_every_pair_stepped(base):
+    """The vector env calls ``finish`` in a ``finally``: after an interrupt between ``start``
+    and the waits, every pair is stepped once and no worker is still running."""
     import mujoco
 
-    from gpp_sim.envs import physics_batch
     from gpp_sim.envs.physics_batch import PhysicsBatch
 
     worlds = [base.setup.world.replica() for _ in range(8)]
     models = [w.model for w in worlds]
-    datas = [mujoco.MjData(m) for m in models]
-    kernel, main = physics_batch._step_all, threading.get_ident()
-    running = []
-
-    def spy(*args):
-        if threading.get_ident() == main:
-            time.sleep(0.05)            # the workers are inside their chunks now
-            raise KeyboardInterrupt
-        running.append(1)
-        time.sleep(0.2)
-        kernel(*args)
-        running.pop()
-
-    monkeypatch.setattr(physics_batch, "_step_all", spy)
+    datas, want = [mujoco.MjData(m) for m in models], [mujoco.MjData(m) for m in models]
     batch = PhysicsBatch(threads=3)
     with pytest.raises(KeyboardInterrupt):
-        batch.step(models, datas, 2)
-    assert running == []                # every worker's chunk had finished before step() raised
-    monkeypatch.undo()
+        pending = batch.start(models, datas, 40)
+        try:
+            raise KeyboardInterrupt
+        finally:
+            pending.finish()
+    assert pending._state[:8].all() and all(job.done() for job in pending._jobs)
+    for m, d, w in zip(models, datas, want):
+        mujoco.mj_step(m, w, 40)
+        assert d.time == w.time and np.array_equal(d.qpos, w.qpos)
     batch.close()
 
 

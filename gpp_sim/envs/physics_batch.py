@@ -2,11 +2,14 @@
 
 MuJoCo's Python binding releases the GIL inside ``mj_step`` but needs it back after every call,
 so threads that loop over ``mujoco.mj_step`` wait on each other (and on any Python the calling
-thread runs). Here the episodes are cut into chunks that the threads take in turn; a chunk is
-one compiled loop that calls the C ``mj_step`` of the binding's own ``libmujoco`` (the copy
-already loaded, checked by its version) without the GIL, which is taken only between chunks.
-Each episode's model and data are its own, so every episode's data ends bit for bit as
-``mujoco.mj_step(model, data, nstep)`` leaves it, whatever the number of threads.
+thread runs). Here each worker runs one compiled loop without the GIL that claims pairs in
+order (an atomic counter), steps each with the C ``mj_step`` of the binding's own
+``libmujoco`` (the copy already loaded, checked by its version) and marks it done (a release
+store). The calling thread goes on with Python meanwhile (the vector environment senses each
+episode as soon as its physics is done) and, when it must wait for a pair, claims and steps
+unclaimed ones itself. Each episode's model and data are its own, so every episode's data
+ends bit for bit as ``mujoco.mj_step(model, data, nstep)`` leaves it, whatever the number of
+threads.
 
 What the binding adds around its own calls is the conversion of MuJoCo's fatal errors into a
 Python ``FatalError``; in a direct call such an error ends the process. The error MuJoCo's
@@ -26,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kernels import call_c2, njit
+from ..kernels import atomic_add, call_c2, load_acquire, njit, store_release
 
 
 def usable_cpus(*, cgroup_root: str = "/sys/fs/cgroup", proc_cgroup: str = "/proc/self/cgroup") -> int:
@@ -94,16 +97,59 @@ def mj_step_address() -> int | None:
 #: (an exhausted arena is a fatal MuJoCo error: the binding raises it, a direct call would exit)
 ARENA_SHARE = 0.25
 
-#: a batch is cut into about this many chunks per thread (see :meth:`PhysicsBatch.step`)
-CHUNKS_PER_THREAD = 4
+@njit(nogil=True, cache=True)
+def _serve(fn, models, datas, nstep, state):
+    """Claim pairs in turn (``state[n]``: the next unclaimed one), step each and mark it done
+    (``state[k] = 1``) until none is left."""
+    n = models.shape[0]
+    while True:
+        k = atomic_add(state, n, 1)
+        if k >= n:
+            return
+        for _ in range(nstep):
+            call_c2(fn, models[k], datas[k])
+        store_release(state, k, 1)
 
 
 @njit(nogil=True, cache=True)
-def _step_all(fn, models, datas, nstep):
-    """``nstep`` calls of the C function ``fn(model, data)`` for each (model, data) address pair."""
-    for i in range(models.shape[0]):
-        for _ in range(nstep):
-            call_c2(fn, models[i], datas[i])
+def _until_done(fn, models, datas, nstep, state, j):
+    """Return once pair ``j`` is done, stepping unclaimed pairs meanwhile (those after ``j``
+    are claimed only once ``j`` itself is claimed: claims go in order)."""
+    n = models.shape[0]
+    while load_acquire(state, j) == 0:
+        if load_acquire(state, n) < n:
+            k = atomic_add(state, n, 1)
+            if k < n:
+                for _ in range(nstep):
+                    call_c2(fn, models[k], datas[k])
+                store_release(state, k, 1)
+
+
+class Pending:
+    """A batch's physics under way: :meth:`wait` returns once one pair is stepped (the calling
+    thread steps unclaimed pairs meanwhile), :meth:`finish` once every pair is and the workers
+    are back. Pairs are claimed in order, so waiting for them in order never idles a thread
+    while a pair is left."""
+
+    def __init__(self, fn, ma, da, nstep, state, slot, jobs):
+        self._args, self._state, self._slot, self._jobs = (fn, ma, da, nstep), state, slot, jobs
+
+    def wait(self, i: int) -> None:
+        """Return once pair ``i`` (its place in the lists given to :meth:`PhysicsBatch.start`) is stepped."""
+        k = self._slot[i]
+        if k >= 0:
+            _until_done(*self._args, self._state, k)
+
+    def finish(self) -> None:
+        """Return once every pair is stepped and every worker has returned (their errors raised)."""
+        try:
+            n = len(self._args[1])
+            for k in range(n):
+                _until_done(*self._args, self._state, k)
+        finally:
+            wait(self._jobs)
+        for job in self._jobs:
+            job.result()
 
 
 class PhysicsBatch:
@@ -124,48 +170,45 @@ class PhysicsBatch:
 
     def step(self, models, datas, nstep: int) -> None:
         """``mj_step`` ``nstep`` times for each pair (``models[i]``, ``datas[i]``); returns when all are done."""
+        self.start(models, datas, nstep).finish()
+
+    def start(self, models, datas, nstep: int) -> Pending:
+        """Begin ``mj_step`` ``nstep`` times for each pair on the worker threads and return at once;
+        the calling thread steps pairs too, in :meth:`Pending.wait` and :meth:`Pending.finish`
+        (call ``finish`` in any case, ``wait`` for a pair before reading its data). With one
+        thread, or without the C ``mj_step``, every pair is stepped here, before it returns."""
         import mujoco
 
+        n = len(datas)
+        slot = [-1] * n
         if self._fn is None:
             for m, d in zip(models, datas):
                 mujoco.mj_step(m, d, nstep)
-            return
-        full = [k for k, (m, d) in enumerate(zip(models, datas)) if d.maxuse_arena > ARENA_SHARE * m.narena]
-        if full:        # (never seen: a robot's period uses kilobytes of a 13 MB arena)
-            for k in full:
-                mujoco.mj_step(models[k], datas[k], nstep)
-            models = [m for k, m in enumerate(models) if k not in full]
-            datas = [d for k, d in enumerate(datas) if k not in full]
-        n = len(datas)
-        if n == 0:
-            return
-        ma = np.fromiter((m._address for m in models), np.uint64, n)
-        da = np.fromiter((d._address for d in datas), np.uint64, n)
-        k = min(self.threads, n)
-        if k == 1:
-            _step_all(self._fn, ma, da, nstep)
-            return
+            return Pending(None, (), (), nstep, None, slot, [])
+        direct = []
+        for i, (m, d) in enumerate(zip(models, datas)):
+            if d.maxuse_arena > ARENA_SHARE * m.narena:   # through the binding (see step)
+                mujoco.mj_step(m, d, nstep)
+            else:
+                slot[i] = len(direct)
+                direct.append(i)
+        ma = np.fromiter((models[i]._address for i in direct), np.uint64, len(direct))
+        da = np.fromiter((datas[i]._address for i in direct), np.uint64, len(direct))
+        state = np.zeros(len(direct) + 1, np.int64)
+        workers = min(self.threads - 1, len(direct) - 1)    # the calling thread steps pairs too
+        if workers < 1:     # all here, in one call (stepping each pair when first waited for is slower)
+            _serve(self._fn, ma, da, nstep, state)
+            return Pending(self._fn, ma, da, nstep, state, slot, [])
+        self._ensure_pool()
+        jobs = [self._pool.submit(_serve, self._fn, ma, da, nstep, state) for _ in range(workers)]
+        return Pending(self._fn, ma, da, nstep, state, slot, jobs)
+
+    def _ensure_pool(self) -> None:
         if self._pool is None or self._pid != os.getpid():   # (a forked child has no workers)
             from concurrent.futures import ThreadPoolExecutor
 
             self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="gpp_sim-physics")
             self._pid = os.getpid()
-        # small chunks taken in turn by whichever thread is free: the calling thread's caches are
-        # cold after the episodes' Python, a worker's are not, so equal shares would wait on it
-        size = max(1, n // (CHUNKS_PER_THREAD * k))
-        chunks = iter(range(0, n, size))     # next() on it is atomic under the GIL
-
-        def work():
-            for lo in chunks:
-                _step_all(self._fn, ma[lo:lo + size], da[lo:lo + size], nstep)
-
-        jobs = [self._pool.submit(work) for _ in range(k - 1)]
-        try:
-            work()
-        finally:        # (a KeyboardInterrupt here must not leave workers stepping these datas)
-            wait(jobs)
-        for job in jobs:
-            job.result()
 
     def close(self) -> None:
         """Stop the worker threads (a later :meth:`step` starts them again)."""

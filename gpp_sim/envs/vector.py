@@ -12,9 +12,10 @@ batch's arrays (nothing stacked per step). The episodes that ended are reset in 
 The physics of the episodes whose period steps in one call (nothing within reach: nearly
 every period) runs in compiled loops without the GIL
 (:class:`~gpp_sim.envs.physics_batch.PhysicsBatch`) on ``physics_threads`` threads (default:
-one per four episodes, at most the CPUs this process may use: affinity and cgroup quota); the
-rest step one at a time with their contacts checked after each step, as in ``gpp-sim run``.
-Every episode's trajectory is the same whatever the number of threads.
+one per four episodes, at most the CPUs this process may use: affinity and cgroup quota),
+while this thread steps the rest one at a time with their contacts checked after each step,
+as in ``gpp-sim run``, and senses each episode as soon as its physics is done. Every
+episode's trajectory is the same whatever the number of threads.
 """
 
 from __future__ import annotations
@@ -99,32 +100,41 @@ class NavVectorEnv(VectorEnv):
         acts = a.tolist()                  # checked above: finite, one (v, w) per episode
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
-        batch, alone = [], []
+        slot, batch, alone = {}, [], []
         for i in stepping:
             ep = envs[i].episode
-            (batch if ep.one_call() else alone).append(ep)
-        if batch:   # one scenario and parameters: every episode's period is the same n_sub steps
-            self._physics.step([ep.world.model for ep in batch], [ep.data for ep in batch], batch[0].n_sub)
-            for ep in batch:
-                ep.stepped_one_call()
-        for ep in alone:
-            ep.physics()
-        for i in range(n):
-            if ended[i]:
-                o, _ = envs[i].reset()
-                for k, x in o.items():
-                    self._obs[k][i] = x
-        for i, env in enumerate(envs):
-            if ended[i]:
-                ended[i] = False
+            if ep.one_call():
+                slot[i] = len(batch)
+                batch.append(ep)
             else:
-                if not done[i]:
-                    done[i] = env.episode.end_step()
-                _, rewards[i], terminated[i], truncated[i], _ = env._end_step(done[i], self._obs, i, info=False)
-                ended[i] = terminated[i] or truncated[i]
-            status[i], sim_time[i], remaining[i], result = env._info_values()
-            if result is not None:
-                results[i] = result
+                alone.append(ep)
+        # one scenario and parameters: every episode's period is the same n_sub steps
+        pending = self._physics.start([ep.world.model for ep in batch], [ep.data for ep in batch],
+                                      batch[0].n_sub if batch else 0)
+        try:    # while the workers step the batch: the episodes stepped alone, the resets, then the
+            for ep in alone:        # sensing of each episode as soon as its physics is done
+                ep.physics()
+            for i in range(n):
+                if ended[i]:
+                    o, _ = envs[i].reset()
+                    for k, x in o.items():
+                        self._obs[k][i] = x
+            for i, env in enumerate(envs):
+                if ended[i]:
+                    ended[i] = False
+                else:
+                    if i in slot:
+                        pending.wait(slot[i])
+                        env.episode.stepped_one_call()
+                    if not done[i]:
+                        done[i] = env.episode.end_step()
+                    _, rewards[i], terminated[i], truncated[i], _ = env._end_step(done[i], self._obs, i, info=False)
+                    ended[i] = terminated[i] or truncated[i]
+                status[i], sim_time[i], remaining[i], result = env._info_values()
+                if result is not None:
+                    results[i] = result
+        finally:
+            pending.finish()
         every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
         infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
                  "remaining_m": remaining, "_remaining_m": every}
