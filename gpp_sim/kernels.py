@@ -379,7 +379,7 @@ def _atomic_intrinsics():
         return element(context, builder, signature, args), val
 
     def int64_element(a, i, *v):
-        return (isinstance(a, types.Array) and a.dtype == types.int64 and a.ndim == 1
+        return (isinstance(a, types.Array) and a.dtype == types.int64 and a.ndim == 1 and a.layout == "C"
                 and all(isinstance(t, types.Integer) for t in (i, *v)))
 
     @intrinsic
@@ -425,10 +425,12 @@ def _atomic_python(k: int):
     return (add, load, store)[k]
 
 
-#: ``atomic_add(a, i, v)``, ``load_acquire(a, i)``, ``store_release(a, i, v)`` on an int64
-#: array's element inside a kernel: LLVM's ``atomicrmw add`` (acq_rel, returns the old value),
-#: an acquire load and a release store, for kernels that share an array across threads
-#: without the GIL.
+#: ``atomic_add(a, i, v)``, ``load_acquire(a, i)``, ``store_release(a, i, v)`` on element ``i``
+#: of a C-contiguous 1-d int64 array inside a kernel: LLVM's ``atomicrmw add`` (acq_rel,
+#: returns the old value), an acquire load and a release store, for kernels that share an
+#: array across threads without the GIL. ``i`` must lie in ``[0, len(a))``: no bounds check,
+#: no negative indexing. (A kernel's numba cache does not see a change here: clear the
+#: callers' ``__pycache__`` after editing an intrinsic.)
 atomic_add = _Intrinsic(lambda: _atomic_intrinsics()[0], _atomic_python(0))
 load_acquire = _Intrinsic(lambda: _atomic_intrinsics()[1], _atomic_python(1))
 store_release = _Intrinsic(lambda: _atomic_intrinsics()[2], _atomic_python(2))

@@ -4,7 +4,7 @@
                                     [--perception on|off] [--threads 1,auto] [--block 10]
 
 For each N and each ``physics_threads`` setting (``auto``: the environment's default, one
-thread per four episodes, at most the CPUs this process may use) the vector environment
+thread per two episodes, at most the CPUs this process may use) the vector environment
 (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) steps random actions; its
 wall time per step divided by N is the cost of one episode-step (one control period of one
 robot, observations and checkers included). The baseline is bare ``mj_step`` of the same robot

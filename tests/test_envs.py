@@ -246,6 +246,7 @@ def test_physics_batch_steps_bit_for_bit_as_mj_step(base, monkeypatch):
         pending = batch.start(models, got, 15)
         pending.wait(2)                 # pair 2 stepped (0 and 1 claimed before it, maybe still stepping)
         assert pending._state[2] == 1
+        assert all(np.array_equal(u, v) for u, v in zip(state(got[2]), state(want[2]))), threads
         pending.finish()
         batch.close()
         for a, b in zip(got, want):
@@ -310,6 +311,19 @@ def test_physics_batch_steps_a_data_near_its_arena_limit_through_the_binding(mon
     for m, d, w in zip(models, datas, want):
         mujoco.mj_step(m, w, 7)
         assert d.time == w.time and np.array_equal(d.qpos, w.qpos) and np.array_equal(d.qvel, w.qvel)
+    # the same through start / wait, with the binding's pair among compiled ones
+    models = [roomy, tight, roomy]
+    datas = [mujoco.MjData(roomy), datas[0], mujoco.MjData(roomy)]
+    want = [mujoco.MjData(roomy), mujoco.MjData(tight), mujoco.MjData(roomy)]
+    mujoco.mj_copyData(want[1], tight, datas[1])
+    batch = PhysicsBatch(threads=3)
+    pending = batch.start(models, datas, 4)
+    for i in (0, 1, 2):
+        pending.wait(i)
+        mujoco.mj_step(models[i], want[i], 4)
+        assert datas[i].time == want[i].time and np.array_equal(datas[i].qpos, want[i].qpos), i
+    pending.finish()
+    batch.close()
 
 
 def test_physics_batch_finish_after_an_interrupt_leaves_every_pair_stepped(base):
@@ -334,6 +348,29 @@ def test_physics_batch_finish_after_an_interrupt_leaves_every_pair_stepped(base)
         mujoco.mj_step(m, w, 40)
         assert d.time == w.time and np.array_equal(d.qpos, w.qpos)
     batch.close()
+
+
+def test_an_error_while_the_vector_env_senses_leaves_the_batch_stepped_and_counted(base):
+    """An exception in one episode's sensing propagates from ``step`` after every batched
+    episode's physics is done (the workers back) and its step count and contacts are taken."""
+    from gpp_sim.envs.vector import NavVectorEnv
+
+    v = NavVectorEnv(4, scenario=SCENARIO, world=base.setup.world.replica(), physics_threads=2)
+    v.reset(seed=5)
+    v.step(np.zeros((4, 2)))
+    before = [(e.episode.steps, e.episode.data.time) for e in v.envs]
+
+    def broken():
+        raise RuntimeError("sensing failed")
+
+    v.envs[1].episode.end_step = broken
+    with pytest.raises(RuntimeError, match="sensing failed"):
+        v.step(np.zeros((4, 2)))
+    n_sub = v.envs[0].episode.n_sub
+    for e, (steps, t) in zip(v.envs, before):
+        assert e.episode.steps == steps + n_sub
+        assert e.episode.data.time == pytest.approx(t + n_sub * e.episode.world.model.opt.timestep)
+    v.close()
 
 
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork (POSIX)")

@@ -270,6 +270,10 @@ def test_atomic_intrinsics_in_a_kernel_and_from_python():
     for t in threads:
         t.join()
     assert (hits == 1).all() and state[n] == n + 4             # one failed claim per thread
+    from numba.core.errors import TypingError
+
+    with pytest.raises(TypingError):                           # strided: refused, not misread
+        claim(state[::2], hits, 3)
     a = np.array([5, 7], np.int64)
     assert atomic_add(a, 1, 3) == 7 and a[1] == 10
     assert load_acquire(a, 0) == 5

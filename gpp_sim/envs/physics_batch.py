@@ -125,14 +125,22 @@ def _until_done(fn, models, datas, nstep, state, j):
                 store_release(state, k, 1)
 
 
+@njit(nogil=True, cache=True)
+def _until_all_done(fn, models, datas, nstep, state):
+    """:func:`_until_done` for every pair, in one call (nothing interrupts it half way)."""
+    for j in range(models.shape[0]):
+        _until_done(fn, models, datas, nstep, state, j)
+
+
 class Pending:
     """A batch's physics under way: :meth:`wait` returns once one pair is stepped (the calling
     thread steps unclaimed pairs meanwhile), :meth:`finish` once every pair is and the workers
     are back. Pairs are claimed in order, so waiting for them in order never idles a thread
     while a pair is left."""
 
-    def __init__(self, fn, ma, da, nstep, state, slot, jobs):
+    def __init__(self, fn, ma, da, nstep, state, slot, jobs, keep=()):
         self._args, self._state, self._slot, self._jobs = (fn, ma, da, nstep), state, slot, jobs
+        self._keep = keep       # the models and datas the addresses point into, alive till finish
 
     def wait(self, i: int) -> None:
         """Return once pair ``i`` (its place in the lists given to :meth:`PhysicsBatch.start`) is stepped."""
@@ -143,19 +151,20 @@ class Pending:
     def finish(self) -> None:
         """Return once every pair is stepped and every worker has returned (their errors raised)."""
         try:
-            n = len(self._args[1])
-            for k in range(n):
-                _until_done(*self._args, self._state, k)
+            if len(self._args[1]):
+                _until_all_done(*self._args, self._state)
         finally:
             wait(self._jobs)
         for job in self._jobs:
             job.result()
+        self._keep = ()
 
 
 class PhysicsBatch:
     """Steps lists of (model, data) pairs ``nstep`` physics steps each, on up to ``threads``
     threads (the calling one included). Without the C ``mj_step`` (not found) it steps them in
-    turn through the binding."""
+    turn through the binding. A thread waiting for a pair that another is stepping spins, so
+    more threads than free CPUs only cost time."""
 
     def __init__(self, *, threads: int = 1):
         try:
@@ -201,7 +210,7 @@ class PhysicsBatch:
             return Pending(self._fn, ma, da, nstep, state, slot, [])
         self._ensure_pool()
         jobs = [self._pool.submit(_serve, self._fn, ma, da, nstep, state) for _ in range(workers)]
-        return Pending(self._fn, ma, da, nstep, state, slot, jobs)
+        return Pending(self._fn, ma, da, nstep, state, slot, jobs, keep=(list(models), list(datas)))
 
     def _ensure_pool(self) -> None:
         if self._pool is None or self._pid != os.getpid():   # (a forked child has no workers)

@@ -12,7 +12,7 @@ batch's arrays (nothing stacked per step). The episodes that ended are reset in 
 The physics of the episodes whose period steps in one call (nothing within reach: nearly
 every period) runs in compiled loops without the GIL
 (:class:`~gpp_sim.envs.physics_batch.PhysicsBatch`) on ``physics_threads`` threads (default:
-one per four episodes, at most the CPUs this process may use: affinity and cgroup quota),
+one per two episodes, at most the CPUs this process may use: affinity and cgroup quota),
 while this thread steps the rest one at a time with their contacts checked after each step,
 as in ``gpp-sim run``, and senses each episode as soon as its physics is done. Every
 episode's trajectory is the same whatever the number of threads.
@@ -32,8 +32,9 @@ from .physics_batch import PhysicsBatch, usable_cpus
 
 
 #: episodes per physics thread below which another thread costs more than it saves (measured on
-#: a 2-core VM: 2 episodes on 2 threads 1.4 x slower than on one, 16 on 2 threads 1.3 x faster)
-EPISODES_PER_THREAD = 4
+#: a 2-core VM against one thread: 2 episodes on 2 threads no faster, for 1.4 x the CPU time;
+#: 4 episodes 1.2 x faster, 16 episodes 1.5 x)
+EPISODES_PER_THREAD = 2
 
 
 def default_threads(num_envs: int) -> int:
@@ -100,7 +101,7 @@ class NavVectorEnv(VectorEnv):
         acts = a.tolist()                  # checked above: finite, one (v, w) per episode
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
-        slot, batch, alone = {}, [], []
+        slot, batch, alone = {}, [], []     # slot: episode index -> its place in the batch
         for i in stepping:
             ep = envs[i].episode
             if ep.one_call():
@@ -108,6 +109,7 @@ class NavVectorEnv(VectorEnv):
                 batch.append(ep)
             else:
                 alone.append(ep)
+        left = {i: batch[k] for i, k in slot.items()}   # batched episodes whose step count and contacts are due
         # one scenario and parameters: every episode's period is the same n_sub steps
         pending = self._physics.start([ep.world.model for ep in batch], [ep.data for ep in batch],
                                       batch[0].n_sub if batch else 0)
@@ -125,7 +127,7 @@ class NavVectorEnv(VectorEnv):
                 else:
                     if i in slot:
                         pending.wait(slot[i])
-                        env.episode.stepped_one_call()
+                        left.pop(i).stepped_one_call()
                     if not done[i]:
                         done[i] = env.episode.end_step()
                     _, rewards[i], terminated[i], truncated[i], _ = env._end_step(done[i], self._obs, i, info=False)
@@ -135,6 +137,8 @@ class NavVectorEnv(VectorEnv):
                     results[i] = result
         finally:
             pending.finish()
+            for ep in left.values():    # an exception above: their physics ran, so does its bookkeeping
+                ep.stepped_one_call()
         every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
         infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
                  "remaining_m": remaining, "_remaining_m": every}
