@@ -365,7 +365,9 @@ def _prefetch_intrinsic():
 prefetch = _Intrinsic(_prefetch_intrinsic, lambda a, i: None)
 
 
+@functools.lru_cache(maxsize=1)
 def _atomic_intrinsics():
+    """The three atomic intrinsics, made once (numba imported)."""
     from numba.core import types
     from numba.extending import intrinsic
 
@@ -408,21 +410,20 @@ def _atomic_intrinsics():
     return atomic_add, load_acquire, store_release
 
 
-def _atomic_python(k: int):
-    """The Python form of atomic intrinsic ``k`` (under the GIL a plain access is atomic enough
-    for Python callers, which never race a kernel through it)."""
-    def add(a, i, v):
-        old = int(a[i])
-        a[i] = old + v
-        return old
+# their Python forms (under the GIL a plain access is atomic enough for Python callers, which
+# never race a kernel through them)
+def _atomic_add_python(a, i, v):
+    old = int(a[i])
+    a[i] = old + v
+    return old
 
-    def load(a, i):
-        return int(a[i])
 
-    def store(a, i, v):
-        a[i] = v
+def _load_python(a, i):
+    return int(a[i])
 
-    return (add, load, store)[k]
+
+def _store_python(a, i, v):
+    a[i] = v
 
 
 #: ``atomic_add(a, i, v)``, ``load_acquire(a, i)``, ``store_release(a, i, v)`` on element ``i``
@@ -431,9 +432,9 @@ def _atomic_python(k: int):
 #: array across threads without the GIL. ``i`` must lie in ``[0, len(a))``: no bounds check,
 #: no negative indexing. (A kernel's numba cache does not see a change here: clear the
 #: callers' ``__pycache__`` after editing an intrinsic.)
-atomic_add = _Intrinsic(lambda: _atomic_intrinsics()[0], _atomic_python(0))
-load_acquire = _Intrinsic(lambda: _atomic_intrinsics()[1], _atomic_python(1))
-store_release = _Intrinsic(lambda: _atomic_intrinsics()[2], _atomic_python(2))
+atomic_add = _Intrinsic(lambda: _atomic_intrinsics()[0], _atomic_add_python)
+load_acquire = _Intrinsic(lambda: _atomic_intrinsics()[1], _load_python)
+store_release = _Intrinsic(lambda: _atomic_intrinsics()[2], _store_python)
 
 
 def _call_c2_intrinsic():

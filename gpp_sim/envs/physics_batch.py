@@ -97,18 +97,25 @@ def mj_step_address() -> int | None:
 #: (an exhausted arena is a fatal MuJoCo error: the binding raises it, a direct call would exit)
 ARENA_SHARE = 0.25
 
+
+@njit(nogil=True, cache=True)
+def _step_claimed(fn, models, datas, nstep, state, k):
+    """Step claimed pair ``k`` ``nstep`` times and mark it done (``state[k] = 1``, a release store:
+    its data is complete for whoever sees the mark)."""
+    for _ in range(nstep):
+        call_c2(fn, models[k], datas[k])
+    store_release(state, k, 1)
+
+
 @njit(nogil=True, cache=True)
 def _serve(fn, models, datas, nstep, state):
-    """Claim pairs in turn (``state[n]``: the next unclaimed one), step each and mark it done
-    (``state[k] = 1``) until none is left."""
+    """Claim pairs in turn (``state[n]``: the next unclaimed one) and step each until none is left."""
     n = models.shape[0]
     while True:
         k = atomic_add(state, n, 1)
         if k >= n:
             return
-        for _ in range(nstep):
-            call_c2(fn, models[k], datas[k])
-        store_release(state, k, 1)
+        _step_claimed(fn, models, datas, nstep, state, k)
 
 
 @njit(nogil=True, cache=True)
@@ -120,9 +127,7 @@ def _until_done(fn, models, datas, nstep, state, j):
         if load_acquire(state, n) < n:
             k = atomic_add(state, n, 1)
             if k < n:
-                for _ in range(nstep):
-                    call_c2(fn, models[k], datas[k])
-                store_release(state, k, 1)
+                _step_claimed(fn, models, datas, nstep, state, k)
 
 
 @njit(nogil=True, cache=True)
@@ -196,7 +201,7 @@ class PhysicsBatch:
             return Pending(None, (), (), nstep, None, slot, [])
         direct = []
         for i, (m, d) in enumerate(zip(models, datas)):
-            if d.maxuse_arena > ARENA_SHARE * m.narena:   # through the binding (see step)
+            if d.maxuse_arena > ARENA_SHARE * m.narena:   # through the binding (module docstring)
                 mujoco.mj_step(m, d, nstep)
             else:
                 slot[i] = len(direct)

@@ -101,15 +101,15 @@ class NavVectorEnv(VectorEnv):
         acts = a.tolist()                  # checked above: finite, one (v, w) per episode
         done = [True if ended[i] else env._drive(*acts[i]) for i, env in enumerate(envs)]
         stepping = [i for i in range(n) if not done[i]]
-        slot, batch, alone = {}, [], []     # slot: episode index -> its place in the batch
+        batch, alone = [], []
+        left = {}       # episode index -> (its place in the batch, the episode): step count and contacts due
         for i in stepping:
             ep = envs[i].episode
             if ep.one_call():
-                slot[i] = len(batch)
+                left[i] = (len(batch), ep)
                 batch.append(ep)
             else:
                 alone.append(ep)
-        left = {i: batch[k] for i, k in slot.items()}   # batched episodes whose step count and contacts are due
         # one scenario and parameters: every episode's period is the same n_sub steps
         pending = self._physics.start([ep.world.model for ep in batch], [ep.data for ep in batch],
                                       batch[0].n_sub if batch else 0)
@@ -125,9 +125,10 @@ class NavVectorEnv(VectorEnv):
                 if ended[i]:
                     ended[i] = False
                 else:
-                    if i in slot:
-                        pending.wait(slot[i])
-                        left.pop(i).stepped_one_call()
+                    if i in left:
+                        k, ep = left.pop(i)
+                        pending.wait(k)
+                        ep.stepped_one_call()
                     if not done[i]:
                         done[i] = env.episode.end_step()
                     _, rewards[i], terminated[i], truncated[i], _ = env._end_step(done[i], self._obs, i, info=False)
@@ -137,7 +138,7 @@ class NavVectorEnv(VectorEnv):
                     results[i] = result
         finally:
             pending.finish()
-            for ep in left.values():    # an exception above: their physics ran, so does its bookkeeping
+            for _, ep in left.values():     # an exception above: their physics ran, so does its bookkeeping
                 ep.stepped_one_call()
         every = np.ones(n, dtype=bool)   # Gymnasium's vector info: an array per key and its "_key" mask
         infos = {"status": status, "_status": every, "sim_time_s": sim_time, "_sim_time_s": every,
