@@ -23,6 +23,13 @@ before the route). A second run of each route also steps a copy of the state bef
 one-call period right after the real step: the same physics with MuJoCo's data and code in
 cache, against the real step after the period's other work (the ``hot`` and ``cold`` columns).
 Medians over the routes.
+
+``--replay``: each route is also driven by the commands its closed-loop run sent to the wheels
+(recorded in the warm-up run, sent through ``Episode.step(command=...)``), with both cost maps
+read before every period as the controller's first read would (so their folds still run, timed
+apart as ``folds``): what the period costs when the Nav2 stack's own work (the tree, the
+controller server and RPP, the smoother, the planner and the plans' bookkeeping) costs nothing.
+The replay ends at the goal checker's first acceptance, so a few hundred steps earlier.
 """
 
 from __future__ import annotations
@@ -99,12 +106,61 @@ class TimedEpisode(Episode):
             self.spent["sensing"] += clock() - t0
 
 
+class CommandLog:
+    """An observer keeping every period's command to the wheels."""
+
+    wants_scans = True
+
+    def __init__(self):
+        self.commands: list[tuple[float, float]] = []
+
+    def start(self, episode) -> None:
+        pass
+
+    def period(self, snap) -> None:
+        self.commands.append(snap.cmd)
+
+    def event(self, t, text, level) -> None:
+        pass
+
+    def finish(self, episode, result) -> None:
+        pass
+
+
+class ReplayEpisode(TimedEpisode):
+    """A :class:`TimedEpisode` driven by outside commands that reads both cost maps first each
+    period (their queued folds run, timed as ``folds``)."""
+
+    def begin_step(self, command=None):
+        t0 = clock()
+        maps = self.costmaps
+        maps.local.cost, maps.global_cm.cost    # noqa: B018 (the reads run the folds)
+        self.spent["folds"] = self.spent.get("folds", 0.0) + clock() - t0
+        return super().begin_step(command)
+
+
+def replay(scene, params, start, goal, commands) -> tuple[dict, float]:
+    """Drive ``commands`` (then standstill) from ``start``; the phases' seconds (the reset's plan
+    taken out) and the number of periods."""
+    ep = ReplayEpisode(scene, params=params)
+    ep.reset(start, goal)
+    k = 0
+    while not ep.step(commands[k] if k < len(commands) else (0.0, 0.0)):
+        k += 1
+    r = ep.result()
+    spent = dict(ep.spent)
+    spent["rest"] = r.wall_time_s - r.planning_time_total_s - sum(spent.values())   # the first plan out
+    return spent, r.physics_steps / ep.n_sub
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--map", default=str(AWS))
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--actors", type=int, default=2)
+    ap.add_argument("--replay", action="store_true",
+                    help="also replay each run's commands with the Nav2 stack left out (the module docstring)")
     args = ap.parse_args()
     world = SimWorld.from_map(map_for_script(args.map))
     pairs = random_pairs(world.occ, args.pairs, seed=args.seed, min_clearance=0.3, min_distance=10.0,
@@ -116,7 +172,8 @@ def main() -> None:
         actors = (scene_on_route(world, start, goal, boxes=0, actors=args.actors, rng=rng, yield_distance=0.4)[1]
                   if args.actors else ())
         scene = world.with_scene(actors=actors)
-        TimedEpisode(scene, params=params).run(start, goal)          # warm-up: kernels, caches
+        log = CommandLog()
+        TimedEpisode(scene, params=params, observers=[log] if args.replay else ()).run(start, goal)  # warm-up
         bare = 10.0 / bare_step_rate(world, start)                      # s per period of 10 steps
         ep = TimedEpisode(scene, params=params)
         r = ep.run(start, goal)
@@ -131,6 +188,13 @@ def main() -> None:
         cold_hot = statistics.median(hot.cold_s) / statistics.median(hot.hot_s)
         row = {name: v / periods / bare for name, v in parts.items()}
         row["total, planning out"] = (r.wall_time_s - plan) / periods / bare
+        if args.replay:
+            spent, n = replay(scene, params, start, goal, log.commands)
+            names = {"decision": "replay: outside command", "folds": "replay: cost-map folds",
+                     "one_call": "replay: physics, one call", "contacts": "replay: contact check",
+                     "stepped": "replay: stepped periods", "sensing": "replay: sensing", "rest": "replay: rest"}
+            row.update({label: spent[key] / n / bare for key, label in names.items()})
+            row["replay: total"] = sum(spent.values()) / n / bare
         rows.append((bare, row, cold_hot, ep.one_calls / periods))
         print(f"route {k}: {r.status}, {periods:.0f} periods ({100 * ep.one_calls / periods:.1f} % in one call), "
               f"bare {1e6 * bare:.0f} us a period; " + ", ".join(f"{n} {v:.2f}" for n, v in row.items())
@@ -141,7 +205,7 @@ def main() -> None:
           f"in bare mj_step periods (median bare period {1e6 * bare:.0f} us)")
     for name in rows[0][1]:
         vals = [row[name] for _, row, *_ in rows]
-        print(f"  {name:22s} {med(vals):5.2f} x  ({min(vals):.2f}-{max(vals):.2f})  = {1e6 * med(vals) * bare:6.1f} us")
+        print(f"  {name:26s} {med(vals):5.2f} x  ({min(vals):.2f}-{max(vals):.2f})  = {1e6 * med(vals) * bare:6.1f} us")
     ch = [c for *_, c, _ in rows]
     print(f"  one-call physics after the period's other work over the same step hot: {med(ch):.2f} x "
           f"({min(ch):.2f}-{max(ch):.2f})")
