@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+from dataclasses import replace
 import sys
 import time
 from pathlib import Path
@@ -141,8 +142,9 @@ class ReplayEpisode(TimedEpisode):
 
 def replay(scene, params, start, goal, commands) -> tuple[dict, float]:
     """Drive ``commands`` (then standstill) from ``start``; the phases' seconds (the reset's plan
-    taken out) and the number of periods."""
-    ep = ReplayEpisode(scene, params=params)
+    taken out) and the number of periods. The outside command's progress check is given the
+    whole run (where the closed loop held still for a person, the replay must not end)."""
+    ep = ReplayEpisode(scene, params=replace(params, movement_time_allowance=1e9))
     ep.reset(start, goal)
     k = 0
     while not ep.step(commands[k] if k < len(commands) else (0.0, 0.0)):
