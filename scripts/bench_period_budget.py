@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import argparse
 import statistics
-from dataclasses import replace
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -110,7 +110,7 @@ class TimedEpisode(Episode):
 class CommandLog:
     """An observer keeping every period's command to the wheels."""
 
-    wants_scans = True
+    wants_scans = False
 
     def __init__(self):
         self.commands: list[tuple[float, float]] = []
@@ -176,8 +176,8 @@ def main() -> None:
         scene = world.with_scene(actors=actors)
         log = CommandLog()
         TimedEpisode(scene, params=params, observers=[log] if args.replay else ()).run(start, goal)  # warm-up
-        bare = 10.0 / bare_step_rate(world, start)                      # s per period of 10 steps
         ep = TimedEpisode(scene, params=params)
+        bare = ep.n_sub / bare_step_rate(world, start, n_sub=ep.n_sub)     # s per period
         r = ep.run(start, goal)
         periods = r.physics_steps / ep.n_sub
         s = ep.spent
@@ -197,18 +197,18 @@ def main() -> None:
                      "stepped": "replay: stepped periods", "sensing": "replay: sensing", "rest": "replay: rest"}
             row.update({label: spent[key] / n / bare for key, label in names.items()})
             row["replay: total"] = sum(spent.values()) / n / bare
-        rows.append((bare, row, cold_hot, ep.one_calls / periods))
+        rows.append((bare, row, cold_hot))
         print(f"route {k}: {r.status}, {periods:.0f} periods ({100 * ep.one_calls / periods:.1f} % in one call), "
               f"bare {1e6 * bare:.0f} us a period; " + ", ".join(f"{n} {v:.2f}" for n, v in row.items())
               + f"; one-call physics cold / hot {cold_hot:.2f}", flush=True)
-    med = lambda xs: statistics.median(xs)
+    med = statistics.median
     bare = med([b for b, *_ in rows])
     print(f"\n{len(rows)} AWS hospital routes, perception, {args.actors} people each: median over the routes, "
           f"in bare mj_step periods (median bare period {1e6 * bare:.0f} us)")
     for name in rows[0][1]:
         vals = [row[name] for _, row, *_ in rows]
         print(f"  {name:26s} {med(vals):5.2f} x  ({min(vals):.2f}-{max(vals):.2f})  = {1e6 * med(vals) * bare:6.1f} us")
-    ch = [c for *_, c, _ in rows]
+    ch = [c for *_, c in rows]
     print(f"  one-call physics after the period's other work over the same step hot: {med(ch):.2f} x "
           f"({min(ch):.2f}-{max(ch):.2f})")
 
